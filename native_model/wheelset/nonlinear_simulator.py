@@ -38,6 +38,7 @@ class _NativeSimulator:
     atol: float
     y_stop: float | None
     method: str
+    engine: str
     fingerprint: str
     #: largest initial lateral disturbance the contact model carries, m (cones leave their treads,
     #: tables their range, beyond a couple of centimetres)
@@ -56,7 +57,7 @@ class _NativeSimulator:
             try:
                 r = simulate(self.model, float(V), s0[:3], s0[3:], t_end=float(t_end),
                              output_period=self.output_period, rtol=self.rtol, atol=self.atol,
-                             y_stop=self.y_stop, method=self.method)
+                             y_stop=self.y_stop, method=self.method, engine=self.engine)
             except SimulationError as exc:
                 raise SimulationFailure(str(exc), float(V), _failure_time(exc)) from None
             return History(t=r.t, y=r.y, speed=np.full(r.t.shape, float(V)),
@@ -69,8 +70,20 @@ class _NativeSimulator:
         from scipy.integrate import solve_ivp
 
         from native_model.wheelset.equations_of_motion import accelerations
+        from native_model.wheelset.simulation import SimulationError, compiled_run, resolve_engine
 
         rate = (V_end - V_start) / t_end
+        if resolve_engine(self.model, self.engine) == "compiled":
+            try:
+                t, states, _, final, stats = compiled_run(self.model, s0, t_end, V0=V_start, rate=rate,
+                                                          output_period=self.output_period, rtol=self.rtol,
+                                                          atol=self.atol)
+            except SimulationError as exc:
+                t_fail = _failure_time(exc) or 0.0
+                raise SimulationFailure(str(exc).replace("simulation", "ramp", 1), V_start + rate * t_fail,
+                                        t_fail) from None
+            return History(t=t, y=states[:, 1], speed=V_start + rate * t, final_state=final,
+                           stats={**stats, "engine": "compiled"})
         last = [0.0]
 
         def rhs(t, s):
@@ -97,7 +110,7 @@ class _NativeSimulator:
 
 
 def native_simulator(model, *, output_period: float = 2e-3, rtol: float = 1e-8, atol: float = 1e-11,
-                     y_stop: float | None = None, method: str = "DOP853",
+                     y_stop: float | None = None, method: str = "DOP853", engine: str = "auto",
                      fingerprint: str | None = None) -> Simulator:
     """A :class:`Simulator` for the native DeNOC wheelset (``native_model.wheelset``).
 
@@ -121,10 +134,16 @@ def native_simulator(model, *, output_period: float = 2e-3, rtol: float = 1e-8, 
     y_stop : float, optional
         End a constant-speed run when |y| reaches it, m (verdict "growing").
     method : str
-        solve_ivp method (default DOP853).
+        solve_ivp method of the reference engine (default DOP853).
+    engine : {"auto", "reference", "compiled"}
+        :func:`native_model.wheelset.simulation.simulate`'s engine: "auto" runs tabulated profile
+        cases on the compiled equations (~100 times faster), cones on the reference DeNOC path.
     fingerprint : str, optional
         Default: :func:`native_fingerprint` of the model and these settings.
     """
-    settings = dict(output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop, method=method)
+    from native_model.wheelset.simulation import resolve_engine
+
+    settings = dict(output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop, method=method,
+                    engine=resolve_engine(model, engine))
     fp = fingerprint if fingerprint is not None else native_fingerprint(model, **settings)
     return _NativeSimulator(model=model, fingerprint=fp, **settings)

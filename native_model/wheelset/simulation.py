@@ -2,9 +2,19 @@
 
 The state is (q, q_dot) with q = (x, y, psi); the linkage keeps both wheels on
 the rails at every instant, so any initial q is on the contact manifold (z and
-phi follow from it). Integrated with SciPy's explicit DOP853 by default: the
-creep damping makes the system mildly stiff at low speed (eigenvalues
-~ -f/(m V)), which the step-size control handles at hunting speeds.
+phi follow from it). Two engines evaluate the same equations:
+
+* ``"reference"``: the general DeNOC algorithms (``equations_of_motion.dynamics``)
+  under SciPy's ``solve_ivp`` (explicit DOP853 by default: the creep damping makes the
+  system mildly stiff at low speed, eigenvalues ~ -f/(m V), which the step-size control
+  handles at hunting speeds). Any kinematics.
+* ``"compiled"``: the same equations multiplied out for this chain and compiled
+  (:mod:`~native_model.wheelset.compiled_dynamics`, equal to the reference to rounding), under
+  a Dormand-Prince 5(4) integrator that restarts at the contact jumps and flange corners
+  (:mod:`~native_model.wheelset.compiled_simulation`). Tabulated profile contact only;
+  ``method`` does not apply.
+
+``engine="auto"`` (the default) takes the compiled engine where it applies.
 """
 
 from __future__ import annotations
@@ -55,7 +65,8 @@ class Response:
 
 def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0, *,
              output_period: float = 1e-3, rtol: float = 1e-9, atol: float = 1e-12,
-             y_stop: float | None = None, method: str = "DOP853", progress=None) -> Response:
+             y_stop: float | None = None, method: str = "DOP853", progress=None,
+             engine: str = "auto") -> Response:
     """Integrate the wheelset from (q0, q_dot0) at constant speed V.
 
     Parameters
@@ -75,6 +86,8 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
         Stop when |y| reaches this value, m (growth window above the critical speed).
     progress : callable, optional
         Called with the fraction of t_end done, at most every 5 % of t_end.
+    engine : {"auto", "reference", "compiled"}
+        See the module docstring.
 
     Raises
     ------
@@ -84,6 +97,8 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
     q0 = np.asarray(q0, dtype=float)
     q_dot0 = np.zeros(3) if q_dot0 is None else np.asarray(q_dot0, dtype=float)
     state0 = np.concatenate([q0, q_dot0])
+    if resolve_engine(model, engine) == "compiled":
+        return _simulate_compiled(model, V, state0, t_end, output_period, rtol, atol, y_stop, progress)
     last = [0.0]
 
     def rhs(t, s):
@@ -119,4 +134,57 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
     return Response(t=sol.t, x=q[0], y=q[1], psi=q[2], z=z, phi=phi, q_dot=sol.y[3:], speed=float(V),
                     stopped_by_event=bool(sol.status == 1),
                     stats={"method": method, "rtol": rtol, "atol": atol, "nfev": int(sol.nfev),
-                           "wall_time_s": wall})
+                           "wall_time_s": wall, "engine": "reference"})
+
+
+ENGINES = ("auto", "reference", "compiled")
+
+
+def resolve_engine(model: WheelsetModel, engine: str) -> str:
+    """``"reference"`` or ``"compiled"`` for ``engine`` (see the module docstring)."""
+    from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics
+    from railcore.errors import ModelError
+
+    if engine not in ENGINES:
+        raise ValueError(f"engine: got {engine!r}, expected one of {ENGINES}")
+    tabulated = isinstance(model.kinematics, TabulatedProfileKinematics)
+    if engine == "compiled" and not tabulated:
+        raise ModelError("engine 'compiled' needs tabulated profile contact; this model's kinematics is "
+                         f"{type(model.kinematics).__name__} (use engine 'reference')")
+    if engine == "auto":
+        return "compiled" if tabulated else "reference"
+    return engine
+
+
+def compiled_run(model: WheelsetModel, state0, t_end: float, *, V0: float, rate: float = 0.0,
+                 output_period: float, rtol: float, atol: float, y_stop=None, progress=None):
+    """One run of the compiled engine; failures become :class:`SimulationError` with V and t.
+
+    Returns (t, states (n, 6), stopped_by_event, final_state, stats).
+    """
+    from native_model.wheelset import compiled_simulation as cs
+    from native_model.wheelset.compiled_dynamics import compile_wheelset
+
+    cw = compile_wheelset(model)
+    t, states, code, t_final, final, stats = cs.integrate(
+        cw, state0, t_end, V0=V0, rate=rate, output_period=output_period, rtol=rtol, atol=atol,
+        y_stop=y_stop, progress=progress)
+    if code < 0:
+        V = V0 + rate * t_final
+        why = {cs.STEP_COLLAPSE: "the step size collapsed",
+               cs.NOT_FINITE: "the state became non-finite",
+               cs.LEFT_TABLE: f"|y| = {abs(final[1]) * 1e3:.3f} mm left the contact table "
+                              f"[{cw.y_range[0] * 1e3:.3f}, {cw.y_range[1] * 1e3:.3f}] mm"}[code]
+        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {t_final:.4f} s: {why}")
+    return t, states, code == cs.STOPPED, final, stats
+
+
+def _simulate_compiled(model, V, state0, t_end, output_period, rtol, atol, y_stop, progress) -> Response:
+    t, states, stopped, _, stats = compiled_run(model, state0, t_end, V0=float(V), output_period=output_period,
+                                                rtol=rtol, atol=atol, y_stop=y_stop, progress=progress)
+    from native_model.wheelset.compiled_dynamics import compile_wheelset
+
+    q = states[:, :3].T
+    z, phi = compile_wheelset(model).heights(q[1])
+    return Response(t=t, x=q[0], y=q[1], psi=q[2], z=z, phi=phi, q_dot=states[:, 3:].T, speed=float(V),
+                    stopped_by_event=stopped, stats={**stats, "engine": "compiled"})
