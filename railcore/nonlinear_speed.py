@@ -88,6 +88,7 @@ __all__ = [
     "bifurcation_diagram",
     "classify",
     "collapse_speed",
+    "hopf_character",
     "hunting_frequency",
     "nonlinear_critical_speed_bisection",
     "nonlinear_critical_speed_ramp",
@@ -932,3 +933,19 @@ def bifurcation_diagram(sim: Simulator, speeds: Sequence[float], y0s: Sequence[f
     return BifurcationDiagram(points=tuple(points), speeds=tuple(float(v) for v in speeds),
                               y0s=tuple(float(y) for y in y0s), t_end=float(t_end), window=window,
                               criterion=criterion, n_simulations=new)
+
+
+def hopf_character(diagram: BifurcationDiagram, V_lin: float | None) -> str:
+    """"subcritical", "supercritical" or "undetermined" from a diagram and the linear critical speed.
+
+    Subcritical: some run below ``V_lin`` (where the centred run is linearly stable) settles on a
+    cycle, so a stable cycle coexists with the stable centred run: the branch born at V_lin
+    bends back to a fold below it (hysteresis). Supercritical: cycles are found only at or above
+    V_lin (judged on the diagram's speeds and disturbances only; a fold between two sampled speeds,
+    or reachable only from a larger disturbance, would be missed). Undetermined: no linear critical
+    speed, or no cycle at all.
+    """
+    hunting = [p for p in diagram.points if p.verdict.hunting]
+    if V_lin is None or not hunting:
+        return "undetermined"
+    return "subcritical" if any(p.speed < V_lin for p in hunting) else "supercritical"

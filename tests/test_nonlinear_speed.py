@@ -27,6 +27,7 @@ from railcore.nonlinear_speed import (
     ResultStore,
     SimulationFailure,
     bifurcation_diagram,
+    hopf_character,
     classify,
     collapse_speed,
     nonlinear_critical_speed_bisection,
@@ -193,6 +194,24 @@ def test_bifurcation_diagram_shows_both_branches_of_the_subcritical_hopf():
     both = [V for V in speeds if V_FOLD < V < V_H]
     assert both == [80.0, 90.0, 95.0]
     json.dumps(d.to_dict())
+    assert hopf_character(d, V_H) == "subcritical"
+    assert hopf_character(d, None) == "undetermined"
+    # only the small disturbance, speeds below V_H: no cycle at all
+    assert hopf_character(bifurcation_diagram(h.sim, [60.0, 70.0], [0.01], T_END, window=WINDOW), V_H) == "undetermined"
+
+
+def test_supercritical_normal_form_is_called_supercritical():
+    """r' = r (mu - r^2): the cycle sqrt(mu) exists only above V_H, from any disturbance."""
+    def run(V, y0, t_end):
+        sol = solve_ivp(lambda t, r: r * (mu(V) - r ** 2), (0.0, t_end), [abs(y0)], rtol=1e-9, atol=1e-12,
+                        dense_output=True)
+        t = np.arange(0.0, t_end + 0.5 * DT, DT)
+        return History(t=t, y=sol.sol(t)[0] * np.cos(OMEGA * t), speed=np.full(t.shape, V))
+
+    sim = CallableSimulator(run, fingerprint="supercritical-normal-form")
+    d = bifurcation_diagram(sim, [80.0, 95.0, 105.0, 110.0], [0.01, 1.0], T_END, window=WINDOW)
+    assert [p.verdict.hunting for p in d.branch(1.0)] == [False, False, True, True]
+    assert hopf_character(d, V_H) == "supercritical"
 
 
 # ------------------------------------------------------------------ store / resume
@@ -362,7 +381,7 @@ def test_cli_bifurcation_writes_png_and_json(hopf_cli, tmp_path, capsys):
     png = tmp_path / "rep" / "suspended_wheelset_exact_bifurcation.png"
     assert png.stat().st_size > 10_000
     d = json.loads((tmp_path / "rep" / "suspended_wheelset_exact_bifurcation.json").read_text())
-    assert len(d["points"]) == 8 and d["linear_critical_speed_m_s"] == V_H
+    assert len(d["points"]) == 8 and d["linear_critical_speed_m_s"] == V_H and d["hopf"] == "subcritical"
     assert (tmp_path / "rep" / "suspended_wheelset_exact_bifurcation_store.json").exists()
 
 

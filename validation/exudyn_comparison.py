@@ -122,7 +122,8 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
     result["time_y0_m"], result["time_y_stop_m"] = y0, y_stop
     runs = (("below", 0.9, None, 5.0), ("above", 1.1, y_stop, 20.0))
     if not conical and not full:
-        # the native tabulated model integrates at ~7x below real time: behind --full (issue 4)
+        # the Exudyn model on contact tables runs ~10x slower than real time (Python user
+        # functions): behind --full, with the nonlinear checks (issue 4)
         runs = ()
         result["time_responses"] = "run with --full for profile cases"
     for label, frac, stop, t_end in runs:

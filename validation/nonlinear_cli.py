@@ -291,7 +291,7 @@ def plot_bifurcation(diagram, V_lin, path, title) -> None:
 
 def cmd_bifurcation(args) -> int:
     """``railhunt bifurcation``: runs on a speed grid from each disturbance; PNG + JSON in --report."""
-    from railcore.nonlinear_speed import bifurcation_diagram
+    from railcore.nonlinear_speed import bifurcation_diagram, hopf_character
 
     _check_positive(t_end=args.t_end, window=args.window, rtol=args.rtol)
     for v in list(args.y0) + list(args.speeds or []):
@@ -315,12 +315,15 @@ def cmd_bifurcation(args) -> int:
                             progress=_progress)
     wall = time.perf_counter() - wall
     png, js = out / f"{case.name}_bifurcation.png", out / f"{case.name}_bifurcation.json"
-    plot_bifurcation(d, V_lin, png, f"{case.name}: hunting amplitude vs speed ({args.model})")
+    hopf = hopf_character(d, V_lin)
+    plot_bifurcation(d, V_lin, png, f"{case.name}: hunting amplitude vs speed ({args.model}; {hopf} Hopf)")
     summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case)),
-               "linear_critical_speed_m_s": V_lin, "store": str(store_path), "wall_time_s": wall, **d.to_dict()}
+               "linear_critical_speed_m_s": V_lin, "hopf": hopf, "store": str(store_path), "wall_time_s": wall,
+               **d.to_dict()}
     js.write_text(json.dumps(summary, indent=1))
     if args.json:
         print(json.dumps(summary))
     else:
         print(f"{len(d.points)} runs ({d.n_simulations} new, {wall:.1f} s): {png}, {js}")
+        print(f"Hopf bifurcation: {hopf} (cycles below the linear critical speed: subcritical)")
     return 0

@@ -131,3 +131,34 @@ def plot_stiffness_convergence(k_n, speeds, native, v_inf, c, path: str | Path, 
     ax.legend(fontsize=8)
     return _finish(fig, ax, path, "1 / k_n (m/N)", "critical speed (km/h)",
                    f"{title}: contact-stiffness convergence" if title else "contact-stiffness convergence")
+
+
+def plot_nonlinear_comparison(diagram, exudyn_points, V_lin, V_nl_native, V_nl_exudyn, path: str | Path,
+                              title: str = "") -> Path:
+    """Native bifurcation diagram (amplitude vs V, one series per disturbance) with the Exudyn runs
+    as crosses, the linear critical speed dashed and both nonlinear critical speeds dotted."""
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for y0, marker in zip(diagram.y0s, "os^"):
+        pts = diagram.branch(y0)
+        hunt = [p for p in pts if p.verdict.hunting]
+        line = ax.plot([p.speed for p in hunt], [p.amplitude * 1e3 for p in hunt], marker + "-",
+                       label=f"native from y0 = {y0 * 1e3:g} mm, hunting")[0]
+        rest = [p for p in pts if not p.verdict.hunting and p.verdict.verdict != "failed"]
+        ax.plot([p.speed for p in rest], [p.amplitude * 1e3 for p in rest], marker, mfc="none",
+                color=line.get_color(), label=f"native from y0 = {y0 * 1e3:g} mm, decaying")
+    hunt = [(V, a) for V, a, v in exudyn_points if v in ("persisting", "growing")]
+    rest = [(V, a) for V, a, v in exudyn_points if v == "decaying"]
+    if hunt:
+        ax.plot(*np.array(hunt).T * [[1.0], [1e3]], "x", color="k", ms=8, label="Exudyn, hunting")
+    if rest:
+        ax.plot(*np.array(rest).T * [[1.0], [1e3]], "+", color="k", ms=8, label="Exudyn, decaying")
+    if V_lin is not None:
+        ax.axvline(V_lin, ls="--", color="k", lw=1)
+        ax.text(V_lin, 0.0, f" linear V_cr {V_lin:.2f} m/s", rotation=90, va="bottom", fontsize=8)
+    for V, who in ((V_nl_native, "native"), (V_nl_exudyn, "Exudyn")):
+        if V is not None:
+            ax.axvline(V, ls=":", color="0.4", lw=1)
+            ax.text(V, ax.get_ylim()[1] * (0.75 if who == "native" else 0.55),
+                    f" V_nl {who} {V:.2f} m/s", rotation=90, va="top", fontsize=8)
+    ax.legend(fontsize=7, loc="upper left")
+    return _finish(fig, ax, Path(path), "V (m/s)", "max |y| over the last window (mm)", title)

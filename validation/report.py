@@ -116,6 +116,12 @@ def validate_case(case, out: Path, progress=print, full: bool = False) -> dict:
     metrics["exudyn"] = compare_with_exudyn(case, out, progress, full=full,
                                             native=(families["exact"], results["exact"]))
     metrics["checks"].extend(metrics["exudyn"]["checks"])
+    if full and not conical and metrics["exudyn"].get("applicable"):
+        from validation.nonlinear_comparison import compare_nonlinear
+
+        V_lin = None if ce is None else ce.speed
+        metrics["nonlinear"] = compare_nonlinear(case, out, progress, V_lin)
+        metrics["checks"].extend(metrics["nonlinear"]["checks"])
     return metrics
 
 
@@ -232,6 +238,7 @@ def _markdown(all_metrics: list[dict], versions: dict, cases, out: Path) -> str:
             txt = "; ".join(f"{a:.4g}{b:+.4g}j vs {c:.4g}{d:+.4g}j ({100 * r:.3f} %)" for a, b, c, d, r, _ in block["pairs"])
             lines.append(f"- {m['case']} at {frac} V_cr, native vs Exudyn: {txt}")
         lines.append("")
+    lines += _nonlinear_markdown(all_metrics)
     lines += ["", "## Eigenvalues of the native exact model near its critical speed", ""]
     for m in all_metrics:
         eig = m.get("native_exact_eigenvalues")
@@ -260,6 +267,44 @@ def _markdown(all_metrics: list[dict], versions: dict, cases, out: Path) -> str:
         lines += [f"### {case.name}", "", f"source: {case.source}", "", "```",
                   json.dumps(_case_dict(case), indent=1), "```", ""]
     return "\n".join(lines) + "\n"
+
+
+def _nonlinear_markdown(all_metrics: list[dict]) -> list[str]:
+    """The nonlinear section (``--full``, profile cases): searches, cycles, Hopf character, plots."""
+    blocks = [m for m in all_metrics if m.get("nonlinear", {}).get("native_bisection")]
+    if not blocks:
+        return ["", "## Nonlinear hunting", "",
+                "Not run: `railhunt validate --full` compares limit cycles and nonlinear critical speeds of "
+                "the profile cases (native vs Exudyn; several minutes of Exudyn runs).", ""]
+    lines = ["", "## Nonlinear hunting (native vs Exudyn)", ""]
+    for m in blocks:
+        nl = m["nonlinear"]
+        st = nl["settings"]
+        lines += [f"### {m['case']}", "",
+                  f"Contact forces {nl['contact_forces']}; runs of {st['t_end_s']:g} s from y0 = "
+                  f"{st['y0_m'] * 1e3:g} mm, classified on {st['window_s']:g} s windows "
+                  "(docs/nonlinear_critical_speed.md). Hopf bifurcation: "
+                  f"**{nl.get('hopf', 'undetermined')}**.", "",
+                  "| model | status | V_nl (m/s) | V_nl (km/h) | bracket (m/s) | runs |", "|---|---|---|---|---|---|"]
+        for who in ("native", "exudyn"):
+            b = nl.get(f"{who}_bisection")
+            if b:
+                v = b["speed_m_s"]
+                lines.append(f"| {who} | {b['status']} | {_fmt(v, '.3f')} | "
+                             f"{_fmt(None if v is None else v * KMH_PER_M_S, '.1f')} | "
+                             f"{_fmt(b['bracket_m_s'][0], '.3f')} .. {_fmt(b['bracket_m_s'][1], '.3f')} | "
+                             f"{len(b['verdicts'])} |")
+        lines += ["", "| cycle | V (m/s) | native: verdict, max abs(y) (mm), f (Hz) | Exudyn: verdict, max abs(y) (mm), f (Hz) |",
+                  "|---|---|---|---|"]
+        for c in nl.get("cycles", []):
+            n, e = c["native"], c["exudyn"]
+            lines.append(f"| {c['label']} | {c['speed_m_s']:.3f} | {n['verdict']}, "
+                         f"{_fmt(n['amplitude'] and n['amplitude'] * 1e3, '.4f')}, {_fmt(n['frequency'], '.4f')} | "
+                         f"{e['verdict']}, {_fmt(e['amplitude'] and e['amplitude'] * 1e3, '.4f')}, "
+                         f"{_fmt(e['frequency'], '.4f')} |")
+        lines += ["", f"![{m['case']} bifurcation]({nl['plot']})", ""]
+        lines += [f"![{m['case']} {p}]({p})" for p in nl.get("contact_plots", [])] + [""]
+    return lines
 
 
 def _case_dict(case) -> dict:

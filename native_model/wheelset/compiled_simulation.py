@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 import time
 
-import numba
 import numpy as np
 from scipy.integrate import RK45
 

@@ -1,0 +1,81 @@
+"""The nonlinear part of ``validate --full``: plumbing, checks, report section, resume.
+
+The real Exudyn runs take minutes each; here the Exudyn simulator is replaced by the native one
+(under another fingerprint), so every native-vs-"Exudyn" difference must vanish and every check
+must pass; a deliberately different second model (the native model with 5 % more lateral
+primary stiffness) must fail the cycle checks. Runs are shortened (3 s, 1 s windows).
+"""
+
+import json
+from dataclasses import replace
+
+import pytest
+
+import exudyn_models.nonlinear_simulator as exudyn_nonlinear
+import validation.nonlinear_comparison as nc
+from native_model.wheelset.equations_of_motion import wheelset_model
+from native_model.wheelset.nonlinear_simulator import native_simulator
+from railcore.case_file import load_case
+from railcore.nonlinear_speed import ResultStore
+from validation.report import _nonlinear_markdown
+
+V_LIN = 67.734819  # m/s, native linear critical speed of s1002_uic60_wheelset (validate)
+
+
+@pytest.fixture
+def short_runs(monkeypatch):
+    monkeypatch.setattr(nc, "NL_T_END", 3.0)
+    monkeypatch.setattr(nc, "NL_WINDOW", 1.0)
+    monkeypatch.setattr(nc, "BIFURCATION_FRACTIONS", (0.3, 0.6, 0.9))
+
+
+def _fake_exudyn(case_transform=lambda c: c):
+    def make(case, forces, **_):
+        sim = native_simulator(wheelset_model(case_transform(case), forces=forces))
+        return replace(sim, fingerprint="fake-exudyn:" + sim.fingerprint)
+    return make
+
+
+def test_contact_functions_are_the_same_table():
+    diff, where = nc.contact_function_difference(load_case("s1002_uic60_wheelset"), n=201)
+    assert diff <= nc.TABLE_ATOL, where
+
+
+def test_same_model_on_both_sides_passes_every_check(short_runs, monkeypatch, tmp_path):
+    monkeypatch.setattr(exudyn_nonlinear, "exudyn_simulator", _fake_exudyn())
+    case = load_case("s1002_uic60_wheelset")
+    res = nc.compare_nonlinear(case, tmp_path, progress=lambda *_: None, V_lin=V_LIN)
+    names = [c["name"] for c in res["checks"]]
+    assert len(names) == 6 and all(c["pass"] for c in res["checks"]), res["checks"]
+    assert res["native_bisection"]["status"] == "converged"
+    assert res["exudyn_bisection"]["status"] == "converged"
+    assert res["hopf"] == "subcritical"  # cycles at 0.6 and 0.9 V_lin < V_lin
+    for c in res["cycles"]:
+        assert c["native"]["amplitude"] == c["exudyn"]["amplitude"]
+    assert (tmp_path / res["plot"]).stat().st_size > 10_000
+    assert all((tmp_path / p).exists() for p in res["contact_plots"])
+    json.dumps(res)
+    text = "\n".join(_nonlinear_markdown([{"case": case.name, "nonlinear": res}]))
+    assert "subcritical" in text and "| native | converged |" in text and "| exudyn | converged |" in text
+    # resume: a second call runs nothing new
+    store = ResultStore(tmp_path / f"{case.name}_nonlinear_store.json")
+    n = len(store)
+    res2 = nc.compare_nonlinear(case, tmp_path, progress=lambda *_: None, V_lin=V_LIN)
+    assert res2["native_bisection"]["n_simulations"] == res2["exudyn_bisection"]["n_simulations"] == 0
+    assert len(ResultStore(tmp_path / f"{case.name}_nonlinear_store.json")) == n
+
+
+def test_a_different_model_fails_the_cycle_checks(short_runs, monkeypatch, tmp_path):
+    def stiffer(case):
+        return replace(case, primary=replace(case.primary, k_y_p=1.05 * case.primary.k_y_p,
+                                             k_x_p=1.3 * case.primary.k_x_p))
+
+    monkeypatch.setattr(exudyn_nonlinear, "exudyn_simulator", _fake_exudyn(stiffer))
+    res = nc.compare_nonlinear(load_case("s1002_uic60_wheelset"), tmp_path, progress=lambda *_: None, V_lin=V_LIN)
+    failed = {c["name"] for c in res["checks"] if not c["pass"]}
+    assert any("amplitude" in n or "frequency" in n or "critical speed" in n for n in failed), res["checks"]
+
+
+def test_no_linear_critical_speed_is_a_failed_check(tmp_path):
+    res = nc.compare_nonlinear(load_case("s1002_uic60_wheelset"), tmp_path, progress=lambda *_: None, V_lin=None)
+    assert len(res["checks"]) == 1 and not res["checks"][0]["pass"]

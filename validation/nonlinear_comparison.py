@@ -1,0 +1,150 @@
+"""Native against Exudyn on nonlinear hunting of a profile case (``railhunt validate --full``).
+
+Checks (tolerances from issue 4, section 5):
+
+- the contact functions both models evaluate: the native linkage's and the Exudyn contact's
+  interpolation of the same railcore table, at 2001 lateral positions: equal to 1e-12 m/rad
+  (both are cubic splines between the same jumps; any larger difference is a different table);
+- the nonlinear critical speed, native against Exudyn: within 1 %. Both by bisection from
+  y0 = 5 mm with 10 s runs classified on 2 s windows (:mod:`railcore.nonlinear_speed`). The native
+  search spans [0.3, 0.9] x V_lin (V_lin the linear critical speed); the Exudyn search, whose runs
+  cost ~100 times more, spans V_nl,native x (1 -+ 3 %): if the Exudyn fold lay outside, its
+  search would report hunting at its lower end or stability at its upper end, and the check fails;
+- limit cycles at 1.1 V_nl,native and at 0.9 V_lin (the latter reaches the flange-root contact of
+  S1002, beyond the +-4.85 mm jump): amplitude (max |y| over the last window) within 3 %,
+  hunting frequency within 1 %.
+
+The native bifurcation diagram from a small and a large disturbance on [0.3, 1.0] V_lin, with the
+Exudyn runs overlaid and the linear critical speed marked, and whether the Hopf bifurcation is
+sub- or supercritical (:func:`railcore.nonlinear_speed.hopf_character`), go into the report. Every
+run is kept in ``<case>_nonlinear_store.json`` in the report folder: an interrupted
+``validate --full`` resumes from its finished runs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+NL_Y0 = 5e-3           #: m, disturbance of the searches and cycles (inside the 6.25 mm flange jump)
+NL_Y0_SMALL = 5e-4     #: m, small disturbance of the bifurcation diagram
+NL_T_END = 10.0        #: s
+NL_WINDOW = 2.0        #: s
+NATIVE_BRACKET = (0.3, 0.9)  #: x V_lin
+EXUDYN_HALF_WIDTH = 0.03     #: the Exudyn search spans V_nl,native (1 -+ 3 %)
+CYCLE_SPEEDS = (("1.1 V_nl", 1.1, "nl"), ("0.9 V_lin", 0.9, "lin"))
+BIFURCATION_FRACTIONS = (0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0)  #: x V_lin
+TABLE_ATOL = 1e-12
+NL_SPEED_RTOL = 0.01
+AMPLITUDE_RTOL = 0.03
+FREQUENCY_RTOL = 0.01
+
+
+def _check(name, native, other, error, tolerance, unit="", detail=""):
+    from validation.exudyn_comparison import _check as check
+
+    return check(name, native, other, error, tolerance, unit, detail)
+
+
+def contact_function_difference(case, n: int = 2001) -> tuple[float, str]:
+    """Largest |native - Exudyn| over the table quantities at n lateral positions, and where."""
+    from exudyn_models.profile_contact import TableContact, table_for_case
+    from native_model.wheelset.equations_of_motion import wheelset_model
+    from native_model.wheelset.profile_kinematics import _QUANTITIES
+
+    kin = wheelset_model(case).kinematics
+    tab = TableContact(table_for_case(case))
+    worst, where = 0.0, ""
+    for y in np.linspace(kin.y_min, kin.y_max, n):
+        for name in _QUANTITIES:
+            d = abs(float(kin._at(y, name)) - tab.value(y, name))
+            if d > worst:
+                worst, where = d, f"{name} at y = {y * 1e3:.3f} mm"
+    return worst, where
+
+
+def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = None) -> dict:
+    """Run the nonlinear native-vs-Exudyn checks on a profile case; plots and store go to ``out``."""
+    from exudyn_models.nonlinear_simulator import exudyn_simulator
+    from native_model.wheelset.equations_of_motion import wheelset_model
+    from native_model.wheelset.nonlinear_simulator import native_simulator
+    from railcore.nonlinear_speed import (ResultStore, bifurcation_diagram, hopf_character,
+                                          nonlinear_critical_speed_bisection, run_speed)
+    from validation.contact_cli import contact_summary, plot_summary
+    from validation.nonlinear_cli import contact_forces_of
+    from validation.plots import plot_nonlinear_comparison
+
+    result: dict = {"checks": []}
+    checks = result["checks"]
+    if V_lin is None:
+        checks.append(_check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL,
+                             "m/s", "no linear critical speed to scale the search"))
+        return result
+    forces = contact_forces_of(case)
+    result["contact_forces"] = repr(forces)
+    result["settings"] = {"y0_m": NL_Y0, "t_end_s": NL_T_END, "window_s": NL_WINDOW}
+
+    progress(f"  {case.name}: contact functions, native vs Exudyn interpolation")
+    diff, where = contact_function_difference(case)
+    checks.append(_check("contact functions, native vs Exudyn interpolation of the table", None, None, diff,
+                         TABLE_ATOL, "m, rad", f"largest: {where}"))
+    result["contact_plots"] = [p.name for p in plot_summary(contact_summary(case), out)]
+
+    native = native_simulator(wheelset_model(case, forces=forces))
+    exudyn = exudyn_simulator(case, forces)
+    store = ResultStore(out / f"{case.name}_nonlinear_store.json")
+
+    def report(line):
+        progress("    " + line)
+
+    progress(f"  {case.name}: nonlinear critical speed, native (bisection on "
+             f"[{NATIVE_BRACKET[0]:g}, {NATIVE_BRACKET[1]:g}] V_lin)")
+    nat = nonlinear_critical_speed_bisection(native, NATIVE_BRACKET[0] * V_lin, NATIVE_BRACKET[1] * V_lin, NL_Y0,
+                                             NL_T_END, window=NL_WINDOW, store=store, progress=report)
+    result["native_bisection"] = nat.to_dict()
+    if nat.speed is None:
+        checks.append(_check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
+                             f"native search: {nat.status}"))
+        return result
+    progress(f"  {case.name}: nonlinear critical speed, Exudyn (bisection on {nat.speed:.3f} m/s "
+             f"-+ {100 * EXUDYN_HALF_WIDTH:g} %)")
+    exu = nonlinear_critical_speed_bisection(exudyn, nat.speed * (1 - EXUDYN_HALF_WIDTH),
+                                             nat.speed * (1 + EXUDYN_HALF_WIDTH), NL_Y0, NL_T_END,
+                                             window=NL_WINDOW, store=store, progress=report)
+    result["exudyn_bisection"] = exu.to_dict()
+    err = None if exu.speed is None else abs(exu.speed / nat.speed - 1.0)
+    checks.append(_check("nonlinear critical speed, native vs Exudyn", nat.speed, exu.speed, err, NL_SPEED_RTOL,
+                         "m/s", f"bisection from y0 = {NL_Y0 * 1e3:g} mm, {NL_T_END:g} s runs; Exudyn: {exu.status}"))
+
+    cycles = []
+    for label, frac, base in CYCLE_SPEEDS:
+        V = frac * (nat.speed if base == "nl" else V_lin)
+        progress(f"  {case.name}: limit cycle at {label} = {V:.3f} m/s (native, Exudyn)")
+        vn = run_speed(native, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+        ve = run_speed(exudyn, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+        cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
+        both = vn.verdict == ve.verdict == "persisting"
+        detail = f"{label} = {V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
+        checks.append(_check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
+                             abs(ve.amplitude / vn.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail))
+        fn, fe = vn.frequency, ve.frequency
+        checks.append(_check(f"hunting frequency of the limit cycle at {label}", fn, fe,
+                             abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
+    result["cycles"] = cycles
+
+    progress(f"  {case.name}: native bifurcation diagram")
+    diagram = bifurcation_diagram(native, [f * V_lin for f in BIFURCATION_FRACTIONS], [NL_Y0_SMALL, NL_Y0],
+                                  NL_T_END, window=NL_WINDOW, store=store, progress=report)
+    result["native_bifurcation"] = diagram.to_dict()
+    result["hopf"] = hopf_character(diagram, V_lin)
+    exudyn_points = [(v["speed"], v["amplitude"], v["verdict"]) for v in result["exudyn_bisection"]["verdicts"]]
+    exudyn_points += [(c["speed_m_s"], c["exudyn"]["amplitude"], c["exudyn"]["verdict"]) for c in cycles]
+    png = out / f"{case.name}_bifurcation_native_vs_exudyn.png"
+    plot_nonlinear_comparison(diagram, exudyn_points, V_lin, nat.speed, exu.speed, png,
+                              f"{case.name}: limit cycles ({result['hopf']} Hopf bifurcation)")
+    result["plot"] = png.name
+    return result
+
+
+__all__ = ["compare_nonlinear", "contact_function_difference"]
