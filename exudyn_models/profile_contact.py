@@ -165,6 +165,29 @@ def _rot_x(a):
 _E_X = np.array([1.0, 0.0, 0.0])
 
 
+def creep_at(coeffs, forces, N: float, V: float, v, omega, s: int, delta: float):
+    """Creepages, creep forces and the creep force vector of one contact (track-aligned frame).
+
+    ``v`` is the velocity of the wheel's material point at the contact, ``omega`` the wheel's
+    angular velocity, ``delta`` the contact angle of side ``s``: t_x = e_x, t_y = (0, cos delta,
+    s sin delta), n = (0, -s sin delta, cos delta). Kalker's linear law, then the saturation of
+    ``forces`` (a ContactForceModel or None) with this contact's load N.
+
+    Returns (xi_x, xi_y, phi_sp, F_x, F_y, M_z, F_x t_x + F_y t_y).
+    """
+    from railcore.creep.linear_law import linear_creep_forces
+
+    sd, cd = math.sin(delta), math.cos(delta)
+    xi_x = (v[0] + V) / V
+    xi_y = float(v[1] * cd + v[2] * s * sd) / V
+    phi_sp = float(omega[2] * cd - omega[1] * s * sd) / V
+    F_x, F_y, M_z = linear_creep_forces(coeffs, xi_x, xi_y, phi_sp)
+    if forces is not None and forces.needs_normal_loads:
+        F_x, F_y, M_z = forces.law(F_x, F_y, M_z, N, forces.mu)
+    F_x, F_y, M_z = float(F_x), float(F_y), float(M_z)
+    return xi_x, xi_y, phi_sp, F_x, F_y, M_z, np.array([F_x, F_y * cd, F_y * s * sd])
+
+
 def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z_ref: float, v_G, omega,
                  q_t=None):
     """Both sides' contact (:class:`TableSide`) of the tabulated law (module docstring).
@@ -172,8 +195,6 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
     ``normal_force(gap, gap_t) -> N``; ``forces`` a ContactForceModel; ``q`` the node
     coordinates (6, no reference); ``v_G``, ``omega`` in track axes.
     """
-    from railcore.creep.linear_law import linear_creep_forces
-
     x_G, y, z = float(q[0]), float(q[1]), z_ref + float(q[2])
     phi_t_rate = 0.0 if q_t is None else float(q_t[3])
     roll, psi = float(q[3]), -float(q[4])
@@ -181,7 +202,6 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
     vals = tab.values(y)
     z_t, phi_t = float(vals[0]), float(vals[1])
     Rd = _rot_x(roll - phi_t)
-    saturate = forces is not None and forces.needs_normal_loads
     out = []
     for s in (1, -1):
         Y, Z, delta, r, delta_w = (float(v) for v in vals[_SIDE_COLUMNS[s]])
@@ -200,16 +220,8 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
         arm = s * (Y - y) - r * math.tan(delta_w)
         C = np.array([x_G - s * arm * psi, Y, Z])                                             # (T2)
         rc = C - G
-        v = v_G + np.cross(omega, rc)
-        t_y = np.array([0.0, cd, s * sd])
-        xi_x = (v[0] + V) / V
-        xi_y = float(v @ t_y) / V
-        phi_sp = float(omega @ n) / V
-        F_x, F_y, M_z = linear_creep_forces(coeffs, xi_x, xi_y, phi_sp)
-        if saturate:
-            F_x, F_y, M_z = forces.law(F_x, F_y, M_z, N, forces.mu)
-        F_x, F_y, M_z = float(F_x), float(F_y), float(M_z)
-        creep = np.array([F_x, F_y * cd, F_y * s * sd])
+        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep = creep_at(coeffs, forces, N, V, v_G + np.cross(omega, rc),
+                                                            omega, s, delta)
         force = N * n + creep
         moment = np.cross(r0, N * n) + np.cross(rc, creep) + M_z * n
         out.append(TableSide(s, gap, P, n, N, xi_x, xi_y, phi_sp, F_x, F_y, M_z, force, moment, creep_point=C))

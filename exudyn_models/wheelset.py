@@ -391,11 +391,15 @@ def contact_sides(case, contact: ContactSettings, V: float, q, q_t, k_h: float |
     centre, R, v_G, omega, _, Gm = node_pose(case, q, q_t, z_ref)
     if table is None:
         return contact_wrench(case, contact, V, centre, R, v_G, omega, k_h, forces), Gm
+    from exudyn_models.pose_contact import PoseProfileContact, pose_wrench
     from exudyn_models.profile_contact import table_wrench
 
     def normal_force(gap, gap_t):
         return _normal_force(contact, k_h, gap, gap_t)
 
+    if isinstance(table, PoseProfileContact):
+        return pose_wrench(table, case.creep.coefficients, normal_force, V, forces, q,
+                           table.z_centred if z_ref is None else z_ref, v_G, omega), Gm
     return table_wrench(table, case.creep.coefficients, normal_force, V, forces, q,
                         table.z_centred if z_ref is None else z_ref, v_G, omega, q_t), Gm
 
@@ -569,14 +573,21 @@ def _forces_of(case, forces):
 
 
 def _table_of(case, table):
-    """The TableContact to use: ``table`` (ContactTable or TableContact), the profile case's own, or None."""
+    """The contact geometry to use: ``table`` (ContactTable, TableContact, or ``"pose"`` for the
+    body-pose contact of :mod:`exudyn_models.pose_contact`), the profile case's own table, or None."""
+    from exudyn_models.pose_contact import PoseProfileContact
     from exudyn_models.profile_contact import TableContact, table_for_case
 
     if table is None:
         if case.wheelset.is_conical:
             return None
         return TableContact(table_for_case(case))
-    return table if isinstance(table, TableContact) else TableContact(table)
+    if isinstance(table, str):
+        if table != "pose" or case.wheelset.is_conical:
+            raise ModelError(f"table: got {table!r}; the only named contact is 'pose' (the body-pose contact "
+                             "of a profile case)")
+        return PoseProfileContact(case)
+    return table if isinstance(table, (TableContact, PoseProfileContact)) else TableContact(table)
 
 
 def build_wheelset(case, V: float, contact: ContactSettings | None = None,
@@ -600,9 +611,10 @@ def build_wheelset(case, V: float, contact: ContactSettings | None = None,
         penetration) and the optional dead-band flange spring (a lateral force at the
         centre). None: the case's ``contact_forces`` attribute if it has one, else linear
         creep and no flange.
-    table : railcore ContactTable, TableContact or None
+    table : railcore ContactTable, TableContact, "pose" or None
         Use the tabulated 2-D contact (:mod:`exudyn_models.profile_contact`) with this
-        table. None: the case's own (refined) table for profile cases, the cone on knife
+        table; "pose" (profile cases): the contact found from the body's full 3-D pose at every
+        evaluation (:mod:`exudyn_models.pose_contact`, slow: for linearizations and short runs). None: the case's own (refined) table for profile cases, the cone on knife
         edge for conical cases. With a table the centre's reference height is the table's
         centred height z_t(0) (q[2] = z - z_t(0)) and the spin V / r_c with r_c the
         table's centred rolling radius.

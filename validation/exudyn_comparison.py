@@ -12,7 +12,14 @@ Checks (tolerances from issue 3, each reported with pass/fail):
 - above the critical speed (1.1 V_cr) until |y| reaches 3 mm: hunting
   frequency within 1 %;
 - the convergence of the Exudyn critical speed with the contact stiffness,
-  extrapolated as 1/k_n to the constrained (native) value (reported).
+  extrapolated as 1/k_n to the constrained (native) value (reported);
+- profile cases, the secondary contact model: the Exudyn critical speed with the contact found
+  from the body's full 3-D pose (yaw included, :mod:`exudyn_models.pose_contact`) against the
+  native one on the 2-D tables: within 0.5 %. The 2-D tables leave out the yaw's second-order
+  geometry (the yaw gravitational stiffness, ~0.6 % of the primary suspension's yaw stiffness for
+  S1002/UIC60, and the O(psi^2) changes of radii and angles) and use the first-order contact
+  shift along the rail; seen: -0.061 %. And the models' first-order shift (eq. P2) against the
+  trace line at 5 mrad of yaw over |y| <= 5 mm: within 0.1 % (seen 0.02 %).
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ ZETA_ATOL = 0.002
 SPEED_RTOL = 0.001
 NRMS_MAX = 0.03
 FREQ_RTOL = 0.01
+POSE_RTOL = 0.005
+SHIFT_RTOL = 0.001
 Y0 = 1e-3        # initial lateral displacement for the time responses, m
 #: Contact used for the comparison: k_n = 4e10 N/m. The elastic model's eigenvalues differ from
 #: the constrained ones as 1/k_n (measured in the report); at Exudyn's default 1e10 N/m the pair
@@ -90,6 +99,9 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
                          abs(ce.speed / cn.speed - 1.0), SPEED_RTOL, "m/s"))
     checks.append(_check("hunting frequency at V_cr, native vs Exudyn (linear)", cn.frequency_hz, ce.frequency_hz,
                          abs(ce.frequency_hz / cn.frequency_hz - 1.0), FREQ_RTOL, "Hz"))
+
+    if not isinstance(case.wheelset.profile, ConicalProfile):
+        checks.extend(_pose_contact_checks(case, contact, cn, ce, result, progress))
 
     # eigenvalues, mode by mode
     result["eigen_pairs"] = {}
@@ -172,3 +184,36 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
                                             "extrapolated_vs_native": v_inf / Vc - 1.0}
         plot_stiffness_convergence(ks, speeds, Vc, v_inf, c, out / f"{case.name}_contact_stiffness.png", case.name)
     return result
+
+
+def _pose_contact_checks(case, contact, cn, ce, result, progress) -> list[dict]:
+    """The secondary contact model (full 3-D pose) and the first-order yaw shift (module doc)."""
+    import exudyn_models as ex
+    from railcore.geometry.profile_contact import ProfileContact
+    from railcore.geometry.yawed_contact import first_order_shift, yawed_contact
+
+    progress(f"  {case.name}: Exudyn critical speed with the contact from the full 3-D pose")
+    t0 = time.perf_counter()
+    fam = ex.ExudynSpeedFamily(case, contact, table="pose")
+    cp = find_critical_speeds(fam, 0.9 * cn.speed, 1.1 * cn.speed, n_scan=4).critical_speed
+    result["pose_contact"] = {"critical_speed_m_s": None if cp is None else cp.speed,
+                              "frequency_hz": None if cp is None else cp.frequency_hz,
+                              "vs_exudyn_table": None if cp is None else cp.speed / ce.speed - 1.0,
+                              "wall_time_s": time.perf_counter() - t0}
+    out = [_check("critical speed, native (2-D tables) vs Exudyn (contact from the full 3-D pose)", cn.speed,
+                  None if cp is None else cp.speed, None if cp is None else abs(cp.speed / cn.speed - 1.0),
+                  POSE_RTOL, "m/s", "secondary contact model")]
+    p = case.wheelset.profile
+    base = ProfileContact(p.wheel, p.rail, p.layout)
+    psi, worst, where = 5e-3, 0.0, ""
+    for y in (-5e-3, -2e-3, 0.0, 2e-3, 5e-3):
+        c0 = base.solve(y)
+        yc = yawed_contact(p.wheel, p.rail, p.layout, y, psi)
+        for s in (1, -1):
+            p2 = first_order_shift(c0, s, psi)
+            err = abs(yc.x(s) / p2 - 1.0)
+            if err > worst:
+                worst, where = err, f"{'left' if s > 0 else 'right'} wheel at y = {y * 1e3:g} mm"
+    out.append(_check("contact shift along the rail at 5 mrad yaw, first order (P2) vs trace line", None, None,
+                      worst, SHIFT_RTOL, detail=where))
+    return out

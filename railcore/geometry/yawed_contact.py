@@ -116,6 +116,95 @@ class YawedProfileContact(ProfileContact):
         return YawedWheelsetContact(psi=self.psi, contact=c, x_left=xs[+1], x_right=xs[-1])
 
 
+@dataclass(frozen=True)
+class PoseSide:
+    """Closest approach of one wheel to its rail at a given rigid pose (for elastic contact).
+
+    gap_vertical : vertical distance wheel - rail at the trace-line point of least distance, with
+    the wheelset centre at height 0 (add the centre height z), m; u : wheel profile coordinate;
+    Y, Z_rail : track coordinates of the rail point below it, m; x : its longitudinal position
+    relative to the centre, m; delta : contact angle (rail slope there), rad; r : rolling radius,
+    m; delta_wheel : profile angle relative to the axle, rad.
+    """
+
+    gap_vertical: float
+    u: float
+    Y: float
+    Z_rail: float
+    x: float
+    delta: float
+    r: float
+    delta_wheel: float
+
+
+class PoseContact:
+    """Per-side closest approach of the wheels to the rails at any rigid pose (y, phi, psi).
+
+    What an elastic contact model needs at every evaluation: no roll or height is solved, the pose
+    is the body's own. The trace line (Y3) at the pose's yaw; the least vertical gap over the
+    wheel profile (grid of spacing ``du``, then refined), which jumps between local minima where
+    the profiles make the contact jump.
+    """
+
+    def __init__(self, wheel: Profile, rail: Profile, layout: TrackLayout, du: float = 2.0e-4):
+        self._solver = YawedProfileContact(wheel, rail, layout, 0.0, du=du)
+        self.wheel_profile, self.rail = wheel, self._solver.rail
+
+    def side(self, s: int, y: float, phi: float, psi: float) -> PoseSide:
+        sol = self._solver
+        sol.psi = float(psi)  # the solver's yaw is its workspace, set for this query
+        u, q, gap = self._least_gap(s, y, phi)
+        zw, zw1 = float(sol.wheel_profile.z_at(u)), float(sol.wheel_profile.z_at(u, 1))
+        x = float(sol._trace(s, y, phi, u, zw, zw1)[0])
+        Zr = float(sol.rail.spline(q))
+        return PoseSide(gap_vertical=float(gap), u=float(u), Y=s * float(q), Z_rail=Zr, x=x,
+                        delta=float(sol._delta_at(s, y, phi, u, q)), r=float(sol.wheel.r0 - zw),
+                        delta_wheel=math.atan(zw1))
+
+    def _least_gap(self, s, y, phi):
+        """Grid minimum of the vertical gap, refined by regula falsi (Illinois) on dG/du = 0.
+
+        At a minimum the gap is stationary, so an error du in u costs G'' du^2 / 2 in the gap:
+        du = 1e-9 m gives < 1e-16 m, far below what an elastic contact force notices
+        (k_n 4e10 N/m: 4e-6 N)."""
+        sol = self._solver
+        uu = sol.u
+        qg, Zg = sol._wheel_track(s, y, phi, uu, sol._zw)
+        valid = (qg >= sol.rail.q_min) & (qg <= sol.rail.q_max)
+        if np.count_nonzero(valid) < 3:
+            raise ValueError(f"y = {y}, phi = {phi}, psi = {sol.psi}: the wheel is off the rail")
+        G = np.where(valid, Zg - sol.rail.spline(np.where(valid, qg, sol.rail.q_min)), np.inf)
+        i = int(np.argmin(G))
+        if i == 0 or i == uu.size - 1 or not (valid[i - 1] and valid[i + 1]):
+            return float(uu[i]), float(qg[i]), float(G[i])
+        a, b = float(uu[i - 1]), float(uu[i + 1])
+        fa, fb = sol._gap_scalar(s, y, phi, a)[1], sol._gap_scalar(s, y, phi, b)[1]
+        if not fa < 0.0 < fb:
+            return float(uu[i]), float(qg[i]), float(G[i])
+        side = 0
+        for _ in range(40):
+            c = b - fb * (b - a) / (fb - fa)
+            g, fc, q = sol._gap_scalar(s, y, phi, c)
+            if abs(fc) == 0.0 or b - a < 1e-9:
+                break
+            if fc < 0.0:
+                a, fa = c, fc
+                if side == -1:
+                    fb *= 0.5
+                side = -1
+            else:
+                b, fb = c, fc
+                if side == 1:
+                    fa *= 0.5
+                side = 1
+        return float(c), float(q), float(g)
+
+    def centred(self) -> WheelsetContact:
+        """The rigid centred pose (y = 0, no yaw)."""
+        self._solver.psi = 0.0
+        return self._solver.solve(0.0)
+
+
 def yawed_contact(wheel: Profile, rail: Profile, layout: TrackLayout, y: float, psi: float,
                   **options) -> YawedWheelsetContact:
     """Rigid contact of a wheelset at lateral displacement y (m) and yaw psi (rad)."""
@@ -129,4 +218,5 @@ def first_order_shift(contact: WheelsetContact, side: int, psi: float) -> float:
     return -side * arm * psi
 
 
-__all__ = ["YawedProfileContact", "YawedWheelsetContact", "first_order_shift", "yawed_contact"]
+__all__ = ["PoseContact", "PoseSide", "YawedProfileContact", "YawedWheelsetContact", "first_order_shift",
+           "yawed_contact"]
