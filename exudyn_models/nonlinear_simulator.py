@@ -55,14 +55,18 @@ class ExudynSimulator:
 
 
 def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSettings | None = None,
-                     step: float = 5e-4, output_period: float = 2e-3,
+                     step: float | None = None, output_period: float = 2e-3,
                      user_functions: str = "python") -> ExudynSimulator:
     """An :class:`ExudynSimulator` for ``case`` with the nonlinear contact forces ``forces``.
 
-    The default step, 0.5 ms, kept the y history within NRMS 1e-3 of a 0.1 ms reference over 10 s
-    (benchmarks/README.md).
+    Default step: 0.5 ms for conical treads (the y history within NRMS 1e-3 of a 0.1 ms reference
+    over 10 s), 0.25 ms for tabulated profiles, whose contact jumps the fixed step crosses without
+    locating them (S1002 at 1.1 V_nl: limit-cycle amplitude +1.8 % at 0.5 ms, -0.28 % at 0.25 ms
+    against 0.1 ms; benchmarks/README.md).
     """
     check_case(case, allow_profiles=True)
+    if step is None:
+        step = 5e-4 if case.wheelset.is_conical else 2.5e-4
     contact = ContactSettings() if contact is None else contact
     parts = [repr((case, forces, contact, step, output_period, user_functions))]
     profile = case.wheelset.profile

@@ -8,18 +8,27 @@ Both use the case's ``contact_forces`` or, when the case has none,
 Cooperrider dead-band flange), with the native DeNOC wheelset
 (:func:`native_model.wheelset.nonlinear_simulator.native_simulator`) or, with ``--model exudyn``,
 the Exudyn wheelset (:func:`exudyn_models.nonlinear_simulator.exudyn_simulator`: constant-speed
-runs only, so not the ramp method; generalized-alpha, 0.5 ms step).
+runs only, so not the ramp method; generalized-alpha, 0.5 ms step for cones, 0.25 ms for
+tabulated profiles).
 
 Defaults are relative to the linear critical speed V_lin of the native linearization
-(:func:`railcore.critical_speed.find_critical_speeds` on ``speed_family(case)``):
-bisection on [0.5, 1.1] V_lin from y0 = 8 mm (large: near the 9.1 mm flange clearance),
-runs of 10 s classified on 2 s windows; ramp from 1.1 V_lin down to 0.5 V_lin at 2 m/s^2,
-halved until the collapse speed changes by < 0.2 %; bifurcation at
-[0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.05, 1.1] V_lin from 0.5 mm and 8 mm.
+(:func:`railcore.critical_speed.find_critical_speeds` on ``speed_family(case)``), and differ for
+conical treads and real profiles (:data:`CONE_DEFAULTS`, :data:`PROFILE_DEFAULTS`). Cones: bisection
+on [0.5, 1.1] V_lin from y0 = 8 mm (large: near the 9.1 mm flange clearance); ramp from 1.1 V_lin
+down to 0.5 V_lin, collapse at half the start amplitude, 5 s settling; bifurcation at
+[0.6 ... 1.1] V_lin from 0.5 mm and 8 mm. Real profiles (S1002/UIC60: a cycle exists from
+0.46 V_lin, and runs above ~0.97 V_lin from 5 mm climb the flange out of the 10 mm table):
+bisection on [0.3, 0.9] V_lin from 5 mm (below the 6.25 mm flange jump); ramp from 0.6 V_lin down
+to 0.3 V_lin, collapse at 0.1 of the start amplitude (the branch itself shrinks to a quarter
+between 0.6 V_lin and the fold), 10 s settling; bifurcation at [0.3 ... 1.0] V_lin from 0.5 and
+5 mm. Runs of 10 s classified on 2 s windows; the ramp rate from 2 m/s^2, halved until the
+collapse speed changes by < 0.2 %. Every default can be given explicitly.
 
-One native run of 10 s with saturation and flange costs ~5 min (311 s measured at 1.1 V_lin,
-rtol 1e-8): progress goes to stderr, one line per finished speed, and every finished speed is
-kept in a resume store (``--store``; default ``<case>.nonlinear-store.json`` next to a case
+Cost of one 10 s run: about 1 s for a profile case on the native model (the compiled engine,
+docs/compiled_dynamics.md), ~5 min for a cone case (the reference DeNOC path; 311 s measured at
+1.1 V_lin, rtol 1e-8), and ~2 min on the Exudyn model with tabulated contact (117 s at the
+0.25 ms step, benchmarks/README.md). Progress goes to
+stderr, one line per finished speed, and every finished speed is kept in a resume store (``--store``; default ``<case>.nonlinear-store.json`` next to a case
 file or in the working directory for a built-in case, and ``DIR/<case>_bifurcation_store.json``
 for ``bifurcation``). Re-running the same command resumes.
 """
@@ -29,6 +38,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from railcore.case_file import load_case
@@ -39,6 +49,32 @@ DEFAULT_Y0_SMALL = 5e-4      #: m, small disturbance
 DEFAULT_T_END = 10.0         #: s
 DEFAULT_WINDOW = 2.0         #: s
 DEFAULT_BIFURCATION_SPEEDS = (0.6, 0.7, 0.8, 0.9, 0.95, 1.0, 1.05, 1.1)  #: times V_lin
+
+
+@dataclass(frozen=True)
+class SearchDefaults:
+    """Default search settings of a kind of tread (speeds as fractions of V_lin, lengths in m and s)."""
+
+    y0: float
+    bisection: tuple[float, float]
+    ramp: tuple[float, float]
+    collapse_fraction: float
+    t_settle: float
+    bifurcation_speeds: tuple[float, ...]
+    bifurcation_y0s: tuple[float, ...]
+
+
+CONE_DEFAULTS = SearchDefaults(DEFAULT_Y0_LARGE, (0.5, 1.1), (1.1, 0.5), 0.5, 5.0, DEFAULT_BIFURCATION_SPEEDS,
+                               (DEFAULT_Y0_SMALL, DEFAULT_Y0_LARGE))
+PROFILE_DEFAULTS = SearchDefaults(5e-3, (0.3, 0.9), (0.6, 0.3), 0.1, 10.0,
+                                  (0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0), (DEFAULT_Y0_SMALL, 5e-3))
+
+
+def defaults_for(case) -> SearchDefaults:
+    """:data:`CONE_DEFAULTS` for conical treads, :data:`PROFILE_DEFAULTS` for real profiles."""
+    from railcore.parameters import ConicalProfile
+
+    return CONE_DEFAULTS if isinstance(case.wheelset.profile, ConicalProfile) else PROFILE_DEFAULTS
 
 
 def _usage(message):
@@ -55,17 +91,20 @@ def add_nonlinear_speed_arguments(p) -> None:
     p.add_argument("--model", choices=("native", "exudyn"), default="native", help="model (default native; exudyn: constant-speed runs, no ramp)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--store", metavar="FILE", help="resume store (default <case>.nonlinear-store.json)")
-    p.add_argument("--y0", type=float, default=DEFAULT_Y0_LARGE, help="initial lateral disturbance, m (default 8e-3)")
-    p.add_argument("--v-min", type=float, help="bisection lower speed, m/s (default 0.5 V_lin)")
-    p.add_argument("--v-max", type=float, help="bisection upper speed, m/s (default 1.1 V_lin)")
+    p.add_argument("--y0", type=float, help="initial lateral disturbance, m (default 8e-3 cones, 5e-3 profiles)")
+    p.add_argument("--v-min", type=float, help="bisection lower speed, m/s (default 0.5 V_lin cones, 0.3 profiles)")
+    p.add_argument("--v-max", type=float, help="bisection upper speed, m/s (default 1.1 V_lin cones, 0.9 profiles)")
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="run length, s (default 10)")
     p.add_argument("--window", type=float, default=DEFAULT_WINDOW, help="classification window, s (default 2)")
     p.add_argument("--tol-rel", type=float, default=5e-3, help="bisection relative bracket width (default 5e-3)")
     p.add_argument("--max-speeds", type=int, default=12, help="bisection budget of runs (default 12)")
-    p.add_argument("--v-start", type=float, help="ramp start speed, m/s (default 1.1 V_lin)")
-    p.add_argument("--v-end", type=float, help="ramp lowest speed, m/s (default 0.5 V_lin)")
+    p.add_argument("--v-start", type=float, help="ramp start speed, m/s (default 1.1 V_lin cones, 0.6 profiles)")
+    p.add_argument("--v-end", type=float, help="ramp lowest speed, m/s (default 0.5 V_lin cones, 0.3 profiles)")
     p.add_argument("--rate0", type=float, default=2.0, help="first ramp deceleration, m/s^2 (default 2)")
-    p.add_argument("--t-settle", type=float, default=5.0, help="settling run at the ramp start, s (default 5)")
+    p.add_argument("--t-settle", type=float, help="settling run at the ramp start, s (default 5 cones, 10 profiles)")
+    p.add_argument("--collapse-fraction", type=float,
+                   help="ramp collapse when the envelope falls below this fraction of its start value; must be "
+                        "below A(fold) / A(V_start) (default 0.5 cones, 0.1 profiles)")
     p.add_argument("--rtol", type=float, default=1e-8, help="integrator relative tolerance (default 1e-8)")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
 
@@ -76,9 +115,9 @@ def add_bifurcation_arguments(p) -> None:
     p.add_argument("--report", metavar="DIR", required=True, help="folder for the PNG and JSON")
     p.add_argument("--model", choices=("native", "exudyn"), default="native", help="model (default native; exudyn: constant-speed runs, no ramp)")
     p.add_argument("--store", metavar="FILE", help="resume store (default DIR/<case>_bifurcation_store.json)")
-    p.add_argument("--speeds", type=float, nargs="+", help="speeds, m/s (default 0.6 ... 1.1 V_lin)")
-    p.add_argument("--y0", type=float, nargs="+", default=[DEFAULT_Y0_SMALL, DEFAULT_Y0_LARGE],
-                   help="initial disturbances, m (default 5e-4 8e-3)")
+    p.add_argument("--speeds", type=float, nargs="+",
+                   help="speeds, m/s (default 0.6 ... 1.1 V_lin cones, 0.3 ... 1.0 V_lin profiles)")
+    p.add_argument("--y0", type=float, nargs="+", help="initial disturbances, m (default 5e-4 8e-3 cones, 5e-4 5e-3 profiles)")
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="run length, s (default 10)")
     p.add_argument("--window", type=float, default=DEFAULT_WINDOW, help="classification window, s (default 2)")
     p.add_argument("--rtol", type=float, default=1e-8, help="integrator relative tolerance (default 1e-8)")
@@ -182,7 +221,13 @@ def cmd_nonlinear_speed(args) -> int:
     _check_positive(y0=args.y0, t_end=args.t_end, window=args.window, tol_rel=args.tol_rel, rate0=args.rate0,
                     t_settle=args.t_settle, rtol=args.rtol, v_min=args.v_min, v_max=args.v_max,
                     v_start=args.v_start, v_end=args.v_end)
+    if args.collapse_fraction is not None and not 0.0 < args.collapse_fraction < 1.0:
+        raise _usage(f"--collapse-fraction: got {args.collapse_fraction!r}, expected 0 < fraction < 1")
     case = load_case(args.case)
+    d = defaults_for(case)
+    args.y0 = d.y0 if args.y0 is None else args.y0
+    args.t_settle = d.t_settle if args.t_settle is None else args.t_settle
+    args.collapse_fraction = d.collapse_fraction if args.collapse_fraction is None else args.collapse_fraction
     if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
         raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
     sim = make_simulator(case, args.model, args.rtol)
@@ -193,8 +238,8 @@ def cmd_nonlinear_speed(args) -> int:
     wall = time.perf_counter()
     try:
         if args.method == "bisection":
-            lo = args.v_min if args.v_min is not None else 0.5 * _need_linear(case, V_lin, "--v-min")
-            hi = args.v_max if args.v_max is not None else 1.1 * _need_linear(case, V_lin, "--v-max")
+            lo = args.v_min if args.v_min is not None else d.bisection[0] * _need_linear(case, V_lin, "--v-min")
+            hi = args.v_max if args.v_max is not None else d.bisection[1] * _need_linear(case, V_lin, "--v-max")
             if args.max_speeds < 2:
                 raise _usage(f"--max-speeds: got {args.max_speeds}, expected >= 2")
             if 2.0 * args.window > args.t_end:
@@ -203,12 +248,13 @@ def cmd_nonlinear_speed(args) -> int:
                                                         tol_rel=args.tol_rel, max_speeds=args.max_speeds,
                                                         criterion=Criterion(), store=store, progress=_progress)
         else:
-            Vs = args.v_start if args.v_start is not None else 1.1 * _need_linear(case, V_lin, "--v-start")
-            Ve = args.v_end if args.v_end is not None else 0.5 * _need_linear(case, V_lin, "--v-end")
+            Vs = args.v_start if args.v_start is not None else d.ramp[0] * _need_linear(case, V_lin, "--v-start")
+            Ve = args.v_end if args.v_end is not None else d.ramp[1] * _need_linear(case, V_lin, "--v-end")
             if not Ve < Vs:
                 raise _usage(f"--v-end {Ve:g} m/s must be below --v-start {Vs:g} m/s")
             result = nonlinear_critical_speed_ramp(sim, Vs, args.y0, args.rate0, V_end=Ve, t_settle=args.t_settle,
-                                                   window=args.window, store=store, progress=_progress)
+                                                   window=args.window, fraction=args.collapse_fraction,
+                                                   store=store, progress=_progress)
     except ValueError as exc:
         raise _usage(str(exc)) from None
     wall = time.perf_counter() - wall
@@ -294,18 +340,20 @@ def cmd_bifurcation(args) -> int:
     from railcore.nonlinear_speed import bifurcation_diagram, hopf_character
 
     _check_positive(t_end=args.t_end, window=args.window, rtol=args.rtol)
-    for v in list(args.y0) + list(args.speeds or []):
+    for v in list(args.y0 or []) + list(args.speeds or []):
         if not v > 0.0:
             raise _usage(f"--y0 and --speeds must be > 0, got {v!r}")
     if 2.0 * args.window > args.t_end:
         raise _usage(f"--window {args.window:g} s: two windows must fit in --t-end {args.t_end:g} s")
     case = load_case(args.case)
+    defaults = defaults_for(case)
+    args.y0 = list(defaults.bifurcation_y0s) if args.y0 is None else args.y0
     if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
         raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
     sim = make_simulator(case, args.model, args.rtol)
-    _check_ranges(sim, args.rtol, [args.y0] if isinstance(args.y0, float) else list(args.y0))
+    _check_ranges(sim, args.rtol, list(args.y0))
     V_lin = linear_critical_speed(case)
-    speeds = args.speeds or [f * _need_linear(case, V_lin, "--speeds") for f in DEFAULT_BIFURCATION_SPEEDS]
+    speeds = args.speeds or [f * _need_linear(case, V_lin, "--speeds") for f in defaults.bifurcation_speeds]
     out = Path(args.report)
     out.mkdir(parents=True, exist_ok=True)
     store_path = Path(args.store) if args.store else out / f"{case.name}_bifurcation_store.json"

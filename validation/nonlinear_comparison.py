@@ -14,6 +14,14 @@ Checks (tolerances from issue 4, section 5):
   S1002, beyond the +-4.85 mm jump): amplitude (max |y| over the last window) within 3 %,
   hunting frequency within 1 %.
 
+Exudyn settings: contact stiffness 4e10 N/m (as the linear comparison) and a generalized-alpha
+step of 0.25 ms. The fixed step crosses the contact jumps without locating them (an O(h) error
+per crossing), and the small cycles near the fold are sensitive: at 35 m/s (0.51 mm cycle) the
+amplitude was 0.5358 / 0.5246 / 0.5040 mm at (k_n, h) = (1e10, 0.5 ms) / (4e10, 0.5 ms) /
+(4e10, 0.25 ms) and 0.5152 mm at (1.6e11, 0.5 ms), against the native 0.5087 mm; the frequency
+7.143 / 7.194 / 7.299 / 7.246 Hz against 7.277 Hz. At 40 m/s (0.90 mm) the default settings
+already agree to 0.01 % (amplitude) and 0.04 % (frequency).
+
 The native bifurcation diagram from a small and a large disturbance on [0.3, 1.0] V_lin, with the
 Exudyn runs overlaid and the linear critical speed marked, and whether the Hopf bifurcation is
 sub- or supercritical (:func:`railcore.nonlinear_speed.hopf_character`), go into the report. Every
@@ -39,6 +47,7 @@ TABLE_ATOL = 1e-12
 NL_SPEED_RTOL = 0.01
 AMPLITUDE_RTOL = 0.03
 FREQUENCY_RTOL = 0.01
+EXUDYN_STEP = 2.5e-4   #: s (see the module docstring)
 
 
 def _check(name, native, other, error, tolerance, unit="", detail=""):
@@ -91,8 +100,12 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                          TABLE_ATOL, "m, rad", f"largest: {where}"))
     result["contact_plots"] = [p.name for p in plot_summary(contact_summary(case), out)]
 
+    from exudyn_models.wheelset import ContactSettings
+    from validation.exudyn_comparison import CONTACT_STIFFNESS
+
     native = native_simulator(wheelset_model(case, forces=forces))
-    exudyn = exudyn_simulator(case, forces)
+    exudyn = exudyn_simulator(case, forces, contact=ContactSettings(k_n=CONTACT_STIFFNESS), step=EXUDYN_STEP)
+    result["exudyn_settings"] = {"k_n": CONTACT_STIFFNESS, "step_s": EXUDYN_STEP}
     store = ResultStore(out / f"{case.name}_nonlinear_store.json")
 
     def report(line):

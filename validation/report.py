@@ -283,7 +283,8 @@ def _nonlinear_markdown(all_metrics: list[dict]) -> list[str]:
         lines += [f"### {m['case']}", "",
                   f"Contact forces {nl['contact_forces']}; runs of {st['t_end_s']:g} s from y0 = "
                   f"{st['y0_m'] * 1e3:g} mm, classified on {st['window_s']:g} s windows "
-                  "(docs/nonlinear_critical_speed.md). Hopf bifurcation: "
+                  f"(docs/nonlinear_critical_speed.md); Exudyn contact k_n = {nl['exudyn_settings']['k_n']:.3g} N/m, "
+                  f"generalized-alpha step {nl['exudyn_settings']['step_s'] * 1e3:g} ms. Hopf bifurcation: "
                   f"**{nl.get('hopf', 'undetermined')}**.", "",
                   "| model | status | V_nl (m/s) | V_nl (km/h) | bracket (m/s) | runs |", "|---|---|---|---|---|---|"]
         for who in ("native", "exudyn"):
