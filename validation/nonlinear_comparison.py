@@ -97,7 +97,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     progress(f"  {case.name}: contact functions, native vs Exudyn interpolation")
     diff, where = contact_function_difference(case)
     checks.append(_check("contact functions, native vs Exudyn interpolation of the table", None, None, diff,
-                         TABLE_ATOL, "m, rad", f"largest: {where}"))
+                         TABLE_ATOL, "m, rad", f"largest: {where}" if where else "identical at 2001 positions"))
     result["contact_plots"] = [p.name for p in plot_summary(contact_summary(case), out)]
 
     from exudyn_models.wheelset import ContactSettings

@@ -155,10 +155,12 @@ def plot_nonlinear_comparison(diagram, exudyn_points, V_lin, V_nl_native, V_nl_e
     if V_lin is not None:
         ax.axvline(V_lin, ls="--", color="k", lw=1)
         ax.text(V_lin, 0.0, f" linear V_cr {V_lin:.2f} m/s", rotation=90, va="bottom", fontsize=8)
-    for V, who in ((V_nl_native, "native"), (V_nl_exudyn, "Exudyn")):
-        if V is not None:
-            ax.axvline(V, ls=":", color="0.4", lw=1)
-            ax.text(V, ax.get_ylim()[1] * (0.75 if who == "native" else 0.55),
-                    f" V_nl {who} {V:.2f} m/s", rotation=90, va="top", fontsize=8)
+    for V, who, style in ((V_nl_native, "native", ":"), (V_nl_exudyn, "Exudyn", "-.")):
+        if V is not None:  # two close lines: named in the legend, not by overlapping labels
+            ax.axvline(V, ls=style, color="0.4", lw=1, label=f"V_nl {who} {V:.2f} m/s")
+    failed = [p for p in diagram.points if p.verdict.verdict == "failed"]
+    if failed:
+        ax.plot([p.speed for p in failed], [0.0] * len(failed), "x", color="tab:red", ms=9,
+                label="native, failed (left the contact table)")
     ax.legend(fontsize=7, loc="upper left")
     return _finish(fig, ax, Path(path), "V (m/s)", "max |y| over the last window (mm)", title)
