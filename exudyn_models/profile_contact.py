@@ -9,9 +9,9 @@ sides of every contact jump added, :func:`refined_contact_table`); nothing is im
 
 Interpolation
 -------------
-Each table quantity (z, phi, and per side Y, Z, delta, r, delta_wheel) is a cubic spline
-(scipy ``CubicSpline``, not-a-knot, the native model's choice) on each interval between two
-contact jumps; a jump stays a discontinuity (of the contact point and angle; z and phi are
+Each table quantity (z, phi, and per side Y, Z, delta, r, delta_wheel) is a cubic spline on each
+interval between two contact jumps (:mod:`railcore.geometry.table_splines`, the native model's
+interpolation too); a jump stays a discontinuity (of the contact point and angle; z and phi are
 continuous). Outside the table range the contact is undefined: :class:`TableRangeError`.
 
 Contact law (per side s = +1 left, -1 right; track axes, G the body centre)
@@ -56,20 +56,20 @@ model's eq. (P2):
 C_s = (x_c,s, Y_s, Z_s); t_x = e_x, t_y = n_s x t_x = (0, cos delta_s, s sin delta_s);
 creepages of the wheel's material velocity v(C_s) = v_G + omega x (C_s - G) relative to the
 rail (-V e_x): xi_x = (v + V e_x) . t_x / V, xi_y = v . t_y / V, phi_sp = omega . n_s / V;
-linear Kalker forces with the case's coefficients, then the case's saturation law with this
-contact's own N_s; F_x t_x + F_y t_y at C_s and the spin moment M_z n_s.
+linear Kalker forces with the case's coefficients (or, with ``creep_coefficients = "hertz"``,
+Hertz and Kalker at this contact's curvatures and its own N_s, railcore eq. H1), then the case's
+saturation law with this contact's own N_s; F_x t_x + F_y t_y at C_s and the spin moment M_z n_s.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from railcore.errors import ContactTableRangeError
 from railcore.geometry.profile_contact import refined_contact_table
+from railcore.geometry.table_splines import piecewise_splines, segment_of
 
 from exudyn_models.wheelset import WheelContact
 
@@ -92,32 +92,17 @@ def table_for_case(case):
     return refined_contact_table(p.wheel, p.rail, p.layout, p.y_values)
 
 
-@dataclass(frozen=True)
-class _Segment:
-    y_low: float
-    y_high: float
-    x: np.ndarray          # knots
-    c: np.ndarray          # (4, n_knots - 1, n_quantities) spline coefficients
-
-
 class TableContact:
     """Piecewise-cubic interpolation of a contact table, split at the jumps."""
 
-    def __init__(self, table):
+    def __init__(self, table, creep=None):
         self.table = table
         y = np.asarray(table.y, dtype=float)
         data = np.column_stack([np.asarray(getattr(table, k), dtype=float) for k in QUANTITIES])
-        cuts = sorted({float(j.y) for j in table.jumps})
-        edges = [float(y[0])] + cuts + [float(y[-1])]
-        self.segments = []
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            inside = (y >= lo) & (y <= hi)
-            if np.count_nonzero(inside) < 2:
-                raise ValueError(f"contact table: fewer than 2 points between the jumps at y = {lo:.6g} and "
-                                 f"{hi:.6g} m; refine the table (refined_contact_table)")
-            sp = CubicSpline(y[inside], data[inside], axis=0)
-            self.segments.append(_Segment(lo, hi, np.asarray(sp.x), np.asarray(sp.c)))
-        self._highs = np.array([s.y_high for s in self.segments])
+        self.segments = piecewise_splines(table, data)
+        #: per-contact creep coefficients at ``creep.N_ref`` (a railcore ContactCreepTable) or None
+        self.creep = creep
+        self.creep_segments = None if creep is None else piecewise_splines(table, creep.f.reshape(y.size, 8))
         self.y_min, self.y_max = float(y[0]), float(y[-1])
         v0 = self.values(0.0)
         #: centre height of the centred rigid pose (above the top of rail), m
@@ -133,12 +118,14 @@ class TableContact:
         if not (self.y_min <= y <= self.y_max):
             raise TableRangeError(f"lateral displacement y = {y:.6g} m is outside the contact table "
                                   f"[{self.y_min:.6g}, {self.y_max:.6g}] m (no contact defined there)")
-        k = int(np.searchsorted(self._highs, y))
-        seg = self.segments[min(k, len(self.segments) - 1)]
-        i = int(np.clip(np.searchsorted(seg.x, y) - 1, 0, seg.x.size - 2))
-        c = seg.c[:, i, :]
-        d = y - seg.x[i]
-        return ((c[0] * d + c[1]) * d + c[2]) * d + c[3]
+        return segment_of(self.segments, y).values(y)
+
+    def creep_coefficients(self, y: float, s: int, normal_load: float):
+        """CreepCoefficients of side ``s`` at y and its normal load (railcore eq. H1)."""
+        from railcore.creep.contact_coefficients import coefficients_at_load
+
+        f = segment_of(self.creep_segments, y).values(float(y))
+        return coefficients_at_load(f[:4] if s > 0 else f[4:], normal_load, self.creep.N_ref)
 
     def value(self, y: float, name: str) -> float:
         return float(self.values(y)[QUANTITIES.index(name)])
@@ -220,7 +207,11 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
         arm = s * (Y - y) - r * math.tan(delta_w)
         C = np.array([x_G - s * arm * psi, Y, Z])                                             # (T2)
         rc = C - G
-        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep = creep_at(coeffs, forces, N, V, v_G + np.cross(omega, rc),
+        if tab.creep is not None:  # Hertz at this contact's curvatures and load
+            coeffs_s = tab.creep_coefficients(y, s, N)
+        else:
+            coeffs_s = coeffs
+        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep = creep_at(coeffs_s, forces, N, V, v_G + np.cross(omega, rc),
                                                             omega, s, delta)
         force = N * n + creep
         moment = np.cross(r0, N * n) + np.cross(rc, creep) + M_z * n

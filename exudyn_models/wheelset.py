@@ -572,22 +572,42 @@ def _forces_of(case, forces):
     return forces
 
 
-def _table_of(case, table):
+def _table_of(case, table, forces: ContactForceModel | None = None):
     """The contact geometry to use: ``table`` (ContactTable, TableContact, or ``"pose"`` for the
     body-pose contact of :mod:`exudyn_models.pose_contact`), the profile case's own table, or None."""
     from exudyn_models.pose_contact import PoseProfileContact
     from exudyn_models.profile_contact import TableContact, table_for_case
 
-    if table is None:
-        if case.wheelset.is_conical:
-            return None
-        return TableContact(table_for_case(case))
+    hertz = forces is not None and forces.creep_coefficients == "hertz"
     if isinstance(table, str):
         if table != "pose" or case.wheelset.is_conical:
             raise ModelError(f"table: got {table!r}; the only named contact is 'pose' (the body-pose contact "
                              "of a profile case)")
+        if hertz:
+            raise ModelError("creep coefficients that follow the contact are tabulated: use the table contact, "
+                             "not 'pose'")
         return PoseProfileContact(case)
-    return table if isinstance(table, (TableContact, PoseProfileContact)) else TableContact(table)
+    if isinstance(table, (TableContact, PoseProfileContact)):
+        if hertz and getattr(table, "creep", None) is None:
+            raise ModelError("creep_coefficients 'hertz' needs a TableContact built with its creep table")
+        return table
+    if table is None and case.wheelset.is_conical:
+        if hertz:
+            raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need real "
+                             "profiles (a contact table); cones keep the case's coefficients")
+        return None
+    table = table_for_case(case) if table is None else table
+    creep = None
+    if hertz:
+        from railcore.contact_loads import static_normal_load
+        from railcore.creep.contact_coefficients import contact_creep_table
+
+        if case.creep.material is None:
+            raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need the "
+                             "[material] table (Hertz), not given f11 .. f33")
+        creep = contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset),
+                                    case.creep.reduction, c33_beyond_table="clamp")
+    return TableContact(table, creep)
 
 
 def build_wheelset(case, V: float, contact: ContactSettings | None = None,
@@ -623,7 +643,7 @@ def build_wheelset(case, V: float, contact: ContactSettings | None = None,
     _check_user_functions(user_functions)
     contact = ContactSettings() if contact is None else contact
     forces = _forces_of(case, forces)
-    tab = _table_of(case, table)
+    tab = _table_of(case, table, forces)
     V = float(V)
     if not (math.isfinite(V) and V > 0):
         raise ValueError(f"speed must be finite and positive (m/s), got {V!r}")

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from native_model.wheelset.compiled_dynamics import _rhs, compile_wheelset
+from native_model.wheelset.compiled_dynamics import compile_wheelset
+from native_model.wheelset.compiled_kernels import _rhs
 from native_model.wheelset.compiled_simulation import LEFT_TABLE, integrate
 from native_model.wheelset.equations_of_motion import dynamics, wheelset_model
 from native_model.wheelset.nonlinear_simulator import native_simulator

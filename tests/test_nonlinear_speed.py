@@ -340,7 +340,7 @@ def hopf_cli(monkeypatch):
     from validation import nonlinear_cli
 
     h = Hopf()
-    monkeypatch.setattr(nonlinear_cli, "make_simulator", lambda case, model, rtol: h.sim)
+    monkeypatch.setattr(nonlinear_cli, "make_simulator", lambda case, model, rtol, creep="frozen": h.sim)
     monkeypatch.setattr(nonlinear_cli, "linear_critical_speed", lambda case: V_H)
     return nonlinear_cli, h
 

@@ -106,6 +106,9 @@ def add_nonlinear_speed_arguments(p) -> None:
                    help="ramp collapse when the envelope falls below this fraction of its start value; must be "
                         "below A(fold) / A(V_start) (default 0.5 cones, 0.1 profiles)")
     p.add_argument("--rtol", type=float, default=1e-8, help="integrator relative tolerance (default 1e-8)")
+    p.add_argument("--creep-coefficients", choices=("frozen", "hertz"), default="frozen",
+                   help="frozen: the case's creep coefficients (default); hertz: Hertz and Kalker at each "
+                        "contact's curvatures and normal load (profile cases with [material])")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
@@ -121,38 +124,49 @@ def add_bifurcation_arguments(p) -> None:
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="run length, s (default 10)")
     p.add_argument("--window", type=float, default=DEFAULT_WINDOW, help="classification window, s (default 2)")
     p.add_argument("--rtol", type=float, default=1e-8, help="integrator relative tolerance (default 1e-8)")
+    p.add_argument("--creep-coefficients", choices=("frozen", "hertz"), default="frozen",
+                   help="frozen: the case's creep coefficients (default); hertz: Hertz and Kalker at each "
+                        "contact's curvatures and normal load (profile cases with [material])")
     p.add_argument("--json", action="store_true", help="also print the JSON on stdout")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
 # ----------------------------------------------------------------- model plumbing (patched in tests)
-def contact_forces_of(case):
+def contact_forces_of(case, creep_coefficients: str = "frozen"):
     """The case's ``contact_forces`` or the default: saturating creep, and for conical treads the
-    dead-band flange (real profiles carry their flange in the contact table: no extra spring)."""
+    dead-band flange (real profiles carry their flange in the contact table: no extra spring);
+    ``creep_coefficients`` "frozen" (the case's) or "hertz" (following each contact)."""
+    from dataclasses import replace
+
     from railcore.contact_model import ContactForceModel
     from railcore.flange import FlangeContact
     from railcore.parameters import ConicalProfile
 
     given = getattr(case, "contact_forces", None)
     if given is not None:
-        return given
+        return replace(given, creep_coefficients=creep_coefficients)
     flange = FlangeContact() if isinstance(case.wheelset.profile, ConicalProfile) else None
-    return ContactForceModel("shen_hedrick_elkins", 0.3, flange)
+    return ContactForceModel("shen_hedrick_elkins", 0.3, flange, creep_coefficients=creep_coefficients)
 
 
-def make_simulator(case, model_name: str, rtol: float):
+def make_simulator(case, model_name: str, rtol: float, creep_coefficients: str = "frozen"):
     """The Simulator of ``case``: the native model, or Exudyn (constant-speed runs only)."""
+    forces = contact_forces_of(case, creep_coefficients)
     if model_name == "exudyn":
         from exudyn_models.nonlinear_simulator import exudyn_simulator
 
         try:
-            return exudyn_simulator(case, contact_forces_of(case))
+            return exudyn_simulator(case, forces)
         except ModelError as exc:
             raise _usage(f"--model exudyn: {exc}") from None
     from native_model.wheelset.equations_of_motion import wheelset_model
     from native_model.wheelset.nonlinear_simulator import native_simulator
 
-    return native_simulator(wheelset_model(case, forces=contact_forces_of(case)), rtol=rtol, atol=rtol * 1e-3)
+    try:
+        model = wheelset_model(case, forces=forces)
+    except ModelError as exc:
+        raise _usage(f"--creep-coefficients {creep_coefficients}: {exc}") from None
+    return native_simulator(model, rtol=rtol, atol=rtol * 1e-3)
 
 
 def linear_critical_speed(case) -> float | None:
@@ -230,7 +244,7 @@ def cmd_nonlinear_speed(args) -> int:
     args.collapse_fraction = d.collapse_fraction if args.collapse_fraction is None else args.collapse_fraction
     if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
         raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
-    sim = make_simulator(case, args.model, args.rtol)
+    sim = make_simulator(case, args.model, args.rtol, args.creep_coefficients)
     _check_ranges(sim, args.rtol, [args.y0] if isinstance(args.y0, float) else list(args.y0))
     V_lin = linear_critical_speed(case)
     store_path = Path(args.store) if args.store else default_store_path(args.case, case)
@@ -258,7 +272,7 @@ def cmd_nonlinear_speed(args) -> int:
     except ValueError as exc:
         raise _usage(str(exc)) from None
     wall = time.perf_counter() - wall
-    summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case)),
+    summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case, args.creep_coefficients)),
                "linear_critical_speed_m_s": V_lin, "store": str(store_path), "wall_time_s": wall,
                **result.to_dict()}
     # exit 1 when no speed was found (every run failed, or the bracket never closed): a script
@@ -350,7 +364,7 @@ def cmd_bifurcation(args) -> int:
     args.y0 = list(defaults.bifurcation_y0s) if args.y0 is None else args.y0
     if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
         raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
-    sim = make_simulator(case, args.model, args.rtol)
+    sim = make_simulator(case, args.model, args.rtol, args.creep_coefficients)
     _check_ranges(sim, args.rtol, list(args.y0))
     V_lin = linear_critical_speed(case)
     speeds = args.speeds or [f * _need_linear(case, V_lin, "--speeds") for f in defaults.bifurcation_speeds]
@@ -365,7 +379,7 @@ def cmd_bifurcation(args) -> int:
     png, js = out / f"{case.name}_bifurcation.png", out / f"{case.name}_bifurcation.json"
     hopf = hopf_character(d, V_lin)
     plot_bifurcation(d, V_lin, png, f"{case.name}: hunting amplitude vs speed ({args.model}; {hopf} Hopf)")
-    summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case)),
+    summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case, args.creep_coefficients)),
                "linear_critical_speed_m_s": V_lin, "hopf": hopf, "store": str(store_path), "wall_time_s": wall,
                **d.to_dict()}
     js.write_text(json.dumps(summary, indent=1))

@@ -44,6 +44,7 @@ from native_model.wheelset.mechanism import (
 )
 from railcore.geometry.cone_knife_edge import cross3
 from railcore.contact_model import ContactForceModel
+from railcore.errors import ModelError
 from railcore.creep.linear_law import linear_creep_forces
 from railcore.parameters import SuspendedWheelsetCase
 
@@ -62,6 +63,8 @@ class WheelsetModel:
     z_ref: float  #: centre height at the centred run, m (suspension unstretched there)
     forces: ContactForceModel = ContactForceModel()  #: saturation and flange (default: linear, none)
     rolling_radius: float = 0.0  #: centred rolling radius r_c, m; the spin is V / r_c (r_0 for cones)
+    #: per-contact creep coefficients along the table (``forces.creep_coefficients == "hertz"``), or None
+    creep_table: object = None
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -77,8 +80,18 @@ def wheelset_model(case: SuspendedWheelsetCase, forces: ContactForceModel | None
     z_ref, _ = kin.dependent(np.zeros(3))
     if forces is None:
         forces = getattr(case, "contact_forces", None) or ContactForceModel()
+    creep_table = None
+    if forces.creep_coefficients == "hertz":
+        from native_model.wheelset.contact_creep import TabulatedCreepCoefficients
+        from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics
+
+        if not isinstance(kin, TabulatedProfileKinematics):
+            raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need real "
+                             "profiles (a contact table); cones keep the case's coefficients")
+        creep_table = TabulatedCreepCoefficients(case, kin.table)
     return WheelsetModel(case=case, chain=wheelset_chain(case.wheelset), kinematics=kin, z_ref=float(z_ref),
-                         forces=forces, rolling_radius=centred_rolling_radius(kin, float(z_ref)))
+                         forces=forces, rolling_radius=centred_rolling_radius(kin, float(z_ref)),
+                         creep_table=creep_table)
 
 
 def centred_rolling_radius(kinematics, z_ref: float) -> float:
@@ -179,6 +192,8 @@ def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal
         xi_x = np.dot(slip, ck.t_x) / V
         xi_y = np.dot(slip, ck.t_y) / V
         phi_sp = np.dot(omega_r, ck.spin_normal) / V
+        if model.creep_table is not None:  # Hertz at this contact's curvatures and load (H1)
+            coeff = model.creep_table.at(theta[1], 1 if k_side == 0 else -1, normal_loads[k_side])
         F_x, F_y, M_z = linear_creep_forces(coeff, xi_x, xi_y, phi_sp)
         if saturate:
             F_x, F_y, M_z = model.forces.law(F_x, F_y, M_z, normal_loads[k_side], model.forces.mu)

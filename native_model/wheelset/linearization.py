@@ -49,6 +49,11 @@ def _complex_jacobian(f, x0, scale):
 
 def linearize(model: WheelsetModel, V: float) -> LinearSystem:
     """M, C(V), K(V) of the wheelset about the centred run at speed V (m/s)."""
+    if model.forces.needs_normal_loads:
+        from railcore.errors import ModelError
+
+        raise ModelError("the linearization is about the centred run with linear creep and the case's creep "
+                         f"coefficients; this model has {model.forces!r} (build it with forces=None)")
     zero = np.zeros(3)
     st = mechanism_state(model, zero, zero, V)
     I = generalized_inertia(model.chain, st.data)

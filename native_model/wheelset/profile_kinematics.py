@@ -35,38 +35,16 @@ The interpolation is evaluated from the spline coefficients so that complex y
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from native_model.wheelset.mechanism import INDEPENDENT, PHI, PSI, Y, Z, ContactKinematics
 from railcore.errors import ContactTableRangeError
 from railcore.geometry.profile_contact import refined_contact_table
+from railcore.geometry.table_splines import TableSegment, piecewise_splines, segment_of
 
 _QUANTITIES = ("z", "phi", "delta_l", "delta_r", "Y_l", "Z_l", "Y_r", "Z_r", "r_l", "r_r",
                "delta_wheel_l", "delta_wheel_r")
 _INDEX = {k: i for i, k in enumerate(_QUANTITIES)}
-
-
-@dataclass(frozen=True)
-class _Segment:
-    """Cubic splines of all table quantities between two jumps: nodes x and coefficients
-    c[k, interval, quantity] (k = 0..3, highest power first, as scipy's PPoly)."""
-
-    y_low: float
-    y_high: float
-    x: np.ndarray
-    c: np.ndarray
-
-    def values(self, y, nu: int):
-        """All quantities (nu = 0) or their first derivatives (nu = 1) at real or complex y."""
-        i = min(max(int(np.searchsorted(self.x, float(np.real(y)))) - 1, 0), self.x.size - 2)
-        c = self.c[:, i, :]
-        d = y - self.x[i]
-        if nu == 0:
-            return ((c[0] * d + c[1]) * d + c[2]) * d + c[3]
-        return (3.0 * c[0] * d + 2.0 * c[1]) * d + c[2]
 
 
 class TabulatedProfileKinematics:
@@ -84,33 +62,18 @@ class TabulatedProfileKinematics:
     def __init__(self, table):
         self.table = table
         y = np.asarray(table.y)
-        cuts = sorted({float(j.y) for j in table.jumps})
-        edges = [y[0]] + cuts + [y[-1]]
-        self.segments = []
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            inside = (y >= lo) & (y <= hi)  # a jump lies between grid points, never on one
-            # (a short segment between two close jumps may hold only the two points that bound it:
-            # its spline is then linear; CubicSpline handles 2 and 3 points)
-            if np.count_nonzero(inside) < 2:
-                raise ValueError(f"contact table: fewer than 2 points between the jumps at y = {lo:.6g} and "
-                                 f"{hi:.6g} m; use refined_contact_table or tabulate more finely")
-            spline = CubicSpline(y[inside], np.column_stack([np.asarray(getattr(table, k))[inside]
-                                                             for k in _QUANTITIES]))
-            self.segments.append(_Segment(lo, hi, np.array(spline.x), np.array(spline.c)))
+        self.segments = piecewise_splines(table, np.column_stack([np.asarray(getattr(table, k)) for k in _QUANTITIES]))
         self.y_min, self.y_max = float(y[0]), float(y[-1])
         # one evaluation of the equations asks for the same y a dozen times (z, phi, the contact
         # triangle, both contacts): the last few (y, nu) are remembered; a pure memo
         self._memo: dict = {}
 
-    def _segment(self, y) -> _Segment:
+    def _segment(self, y) -> TableSegment:
         yr = float(np.real(y))
         if not (self.y_min <= yr <= self.y_max):
             raise ContactTableRangeError(f"lateral displacement y = {yr:.6g} m is outside the contact table "
                              f"[{self.y_min:.6g}, {self.y_max:.6g}] m")
-        for seg in self.segments:
-            if yr <= seg.y_high:
-                return seg
-        return self.segments[-1]
+        return segment_of(self.segments, y)
 
     def _values(self, y, nu):
         key = (y, nu)
