@@ -27,6 +27,8 @@ def short_runs(monkeypatch):
     monkeypatch.setattr(nc, "NL_T_END", 3.0)
     monkeypatch.setattr(nc, "NL_WINDOW", 1.0)
     monkeypatch.setattr(nc, "BIFURCATION_FRACTIONS", (0.3, 0.6, 0.9))
+    # 3 s runs put the fold near 58 m/s: compare the Hertz-coefficient cycle where it has settled
+    monkeypatch.setattr(nc, "HERTZ_CYCLE", ("0.9 V_lin, Hertz creep coefficients", 0.9, "lin"))
 
 
 def _fake_exudyn(case_transform=lambda c: c):
@@ -46,7 +48,7 @@ def test_same_model_on_both_sides_passes_every_check(short_runs, monkeypatch, tm
     case = load_case("s1002_uic60_wheelset")
     res = nc.compare_nonlinear(case, tmp_path, progress=lambda *_: None, V_lin=V_LIN)
     names = [c["name"] for c in res["checks"]]
-    assert len(names) == 6 and all(c["pass"] for c in res["checks"]), res["checks"]
+    assert len(names) == 8 and all(c["pass"] for c in res["checks"]), res["checks"]
     assert res["native_bisection"]["status"] == "converged"
     assert res["exudyn_bisection"]["status"] == "converged"
     assert res["hopf"] == "subcritical"  # cycles at 0.6 and 0.9 V_lin < V_lin

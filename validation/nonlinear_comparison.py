@@ -12,7 +12,8 @@ Checks (tolerances from issue 4, section 5):
   search would report hunting at its lower end or stability at its upper end, and the check fails;
 - limit cycles at 1.1 V_nl,native and at 0.9 V_lin (the latter reaches the flange-root contact of
   S1002, beyond the +-4.85 mm jump): amplitude (max |y| over the last window) within 3 %,
-  hunting frequency within 1 %.
+  hunting frequency within 1 %; and the same at 0.6 V_lin with the creep coefficients that
+  follow the contact (Hertz at each contact's curvatures and load, docs/creep_coefficients.md).
 
 Exudyn settings: contact stiffness 4e10 N/m (as the linear comparison) and a generalized-alpha
 step of 0.25 ms. The fixed step crosses the contact jumps without locating them (an O(h) error
@@ -31,6 +32,7 @@ run is kept in ``<case>_nonlinear_store.json`` in the report folder: an interrup
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +44,8 @@ NL_WINDOW = 2.0        #: s
 NATIVE_BRACKET = (0.3, 0.9)  #: x V_lin
 EXUDYN_HALF_WIDTH = 0.03     #: the Exudyn search spans V_nl,native (1 -+ 3 %)
 CYCLE_SPEEDS = (("1.1 V_nl", 1.1, "nl"), ("0.9 V_lin", 0.9, "lin"))
+#: the limit cycle compared with creep coefficients that follow the contact (docs/creep_coefficients.md)
+HERTZ_CYCLE = ("0.6 V_lin, Hertz creep coefficients", 0.6, "lin")
 BIFURCATION_FRACTIONS = (0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0)  #: x V_lin
 TABLE_ATOL = 1e-12
 NL_SPEED_RTOL = 0.01
@@ -144,6 +148,22 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
         fn, fe = vn.frequency, ve.frequency
         checks.append(_check(f"hunting frequency of the limit cycle at {label}", fn, fe,
                              abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
+    label, frac, base = HERTZ_CYCLE
+    V = frac * (nat.speed if base == "nl" else V_lin)
+    progress(f"  {case.name}: limit cycle at {label} = {V:.3f} m/s (native, Exudyn)")
+    hertz = replace(forces, creep_coefficients="hertz")
+    native_h = native_simulator(wheelset_model(case, forces=hertz))
+    exudyn_h = exudyn_simulator(case, hertz, contact=ContactSettings(k_n=CONTACT_STIFFNESS), step=EXUDYN_STEP)
+    vn = run_speed(native_h, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+    ve = run_speed(exudyn_h, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+    cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
+    both = vn.verdict == ve.verdict == "persisting"
+    detail = f"{V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
+    checks.append(_check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
+                         abs(ve.amplitude / vn.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail))
+    checks.append(_check(f"hunting frequency of the limit cycle at {label}", vn.frequency, ve.frequency,
+                         abs(ve.frequency / vn.frequency - 1.0) if both and vn.frequency and ve.frequency else None,
+                         FREQUENCY_RTOL, "Hz", detail))
     result["cycles"] = cycles
 
     progress(f"  {case.name}: native bifurcation diagram")
