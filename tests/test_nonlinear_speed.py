@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from railcore.case_file import load_case
 from railcore.nonlinear_speed import (
     CallableSimulator,
     Criterion,
@@ -397,3 +398,20 @@ def test_cli_refuses_exudyn_ramp_and_bad_options(tmp_path):
     with pytest.raises(UsageError, match="--t-end"):
         cli.cmd_bifurcation(_parse(cli.add_bifurcation_arguments,
                                    ["suspended_wheelset_exact", "--report", str(tmp_path), "--t-end", "-1"]))
+
+
+def test_cli_profile_defaults_and_creep_coefficient_option(tmp_path):
+    from validation import nonlinear_cli as cli
+    from validation.cli import UsageError
+
+    assert cli.defaults_for(load_case("s1002_uic60_wheelset")) is cli.PROFILE_DEFAULTS
+    assert cli.defaults_for(load_case("suspended_wheelset_exact")) is cli.CONE_DEFAULTS
+    # Hertz coefficients need a contact table: a cone case is a usage error, not a traceback
+    with pytest.raises(UsageError, match="creep-coefficients hertz: .*real profiles"):
+        cli.cmd_nonlinear_speed(_parse(cli.add_nonlinear_speed_arguments,
+                                       ["suspended_wheelset_exact", "--creep-coefficients", "hertz",
+                                        "--store", str(tmp_path / "s.json")]))
+    with pytest.raises(UsageError, match="--collapse-fraction"):
+        cli.cmd_nonlinear_speed(_parse(cli.add_nonlinear_speed_arguments,
+                                       ["s1002_uic60_wheelset", "--method", "ramp", "--collapse-fraction", "1.5",
+                                        "--store", str(tmp_path / "s.json")]))
