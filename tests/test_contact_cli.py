@@ -151,3 +151,20 @@ def test_bad_input_one_line_exit_2(capsys, tmp_path, argv, fragment):
     code, out, err = run(capsys, *argv)
     assert code == 2 and out == ""
     assert err.startswith("railhunt: error: ") and fragment in err and err.count("\n") == 1
+
+
+def test_contact_summary_lists_the_creep_coefficients_that_follow_the_contact():
+    from railcore.case_file import load_case
+    from validation.contact_cli import contact_summary
+
+    case = load_case("s1002_uic60_wheelset")
+    s = contact_summary(case)
+    cc = s["creep_coefficients"]
+    y = s["table"]["y_m"]
+    assert len(cc["f11_l_N"]) == len(cc["f22_r_Nm2"]) == len(y)
+    i = min(range(len(y)), key=lambda k: abs(y[k]))
+    c = case.creep.coefficients
+    assert cc["f11_l_N"][i] == pytest.approx(c.f11, rel=1e-10)
+    assert cc["f22_r_Nm2"][i] == pytest.approx(c.f22, rel=1e-10)
+    assert cc["c33_clamped"] and all(abs(e["y_m"]) > 6.25e-3 for e in cc["c33_clamped"])
+    assert contact_summary(load_case("suspended_wheelset_exact"))["creep_coefficients"] is None

@@ -84,6 +84,23 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
+def _creep_dict(case, table) -> dict | None:
+    """Creep coefficients that follow the contact, per side along the table, at the static load
+    (docs/creep_coefficients.md); None when the case has no [material] or is conical."""
+    from railcore.contact_loads import static_normal_load
+    from railcore.creep.contact_coefficients import contact_creep_table
+
+    if case.wheelset.is_conical or case.creep.material is None:
+        return None
+    N0 = static_normal_load(case.wheelset)
+    res = contact_creep_table(table, case.creep.material, N0, case.creep.reduction, c33_beyond_table="clamp")
+    out = {"normal_load_N": N0, "c33_clamped": [{"y_m": y, "side": side} for y, side in res.clamped]}
+    for j, side in enumerate(("l", "r")):
+        for k, name in enumerate(("f11_N", "f12_Nm", "f22_Nm2", "f33_N")):
+            out[f"{name.split('_')[0]}_{side}_{name.split('_')[1]}"] = res.f[:, j, k].tolist()
+    return out
+
+
 def contact_summary(case) -> dict:
     """The JSON object of ``railhunt contact --json``."""
     from railcore.conicity import equivalent_conicity
@@ -116,6 +133,7 @@ def contact_summary(case) -> dict:
         "jumps": [{"y_m": j.y, "side": j.side_name, "y_before_m": j.y_before, "y_after_m": j.y_after,
                    "before": _side_dict(j.before), "after": _side_dict(j.after), "hump_m": j.hump}
                   for j in sorted(table.jumps, key=lambda j: (j.y, j.side))],
+        "creep_coefficients": _creep_dict(case, table),
         "equivalent_conicity": {
             "method": "EN 15302, integration of the nonlinear kinematic equation on the table's Delta r",
             "r0_m": r0, "e_m": e,
@@ -159,6 +177,16 @@ def print_summary(s: dict) -> None:
               f"{a['u_wheel_m'] * 1e3:+7.2f} mm, delta {math.degrees(b['contact_angle_rad']):6.2f} -> "
               f"{math.degrees(a['contact_angle_rad']):6.2f} deg, r {b['rolling_radius_m'] * 1e3:.3f} -> "
               f"{a['rolling_radius_m'] * 1e3:.3f} mm")
+    cc = s.get("creep_coefficients")
+    if cc:
+        print(f"creep coefficients following the contact (Hertz + Kalker at each entry, left wheel, at "
+              f"N0 = {cc['normal_load_N'] / 1e3:.3f} kN; docs/creep_coefficients.md)")
+        print(f"{'y (mm)':>8s} {'f11 (MN)':>10s} {'f12 (kN m)':>11s} {'f22 (N m2)':>11s} {'f33 (MN)':>10s}")
+        for i in s["printed_rows"]:
+            clamped = any(abs(c["y_m"] - y[i]) < 1e-12 and c["side"] == "left" for c in cc["c33_clamped"])
+            print(f"{y[i] * 1e3:8.3f} {cc['f11_l_N'][i] / 1e6:10.4f} {cc['f12_l_Nm'][i] / 1e3:11.3f} "
+                  f"{cc['f22_l_Nm2'][i]:11.3f} {cc['f33_l_N'][i] / 1e6:10.4f}"
+                  + ("  (C33 at the edge of Kalker's table)" if clamped else ""))
     ec = s["equivalent_conicity"]
     print(f"equivalent conicity (EN 15302, r0 = {ec['r0_m']:.6g} m, e = {ec['e_m']:.6g} m)")
     print(f"{'amplitude (mm)':>15s} {'gamma_e (-)':>12s} {'wavelength (m)':>15s}  status")
@@ -215,6 +243,17 @@ def plot_summary(s: dict, out: Path) -> list[Path]:
     ax.plot(ymm, np.array(t["roll_rad"]) * 1e3, lw=1.2)
     paths.append(_finish(fig, ax, out / f"{s['case']}_roll.png", "y (mm)", "roll angle phi (mrad)",
                          title + "roll angle"))
+    cc = s.get("creep_coefficients")
+    if cc:
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for name, label, scale in (("f11_l_N", "f11 (MN)", 1e-6), ("f33_l_N", "f33 (MN)", 1e-6),
+                                   ("f12_l_Nm", "f12 (10 kN m)", 1e-4), ("f22_l_Nm2", "f22 (100 N m^2)", 1e-2)):
+            ax.plot(*_broken(ymm, np.array(cc[name]) * scale, cuts_l), lw=1.2, label=label)
+        marks(ax)
+        ax.legend()
+        paths.append(_finish(fig, ax, out / f"{s['case']}_creep_coefficients.png", "y (mm)",
+                             "creep coefficient, left wheel",
+                             title + f"creep coefficients following the contact (N0 = {cc['normal_load_N'] / 1e3:.1f} kN)"))
     fig, ax = plt.subplots(figsize=(7, 4.5))
     res = [r for r in s["equivalent_conicity"]["results"] if r["status"] == "ok"]
     ax.plot([r["amplitude_m"] * 1e3 for r in res], [r["equivalent_conicity"] for r in res], "o-", lw=1.2)
