@@ -73,4 +73,8 @@ def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSetting
     if isinstance(profile, WheelRailProfiles):
         parts += [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in (profile.wheel_path, profile.rail_path)]
     fp = "exudyn:" + hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
+    if isinstance(profile, WheelRailProfiles):  # disturbances within the contact table's range
+        y = np.asarray(profile.y_values)
+        return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp,
+                               max_disturbance=float(min(-y[0], y[-1])))
     return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp)

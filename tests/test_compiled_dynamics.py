@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 
 from native_model.wheelset.compiled_dynamics import compile_wheelset
 from native_model.wheelset.compiled_kernels import _rhs
-from native_model.wheelset.compiled_simulation import LEFT_TABLE, integrate
+from native_model.wheelset.compiled_simulation import LEFT_TABLE, NOT_FINITE, STOPPED, integrate
 from native_model.wheelset.equations_of_motion import dynamics, wheelset_model
 from native_model.wheelset.nonlinear_simulator import native_simulator
 from native_model.wheelset.simulation import simulate
@@ -141,3 +141,31 @@ def test_stop_event(case):
     r = simulate(*args, t_end=0.2, y_stop=y_stop)
     assert r.stopped_by_event and t_reach - 1e-3 <= r.t[-1] <= t_reach
     assert not free.stopped_by_event
+
+
+def test_start_on_a_jump_and_chunking_do_not_change_the_result(case):
+    """A start exactly on the 0.209 mm contact jump moving up must follow the start one ulp above
+    it (the region below holds it only for an instant); the chunks of the run (progress reports)
+    must not change a single bit."""
+    cw = compile_wheelset(_model(case))
+    jump = min((j.y for j in cw.model.kinematics.table.jumps if j.y > 0), key=abs)
+    kw = dict(V0=40.0, rtol=1e-10, atol=1e-13, output_period=1e-3)
+    on = integrate(cw, [0.0, jump, 0.0, 0.0, 0.05, 0.0], 0.01, **kw)
+    above = integrate(cw, [0.0, np.nextafter(jump, 1.0), 0.0, 0.0, 0.05, 0.0], 0.01, **kw)
+    assert np.max(np.abs(on[1][:, 1] - above[1][:, 1])) < 1e-10
+    whole = integrate(cw, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0], 0.5, **kw)
+    chunked = integrate(cw, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0], 0.5, chunk_steps=7, **kw)
+    assert np.array_equal(whole[1], chunked[1]) and whole[5]["nfev"] == chunked[5]["nfev"]
+
+
+def test_non_finite_right_hand_side_is_reported_as_such(case):
+    cw = compile_wheelset(_model(case, "linear", None))
+    *_, code, t_final, _, _ = integrate(cw, [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0], 0.1, V0=0.0)  # creepage / V
+    assert code == NOT_FINITE and t_final == 0.0
+
+
+def test_stop_event_is_located(case):
+    cw = compile_wheelset(_model(case, "linear", None))
+    *_, code, t_final, final, _ = integrate(cw, [0.0, 1e-3, 0.0, 0.0, 0.5, 0.0], 0.2, V0=30.0, y_stop=1.2e-3,
+                                            rtol=1e-10, atol=1e-13)
+    assert code == STOPPED and abs(abs(final[1]) - 1.2e-3) < 1e-12 and 0.0 < t_final < 0.2

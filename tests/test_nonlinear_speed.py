@@ -415,3 +415,12 @@ def test_cli_profile_defaults_and_creep_coefficient_option(tmp_path):
         cli.cmd_nonlinear_speed(_parse(cli.add_nonlinear_speed_arguments,
                                        ["s1002_uic60_wheelset", "--method", "ramp", "--collapse-fraction", "1.5",
                                         "--store", str(tmp_path / "s.json")]))
+
+
+def test_profile_simulators_accept_disturbances_within_their_contact_table_only():
+    from validation import nonlinear_cli as cli
+
+    case = load_case("s1002_uic60_wheelset")
+    assert cli.make_simulator(case, "native", 1e-8).max_disturbance == pytest.approx(0.01)
+    assert cli.make_simulator(case, "exudyn", 1e-8).max_disturbance == pytest.approx(0.01)
+    assert cli.make_simulator(load_case("suspended_wheelset_exact"), "native", 1e-8).max_disturbance == 0.02

@@ -3,9 +3,10 @@
     railhunt nonlinear-speed CASE_OR_FILE [--method bisection|ramp] [--model native|exudyn] [--json] [--store FILE]
     railhunt bifurcation CASE_OR_FILE --report DIR [--model native|exudyn] [--store FILE]
 
-Both use the case's ``contact_forces`` or, when the case has none,
-``ContactForceModel("shen_hedrick_elkins", 0.3, FlangeContact())`` (saturating creep,
-Cooperrider dead-band flange), with the native DeNOC wheelset
+Both use the case's ``contact_forces`` or, when the case has none, Shen-Hedrick-Elkins saturation
+(mu 0.3) with, for conical treads, the Cooperrider dead-band flange ``FlangeContact()`` (real
+profiles carry their flange in the contact table), and the case's creep coefficients or, with
+``--creep-coefficients hertz``, those that follow the contact; with the native DeNOC wheelset
 (:func:`native_model.wheelset.nonlinear_simulator.native_simulator`) or, with ``--model exudyn``,
 the Exudyn wheelset (:func:`exudyn_models.nonlinear_simulator.exudyn_simulator`: constant-speed
 runs only, so not the ramp method; generalized-alpha, 0.5 ms step for cones, 0.25 ms for
@@ -144,7 +145,7 @@ def contact_forces_of(case, creep_coefficients: str = "frozen"):
 
     given = getattr(case, "contact_forces", None)
     if given is not None:
-        return replace(given, creep_coefficients=creep_coefficients)
+        return given if creep_coefficients == "frozen" else replace(given, creep_coefficients=creep_coefficients)
     flange = FlangeContact() if isinstance(case.wheelset.profile, ConicalProfile) else None
     return ContactForceModel("shen_hedrick_elkins", 0.3, flange, creep_coefficients=creep_coefficients)
 
@@ -165,7 +166,8 @@ def make_simulator(case, model_name: str, rtol: float, creep_coefficients: str =
     try:
         model = wheelset_model(case, forces=forces)
     except ModelError as exc:
-        raise _usage(f"--creep-coefficients {creep_coefficients}: {exc}") from None
+        raise _usage(f"--creep-coefficients {creep_coefficients}: {exc}" if creep_coefficients != "frozen"
+                     else str(exc)) from None
     return native_simulator(model, rtol=rtol, atol=rtol * 1e-3)
 
 

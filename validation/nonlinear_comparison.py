@@ -82,11 +82,9 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     from exudyn_models.nonlinear_simulator import exudyn_simulator
     from native_model.wheelset.equations_of_motion import wheelset_model
     from native_model.wheelset.nonlinear_simulator import native_simulator
-    from railcore.nonlinear_speed import (ResultStore, bifurcation_diagram, hopf_character,
-                                          nonlinear_critical_speed_bisection, run_speed)
+    from railcore.nonlinear_speed import ResultStore, nonlinear_critical_speed_bisection, run_speed
     from validation.contact_cli import contact_summary, plot_summary
     from validation.nonlinear_cli import contact_forces_of
-    from validation.plots import plot_nonlinear_comparison
 
     result: dict = {"checks": []}
     checks = result["checks"]
@@ -150,6 +148,9 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                              abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
     label, frac, base = HERTZ_CYCLE
     V = frac * (nat.speed if base == "nl" else V_lin)
+    if case.creep.material is None:  # given f11 .. f33: no curvatures to follow
+        result["cycles"] = cycles
+        return _finish_bifurcation(case, out, progress, native, store, V_lin, nat, exu, cycles, result)
     progress(f"  {case.name}: limit cycle at {label} = {V:.3f} m/s (native, Exudyn)")
     hertz = replace(forces, creep_coefficients="hertz")
     native_h = native_simulator(wheelset_model(case, forces=hertz))
@@ -165,6 +166,16 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                          abs(ve.frequency / vn.frequency - 1.0) if both and vn.frequency and ve.frequency else None,
                          FREQUENCY_RTOL, "Hz", detail))
     result["cycles"] = cycles
+    return _finish_bifurcation(case, out, progress, native, store, V_lin, nat, exu, cycles, result)
+
+
+def _finish_bifurcation(case, out, progress, native, store, V_lin, nat, exu, cycles, result):
+    """The native bifurcation diagram, the Hopf character and the plot with the Exudyn runs."""
+    from railcore.nonlinear_speed import bifurcation_diagram, hopf_character
+    from validation.plots import plot_nonlinear_comparison
+
+    def report(line):
+        progress("    " + line)
 
     progress(f"  {case.name}: native bifurcation diagram")
     diagram = bifurcation_diagram(native, [f * V_lin for f in BIFURCATION_FRACTIONS], [NL_Y0_SMALL, NL_Y0],

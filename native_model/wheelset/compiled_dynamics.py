@@ -33,7 +33,8 @@ derivative S' q' is taken by a complex step in y through the same spline tables.
 
 The forces are those of :func:`~native_model.wheelset.equations_of_motion.external_wrenches`:
 axle load, primary suspension, the dead-band flange (:mod:`railcore.flange`) and Kalker's linear
-creep law (:mod:`railcore.creep.linear_law`) saturated by the cubic law
+creep law (:mod:`railcore.creep.linear_law`), with the frozen coefficients or those that follow
+the contact (:mod:`railcore.creep.contact_coefficients`, eq. H1), saturated by the cubic law
 (:func:`railcore.creep.saturation.saturation_factor`), whose scalar formulas are repeated here
 in compiled form; ``tests/test_compiled_dynamics.py`` holds the kernel to the reference path at
 random states for every law, with and without flange, to 1e-10 relative.
@@ -139,6 +140,8 @@ def compile_wheelset(model) -> CompiledWheelset:
                          f"{type(kin).__name__} runs on the reference DeNOC path only")
     edges, origin, coef = [], [], []
     creep = model.creep_table
+    if creep is not None:  # its splines must share the contact functions' nodes (the same table)
+        assert all(np.array_equal(a.x, b.x) for a, b in zip(kin.segments, creep.segments))
     segments = kin.segments if creep is None else [
         replace(seg, c=np.concatenate([seg.c, cs.c], axis=2)) for seg, cs in zip(kin.segments, creep.segments)]
     for seg in segments:

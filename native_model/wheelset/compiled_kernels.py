@@ -22,7 +22,9 @@ _ZQ, _PHIQ = 0, 1
 # ---------------------------------------------------------------------------------------------
 # equations of motion (compiled_dynamics.py, eqs. C1-C3)
 
-_jit = numba.njit(cache=True, nogil=True)
+# error_model "numpy": a division by zero gives inf/nan (reported as NOT_FINITE with V and t), not a
+# ZeroDivisionError from inside the kernel
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
@@ -276,18 +278,18 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         M_r = np.zeros(3)
         F_r = np.zeros(3)
         for j in range(2):
-            c11, c12, c22, c33 = f11, f12, f22, f33
+            f11_j, f12_j, f22_j, f33_j = f11, f12, f22, f33
             if hertz:  # Hertz at this contact's curvatures and load, eq. (H1) of railcore
                 ratio = max(loads[j], 0.0) / N_ref
                 r23 = ratio ** (2.0 / 3.0)
-                c11 = g[12 + 4 * j] * r23
-                c12 = g[13 + 4 * j] * ratio
-                c22 = g[14 + 4 * j] * ratio * ratio ** (1.0 / 3.0)
-                c33 = g[15 + 4 * j] * r23
+                f11_j = g[12 + 4 * j] * r23
+                f12_j = g[13 + 4 * j] * ratio
+                f22_j = g[14 + 4 * j] * ratio * ratio ** (1.0 / 3.0)
+                f33_j = g[15 + 4 * j] * r23
             xi_x, xi_y, phi_sp = creepage[j, 0], creepage[j, 1], creepage[j, 2]
-            Fx = -c33 * xi_x
-            Fy = -c11 * xi_y - c12 * phi_sp
-            Mz = c12 * xi_y - c22 * phi_sp
+            Fx = -f33_j * xi_x
+            Fy = -f11_j * xi_y - f12_j * phi_sp
+            Mz = f12_j * xi_y - f22_j * phi_sp
             if law != 0:
                 eps = _saturation_factor(np.sqrt(Fx * Fx + Fy * Fy), mu * loads[j])
                 Fx, Fy = eps * Fx, eps * Fy
@@ -313,9 +315,9 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         sol = _solve(AtA, _tmatvec(A, r))
         res = np.sqrt(np.sum((_matvec(A, sol) - r) ** 2))
         new = sol[:2]
-        converged = np.max(np.abs(new - loads)) <= 1e-9 * np.max(np.abs(new))
-        loads[0] = max(new[0], 0.0)
-        loads[1] = max(new[1], 0.0)
+        clipped = np.maximum(new, 0.0)  # a lifted wheel carries no load
+        converged = np.max(np.abs(clipped - loads)) <= 1e-9 * np.max(np.abs(new))
+        loads[0], loads[1] = clipped[0], clipped[1]
         if converged:
             break
     out[0], out[1], out[2] = qdd[0], qdd[1], qdd[2]
@@ -382,32 +384,66 @@ def _dense(s_old, Q, x, h, out):
         out[i] = s_old[i] + h * (Q[i, 0] * p1 + Q[i, 1] * p2 + Q[i, 2] * p3 + Q[i, 3] * p4)
 
 
+#: the dense output of an accepted step is sampled at this many points to find where y first leaves
+#: the region (or reaches y_stop), also when both ends of the step are inside (a grazing step)
+_SAMPLES = 8
+
+
 @_jit
-def _crossing(s_old, Q, h, b):
-    """First x in (0, 1] with y(x) = b on the dense output, by bisection (y(0) - b, y(1) - b of
-    opposite signs); 60 halvings: to rounding."""
-    lo, hi = 0.0, 1.0
-    tmp = np.empty(s_old.size)
-    f_lo = s_old[1] - b
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        _dense(s_old, Q, mid, h, tmp)
-        f_mid = tmp[1] - b
-        if (f_mid > 0.0) == (f_lo > 0.0):
-            lo, f_lo = mid, f_mid
-        else:
-            hi = mid
-    return hi
+def _y_dense(s_old, Q, x, h):
+    """y (the lateral coordinate, state 1) of the dense output at x."""
+    return s_old[1] + h * x * (Q[1, 0] + x * (Q[1, 1] + x * (Q[1, 2] + x * Q[1, 3])))
+
+
+@_jit
+def _first_exit(s_old, Q, h, lo, hi, y_stop):
+    """First x in (0, 1] where the dense output's y leaves [lo, hi] or |y| reaches y_stop (> 0).
+
+    Returns (x, kind): kind 0 none (x = 1), +1 / -1 through hi / lo, 2 |y| = y_stop. Sampled at
+    _SAMPLES points, then bisected (60 halvings, to rounding) between the last sample inside and
+    the first outside.
+    """
+    x_in = 0.0
+    for k in range(1, _SAMPLES + 1):
+        x = k / _SAMPLES
+        y = _y_dense(s_old, Q, x, h)
+        kind = 0
+        if y_stop > 0.0 and abs(y) >= y_stop:
+            kind = 2
+        elif y > hi:
+            kind = 1
+        elif y < lo:
+            kind = -1
+        if kind != 0:
+            a, b = x_in, x
+            for _ in range(60):
+                m = 0.5 * (a + b)
+                ym = _y_dense(s_old, Q, m, h)
+                if kind == 2:
+                    out_m = abs(ym) >= y_stop
+                elif kind == 1:
+                    out_m = ym > hi
+                else:
+                    out_m = ym < lo
+                if out_m:
+                    b = m
+                else:
+                    a = m
+            return b, kind
+        x_in = x
+    return 1.0, 0
 
 
 @_jit
 def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_done, y_stop,
-               max_steps, brk, y_lo, y_hi, ri, rf, edges, origin, coef, prm, A, B, C, E, P, counters):
+               max_steps, brk, y_lo, y_hi, ri, rf, edges, origin, coef, prm, A, B, C, E, P, counters, carry):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps.
 
     Writes the dense output at the times ``t_out[n_done:]`` into ``out`` (n_out x 6). Returns
     (code, t, h, region, n_done). ``counters`` accumulates [evaluations, accepted, rejected,
-    breakpoint crossings].
+    breakpoint crossings, cut-backs to a crossing]; ``carry`` = [previous error norm, normal-load
+    guess left, right, last trial rejected, f at the state (6), f valid] goes from one call to the
+    next (the results do not depend on the chunking).
     """
     n = state.size
     K = np.empty((7, n))
@@ -416,19 +452,30 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
     Q = np.empty((n, 4))
     tmp = np.empty(n)
     n_brk = brk.size
-    guess = np.full(2, 0.5 * prm[4])  # normal loads: each evaluation starts from the last one's
-    _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)
-    counters[0] += 1
+    guess = carry[1:3].copy()  # normal loads: each evaluation starts from the last one's
+    err_old = carry[0]
+    rejected = carry[3] != 0.0
+    if carry[10] != 0.0:  # f at the state, from the previous chunk (first same as last)
+        f0[:] = carry[4:10]
+    else:
+        _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)
+        counters[0] += 1
     steps = 0
-    err_old = 1e-4
     landing = False  # the current h was cut to reach a breakpoint
     target = 0
+    h_pre = h        # the step the controller wanted before the cut
+    code = DONE
     while t < t_end:
-        if steps >= max_steps:
-            return CHUNK_END, t, h, region, n_done
+        if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
+            code = CHUNK_END
+            break
+        if not np.all(np.isfinite(f0)):
+            code = NOT_FINITE
+            break
         h_min = 10.0 * (np.nextafter(t, np.inf) - t)
         if h < h_min:
-            return STEP_COLLAPSE, t, h, region, n_done
+            code = STEP_COLLAPSE
+            break
         if t + h > t_end:
             h = t_end - t
         # one trial step
@@ -450,73 +497,92 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
             sc = atol + rtol * max(abs(state[i]), abs(s_new[i]))
             norm += (h * acc / sc) ** 2
         norm = math.sqrt(norm / n)
-        if not math.isfinite(norm):
-            h *= _MIN_FACTOR
+        if not math.isfinite(norm) or norm > 1.0:
+            h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
             counters[2] += 1
             landing = False
-            if not np.all(np.isfinite(state)):
-                return NOT_FINITE, t, h, region, n_done
+            rejected = True
             continue
-        if norm > 1.0:
-            h *= max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
-            counters[2] += 1
-            landing = False
-            continue
-        # accepted by the error test: does it leave the region?
         for i in range(n):
             for k in range(4):
                 acc = 0.0
                 for j in range(7):
                     acc += K[j, i] * P[j, k]
                 Q[i, k] = acc
-        y_new = s_new[1]
+        lo = brk[region - 1] if region > 0 else -np.inf
+        hi = brk[region] if region < n_brk else np.inf
         switch = 0
+        x_end = 1.0
+        stop = False
         if landing:
             switch = target  # the step cut back to the crossing: switch, whatever the rounding
+            x_stop, kind = _first_exit(state, Q, h, -np.inf, np.inf, y_stop)
+            if kind == 2:
+                x_end, stop = x_stop, True
         else:
-            lo = brk[region - 1] if region > 0 else -np.inf
-            hi = brk[region] if region < n_brk else np.inf
-            if y_new > hi or y_new < lo:
-                b = hi if y_new > hi else lo
-                direction = 1 if y_new > hi else -1
-                if (state[1] - b) * (y_new - b) < 0.0:
-                    x = _crossing(state, Q, h, b)
-                    if x < 1.0 - 1e-12:
-                        h = x * h  # redo the step up to the crossing on this region's polynomials
-                        landing = True
-                        target = direction
-                        counters[2] += 1
-                        continue
-                switch = direction  # ends on the boundary, or started a rounding beyond it
+            # a step may start a rounding beyond its region (a landing ends at the crossing only
+            # to rounding): the region then extends to the start, so that moving back inside is
+            # no exit and moving further out is one at once
+            y0 = state[1]
+            x, kind = _first_exit(state, Q, h, min(lo, y0), max(hi, y0), y_stop)
+            if kind == 1 or kind == -1:
+                if x * h < h_min:  # on the boundary already (to rounding): switch now, redo
+                    region += kind
+                    _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)
+                    counters[0] += 1
+                    continue
+                h_pre = h
+                h = x * h  # redo the step up to the crossing on this region's polynomials
+                landing = True
+                target = kind
+                counters[4] += 1
+                continue
+            if kind == 2:
+                x_end, stop = x, True
         landing = False
-        # output, stop event and table range on the accepted step
-        t_new = t + h
+        # output on the accepted step (up to the stop event if there is one)
+        t_new = t + x_end * h
         while n_done < t_out.size and t_out[n_done] <= t_new:
             _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
             out[n_done] = tmp
             n_done += 1
-        for i in range(n):
-            state[i] = s_new[i]
+        if stop:
+            _dense(state, Q, x_end, h, tmp)
+            state[:] = tmp
+            t = t_new
+            counters[1] += 1
+            code = STOPPED
+            break
+        state[:] = s_new
         t = t_new
         steps += 1
         counters[1] += 1
-        if y_stop > 0.0 and abs(y_new) >= y_stop:
-            return STOPPED, t, h, region, n_done
-        if y_new < y_lo or y_new > y_hi:
-            return LEFT_TABLE, t, h, region, n_done
+        if s_new[1] < y_lo or s_new[1] > y_hi:
+            code = LEFT_TABLE
+            break
         if switch != 0:
             region += switch
             counters[3] += 1
             _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)  # the new polynomials
             counters[0] += 1
+            h = h_pre  # the controller's step from before the cut
         else:
             f0[:] = K[6]  # first same as last
-        # PI control (Hairer & Wanner's DOPRI5, beta = 0.04): damps the step-size oscillation
-        # where stability, not accuracy, limits the step (the creep modes, ~ -f/(m V))
-        if norm == 0.0:
-            factor = _MAX_FACTOR
-        else:
-            factor = min(_MAX_FACTOR, max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO * err_old ** _BETA))
+            # PI control (Hairer & Wanner's DOPRI5, beta = 0.04): damps the step-size oscillation
+            # where stability, not accuracy, limits the step (the creep modes, ~ -f/(m V)); no
+            # growth right after a rejection (as SciPy and DOPRI5)
+            if norm == 0.0:
+                factor = _MAX_FACTOR
+            else:
+                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO * err_old ** _BETA))
+            if rejected:
+                factor = min(1.0, factor)
+            h *= factor
         err_old = max(norm, 1e-4)
-        h *= factor
-    return DONE, t, h, region, n_done
+        rejected = False
+    carry[0] = err_old
+    carry[1], carry[2] = guess[0], guess[1]
+    carry[3] = 1.0 if rejected else 0.0
+    carry[4:10] = f0
+    carry[10] = 1.0
+    return code, t, h, region, n_done

@@ -1,17 +1,20 @@
 """Time integration of the compiled wheelset: Dormand-Prince 5(4) that stops at every breakpoint.
 
-The equations of motion on tabulated profiles are analytic only between breakpoints in y (the
-spline nodes, where a derivative of the contact functions jumps; the contact jumps, where the
-contact point and angle themselves jump; the flange corners). An embedded Runge-Kutta step that
+The equations of motion on tabulated profiles are analytic only between breakpoints in y: the
+contact jumps, where the contact point and angle themselves jump, and the corners of the flange
+law (the spline nodes between them are C2 joins, not breakpoints). An embedded Runge-Kutta step that
 straddles one sees a non-smooth right-hand side, its error estimate fails, and the step size
 collapses at every crossing: SciPy's RK45 and DOP853 need ~10^5 evaluations for 10 s of S1002
 hunting. Here each region between breakpoints keeps its own (analytic) polynomials; a step that
-leaves the region is cut back to the crossing, located on the step's dense output, and the
+leaves the region is cut back to the crossing, located on the step's dense output (sampled, so
+that a step whose ends are inside but which grazes a breakpoint is caught, then bisected), and the
 integration goes on with the next region's polynomials: the standard treatment of a switching
 surface (Hairer, Norsett & Wanner, "Solving ODEs I", 2nd ed., sec. II.6 "Dense output,
 discontinuities"). The method is SciPy's RK45 (its tableau, error norm and step-size control, read
-from ``scipy.integrate.RK45``), compiled with the kernel of
-:mod:`native_model.wheelset.compiled_dynamics`.
+from ``scipy.integrate.RK45``; PI step-size control as Hairer's DOPRI5, no growth right after a
+rejection), compiled with the kernel of :mod:`native_model.wheelset.compiled_dynamics` (both in
+:mod:`native_model.wheelset.compiled_kernels`). A stop at |y| = y_stop is located on the dense
+output too.
 
 The speed may ramp linearly, V(t) = V_0 + rate t (the ramp method of the nonlinear critical
 speed), entering the equations at every stage, as in the reference path.
@@ -54,7 +57,7 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
     rtol, atol : float
         Error tolerances of the 5(4) pair (SciPy's RMS norm; atol in m, rad, m/s, rad/s).
     y_stop : float, optional
-        Stop when |y| reaches it, m.
+        Stop when |y| reaches it, m (located on the dense output; the output grid ends there).
     progress : callable, optional
         Called with the fraction of t_end done after every ``chunk_steps`` accepted steps.
 
@@ -69,25 +72,33 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
         Where the run ended, s.
     final_state : ndarray (6,)
     stats : dict
-        Evaluations, accepted and rejected steps, breakpoint crossings, wall time.
+        Evaluations, accepted and rejected steps, breakpoint crossings, steps cut back to a
+        crossing, wall time.
     """
     state = np.array(state0, dtype=float)
     if state.shape != (6,) or not np.all(np.isfinite(state)):
         raise ValueError(f"state0 must be 6 finite numbers (x, y, psi and rates), got {state0!r}")
-    t_out = np.arange(0.0, t_end + 0.5 * output_period, output_period)
-    t_out = t_out[t_out <= t_end]
+    if not (t_end > 0.0 and output_period > 0.0 and chunk_steps >= 1):
+        raise ValueError(f"t_end, output_period and chunk_steps must be positive, got {t_end!r}, "
+                         f"{output_period!r}, {chunk_steps!r}")
+    from native_model.wheelset.simulation import output_grid
+
+    t_out = output_grid(t_end, output_period)
     out = np.empty((t_out.size, 6))
     cw._check_range(state[1])
     region = cw.region(state[1])
     lo, hi = cw.y_range
-    counters = np.zeros(4, dtype=np.int64)
+    counters = np.zeros(5, dtype=np.int64)
+    carry = np.zeros(11)  # error norm, load guesses, rejected, f at the state and whether it is set
+    carry[0], carry[1], carry[2] = 1e-4, 0.5 * cw.params[4], 0.5 * cw.params[4]
     t, h, n_done = 0.0, min(1e-4, t_end), 0
     wall = time.perf_counter()
     while True:
         code, t, h, region, n_done = _integrate(
             state, t, float(t_end), h, region, float(V0), float(rate), float(rtol), float(atol), t_out, out,
             n_done, -1.0 if y_stop is None else float(y_stop), chunk_steps, cw.breakpoints, lo, hi,
-            cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params, _A, _B, _C, _E, _P, counters)
+            cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params, _A, _B, _C, _E, _P, counters,
+            carry)
         if progress is not None:
             progress(min(t / t_end, 1.0))
         if code != CHUNK_END:
@@ -95,7 +106,7 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
     wall = time.perf_counter() - wall
     stats = {"method": "RK45 with breakpoint restarts (compiled)", "rtol": rtol, "atol": atol,
              "nfev": int(counters[0]), "accepted_steps": int(counters[1]), "rejected_steps": int(counters[2]),
-             "breakpoint_crossings": int(counters[3]), "wall_time_s": wall}
+             "breakpoint_crossings": int(counters[3]), "cut_backs": int(counters[4]), "wall_time_s": wall}
     return t_out[:n_done], out[:n_done], int(code), float(t), state, stats
 
 

@@ -183,7 +183,8 @@ def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal
     coeff = case.creep.coefficients
     saturate = model.forces.needs_normal_loads
     if saturate and normal_loads is None:
-        raise ValueError(f"the {model.forces.saturation!r} creep law needs the normal loads")
+        raise ValueError(f"the contact-force model {model.forces!r} needs the normal loads (saturation or "
+                         "load-dependent creep coefficients)")
     omega_r, v_G = tw[ROTOR_LINK, :3], tw[ROTOR_LINK, 3:]
     rail_velocity = np.array([-V, 0.0, 0.0])  # the rails run backwards in the moving frame
     for k_side, ck in enumerate(model.kinematics.contacts(_q_of(theta), theta)):
@@ -292,8 +293,9 @@ def dynamics(model: WheelsetModel, q, q_dot, V: float, normal_loads=None, max_it
         if not iterate:
             return q_ddot, loads, 0.0
         new, _, res = contact_reactions(model, st, I @ (st.S @ q_ddot + sdot) + h - tau, A)
-        converged = np.max(np.abs(new - loads)) <= tol * np.max(np.abs(new))
-        loads = np.maximum(new, 0.0)  # a lifted wheel carries no load (and so no creep force)
+        clipped = np.maximum(new, 0.0)  # a lifted wheel carries no load (and so no creep force)
+        converged = np.max(np.abs(clipped - loads)) <= tol * np.max(np.abs(new))
+        loads = clipped
         if converged:
             break
     return q_ddot, loads, res

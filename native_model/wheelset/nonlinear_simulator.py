@@ -70,7 +70,7 @@ class _NativeSimulator:
         from scipy.integrate import solve_ivp
 
         from native_model.wheelset.equations_of_motion import accelerations
-        from native_model.wheelset.simulation import SimulationError, compiled_run, resolve_engine
+        from native_model.wheelset.simulation import SimulationError, compiled_run, output_grid, resolve_engine
 
         rate = (V_end - V_start) / t_end
         if resolve_engine(self.model, self.engine) == "compiled":
@@ -90,8 +90,7 @@ class _NativeSimulator:
             last[0] = t
             return np.concatenate([s[3:], accelerations(self.model, s[:3], s[3:], V_start + rate * t)])
 
-        t_eval = np.arange(0.0, t_end + 0.5 * self.output_period, self.output_period)
-        t_eval = t_eval[t_eval <= t_end]
+        t_eval = output_grid(t_end, self.output_period)
         wall = time.perf_counter()
         try:
             sol = solve_ivp(rhs, (0.0, t_end), s0, method=self.method, t_eval=t_eval, rtol=self.rtol,
@@ -146,4 +145,7 @@ def native_simulator(model, *, output_period: float = 2e-3, rtol: float = 1e-8, 
     settings = dict(output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop, method=method,
                     engine=resolve_engine(model, engine))
     fp = fingerprint if fingerprint is not None else native_fingerprint(model, **settings)
+    kin = model.kinematics
+    if hasattr(kin, "y_min"):  # a contact table: disturbances within its range
+        return _NativeSimulator(model=model, fingerprint=fp, max_disturbance=min(-kin.y_min, kin.y_max), **settings)
     return _NativeSimulator(model=model, fingerprint=fp, **settings)

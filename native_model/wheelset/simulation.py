@@ -113,8 +113,7 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
             return abs(s[1]) - y_stop
         reach.terminal = True
         events = reach
-    t_eval = np.arange(0.0, t_end + 0.5 * output_period, output_period)
-    t_eval = t_eval[t_eval <= t_end]
+    t_eval = output_grid(t_end, output_period)
     wall = time.perf_counter()
     try:
         sol = solve_ivp(rhs, (0.0, t_end), state0, method=method, t_eval=t_eval, rtol=rtol,
@@ -138,6 +137,12 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
 
 
 ENGINES = ("auto", "reference", "compiled")
+
+
+def output_grid(t_end: float, period: float) -> np.ndarray:
+    """0, period, 2 period, ... up to and including t_end when it is a multiple (to 1e-9 of a period)."""
+    t = period * np.arange(int(np.floor(t_end / period + 1e-9)) + 1)
+    return np.minimum(t, t_end)
 
 
 def resolve_engine(model: WheelsetModel, engine: str) -> str:

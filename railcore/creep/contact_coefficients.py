@@ -110,7 +110,7 @@ def contact_creep_table(table, material, N_ref: float, reduction: float = 1.0, *
             f22 = c.f22
             if f22 is None:
                 ratio = contact.a_e / contact.b_e
-                if c33_beyond_table == "error" or 0.1 <= min(ratio, 1.0 / ratio):
+                if c33_beyond_table == "error" or _C33_EDGE <= min(ratio, 1.0 / ratio):
                     kalker_C33(contact.a_e, contact.b_e, materials.nu)  # raises the reason
                 edge = (_C33_EDGE, 1.0) if ratio < 1.0 else (1.0, _C33_EDGE)
                 f22 = materials.G * (contact.a_e * contact.b_e) ** 2 * kalker_C33(*edge, materials.nu)
