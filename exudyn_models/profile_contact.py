@@ -100,9 +100,8 @@ class TableContact:
         y = np.asarray(table.y, dtype=float)
         data = np.column_stack([np.asarray(getattr(table, k), dtype=float) for k in QUANTITIES])
         self.segments = piecewise_splines(table, data)
-        #: per-contact creep coefficients at ``creep.N_ref`` (a railcore ContactCreepTable) or None
+        #: creep coefficients that follow the contact (railcore TabulatedCreepCoefficients) or None
         self.creep = creep
-        self.creep_segments = None if creep is None else piecewise_splines(table, creep.f.reshape(y.size, 8))
         self.y_min, self.y_max = float(y[0]), float(y[-1])
         v0 = self.values(0.0)
         #: centre height of the centred rigid pose (above the top of rail), m
@@ -119,13 +118,6 @@ class TableContact:
             raise TableRangeError(f"lateral displacement y = {y:.6g} m is outside the contact table "
                                   f"[{self.y_min:.6g}, {self.y_max:.6g}] m (no contact defined there)")
         return segment_of(self.segments, y).values(y)
-
-    def creep_coefficients(self, y: float, s: int, normal_load: float):
-        """CreepCoefficients of side ``s`` at y and its normal load (railcore eq. H1)."""
-        from railcore.creep.contact_coefficients import coefficients_at_load
-
-        f = segment_of(self.creep_segments, y).values(float(y))
-        return coefficients_at_load(f[:4] if s > 0 else f[4:], normal_load, self.creep.N_ref)
 
     def value(self, y: float, name: str) -> float:
         return float(self.values(y)[QUANTITIES.index(name)])
@@ -208,7 +200,7 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
         C = np.array([x_G - s * arm * psi, Y, Z])                                             # (T2)
         rc = C - G
         if tab.creep is not None:  # Hertz at this contact's curvatures and load
-            coeffs_s = tab.creep_coefficients(y, s, N)
+            coeffs_s = tab.creep.at(y, s, N)
         else:
             coeffs_s = coeffs
         xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep = creep_at(coeffs_s, forces, N, V, v_G + np.cross(omega, rc),

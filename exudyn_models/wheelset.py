@@ -597,17 +597,11 @@ def _table_of(case, table, forces: ContactForceModel | None = None):
                              "profiles (a contact table); cones keep the case's coefficients")
         return None
     table = table_for_case(case) if table is None else table
-    creep = None
-    if hertz:
-        from railcore.contact_loads import static_normal_load
-        from railcore.creep.contact_coefficients import contact_creep_table
+    if not hertz:
+        return TableContact(table)
+    from railcore.creep.contact_coefficients import case_creep_coefficients
 
-        if case.creep.material is None:
-            raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need the "
-                             "[material] table (Hertz), not given f11 .. f33")
-        creep = contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset),
-                                    case.creep.reduction, c33_beyond_table="clamp")
-    return TableContact(table, creep)
+    return TableContact(table, case_creep_coefficients(case, table))
 
 
 def build_wheelset(case, V: float, contact: ContactSettings | None = None,

@@ -81,7 +81,7 @@ def test_both_models_use_the_same_coefficients(case):
     for y in np.linspace(-9.5e-3, 9.5e-3, 39):
         for s in (1, -1):
             a = native.at(y, s, 55e3)
-            b = exudyn.creep_coefficients(y, s, 55e3)
+            b = exudyn.creep.at(y, s, 55e3)
             for k in ("f11", "f12", "f22", "f33"):
                 assert getattr(a, k) == pytest.approx(getattr(b, k), rel=1e-12)
 

@@ -37,27 +37,24 @@ from pathlib import Path
 
 import numpy as np
 
-NL_Y0 = 5e-3           #: m, disturbance of the searches and cycles (inside the 6.25 mm flange jump)
-NL_Y0_SMALL = 5e-4     #: m, small disturbance of the bifurcation diagram
-NL_T_END = 10.0        #: s
-NL_WINDOW = 2.0        #: s
-NATIVE_BRACKET = (0.3, 0.9)  #: x V_lin
+from validation.exudyn_comparison import _check
+from validation.nonlinear_cli import DEFAULT_T_END, DEFAULT_WINDOW, PROFILE_DEFAULTS
+
+NL_Y0 = PROFILE_DEFAULTS.y0                         #: m, disturbance of the searches and cycles
+NL_Y0_SMALL = PROFILE_DEFAULTS.bifurcation_y0s[0]   #: m, small disturbance of the bifurcation diagram
+NL_T_END = DEFAULT_T_END                            #: s
+NL_WINDOW = DEFAULT_WINDOW                          #: s
+NATIVE_BRACKET = PROFILE_DEFAULTS.bisection         #: x V_lin
 EXUDYN_HALF_WIDTH = 0.03     #: the Exudyn search spans V_nl,native (1 -+ 3 %)
 CYCLE_SPEEDS = (("1.1 V_nl", 1.1, "nl"), ("0.9 V_lin", 0.9, "lin"))
 #: the limit cycle compared with creep coefficients that follow the contact (docs/creep_coefficients.md)
 HERTZ_CYCLE = ("0.6 V_lin, Hertz creep coefficients", 0.6, "lin")
-BIFURCATION_FRACTIONS = (0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0)  #: x V_lin
+BIFURCATION_FRACTIONS = PROFILE_DEFAULTS.bifurcation_speeds  #: x V_lin
 TABLE_ATOL = 1e-12
 NL_SPEED_RTOL = 0.01
 AMPLITUDE_RTOL = 0.03
 FREQUENCY_RTOL = 0.01
 EXUDYN_STEP = 2.5e-4   #: s (see the module docstring)
-
-
-def _check(name, native, other, error, tolerance, unit="", detail=""):
-    from validation.exudyn_comparison import _check as check
-
-    return check(name, native, other, error, tolerance, unit, detail)
 
 
 def contact_function_difference(case, n: int = 2001) -> tuple[float, str]:
@@ -82,9 +79,11 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     from exudyn_models.nonlinear_simulator import exudyn_simulator
     from native_model.wheelset.equations_of_motion import wheelset_model
     from native_model.wheelset.nonlinear_simulator import native_simulator
-    from railcore.nonlinear_speed import ResultStore, nonlinear_critical_speed_bisection, run_speed
+    from railcore.nonlinear_speed import (ResultStore, bifurcation_diagram, hopf_character,
+                                          nonlinear_critical_speed_bisection, run_speed)
     from validation.contact_cli import contact_summary, plot_summary
     from validation.nonlinear_cli import contact_forces_of
+    from validation.plots import plot_nonlinear_comparison
 
     result: dict = {"checks": []}
     checks = result["checks"]
@@ -132,50 +131,28 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     checks.append(_check("nonlinear critical speed, native vs Exudyn", nat.speed, exu.speed, err, NL_SPEED_RTOL,
                          "m/s", f"bisection from y0 = {NL_Y0 * 1e3:g} mm, {NL_T_END:g} s runs; Exudyn: {exu.status}"))
 
+    runs = [(label, frac * (nat.speed if base == "nl" else V_lin), native, exudyn)
+            for label, frac, base in CYCLE_SPEEDS]
+    if case.creep.material is not None:  # given f11 .. f33 have no curvatures to follow
+        label, frac, base = HERTZ_CYCLE
+        hertz = replace(forces, creep_coefficients="hertz")
+        runs.append((label, frac * (nat.speed if base == "nl" else V_lin),
+                     native_simulator(wheelset_model(case, forces=hertz)),
+                     exudyn_simulator(case, hertz, contact=ContactSettings(k_n=CONTACT_STIFFNESS), step=EXUDYN_STEP)))
     cycles = []
-    for label, frac, base in CYCLE_SPEEDS:
-        V = frac * (nat.speed if base == "nl" else V_lin)
+    for label, V, sim_n, sim_e in runs:
         progress(f"  {case.name}: limit cycle at {label} = {V:.3f} m/s (native, Exudyn)")
-        vn = run_speed(native, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
-        ve = run_speed(exudyn, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+        vn = run_speed(sim_n, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+        ve = run_speed(sim_e, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
         cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
         both = vn.verdict == ve.verdict == "persisting"
-        detail = f"{label} = {V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
+        detail = f"{V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
         checks.append(_check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
                              abs(ve.amplitude / vn.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail))
         fn, fe = vn.frequency, ve.frequency
         checks.append(_check(f"hunting frequency of the limit cycle at {label}", fn, fe,
                              abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
-    label, frac, base = HERTZ_CYCLE
-    V = frac * (nat.speed if base == "nl" else V_lin)
-    if case.creep.material is None:  # given f11 .. f33: no curvatures to follow
-        result["cycles"] = cycles
-        return _finish_bifurcation(case, out, progress, native, store, V_lin, nat, exu, cycles, result)
-    progress(f"  {case.name}: limit cycle at {label} = {V:.3f} m/s (native, Exudyn)")
-    hertz = replace(forces, creep_coefficients="hertz")
-    native_h = native_simulator(wheelset_model(case, forces=hertz))
-    exudyn_h = exudyn_simulator(case, hertz, contact=ContactSettings(k_n=CONTACT_STIFFNESS), step=EXUDYN_STEP)
-    vn = run_speed(native_h, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
-    ve = run_speed(exudyn_h, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
-    cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
-    both = vn.verdict == ve.verdict == "persisting"
-    detail = f"{V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
-    checks.append(_check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
-                         abs(ve.amplitude / vn.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail))
-    checks.append(_check(f"hunting frequency of the limit cycle at {label}", vn.frequency, ve.frequency,
-                         abs(ve.frequency / vn.frequency - 1.0) if both and vn.frequency and ve.frequency else None,
-                         FREQUENCY_RTOL, "Hz", detail))
     result["cycles"] = cycles
-    return _finish_bifurcation(case, out, progress, native, store, V_lin, nat, exu, cycles, result)
-
-
-def _finish_bifurcation(case, out, progress, native, store, V_lin, nat, exu, cycles, result):
-    """The native bifurcation diagram, the Hopf character and the plot with the Exudyn runs."""
-    from railcore.nonlinear_speed import bifurcation_diagram, hopf_character
-    from validation.plots import plot_nonlinear_comparison
-
-    def report(line):
-        progress("    " + line)
 
     progress(f"  {case.name}: native bifurcation diagram")
     diagram = bifurcation_diagram(native, [f * V_lin for f in BIFURCATION_FRACTIONS], [NL_Y0_SMALL, NL_Y0],

@@ -82,13 +82,13 @@ def wheelset_model(case: SuspendedWheelsetCase, forces: ContactForceModel | None
         forces = getattr(case, "contact_forces", None) or ContactForceModel()
     creep_table = None
     if forces.creep_coefficients == "hertz":
-        from native_model.wheelset.contact_creep import TabulatedCreepCoefficients
         from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics
+        from railcore.creep.contact_coefficients import case_creep_coefficients
 
         if not isinstance(kin, TabulatedProfileKinematics):
             raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need real "
                              "profiles (a contact table); cones keep the case's coefficients")
-        creep_table = TabulatedCreepCoefficients(case, kin.table)
+        creep_table = case_creep_coefficients(case, kin.table)
     return WheelsetModel(case=case, chain=wheelset_chain(case.wheelset), kinematics=kin, z_ref=float(z_ref),
                          forces=forces, rolling_radius=centred_rolling_radius(kin, float(z_ref)),
                          creep_table=creep_table)

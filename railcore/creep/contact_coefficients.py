@@ -119,6 +119,61 @@ def contact_creep_table(table, material, N_ref: float, reduction: float = 1.0, *
     return ContactCreepTable(f=out, N_ref=float(N_ref), clamped=tuple(clamped))
 
 
+class TabulatedCreepCoefficients:
+    """The coefficients of a :class:`ContactCreepTable` along y, interpolated like the contact
+    functions (cubic splines between the jumps, :mod:`railcore.geometry.table_splines`: both models
+    evaluate the same splines), and scaled to a contact's normal load by (H1).
+
+    Attributes
+    ----------
+    N_ref : float
+        Reference load of the table, N.
+    clamped : tuple of (y, side)
+        Entries whose f22 is Kalker's at the edge of his C33 table.
+    segments : list of TableSegment
+        Columns (f11, f12, f22, f33) left, then right.
+    """
+
+    def __init__(self, table, creep_table: ContactCreepTable):
+        from railcore.geometry.table_splines import piecewise_splines
+
+        self.N_ref = creep_table.N_ref
+        self.clamped = creep_table.clamped
+        self.segments = piecewise_splines(table, creep_table.f.reshape(creep_table.f.shape[0], 8))
+
+    def reference(self, y: float, side: int) -> np.ndarray:
+        """(f11, f12, f22, f33) of side +1 (left) or -1 (right) at y, at the reference load."""
+        from railcore.geometry.table_splines import segment_of
+
+        vals = segment_of(self.segments, y).values(float(y))
+        return vals[:4] if side > 0 else vals[4:]
+
+    def at(self, y: float, side: int, normal_load: float) -> CreepCoefficients:
+        """The coefficients of that contact at its normal load (H1)."""
+        return coefficients_at_load(self.reference(y, side), normal_load, self.N_ref)
+
+
+def case_creep_coefficients(case, table) -> TabulatedCreepCoefficients:
+    """The coefficients that follow the contact for a profile case on its (refined) contact table:
+    Hertz and Kalker at the static load N_0 = W / (2 cos delta_0), the case's creep reduction, C33
+    clamped at the edge of Kalker's table where the ellipse is more elongated (listed).
+
+    Raises
+    ------
+    ModelError
+        If the case gives f11 .. f33 instead of ``[material]`` (there is no Hertz to follow).
+    """
+    from railcore.contact_loads import static_normal_load
+    from railcore.errors import ModelError
+
+    if case.creep.material is None:
+        raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need the "
+                         "[material] table (Hertz), not given f11 .. f33")
+    result = contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset),
+                                 case.creep.reduction, c33_beyond_table="clamp")
+    return TabulatedCreepCoefficients(table, result)
+
+
 def scaled_to_load(f_ref, N, N_ref: float):
     """(H1): the coefficients (f11, f12, f22, f33) at load N from those at N_ref (N >= 0; 0 at N = 0)."""
     r = np.maximum(np.asarray(N, float), 0.0) / N_ref
@@ -131,5 +186,5 @@ def coefficients_at_load(f_ref, N, N_ref: float) -> CreepCoefficients:
     return CreepCoefficients(f11=f11, f12=f12, f22=f22, f33=f33)
 
 
-__all__ = ["CREEP_COEFFICIENT_MODES", "ContactCreepTable", "LOAD_EXPONENTS", "coefficients_at_load", "contact_creep_table",
-           "scaled_to_load"]
+__all__ = ["CREEP_COEFFICIENT_MODES", "ContactCreepTable", "LOAD_EXPONENTS", "TabulatedCreepCoefficients",
+           "case_creep_coefficients", "coefficients_at_load", "contact_creep_table", "scaled_to_load"]
