@@ -87,14 +87,12 @@ def _finite(x):
 def _creep_dict(case, table) -> dict | None:
     """Creep coefficients that follow the contact, per side along the table, at the static load
     (docs/creep_coefficients.md); None when the case has no [material] or is conical."""
-    from railcore.contact_loads import static_normal_load
-    from railcore.creep.contact_coefficients import contact_creep_table
+    from railcore.creep.contact_coefficients import case_creep_coefficients
 
     if case.wheelset.is_conical or case.creep.material is None:
         return None
-    N0 = static_normal_load(case.wheelset)
-    res = contact_creep_table(table, case.creep.material, N0, case.creep.reduction, c33_beyond_table="clamp")
-    out = {"normal_load_N": N0, "c33_clamped": [{"y_m": y, "side": side} for y, side in res.clamped]}
+    res = case_creep_coefficients(case, table)
+    out = {"normal_load_N": res.N_ref, "c33_clamped": [{"y_m": y, "side": side} for y, side in res.clamped]}
     for j, side in enumerate(("l", "r")):
         for k, name in enumerate(("f11_N", "f12_Nm", "f22_Nm2", "f33_N")):
             out[f"{name.split('_')[0]}_{side}_{name.split('_')[1]}"] = res.f[:, j, k].tolist()

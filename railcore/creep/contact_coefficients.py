@@ -130,6 +130,8 @@ class TabulatedCreepCoefficients:
         Reference load of the table, N.
     clamped : tuple of (y, side)
         Entries whose f22 is Kalker's at the edge of his C33 table.
+    f : ndarray (n_y, 2, 4)
+        The tabulated values (:attr:`ContactCreepTable.f`).
     segments : list of TableSegment
         Columns (f11, f12, f22, f33) left, then right.
     """
@@ -139,6 +141,7 @@ class TabulatedCreepCoefficients:
 
         self.N_ref = creep_table.N_ref
         self.clamped = creep_table.clamped
+        self.f = creep_table.f
         self.segments = piecewise_splines(table, creep_table.f.reshape(creep_table.f.shape[0], 8))
 
     def reference(self, y: float, side: int) -> np.ndarray:
