@@ -11,14 +11,13 @@ Tolerances and where they come from:
   The Delta r tables and reference values are those distributed with the open code
   criogenox/B_ECC (MIT, https://github.com/criogenox/B_ECC-Equivalent-Conicity-Calculation,
   ``src/main/resources/eqcon/mvnver/data/dr_ce_E{N}.dat``, ``ben_E{N}.dat``; the lateral grids
-  of the tables are those of its ``Select.java``).  They are not in this repository: set
-  RAILHUNT_EN15302_DIR to a folder holding those files to run these cases; otherwise they skip.
+  of the tables are those of its ``Select.java``), shipped in ``tests/data/en15302_annex_e/`` with
+  that project's licence.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -190,8 +189,8 @@ def test_read_delta_r_csv_errors(tmp_path, text, match):
         read_delta_r_csv(p)
 
 
-# --- EN 15302 Annex E reference cases (data not in the repository) --------------------------------
-_EN_DIR = os.environ.get("RAILHUNT_EN15302_DIR")
+# --- EN 15302 Annex E reference cases (tests/data/en15302_annex_e, MIT, from criogenox/B_ECC) -----
+_EN_DIR = Path(__file__).parent / "data" / "en15302_annex_e"
 # lateral grids [mm] of B_ECC's tables (its Select.java), step 0.1 mm
 _GRIDS = {1: (-6.8, 6.8), 2: (-6.8, 6.8), 3: (-6.8, 6.8), 4: (-7.1, 7.1), 5: (-6.8, 6.8),
           6: (-6.9, 6.8), 7: (-6.8, 6.7), 8: (-7.1, 7.0), 9: (-6.8, 6.8)}
@@ -199,11 +198,9 @@ _GRIDS = {1: (-6.8, 6.8), 2: (-6.8, 6.8), 3: (-6.8, 6.8), 4: (-7.1, 7.1), 5: (-6
 _TIGHT = {5: 0.007}
 
 
-@pytest.mark.skipif(not _EN_DIR, reason="set RAILHUNT_EN15302_DIR to the B_ECC data folder "
-                                        "(dr_ce_E*.dat, ben_E*.dat) to run the EN 15302 Annex E cases")
 @pytest.mark.parametrize("case", range(1, 10))
 def test_en15302_annex_e(case):
-    d = Path(_EN_DIR)
+    d = _EN_DIR
     dr = np.loadtxt(d / f"dr_ce_E{case}.dat").ravel()
     lo, hi = _GRIDS[case]
     n = int(round((hi - lo) / 0.1)) + 1
