@@ -26,9 +26,10 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment
+from scipy.optimize import brentq
 
 from railcore.linear_system import SpeedFamily
+from railcore.mode_tracking import track_modes
 
 __all__ = [
     "ExcludedMode",
@@ -138,6 +139,10 @@ class CriticalSpeedResult:
         Number of eigenvalue problems solved (scan, refinement and final eigenvectors).
     coordinates : tuple of str
         Coordinate names of the family (the order of ``CriticalSpeed.mode``).
+    scan_mode_shapes : (n_scan, n, 2n) complex ndarray or None
+        Displacement part of the right eigenvector of each ``scan_eigenvalues`` entry (column
+        ``k`` of row ``i`` belongs to ``scan_eigenvalues[i, k]``), unit 2-norm, ordered as
+        ``coordinates``; for naming and tracking modes in plots.
     """
 
     status: str
@@ -151,6 +156,7 @@ class CriticalSpeedResult:
     scan_eigenvalues: np.ndarray
     n_evaluations: int
     coordinates: tuple[str, ...] = ()
+    scan_mode_shapes: np.ndarray | None = None
 
     @property
     def critical_speed(self) -> CriticalSpeed | None:
@@ -190,6 +196,8 @@ class CriticalSpeedResult:
             "scan_speeds": [_plain(v) for v in self.scan_speeds],
             "scan_growth": [_plain(v) for v in self.scan_growth],
             "scan_eigenvalues": [[_plain(z) for z in row] for row in self.scan_eigenvalues],
+            "scan_mode_shapes": None if self.scan_mode_shapes is None else
+            [[[_plain(z) for z in row] for row in shapes] for shapes in self.scan_mode_shapes],
             "n_evaluations": int(self.n_evaluations),
         }
 
@@ -232,15 +240,13 @@ def _check_inputs(family, V_min, V_max, n_scan, zeta_min, tol, coordinate_pair):
     return V_min, V_max, int(n_scan), zeta_min, tol, pair
 
 
-def _track(raw: Sequence[np.ndarray]) -> np.ndarray:
-    """Order each speed's eigenvalues so that column k follows one mode across the scan."""
-    tracked = np.empty((len(raw), raw[0].size), dtype=complex)
-    tracked[0] = np.sort_complex(raw[0])
-    for i in range(1, len(raw)):
-        cost = np.abs(tracked[i - 1][:, None] - raw[i][None, :])
-        _, cols = linear_sum_assignment(cost)
-        tracked[i] = raw[i][cols]
-    return tracked
+def _track(raw: Sequence[np.ndarray], shapes: np.ndarray, speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Order each speed's eigenvalues (and shapes) so that column k follows one mode across the scan."""
+    lam = np.array(raw, dtype=complex)
+    first = np.lexsort((lam[0].imag, lam[0].real))  # np.sort_complex's order, as before the shapes
+    lam[0], shapes[0] = lam[0][first], shapes[0][:, first]
+    order = track_modes(lam, shapes, speeds)
+    return np.take_along_axis(lam, order, axis=1), np.take_along_axis(shapes, order[:, None, :], axis=2)
 
 
 def _classify(tracked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -337,13 +343,14 @@ def find_critical_speeds(
 
     Notes
     -----
-    Modes are tracked across the scan by optimal assignment on ``|lambda_a - lambda_b|`` so
-    that the exclusion rules ("at every scanned speed") refer to one mode. Each bracketing
+    Modes are tracked across the scan by :func:`railcore.mode_tracking.track_modes` (optimal
+    assignment on eigenvalue distance and mode-shape MAC) so that the exclusion rules ("at every
+    scanned speed") refer to one mode. Each bracketing
     interval is refined with :func:`scipy.optimize.brentq` (``xtol=tol``, ``rtol=4 eps``).
     Two sign changes inside one scan interval cancel and are not seen, nor is a tangential
     touch of ``g = 0``: refine the grid (``n_scan``) if the scan plot suggests either.
-    Each evaluation costs one ``numpy.linalg.eigvals``; eigenvectors are computed once per
-    crossing.
+    Each scan speed costs one ``numpy.linalg.eig`` (the mode shapes, for tracking and plots), each
+    refinement step one ``numpy.linalg.eigvals``; eigenvectors are computed once more per crossing.
     """
     V_min, V_max, n_scan, zeta_min, tol, pair = _check_inputs(
         family, V_min, V_max, n_scan, zeta_min, tol, coordinate_pair
@@ -357,11 +364,20 @@ def find_critical_speeds(
         n_evaluations += 1
         return np.linalg.eigvals(family.state_matrix(V))
 
+    def eigenpairs(V: float) -> tuple[np.ndarray, np.ndarray]:
+        # eig instead of eigvals in the scan: the state matrix costs far more than the vectors
+        nonlocal n_evaluations
+        n_evaluations += 1
+        lam, vectors = np.linalg.eig(family.state_matrix(V))
+        shapes = vectors[:n]
+        return lam, shapes / np.maximum(np.linalg.norm(shapes, axis=0), 1e-300)
+
     speeds = np.linspace(V_min, V_max, n_scan)
-    raw = [eigenvalues(float(v)) for v in speeds]
+    pairs = [eigenpairs(float(v)) for v in speeds]
+    raw = [lam for lam, _ in pairs]
     if raw[0].size != 2 * n:
         raise ValueError(f"state_matrix has {raw[0].size} eigenvalues, expected 2n = {2 * n}")
-    tracked = _track(raw)
+    tracked, tracked_shapes = _track(raw, np.array([s for _, s in pairs]), speeds)
     rigid, undamped = _classify(tracked)
     excluded = rigid | undamped
     physical = tracked[:, ~excluded]
@@ -408,7 +424,7 @@ def find_critical_speeds(
     else:
         status = "stable"
 
-    for arr in (speeds, growth, tracked):
+    for arr in (speeds, growth, tracked, tracked_shapes):
         arr.setflags(write=False)
     return CriticalSpeedResult(
         status=status,
@@ -422,6 +438,7 @@ def find_critical_speeds(
         scan_eigenvalues=tracked,
         n_evaluations=n_evaluations,
         coordinates=coordinates,
+        scan_mode_shapes=tracked_shapes,
     )
 
 
