@@ -71,7 +71,7 @@ from railcore.errors import ContactTableRangeError
 from railcore.geometry.profile_contact import refined_contact_table
 from railcore.geometry.table_splines import piecewise_splines, segment_of
 
-from exudyn_models.wheelset import WheelContact
+from exudyn_models.wheel_contact import WheelContact
 
 __all__ = ["TableContact", "TableRangeError", "refined_contact_table", "table_for_case"]
 

@@ -123,6 +123,10 @@ from railcore.parameters import ConicalProfile, WheelRailProfiles
 from railcore.geometry.cone_knife_edge import cone_rail_contact
 from railcore.linear_system import LinearSystem
 
+from exudyn_models.pose_contact import PoseProfileContact, pose_wrench
+from exudyn_models.profile_contact import TableContact, table_for_case, table_wrench
+from exudyn_models.wheel_contact import WheelContact
+
 __all__ = [
     "ContactSettings",
     "WheelsetModel",
@@ -271,26 +275,6 @@ def angular_velocity_matrix(angles) -> np.ndarray:
     ])
 
 
-@dataclass(frozen=True)
-class WheelContact:
-    """Contact state of one wheel (track axes, SI)."""
-
-    side: int
-    gap: float
-    point: np.ndarray
-    normal: np.ndarray
-    normal_force: float
-    xi_x: float
-    xi_y: float
-    phi_sp: float
-    F_x: float
-    F_y: float
-    M_z: float
-    force: np.ndarray       # total force of the rail on the wheel, applied at point
-    moment: np.ndarray      # total moment about the centre G (r x force + M_z n)
-    creep_point: np.ndarray | None = None  # where the creep forces act, if not at point (tables, T2)
-
-
 def _normal_force(contact: ContactSettings, k_h: float, gap: float, gap_t: float) -> float:
     if gap >= 0.0:
         return 0.0
@@ -391,8 +375,6 @@ def contact_sides(case, contact: ContactSettings, V: float, q, q_t, k_h: float |
     centre, R, v_G, omega, _, Gm = node_pose(case, q, q_t, z_ref)
     if table is None:
         return contact_wrench(case, contact, V, centre, R, v_G, omega, k_h, forces), Gm
-    from exudyn_models.pose_contact import PoseProfileContact, pose_wrench
-    from exudyn_models.profile_contact import table_wrench
 
     def normal_force(gap, gap_t):
         return _normal_force(contact, k_h, gap, gap_t)
@@ -575,9 +557,6 @@ def _forces_of(case, forces):
 def _table_of(case, table, forces: ContactForceModel | None = None):
     """The contact geometry to use: ``table`` (ContactTable, TableContact, or ``"pose"`` for the
     body-pose contact of :mod:`exudyn_models.pose_contact`), the profile case's own table, or None."""
-    from exudyn_models.pose_contact import PoseProfileContact
-    from exudyn_models.profile_contact import TableContact, table_for_case
-
     hertz = forces is not None and forces.creep_coefficients == "hertz"
     if isinstance(table, str):
         if table != "pose" or case.wheelset.is_conical:
@@ -599,7 +578,7 @@ def _table_of(case, table, forces: ContactForceModel | None = None):
     table = table_for_case(case) if table is None else table
     if not hertz:
         return TableContact(table)
-    from railcore.creep.contact_coefficients import case_creep_coefficients
+    from railcore.contact_loads import case_creep_coefficients
 
     return TableContact(table, case_creep_coefficients(case, table))
 

@@ -31,6 +31,8 @@ import math
 
 from railcore.contact import ElasticMaterials
 from railcore.creep import CreepCoefficients, creep_coefficients_for_contact
+from railcore.creep.contact_coefficients import TabulatedCreepCoefficients, contact_creep_table
+from railcore.errors import ModelError
 from railcore.parameters import ConicalProfile, Material, Wheelset
 
 
@@ -67,3 +69,22 @@ def static_creep_coefficients(wheelset: Wheelset, material: Material) -> CreepCo
     A, B = hertz_curvature_sums(wheelset, material)
     materials = ElasticMaterials(E_w=material.E_w, nu_w=material.nu_w, E_r=material.E_r, nu_r=material.nu_r)
     return creep_coefficients_for_contact(static_normal_load(wheelset), A, B, materials)
+
+
+def case_creep_coefficients(case, table) -> TabulatedCreepCoefficients:
+    """The coefficients that follow the contact for a profile case on its (refined) contact table:
+    Hertz and Kalker at the static load N_0 = W / (2 cos delta_0) (:func:`static_normal_load`), the
+    case's creep reduction, C33 clamped at the edge of Kalker's table where the ellipse is more
+    elongated (listed); see :mod:`railcore.creep.contact_coefficients`.
+
+    Raises
+    ------
+    ModelError
+        If the case gives f11 .. f33 instead of ``[material]`` (there is no Hertz to follow).
+    """
+    if case.creep.material is None:
+        raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need the "
+                         "[material] table (Hertz), not given f11 .. f33")
+    result = contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset),
+                                 case.creep.reduction, c33_beyond_table="clamp")
+    return TabulatedCreepCoefficients(table, result)

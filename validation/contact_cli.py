@@ -87,7 +87,7 @@ def _finite(x):
 def _creep_dict(case, table) -> dict | None:
     """Creep coefficients that follow the contact, per side along the table, at the static load
     (docs/creep_coefficients.md); None when the case has no [material] or is conical."""
-    from railcore.creep.contact_coefficients import case_creep_coefficients
+    from railcore.contact_loads import case_creep_coefficients
 
     if case.wheelset.is_conical or case.creep.material is None:
         return None

@@ -30,6 +30,7 @@ from scipy.integrate import RK45
 from native_model.wheelset.compiled_dynamics import CompiledWheelset
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _integrate)
+from native_model.wheelset.time_grid import output_grid
 
 _C = np.ascontiguousarray(RK45.C, dtype=float)
 _A = np.ascontiguousarray(RK45.A, dtype=float)
@@ -81,8 +82,6 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
     if not (t_end > 0.0 and output_period > 0.0 and chunk_steps >= 1):
         raise ValueError(f"t_end, output_period and chunk_steps must be positive, got {t_end!r}, "
                          f"{output_period!r}, {chunk_steps!r}")
-    from native_model.wheelset.simulation import output_grid
-
     t_out = output_grid(t_end, output_period)
     out = np.empty((t_out.size, 6))
     cw._check_range(state[1])

@@ -36,17 +36,19 @@ from native_model.wheelset.mechanism import (
     PSI,
     ROTOR_LINK,
     THETA,
+    ExactConeKinematics,
+    TextbookKinematics,
     constraint_jacobian,
-    make_kinematics,
     rot_x,
     rot_z,
     wheelset_chain,
 )
+from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics, refined_contact_table
 from railcore.geometry.cone_knife_edge import cross3
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
 from railcore.creep.linear_law import linear_creep_forces
-from railcore.parameters import SuspendedWheelsetCase
+from railcore.parameters import SuspendedWheelsetCase, WheelRailProfiles, Wheelset
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,27 @@ class WheelsetModel:
         return ("x", "y", "psi")
 
 
+def make_kinematics(wheelset: Wheelset, kinematics: str):
+    """The kinematics object for ``"textbook"`` or ``"exact"``.
+
+    Conical treads: the textbook linkage or the exact cone/knife-edge geometry
+    (:mod:`native_model.wheelset.mechanism`). Real profiles (``profile = "profiles"``): the
+    instantaneous linkage on the tabulated 2-D contact (:mod:`native_model.wheelset.profile_kinematics`);
+    textbook kinematics has no meaning there.
+    """
+    if isinstance(wheelset.profile, WheelRailProfiles):
+        if kinematics != "exact":
+            raise ModelError(f"kinematics {kinematics!r} needs conical treads; a profile case has only the "
+                             "tabulated (exact 2-D) contact kinematics")
+        p = wheelset.profile
+        return TabulatedProfileKinematics(refined_contact_table(p.wheel, p.rail, p.layout, p.y_values))
+    if kinematics == "textbook":
+        return TextbookKinematics(wheelset)
+    if kinematics == "exact":
+        return ExactConeKinematics(wheelset)
+    raise ValueError(f"unknown kinematics {kinematics!r}; expected 'exact' or 'textbook'")
+
+
 def wheelset_model(case: SuspendedWheelsetCase, forces: ContactForceModel | None = None) -> WheelsetModel:
     """The native model of a suspended-wheelset case (its ``kinematics`` selects the linkage).
 
@@ -82,8 +105,7 @@ def wheelset_model(case: SuspendedWheelsetCase, forces: ContactForceModel | None
         forces = getattr(case, "contact_forces", None) or ContactForceModel()
     creep_table = None
     if forces.creep_coefficients == "hertz":
-        from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics
-        from railcore.creep.contact_coefficients import case_creep_coefficients
+        from railcore.contact_loads import case_creep_coefficients
 
         if not isinstance(kin, TabulatedProfileKinematics):
             raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need real "

@@ -35,7 +35,6 @@ import numpy as np
 
 from native_model.denoc import Chain, Link
 from railcore.geometry.cone_knife_edge import cone_rail_contact, cross3
-from railcore.errors import ModelError
 from railcore.parameters import Wheelset
 
 JOINTS = ("x", "y", "z", "psi", "phi", "theta")
@@ -240,28 +239,3 @@ def constraint_jacobian(contacts, centre, N_link):
     """
     G = np.asarray(centre)
     return np.array([np.concatenate([cross3(c.point - G, c.normal), c.normal]) @ N_link for c in contacts])
-
-
-def make_kinematics(wheelset: Wheelset, kinematics: str):
-    """The kinematics object for ``"textbook"`` or ``"exact"``.
-
-    Conical treads: the textbook linkage or the exact cone/knife-edge geometry. Real
-    profiles (``profile = "profiles"``): the instantaneous linkage on the tabulated
-    2-D contact (:mod:`native_model.wheelset.profile_kinematics`); textbook kinematics
-    has no meaning there.
-    """
-    from railcore.parameters import WheelRailProfiles
-
-    if isinstance(wheelset.profile, WheelRailProfiles):
-        if kinematics != "exact":
-            raise ModelError(f"kinematics {kinematics!r} needs conical treads; a profile case has only the "
-                             "tabulated (exact 2-D) contact kinematics")
-        from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics, refined_contact_table
-
-        p = wheelset.profile
-        return TabulatedProfileKinematics(refined_contact_table(p.wheel, p.rail, p.layout, p.y_values))
-    if kinematics == "textbook":
-        return TextbookKinematics(wheelset)
-    if kinematics == "exact":
-        return ExactConeKinematics(wheelset)
-    raise ValueError(f"unknown kinematics {kinematics!r}; expected 'exact' or 'textbook'")

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from native_model.wheelset.equations_of_motion import WheelsetModel, accelerations
+from native_model.wheelset.time_grid import output_grid
 from railcore.errors import SimulationError
 
 
@@ -137,12 +138,6 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
 
 
 ENGINES = ("auto", "reference", "compiled")
-
-
-def output_grid(t_end: float, period: float) -> np.ndarray:
-    """0, period, 2 period, ... up to and including t_end when it is a multiple (to 1e-9 of a period)."""
-    t = period * np.arange(int(np.floor(t_end / period + 1e-9)) + 1)
-    return np.minimum(t, t_end)
 
 
 def resolve_engine(model: WheelsetModel, engine: str) -> str:

@@ -156,27 +156,6 @@ class TabulatedCreepCoefficients:
         return coefficients_at_load(self.reference(y, side), normal_load, self.N_ref)
 
 
-def case_creep_coefficients(case, table) -> TabulatedCreepCoefficients:
-    """The coefficients that follow the contact for a profile case on its (refined) contact table:
-    Hertz and Kalker at the static load N_0 = W / (2 cos delta_0), the case's creep reduction, C33
-    clamped at the edge of Kalker's table where the ellipse is more elongated (listed).
-
-    Raises
-    ------
-    ModelError
-        If the case gives f11 .. f33 instead of ``[material]`` (there is no Hertz to follow).
-    """
-    from railcore.contact_loads import static_normal_load
-    from railcore.errors import ModelError
-
-    if case.creep.material is None:
-        raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need the "
-                         "[material] table (Hertz), not given f11 .. f33")
-    result = contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset),
-                                 case.creep.reduction, c33_beyond_table="clamp")
-    return TabulatedCreepCoefficients(table, result)
-
-
 def scaled_to_load(f_ref, N, N_ref: float):
     """(H1): the coefficients (f11, f12, f22, f33) at load N from those at N_ref (N >= 0; 0 at N = 0)."""
     r = np.maximum(np.asarray(N, float), 0.0) / N_ref
@@ -190,4 +169,4 @@ def coefficients_at_load(f_ref, N, N_ref: float) -> CreepCoefficients:
 
 
 __all__ = ["CREEP_COEFFICIENT_MODES", "ContactCreepTable", "LOAD_EXPONENTS", "TabulatedCreepCoefficients",
-           "case_creep_coefficients", "coefficients_at_load", "contact_creep_table", "scaled_to_load"]
+           "coefficients_at_load", "contact_creep_table", "scaled_to_load"]
