@@ -44,6 +44,7 @@ Tables are never smoothed across jumps.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -540,13 +541,92 @@ def _hump_between(solver, s, y, phi, ua, ub):
     return float(G.max() - max(G[0], G[-1]))
 
 
+#: In-process LRU of tables, by the full cache key (see :func:`_table_key`); an explicit cache,
+#: cleared by :func:`clear_contact_cache`.
 _CACHE: "OrderedDict[tuple, ContactTable]" = OrderedDict()
 _CACHE_SIZE = 32
 
+#: Namespaces of the two kinds of table in :mod:`railcore.disk_cache`.
+DISK_NAMESPACE = "contact_table"
+REFINED_DISK_NAMESPACE = "refined_contact_table"
+
+#: Modules whose source computes a table: the search (this module) and the profile splines and
+#: placement (:mod:`railcore.profiles`). Their source digest is part of every table's cache key.
+TABLE_SOURCE_MODULES = ("railcore.geometry.profile_contact", "railcore.profiles")
+
 
 def clear_contact_cache() -> None:
-    """Forget all cached contact tables."""
+    """Forget all contact tables cached in this process (the disk cache is left alone:
+    :func:`railcore.disk_cache.clear`)."""
     _CACHE.clear()
+
+
+def _table_key(namespace: str, wheel: Profile, rail: Profile, layout: TrackLayout, y_values: np.ndarray,
+               options: dict) -> dict:
+    """The cache key of a table: everything its entries depend on, as strings.
+
+    The profiles by :attr:`Profile.digest` (data and interpolation settings) and name (the table
+    keeps the names), the layout and options by their ``repr`` (exact for floats), the y values by
+    the SHA-256 of their float64 bytes, and the code by the source digest of
+    :data:`TABLE_SOURCE_MODULES`.
+    """
+    from railcore import disk_cache
+
+    y = np.ascontiguousarray(y_values, dtype=float)
+    return disk_cache.entry_key(
+        namespace, code=disk_cache.source_digest(*TABLE_SOURCE_MODULES),
+        wheel=wheel.digest, wheel_name=wheel.name, rail=rail.digest, rail_name=rail.name,
+        layout=repr(layout), y=hashlib.sha256(y.tobytes()).hexdigest(), n_y=str(y.size),
+        options=repr(sorted(options.items())))
+
+
+def _freeze(table: ContactTable) -> ContactTable:
+    """Make the table's arrays read-only (unpickled arrays are writeable again)."""
+    for k in _ARRAY_FIELDS:
+        getattr(table, k).setflags(write=False)
+    return table
+
+
+def _memo(key: dict, compute, namespace: str, disk: bool) -> ContactTable:
+    """The table under ``key`` from this process's LRU, else the disk cache (if ``disk``), else
+    ``compute()`` (then kept in both)."""
+    from railcore import disk_cache
+
+    mkey = tuple(sorted(key.items()))
+    if mkey in _CACHE:
+        _CACHE.move_to_end(mkey)
+        return _CACHE[mkey]
+    hit, table = disk_cache.load(namespace, key) if disk else (False, None)
+    if hit and isinstance(table, ContactTable):
+        table = _freeze(table)
+    else:
+        table = compute()
+        if disk:
+            disk_cache.store(namespace, key, table)
+    _CACHE[mkey] = table
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return table
+
+
+def _compute_table(wheel, rail, layout, y_values, du, two_point_tol, hump_tol, jump_tol, jump_rate,
+                   y_resolution) -> ContactTable:
+    solver = ProfileContact(wheel, rail, layout, du=du, two_point_tol=two_point_tol, hump_tol=hump_tol)
+    contacts = []
+    phi = 0.0
+    for y in y_values:
+        c = solver.solve(y, phi_guess=phi)
+        phi = c.phi
+        contacts.append(c)
+    jumps = _find_jumps(solver, contacts, jump_tol, jump_rate, y_resolution)
+    return _table_from(contacts, jumps, wheel, rail, layout)
+
+
+def _table(wheel, rail, layout, y_values, options, cache: bool, disk: bool) -> ContactTable:
+    if not cache:
+        return _compute_table(wheel, rail, layout, y_values, **options)
+    key = _table_key(DISK_NAMESPACE, wheel, rail, layout, y_values, options)
+    return _memo(key, lambda: _compute_table(wheel, rail, layout, y_values, **options), DISK_NAMESPACE, disk)
 
 
 def contact_table(wheel: Profile, rail: Profile, layout: TrackLayout, y_values, *, du: float = 1.0e-4,
@@ -557,32 +637,18 @@ def contact_table(wheel: Profile, rail: Profile, layout: TrackLayout, y_values, 
     The entries are solved in the given order, each starting from the previous
     roll angle. Jumps are located by bisection (see the module docstring) and
     listed in ``ContactTable.jumps``. Tables are cached per profile pair
-    (SHA-256 of the profile data and interpolation settings), layout, y values
-    and options (32 most recent); ``cache=False`` bypasses the cache.
+    (SHA-256 of the profile data and interpolation settings, and the names), layout, y values,
+    options and the source of the code computing them (:func:`_table_key`): in this process
+    (32 most recent) and on disk (:mod:`railcore.disk_cache`, ``$RAILHUNT_CACHE_DIR``;
+    ``RAILHUNT_CACHE_DIR=off`` disables it). ``cache=False`` bypasses both.
     """
     y_values = np.asarray(y_values, dtype=float).ravel()
-    key = (wheel.digest, rail.digest, layout, y_values.tobytes(), du, two_point_tol, hump_tol, jump_tol,
-           jump_rate, y_resolution)
-    if cache and key in _CACHE:
-        _CACHE.move_to_end(key)
-        return _CACHE[key]
-    solver = ProfileContact(wheel, rail, layout, du=du, two_point_tol=two_point_tol, hump_tol=hump_tol)
-    contacts = []
-    phi = 0.0
-    for y in y_values:
-        c = solver.solve(y, phi_guess=phi)
-        phi = c.phi
-        contacts.append(c)
-    jumps = _find_jumps(solver, contacts, jump_tol, jump_rate, y_resolution)
-    table = _table_from(contacts, jumps, wheel, rail, layout)
-    if cache:
-        _CACHE[key] = table
-        while len(_CACHE) > _CACHE_SIZE:
-            _CACHE.popitem(last=False)
-    return table
+    options = dict(du=du, two_point_tol=two_point_tol, hump_tol=hump_tol, jump_tol=jump_tol,
+                   jump_rate=jump_rate, y_resolution=y_resolution)
+    return _table(wheel, rail, layout, y_values, options, cache, disk=True)
 
 
-def refined_contact_table(wheel, rail, layout, y_values, **options):
+def refined_contact_table(wheel, rail, layout, y_values, *, cache: bool = True, **options):
     """A contact table whose grid also holds both sides of every contact jump.
 
     Interpolating models (the native instantaneous linkage, the Exudyn tabulated contact) split
@@ -590,9 +656,29 @@ def refined_contact_table(wheel, rail, layout, y_values, **options):
     the points just before and just after each jump in the table (1e-9 m apart,
     as located by the search) they end exactly there instead of extrapolating
     over a grid step, where the flange makes z and phi change fast.
+
+    The refined table is cached as one unit, keyed by the *given* grid (``y_values``) and
+    ``options`` like :func:`contact_table`, so that a warm cache reads one entry instead of
+    redoing the refinement; the intermediate tables are kept in this process only.
+    ``cache=False`` bypasses both caches.
     """
-    ys = np.asarray(y_values, float)
-    table = contact_table(wheel, rail, layout, ys, **options)
+    ys = np.asarray(y_values, float).ravel()
+    options = dict(dict(du=1.0e-4, two_point_tol=1.0e-4, hump_tol=1.0e-7, jump_tol=1.0e-3, jump_rate=50.0,
+                        y_resolution=1.0e-9), **options)
+
+    def compute():
+        return _refine(wheel, rail, layout, ys, options, cache)
+
+    if not cache:
+        return compute()
+    key = _table_key(REFINED_DISK_NAMESPACE, wheel, rail, layout, ys, options)
+    return _memo(key, compute, REFINED_DISK_NAMESPACE, disk=True)
+
+
+def _refine(wheel, rail, layout, ys, options, cache):
+    # the given grid goes through the disk cache (case loading reads the same table); the refined
+    # grids only through this process's cache: the unit is stored by refined_contact_table
+    table = _table(wheel, rail, layout, ys, options, cache, disk=True)
     # refining can reveal a second jump next to one the coarse grid saw as one: repeat until the
     # grid holds both sides of every jump
     for _ in range(5):
@@ -600,5 +686,5 @@ def refined_contact_table(wheel, rail, layout, y_values, **options):
         if extra.size == 0 or np.all(np.isin(extra, ys)):
             return table
         ys = np.unique(np.concatenate([ys, extra]))
-        table = contact_table(wheel, rail, layout, ys, **options)
+        table = _table(wheel, rail, layout, ys, options, cache, disk=False)
     raise ValueError("contact table: the jumps keep multiplying as the grid is refined")
