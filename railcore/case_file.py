@@ -8,16 +8,26 @@ naming the file, the key, the value and the allowed range.
 
 The schema is documented in ``docs/case_files.md``; :data:`SCHEMA` below is the
 single source of truth for it.
+
+A case read here keeps its tables as written (:class:`CaseDocument`, ``case.document``), so
+that a parameter can be read and changed by its case-file path, the TOML table path and key
+(``"wheelset.gamma"``, ``"primary.k_x_p"``): :func:`get_parameter` (also ``case.get(path)``)
+and :func:`with_parameters`, which re-runs this reader on the changed tables and so validates
+exactly as a case file is validated. :func:`parameter_paths` lists the valid paths.
 """
 
 from __future__ import annotations
 
+import copy
+import difflib
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
+
+import numpy as np
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -425,7 +435,7 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
     return SuspendedWheelsetCase(
         name=case["name"], wheelset=wheelset, creep=creep, primary=primary, speed=speed,
         kinematics=case["kinematics"], description=case["description"], source=case["source"],
-        origin=source, model=case["model"],
+        origin=source, model=case["model"], document=CaseDocument.from_mapping(data, base_dir),
     )
 
 
@@ -498,3 +508,231 @@ def load_case(name_or_path: str | Path) -> SuspendedWheelsetCase:
         raise CaseError(text, "", "no such file and no built-in case of that name; built-in cases: "
                         + ", ".join(builtin_case_names(include_profile_cases=True)))
     return read_case_file(path)
+
+
+# --------------------------------------------------------------------------------------------------
+# Parameters by case-file path
+# --------------------------------------------------------------------------------------------------
+
+def _plain(data: Any) -> Any:
+    """A deep copy of a TOML document with every table a plain dict."""
+    if isinstance(data, Mapping):
+        return {str(k): _plain(v) for k, v in data.items()}
+    return copy.deepcopy(data)
+
+
+@dataclass(frozen=True, eq=False)
+class CaseDocument:
+    """The tables of a case as written (before defaults and derived values), and its folder.
+
+    Kept on every case the reader builds (``case.document``) so that parameters can be
+    read and changed by their case-file path (:func:`get_parameter`, :func:`with_parameters`).
+
+    Attributes
+    ----------
+    tables : dict
+        The parsed TOML document, nested dicts (a private copy: read it with
+        :meth:`to_dict`, change it with :func:`with_parameters`).
+    base_dir : str
+        Folder that relative paths in [profiles] are read from.
+    """
+
+    tables: dict
+    base_dir: str
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], base_dir: str | Path) -> "CaseDocument":
+        """A private deep copy of ``data`` (nested mappings become dicts)."""
+        return cls(_plain(data), str(base_dir))
+
+    def to_dict(self) -> dict:
+        """A deep copy of the tables, free to modify."""
+        return _plain(self.tables)
+
+    def with_value(self, path: tuple[str, ...], value: Any) -> "CaseDocument":
+        """A copy with the key at ``path`` (table names, then the key) set to ``value``.
+
+        Missing tables on the way are created; ``value=None`` removes the key (TOML has no
+        null: the key is then not given, as if left out of the file). The path is not
+        checked against :data:`SCHEMA` here (:func:`with_parameters` does).
+        """
+        tables = self.to_dict()
+        node = tables
+        for name in path[:-1]:
+            node = node.setdefault(name, {})
+        if value is None:
+            node.pop(path[-1], None)
+        else:
+            node[path[-1]] = value
+        return CaseDocument(tables, self.base_dir)
+
+
+def _schema_paths(node: Mapping[str, Any] = SCHEMA, prefix: str = "") -> list[str]:
+    out = []
+    for name, sub in node.items():
+        if isinstance(sub, Key):
+            out.append(prefix + name)
+        else:
+            out += _schema_paths(sub, f"{prefix}{name}.")
+    return out
+
+
+def parameter_paths() -> list[str]:
+    """Every parameter path of :data:`SCHEMA`, ``"TABLE.KEY"`` in schema order (e.g. ``"wheelset.gamma"``)."""
+    return _schema_paths()
+
+
+def _suggestions(path: str) -> str:
+    """``"; did you mean ...?"`` with up to three valid paths near ``path``, or ``""``.
+
+    In order: the same key in another table, a near key in the same table, a near key in
+    a near table.
+    """
+    split = [p.rsplit(".", 1) for p in parameter_paths()]
+    table, _, key = path.rpartition(".")
+    out = [f"{t}.{k}" for t, k in split if k == key and t != table]
+    out += [f"{table}.{k}" for k in difflib.get_close_matches(key, [k for t, k in split if t == table], 3, 0.6)]
+    for near in difflib.get_close_matches(table, sorted({t for t, _ in split}), 2, 0.6):
+        out += [f"{near}.{k}" for k in difflib.get_close_matches(key, [k for t, k in split if t == near], 1, 0.6)]
+    out = [p for i, p in enumerate(out) if p != path and p not in out[:i]]
+    return f"; did you mean {', '.join(out[:3])}?" if out else ""
+
+
+def _resolve(source: str, path: str) -> tuple[tuple[str, ...], Key]:
+    """The table names and key of ``path`` in :data:`SCHEMA`, and its :class:`Key`.
+
+    The path is the TOML table path and the key, as in the case file, split at dots; it is
+    resolved by walking :data:`SCHEMA` as a tree, so nested tables (``wheelset.w3.gamma``)
+    resolve once the schema has them.
+
+    Raises
+    ------
+    CaseError
+        Naming ``path``, for an unknown table or key (listing the allowed ones and the
+        nearest valid paths), or a path that ends at a table.
+    """
+    if not isinstance(path, str) or not path:
+        raise CaseError(source, str(path), "expected a parameter path TABLE.KEY as in the case file, "
+                        "e.g. 'wheelset.gamma'")
+    parts = tuple(path.split("."))
+    node: Any = SCHEMA
+    for depth, name in enumerate(parts):
+        table = ".".join(parts[:depth])
+        if isinstance(node, Key):
+            raise CaseError(source, path, f"{table} is a key, not a table" + _suggestions(path))
+        if name not in node:
+            if depth == 0:
+                what = (f"unknown table [{name}]; allowed tables: {', '.join(SCHEMA)}" if len(parts) > 1 else
+                        "expected a parameter path TABLE.KEY as in the case file, e.g. 'wheelset.gamma'")
+            else:
+                allowed = ", ".join(k for k, v in node.items() if isinstance(v, Key))
+                what = f"unknown key; allowed keys in [{table}]: {allowed}"
+            raise CaseError(source, path, what + _suggestions(path))
+        node = node[name]
+    if not isinstance(node, Key):
+        raise CaseError(source, path, f"[{path}] is a table, not a key; keys in it: "
+                        + ", ".join(k for k, v in node.items() if isinstance(v, Key)))
+    return parts, node
+
+
+def _document(case: SuspendedWheelsetCase) -> CaseDocument:
+    document = getattr(case, "document", None)
+    if document is None:
+        raise CaseError(case.origin, "", "the case was not read by railcore.case_file (no case-file tables "
+                        "to change); load it with load_case, read_case_file or case_from_mapping")
+    return document
+
+
+def get_parameter(case: SuspendedWheelsetCase, path: str) -> Any:
+    """The value of a case-file parameter, by its path (also ``case.get(path)``).
+
+    Parameters
+    ----------
+    case : SuspendedWheelsetCase
+        A case read by this module.
+    path : str
+        Table path and key as in the case file, e.g. ``"wheelset.gamma"`` (-),
+        ``"primary.k_x_p"`` (N/m); :func:`parameter_paths` lists them, ``docs/case_files.md``
+        gives their units.
+
+    Returns
+    -------
+    float, int, str or None
+        The value as given in the case file (checked and converted as the reader does:
+        numbers of float keys as float), else the key's default, else None for a key that
+        is not given and has no fixed default (a derived value: ``wheelset.W`` -> m_w g,
+        ``wheelset.a`` of a profile case, ``creep.f11`` with [material]; read the values the
+        models use from the dataclasses: ``case.wheelset.W``, ``case.creep.coefficients.f11``).
+
+    Raises
+    ------
+    CaseError
+        For an unknown path (naming it and the nearest valid ones).
+    """
+    parts, key = _resolve(case.origin, path)
+    node: Any = _document(case).tables
+    for name in parts[:-1]:
+        node = node.get(name, {}) if isinstance(node, Mapping) else {}
+    if isinstance(node, Mapping) and parts[-1] in node:
+        return _check_value(case.origin, ".".join(parts[:-1]), parts[-1], key, node[parts[-1]])
+    return None if key.default is _REQUIRED else key.default
+
+
+def _python_scalar(value: Any) -> Any:
+    """NumPy scalars as the Python scalars TOML would give (np.float64(1.0) -> 1.0)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> SuspendedWheelsetCase:
+    """A new case with parameters changed by their case-file paths, validated as a case file.
+
+    The case's tables as written (``case.document``) are copied, each path is set, and the
+    copy is read again by :func:`case_from_mapping`: every check of a case file applies,
+    including those across keys, and every derived value follows (creep coefficients from
+    [material] with the new geometry, ``W = m_w g`` when W is not given, the contact table of
+    new profiles). ``case`` itself is not changed.
+
+    Parameters
+    ----------
+    case : SuspendedWheelsetCase
+        A case read by this module (:func:`load_case`, :func:`read_case_file`,
+        :func:`case_from_mapping`, or an earlier :func:`with_parameters`).
+    changes : mapping of str to value
+        Path (TOML table path and key, e.g. ``"wheelset.gamma"``, ``"primary.k_x_p"``; see
+        :func:`parameter_paths`) to the new value in the case file's units (SI). ``None``
+        removes the key, as if it were left out of the file (its default applies).
+
+    Returns
+    -------
+    SuspendedWheelsetCase
+        The new case; its ``origin`` names the changed paths.
+
+    Raises
+    ------
+    CaseError
+        For an unknown path (listing the allowed keys of the table and the nearest valid
+        paths), or an invalid value, with the case file's message, e.g.
+        ``"<built-in suspended_wheelset_textbook>: wheelset.gamma: got -1, expected a finite
+        number with 0 < value < 0.5 (-)"``; also when ``case`` no longer matches its tables
+        (changed with ``dataclasses.replace``: the change would be lost).
+
+    Examples
+    --------
+    >>> case = load_case("suspended_wheelset_textbook")
+    >>> stiffer = with_parameters(case, {"wheelset.gamma": 0.1, "primary.k_x_p": 1e6})
+    >>> stiffer.wheelset.gamma, stiffer.primary.k_x_p
+    (0.1, 1000000.0)
+    """
+    document = _document(case)
+    base_dir = Path(document.base_dir)
+    rebuilt = case_from_mapping(document.tables, case.origin, base_dir=base_dir)
+    if replace(rebuilt, origin=case.origin) != case:
+        raise CaseError(case.origin, "", "the case differs from the case-file tables it was read from (changed "
+                        "with dataclasses.replace?), so with_parameters would lose that change; make every "
+                        "change with with_parameters")
+    resolved = [(_resolve(case.origin, path)[0], _python_scalar(value)) for path, value in dict(changes).items()]
+    for parts, value in resolved:
+        document = document.with_value(parts, value)
+    changed = case_from_mapping(document.tables, case.origin, base_dir=base_dir)
+    names = ", ".join(".".join(parts) for parts, _ in resolved)
+    return replace(changed, origin=f"{case.origin} + with_parameters({names})" if names else case.origin)

@@ -23,6 +23,7 @@ from railcore.creep.coefficients import CreepCoefficients
 from railcore.errors import ModelError
 
 if TYPE_CHECKING:  # pragma: no cover - for annotations only
+    from railcore.case_file import CaseDocument
     from railcore.geometry.profile_contact import ContactTable, WheelsetContact
     from railcore.profiles import Profile, TrackLayout
 
@@ -287,6 +288,18 @@ class SuspendedWheelsetCase:
         Free text; ``source`` cites where the numbers come from.
     origin : str
         The file (or built-in name) the case was read from, for messages.
+    document : railcore.case_file.CaseDocument or None
+        The case-file tables as written, kept by the reader (None for a case built
+        directly): read a parameter by its path with :meth:`get`, change parameters with
+        :func:`railcore.case_file.with_parameters`. Not compared and not in the repr.
+
+    Notes
+    -----
+    Change parameters with :func:`railcore.case_file.with_parameters`, not with
+    ``dataclasses.replace``: replace cannot set values that are derived from the case file
+    (``Wheelset.gamma`` is the property ``profile.gamma``, not a field, and the creep
+    coefficients of a [material] case follow from the wheelset's geometry and load), and it
+    checks nothing.
     """
 
     name: str
@@ -299,7 +312,18 @@ class SuspendedWheelsetCase:
     source: str = ""
     origin: str = "<mapping>"
     model: str = field(default="suspended_wheelset")
+    document: "CaseDocument | None" = field(default=None, repr=False, compare=False)
 
     def with_kinematics(self, kinematics: Kinematics) -> "SuspendedWheelsetCase":
-        """The same case with other contact kinematics."""
-        return replace(self, kinematics=kinematics)
+        """The same case with other contact kinematics (its case-file tables follow)."""
+        document = None if self.document is None else self.document.with_value(("case", "kinematics"), kinematics)
+        return replace(self, kinematics=kinematics, document=document)
+
+    def get(self, path: str):
+        """A case-file parameter by its path, e.g. ``case.get("wheelset.gamma")``.
+
+        See :func:`railcore.case_file.get_parameter` (units as in the case file, SI).
+        """
+        from railcore.case_file import get_parameter
+
+        return get_parameter(self, path)
