@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import platform
 import sys
 import time
 from dataclasses import asdict
@@ -161,27 +160,21 @@ def kinematic_tree_check(case, n_states: int = 5, seed: int = 1) -> dict:
             "pass": bool(worst <= TREE_RTOL)}
 
 
-def _versions() -> dict:
-    import matplotlib
-    import scipy
-
-    v = {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
-         "matplotlib": matplotlib.__version__}
-    try:
-        import exudyn
-
-        v["exudyn"] = exudyn.__version__
-    except Exception as exc:  # the native report does not need Exudyn
-        v["exudyn"] = f"not importable ({type(exc).__name__})"
-    return v
-
-
 def _fmt(x, spec=".4f"):
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec)
 
 
-def _markdown(all_metrics: list[dict], versions: dict, cases, out: Path) -> str:
-    lines = ["# railhunt validation report", "",
+def _provenance_markdown(prov: dict) -> list[str]:
+    """The lines under the title: version, commit, date and command of the run."""
+    command = " ".join(prov["command"]) or "-"
+    return [f"railhunt {prov['railhunt']}, commit {prov['git_commit'] or '- (not a git checkout)'}, "
+            f"{prov['date_utc']}; numba {prov['versions'].get('numba', '-')}, exudyn "
+            f"{prov['versions'].get('exudyn', '-')}.", "", f"Command: `{command}`", ""]
+
+
+def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
+    versions = prov["versions"]
+    lines = ["# railhunt validation report", "", *_provenance_markdown(prov),
              "Native DeNOC linkage model of the suspended wheelset: exact vs textbook kinematics, "
              "and the textbook kinematics against the Routh-Hurwitz closed form.", "",
              "Native vs Exudyn: where the Exudyn rigid-body model can represent the case (I_x = I_z, "
@@ -261,7 +254,8 @@ def _markdown(all_metrics: list[dict], versions: dict, cases, out: Path) -> str:
                 continue
             lines.append(f"![{m['case']} {kin}]({m['case']}_{kin}_real_parts.png) "
                          f"![{m['case']} {kin} root locus]({m['case']}_{kin}_root_locus.png)")
-    lines += ["", "## Software", ""] + [f"- {k}: {v}" for k, v in versions.items()]
+    lines += ["", "## Software", "", f"- railhunt: {prov['railhunt']} (commit {prov['git_commit'] or '-'})"]
+    lines += [f"- {k}: {v}" for k, v in versions.items()]
     lines += ["", "## Case parameters", ""]
     for case in cases:
         lines += [f"### {case.name}", "", f"source: {case.source}", "", "```",
@@ -310,28 +304,35 @@ def _nonlinear_markdown(all_metrics: list[dict]) -> list[str]:
 
 def _case_dict(case) -> dict:
     d = asdict(case)
+    d.pop("document", None)  # the tables as written: the parameters above are what was run
     return json.loads(json.dumps(d, default=str))
 
 
-def validate(cases_or_files: list[str] | None, report_dir: str | Path, progress=None, full: bool = False) -> int:
+def validate(cases_or_files: list | None, report_dir: str | Path, progress=None, full: bool = False) -> int:
     """Validate the given cases (default: all built-in); write REPORT.md and metrics.json.
 
-    Returns the exit code: 0 when every check passes, 1 otherwise.
+    ``cases_or_files`` holds built-in case names, case-file paths or case objects
+    (:class:`~railcore.parameters.SuspendedWheelsetCase`). Both files record the
+    :mod:`validation.provenance` of the run. Returns the exit code: 0 when every check
+    passes, 1 otherwise.
     """
+    from railcore.parameters import SuspendedWheelsetCase
+    from validation.provenance import provenance
+
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     names = cases_or_files or builtin_case_names(include_profile_cases=True)
-    cases = [load_case(n) for n in names]
+    cases = [n if isinstance(n, SuspendedWheelsetCase) else load_case(n) for n in names]
     out = Path(report_dir)
     out.mkdir(parents=True, exist_ok=True)
+    prov = provenance().to_dict()  # at the start: the date is when the run began
     all_metrics = []
     for i, case in enumerate(cases, 1):
         progress(f"[{i}/{len(cases)}] {case.name}")
         all_metrics.append(validate_case(case, out, progress, full=full))
-    versions = _versions()
     passed = all(c["pass"] for m in all_metrics for c in m["checks"])
-    (out / "metrics.json").write_text(json.dumps({"pass": passed, "versions": versions, "cases": all_metrics},
-                                                 indent=1, default=float))
-    (out / "REPORT.md").write_text(_markdown(all_metrics, versions, cases, out))
+    (out / "metrics.json").write_text(json.dumps({"pass": passed, "provenance": prov, "versions": prov["versions"],
+                                                  "cases": all_metrics}, indent=1, default=float))
+    (out / "REPORT.md").write_text(_markdown(all_metrics, prov, cases, out))
     progress(f"report written to {out / 'REPORT.md'}; {'all checks pass' if passed else 'SOME CHECKS FAIL'}")
     return 0 if passed else 1
 
