@@ -510,6 +510,46 @@ def load_case(name_or_path: str | Path) -> SuspendedWheelsetCase:
     return read_case_file(path)
 
 
+@dataclass(frozen=True)
+class CaseHeader:
+    """The ``[case]`` table of a case file, validated, without the rest of the case.
+
+    name : the built-in name (file stem); title : ``case.name``; model, kinematics, description,
+    source : as in :class:`railcore.parameters.SuspendedWheelsetCase`.
+    """
+
+    name: str
+    title: str
+    model: str
+    kinematics: str
+    description: str
+    source: str
+
+
+def builtin_case_header(name: str) -> CaseHeader:
+    """The ``[case]`` table of the built-in case ``name``, read and validated on its own.
+
+    For listings (``railhunt cases``): unlike :func:`load_case` it builds nothing else, so a
+    profile case costs no contact table. The rest of the file is validated when the case is
+    loaded.
+
+    Raises
+    ------
+    CaseError
+        If ``name`` is not a built-in case, or its ``[case]`` table is invalid.
+    """
+    names = builtin_case_names(include_profile_cases=True)
+    if name not in names:
+        raise CaseError(name, "", "no built-in case of that name; built-in cases: " + ", ".join(names))
+    source = f"<built-in {name}>"
+    data = tomllib.loads((resources.files("railcore.cases") / f"{name}.toml").read_text(encoding="utf-8"))
+    if "case" not in data:
+        raise CaseError(source, "case", "missing required table [case]")
+    c = _read_section(source, data, "case")
+    return CaseHeader(name=name, title=c["name"], model=c["model"], kinematics=c["kinematics"],
+                      description=c["description"], source=c["source"])
+
+
 # --------------------------------------------------------------------------------------------------
 # Parameters by case-file path
 # --------------------------------------------------------------------------------------------------

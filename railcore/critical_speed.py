@@ -26,7 +26,9 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
+
+# scipy.optimize (about 1 s to import) is imported where a crossing is refined: the CLI imports
+# this module at start-up, also for `railhunt cases` and `--help`
 
 from railcore.linear_system import SpeedFamily
 from railcore.mode_tracking import track_modes
@@ -409,6 +411,8 @@ def find_critical_speeds(
                 return g_hi
             lam = eigenvalues(V)
             return _growth(lam[_physical(lam, targets(V))], zeta_min)
+
+        from scipy.optimize import brentq
 
         V_star = float(brentq(g, lo, hi, xtol=tol, rtol=_BRENTQ_RTOL, maxiter=200))
         crossings.append(

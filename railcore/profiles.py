@@ -40,10 +40,12 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy.interpolate import CubicSpline, PchipInterpolator, make_smoothing_spline
-from scipy.optimize import brentq, minimize_scalar
 
 from railcore.errors import CaseError
+
+# scipy.interpolate and scipy.optimize are imported where they are used: every case load imports
+# this module (railcore.case_file), also for conical cases and `railhunt cases`, which build no
+# spline
 
 ProfileKind = Literal["wheel", "rail"]
 
@@ -173,6 +175,8 @@ class Profile:
 
 
 def _make_spline(y, z, method, lam, where):
+    from scipy.interpolate import CubicSpline, PchipInterpolator, make_smoothing_spline
+
     if method == "cubic":
         return CubicSpline(y, z, bc_type="not-a-knot", extrapolate=True)
     if method == "pchip":
@@ -635,6 +639,8 @@ def place_rail(rail: Profile, layout: TrackLayout, *, resolution: float = 2.0e-5
     """
     if rail.kind != "rail":
         raise ValueError(f"place_rail needs a rail profile, got a {rail.kind}")
+    from scipy.optimize import brentq, minimize_scalar
+
     t = layout.rail_inclination - rail.inclination
     c, s = math.cos(t), math.sin(t)
     where = rail.source or rail.name

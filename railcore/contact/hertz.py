@@ -57,8 +57,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
-from scipy.special import elliprd, ellipe, ellipk, ellipkm1
+
+# scipy.optimize and scipy.special are imported where they are used: this module is imported by
+# every case load (railcore.parameters), also by `railhunt cases` and `--help`, which never
+# compute a contact ellipse, and the two cost about 1 s of start-up
 
 __all__ = [
     "ElasticMaterials",
@@ -186,6 +188,8 @@ def principal_curvature_sums(
 
 def _curvature_ratio(g: float) -> float:
     """Smaller over larger relative curvature for axis ratio ``g = b/a`` in (0, 1]."""
+    from scipy.special import elliprd
+
     p = g * g  # complementary parameter 1 - m
     return float(elliprd(0.0, p, 1.0) / elliprd(0.0, 1.0, p))
 
@@ -204,11 +208,15 @@ def hertz_axis_ratio(curvature_ratio: float) -> float:
         lo *= 1e-3
         if lo < 1e-150:
             raise ValueError(f"curvature_ratio {y!r} is too small for a Hertz solution")
+    from scipy.optimize import brentq
+
     return brentq(f, lo, 1.0, xtol=1e-300, rtol=4.0 * np.finfo(float).eps, maxiter=500)
 
 
 def _m_n_from_g(g: float) -> tuple[float, float, float, float]:
     """(m_e, n_e, K, E) for axis ratio g."""
+    from scipy.special import ellipe, ellipk, ellipkm1
+
     p = g * g
     m = 1.0 - p
     E = float(ellipe(m))
