@@ -22,7 +22,9 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
+
+# scipy.optimize (about 1 s to import) is imported in track_modes: railcore.critical_speed imports
+# this module, and the CLI imports that at start-up, also for `railhunt cases` and `--help`
 
 __all__ = ["MOTIONS", "mac_matrix", "track_modes", "dominant_coordinate", "name_modes", "conjugate_partners"]
 
@@ -81,6 +83,8 @@ def track_modes(eigenvalues: np.ndarray, shapes: np.ndarray | None = None,
     extrapolated linearly in speed from rows ``i-1`` and ``i-2``; both terms lie in [0, 1]. Where
     two real eigenvalues merge into a complex pair the assignment is genuinely ambiguous.
     """
+    from scipy.optimize import linear_sum_assignment
+
     lam = np.asarray(eigenvalues, complex)
     if lam.ndim != 2:
         raise ValueError(f"eigenvalues must be (n_scan, m), got shape {lam.shape}")

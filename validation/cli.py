@@ -43,9 +43,12 @@ def native_critical_speed(case, zeta_min: float = 0.0):
 
 
 def _cmd_cases(args) -> int:
+    # the [case] tables only: loading a whole profile case would compute its contact table
+    from railcore.case_file import builtin_case_header
+
     for name in builtin_case_names(include_profile_cases=True):
-        case = load_case(name)
-        print(f"{name:40s} {case.kinematics:9s} {case.description}")
+        header = builtin_case_header(name)
+        print(f"{name:40s} {header.kinematics:9s} {header.description}")
     return 0
 
 
