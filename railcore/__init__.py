@@ -27,6 +27,13 @@ What it holds, with the main entry points:
 The one-call Python API over all packages is :mod:`railhunt` (``docs/python_api.md``).
 """
 
-from railcore.version import __version__
-
 __all__ = ["__version__"]
+
+
+def __getattr__(name: str):
+    """``__version__`` from :mod:`railcore.version` on first use (importlib.metadata is slow to import)."""
+    if name == "__version__":
+        from railcore.version import __version__
+
+        return __version__
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

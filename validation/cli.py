@@ -22,24 +22,15 @@ import sys
 from pathlib import Path
 
 from railcore.case_file import builtin_case_names, load_case
-from railcore.critical_speed import find_critical_speeds
 from railcore.errors import CaseError, ModelError
 from railcore.parameters import KMH_PER_M_S
+from validation.api import native_critical_speed
 
 EXIT_BAD_INPUT = 2
 
 
 class UsageError(ValueError):
     """A command-line option is out of range."""
-
-
-def native_critical_speed(case, zeta_min: float = 0.0):
-    """Critical-speed search on the native DeNOC model of ``case``."""
-    from native_model.wheelset.linearization import speed_family
-
-    family = speed_family(case)
-    return find_critical_speeds(family, case.speed.V_min, case.speed.V_max,
-                                n_scan=case.speed.n_scan, zeta_min=zeta_min)
 
 
 def _cmd_cases(args) -> int:
