@@ -10,9 +10,9 @@ consecutive speeds by the optimal (Hungarian) assignment on a cost that combines
   shapes, 0 for orthogonal ones), which separates branches that pass through the same point.
 
 :func:`name_modes` names each tracked branch by its character: the branch of a crossing is the
-hunting mode; a branch that is real at the lowest speed and whose damping falls with speed (the
-creep forces act as dampers ``f / V``) is creep-damped; the others by the coordinate that
-dominates their mode shape (``y`` lateral, ``psi`` yaw, ...).
+hunting mode; a branch that is nearly critically damped at the lowest speed and whose damping falls
+with speed (the creep forces act as dampers ``f / V``) is creep-damped; the others by the coordinate that
+dominates their mode shape (``y`` lateral, ``psi`` yaw, ``lateral-yaw`` for two that share the shape, ...).
 
 Eigenvalues in 1/s, speeds in m/s; pure functions on arrays.
 """
@@ -26,15 +26,17 @@ import numpy as np
 # scipy.optimize (about 1 s to import) is imported in track_modes: railcore.critical_speed imports
 # this module, and the CLI imports that at start-up, also for `railhunt cases` and `--help`
 
-__all__ = ["MOTIONS", "mac_matrix", "track_modes", "dominant_coordinate", "name_modes", "conjugate_partners"]
+__all__ = ["MOTIONS", "mac_matrix", "track_modes", "dominant_coordinates", "name_modes", "conjugate_partners"]
 
 #: The motion each coordinate name describes, for legends (track axes: x forward, y left, z up).
 MOTIONS = {"x": "longitudinal", "y": "lateral", "z": "bounce", "phi": "roll", "psi": "yaw",
            "theta": "pitch", "beta": "spin", "chi": "spin"}
 
-# Rolling and spin damping by creep scales as 1/V; a factor 2 over the scan separates it from the
-# suspension and kinematic modes, whose |lambda| grows or stays put with speed.
+# Damping by creep scales as 1/V: a mode that is (nearly) critically damped at the lowest speed
+# and whose |lambda| falls by a factor 2 over the scan is creep-damped; the suspension and
+# kinematic modes have |lambda| growing or staying put with speed.
 _CREEP_DECAY = 0.5
+_CREEP_ZETA = 0.7
 
 
 def mac_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -110,13 +112,14 @@ def track_modes(eigenvalues: np.ndarray, shapes: np.ndarray | None = None,
     return order
 
 
-def dominant_coordinate(shape: np.ndarray) -> int:
-    """Index of the largest component of a mode shape.
+def dominant_coordinates(shape: np.ndarray, share: float = 0.5) -> list[int]:
+    """Indices of the components of a mode shape within ``share`` of the largest, in order.
 
     Translations (m) and rotations (rad) are compared as they stand, i.e. a rotation counts as
     the displacement it makes at a lever of 1 m, the order of a wheelset's half gauge.
     """
-    return int(np.argmax(np.abs(np.asarray(shape))))
+    size = np.abs(np.asarray(shape))
+    return [int(k) for k in np.flatnonzero(size >= share * size.max())]
 
 
 def name_modes(speeds: np.ndarray, eigenvalues: np.ndarray, shapes: np.ndarray | None,
@@ -159,11 +162,12 @@ def name_modes(speeds: np.ndarray, eigenvalues: np.ndarray, shapes: np.ndarray |
         if names[j] is None:
             column = lam[:, j]
             if shapes is not None and len(coordinates):
-                coordinate = coordinates[dominant_coordinate(shapes[0][:, j])]
-                motion = MOTIONS.get(coordinate, coordinate)
+                motion = "-".join(MOTIONS.get(coordinates[k], coordinates[k])
+                                  for k in dominant_coordinates(shapes[0][:, j]))
             else:
                 motion = "real" if column[0].imag == 0.0 else "oscillatory"
-            creep = column[0].imag == 0.0 and abs(column[-1]) < _CREEP_DECAY * abs(column[0])
+            zeta = -column[0].real / max(abs(column[0]), 1e-300)
+            creep = zeta > _CREEP_ZETA and abs(column[-1]) < _CREEP_DECAY * abs(column[0])
             names[j] = f"creep-damped {motion}" if creep else motion
         if partner[j] >= 0:
             names[partner[j]] = names[j]

@@ -73,6 +73,11 @@ def test_names_and_conjugate_pairs():
     np.testing.assert_array_equal(conjugate_partners(lam), [1, 0, -1, -1])
     names = name_modes(V, lam, shapes, ("x", "y", "psi"), [50.0], [complex(hunting[np.argmin(abs(hunting.real))])])
     assert names == ["hunting", "hunting", "creep-damped yaw", "longitudinal"]
+    # a creep-damped pair that moves y and psi alike (S1002/UIC60) names both
+    coupled = np.column_stack([creep + 10j, creep - 10j])
+    both = np.zeros((V.size, 3, 2), complex)
+    both[:, 1:, :] = [[0.69], [0.73]]
+    assert name_modes(V, coupled, both, ("x", "y", "psi")) == ["creep-damped lateral-yaw"] * 2
     # without a crossing and without shapes: from the eigenvalues alone, repeats numbered
     names = name_modes(V, np.column_stack([lam, slow]), None, ())
     assert names == ["oscillatory", "oscillatory", "creep-damped real", "real", "real 2"]
