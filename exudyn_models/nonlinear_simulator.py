@@ -6,11 +6,19 @@ continuation from a previous run's final state is not offered (the model is rebu
 run): the ramp-down method needs the native simulator. The fingerprint that keys the resume
 store hashes the case, the contact and contact-force models, the step and, for profile cases,
 the profile files' bytes.
+
+Flange climb (:mod:`railcore.nonlinear_speed`, "Flange climb"), as on the native side: on a
+contact table, a run that leaves the table at an end where the leading wheel's contact is on its
+flange (Exudyn reports the table's range error from the contact user function, with the y it
+was asked for); on cones with the dead-band flange spring, a run whose |y| passes
+:func:`railcore.nonlinear_speed.flange_climb_limit` (found in the history: the fixed-step run is
+not stopped there). Both raise ``SimulationFailure(kind="flange_climb")``.
 """
 
 from __future__ import annotations
 
 import hashlib
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,7 +26,8 @@ import numpy as np
 
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError, SimulationError
-from railcore.nonlinear_speed import History, SimulationFailure
+from railcore.nonlinear_speed import (History, SimulationFailure, _failure_time, flange_climb_limit,
+                                      fraction_progress, table_flange_edges)
 from railcore.parameters import WheelRailProfiles
 
 from exudyn_models.wheelset import ContactSettings, check_case, simulate
@@ -37,19 +46,42 @@ class ExudynSimulator:
     fingerprint: str
     #: largest initial lateral disturbance, m (as for the native simulator)
     max_disturbance: float = 0.02
+    #: contact tables: whether leaving the table at its low / high end is a flange climb
+    flange_edges: tuple[bool, bool] = (False, False)
+    #: cones with a flange spring: |y| at which the wheel has climbed its flange, m (else None)
+    climb_limit: float | None = None
 
-    def simulate(self, V, y0, t_end, *, ramp=None):
+    def _failure(self, exc, V):
+        """SimulationError -> SimulationFailure, a flange climb when it left the table on a flange."""
+        message, kind = str(exc), "numerical"
+        m = _TABLE_EXIT.search(message)
+        if m is not None:
+            high = float(m.group(1)) > 0.0
+            if self.flange_edges[int(high)]:
+                kind = "flange_climb"
+                message += f" with the {'left' if high else 'right'} wheel on its flange"
+        return SimulationFailure(message, V, _failure_time(exc), kind=kind)
+
+    def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
         if ramp is not None or isinstance(y0, History):
             raise ModelError("the Exudyn simulator runs at constant speed from a lateral disturbance only; "
                              "use the native model for the ramp-down method")
+        report = fraction_progress(progress, float(t_end), lambda t: float(V), y0)
         try:
             r = simulate(self.case, float(V), float(y0), float(t_end), self.contact, step=self.step,
                          output_period=self.output_period, user_functions=self.user_functions,
-                         forces=self.forces)
+                         forces=self.forces, progress=report)
         except SimulationError as exc:
-            raise SimulationFailure(str(exc), float(V), None) from None
+            raise self._failure(exc, float(V)) from None
         if not np.all(np.isfinite(r.y)):
             raise SimulationFailure(f"Exudyn run at V = {V:g} m/s produced non-finite y", float(V), None)
+        if self.climb_limit is not None:
+            past = np.nonzero(np.abs(np.asarray(r.y)) > self.climb_limit)[0]
+            if past.size:
+                t_climb = float(np.asarray(r.t)[past[0]])
+                raise SimulationFailure(f"Exudyn run at V = {V:g} m/s, t = {t_climb:.4f} s: |y| passed "
+                                        f"{self.climb_limit * 1e3:.1f} mm, past the flange",
+                                        float(V), t_climb, kind="flange_climb")
         return History(t=np.asarray(r.t), y=np.asarray(r.y), speed=np.full(np.shape(r.t), float(V)),
                        final_state=None, stopped=False, stats=dict(r.stats))
 
@@ -65,10 +97,13 @@ def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSetting
     against 0.1 ms; benchmarks/README.md).
     """
     check_case(case, allow_profiles=True)
+    climb = None if forces.flange is None or not case.wheelset.is_conical else flange_climb_limit(forces.flange)
     if step is None:
         step = 5e-4 if case.wheelset.is_conical else 2.5e-4
     contact = ContactSettings() if contact is None else contact
     parts = [repr((case, forces, contact, step, output_period, user_functions))]
+    if climb is not None:  # runs past it are failures now, not results: part of the key
+        parts.append(f"flange_climb_at={climb!r}")
     profile = case.wheelset.profile
     if isinstance(profile, WheelRailProfiles):
         parts += [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in (profile.wheel_path, profile.rail_path)]
@@ -76,5 +111,13 @@ def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSetting
     if isinstance(profile, WheelRailProfiles):  # disturbances within the contact table's range
         y = np.asarray(profile.y_values)
         return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp,
-                               max_disturbance=float(min(-y[0], y[-1])))
+                               max_disturbance=float(min(-y[0], y[-1])),
+                               flange_edges=table_flange_edges(profile.table()))
+    if climb is not None:
+        return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp,
+                               max_disturbance=min(0.02, climb), climb_limit=climb)
     return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp)
+
+
+#: The contact table's range error (railcore.errors.ContactTableRangeError) inside Exudyn's report
+_TABLE_EXIT = re.compile(r"y = ([-+0-9.eE]+) m is outside the contact table")

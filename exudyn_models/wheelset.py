@@ -30,7 +30,8 @@ One ``NodeRigidBodyRxyz`` (Tait-Bryan x-y-z angles, added to the reference angle
 theta1 is a rotation about track +x (roll phi); theta2 about Rx(-pi/2 + theta1) e_y,
 which is track -z at the centred pose, so psi = -theta2 to first order; theta3 is the spin
 about the axle (the LAST Tait-Bryan axis: the equations of an axisymmetric body do not
-depend on it, and spinning about the middle axis is singular-prone, see EXUDYN_NOTES).
+depend on it, and spinning about the middle axis is singular-prone, see docs/references.md,
+Exudyn).
 Rolling forward needs omega = +Omega e_y, i.e. theta3_t = +Omega = V / r_0.
 
 The spin rate is prescribed, as in the native model: in time integration a velocity-level
@@ -64,7 +65,7 @@ Contact law (per wheel, s = +1 left, -1 right; see :class:`ContactSettings`)
 
   applied only while g < 0 and clipped at N >= 0 (no adhesion); for g >= 0 the wheel
   carries no load and no creep force. This switch is not smooth, but near the centred run
-  both wheels are always well inside contact (static penetration ~ 7e-5 m at the default
+  both wheels are always well inside contact (static penetration ~ 7e-6 m at the default
   stiffness), so the linearization and the small-amplitude simulations never reach it.
 
   Creepages relative to the rail moving at -V e_x, with t_x = e_x, t_y = n x t_x:
@@ -921,7 +922,7 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
              step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
              newton_abs_tol: float = 1e-5, modified_newton: bool = True,
              verbose: int = 0, user_functions: str = "python", forces: ContactForceModel | None = None,
-             table=None) -> ExudynResponse:
+             table=None, progress=None) -> ExudynResponse:
     """Time simulation with Exudyn's implicit generalized-alpha integrator (fixed step).
 
     Starts on the contact manifold: lateral displacement ``y0`` (m) with the height and roll
@@ -946,6 +947,10 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     user_functions : {"python", "symbolic"}
         Contact user function, see :func:`build_wheelset` (``stats["user_function_calls"]``
         is 0 for "symbolic": the recorded function is not counted).
+    progress : callable, optional
+        Called with the fraction of t_end done, at most every 1 % of t_end, from a pre-step user
+        function (which runs even without ``progress``: it lets Python see a Ctrl-C while the
+        solver is in C++, e.g. with symbolic user functions).
 
     Returns
     -------
@@ -991,6 +996,15 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     ti.newton.absoluteTolerance = float(newton_abs_tol)
     sim.solution.sensors.writePeriod = float(output_period)
 
+    reported = [0.0]
+
+    def pre_step(mbs_, t):
+        if progress is not None and t - reported[0] >= 0.01 * t_end:
+            reported[0] = t
+            progress(t / t_end)
+        return True
+
+    mbs.SetPreStepUserFunction(pre_step)
     calls0 = model.params.calls
     t0 = time.perf_counter()
     # Exudyn writes its warnings (e.g. on memory allocations by user functions) to stdout, which
@@ -1005,6 +1019,8 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         # keep the reason, drop the Python stack Exudyn appends to a user-function error
         reason = " ".join(line.strip() for line in str(exc).splitlines()
                           if line.strip() and not line.strip().startswith(("/", "At:", ";")))
+        if "KeyboardInterrupt" in reason:  # Ctrl-C in a user function: Exudyn reports it as its error
+            raise KeyboardInterrupt from None
         raise SimulationError(f"Exudyn generalized-alpha failed for case {case.name!r} at V = {V:g} m/s, "
                               f"t = {t_fail:.6g} s (of {t_end:g} s): {reason}") from exc
     finally:

@@ -48,6 +48,36 @@ class ContactForceModel:
         if not (math.isfinite(self.mu) and self.mu > 0.0):
             raise ValueError(f"mu: got {self.mu!r}, expected a finite number > 0")
 
+    def to_dict(self) -> dict:
+        """The options as plain JSON values (SI: mu -, flange clearance m, stiffness N/m)."""
+        flange = None if self.flange is None else {
+            "clearance_m": self.flange.clearance, "stiffness_N_per_m": self.flange.stiffness,
+            "smoothing_width_m": self.flange.smoothing_width}
+        return {"saturation": self.saturation, "mu": self.mu, "flange": flange,
+                "creep_coefficients": self.creep_coefficients}
+
+    def describe(self, flange_in_table: bool = False) -> str:
+        """One readable line, e.g. "creep saturation Shen-Hedrick-Elkins, mu 0.3, no flange spring
+        (flange in the contact table), creep coefficients frozen".
+
+        ``flange_in_table``: the case's contact table carries the flange (real profiles), so the
+        absence of a flange spring is not an absence of the flange.
+        """
+        law = _SATURATION_NAMES.get(self.saturation, self.saturation)
+        creep = "linear creep (no saturation)" if self.saturation == "linear" else f"creep saturation {law}"
+        if self.flange is None:
+            flange = "no flange spring" + (" (flange in the contact table)" if flange_in_table else "")
+        else:
+            f = self.flange
+            smooth = "" if f.smoothing_width == 0.0 else f", smoothed over {f.smoothing_width * 1e3:g} mm"
+            flange = (f"dead-band flange spring (clearance {f.clearance * 1e3:g} mm, "
+                      f"{f.stiffness / 1e6:g} MN/m{smooth})")
+        coeffs = {"frozen": "creep coefficients frozen",
+                  "hertz": "creep coefficients following the contact (Hertz + Kalker)"}.get(
+                      self.creep_coefficients, f"creep coefficients {self.creep_coefficients}")
+        mu = "" if self.saturation == "linear" else f", mu {self.mu:g}"  # only the saturation laws use it
+        return f"{creep}{mu}, {flange}, {coeffs}"
+
     @property
     def law(self):
         """The saturation function (F_x, F_y, M_z, N, mu) -> (F_x, F_y, M_z)."""
@@ -57,3 +87,7 @@ class ContactForceModel:
     def needs_normal_loads(self) -> bool:
         """The creep forces depend on the normal loads (saturation, or load-dependent coefficients)."""
         return self.saturation != "linear" or self.creep_coefficients == "hertz"
+
+
+#: Names of the saturation laws as written in the literature.
+_SATURATION_NAMES = {"johnson_vermeulen": "Johnson-Vermeulen", "shen_hedrick_elkins": "Shen-Hedrick-Elkins"}

@@ -42,4 +42,14 @@ class ContactTableRangeError(ModelError, RuntimeError):
 
 class SimulationError(RuntimeError):
     """A time integration failed (step-size collapse, the wheelset left the treads or the
-    contact table, ...); the message names the model, the speed and the time reached."""
+    contact table, ...); the message names the model, the speed and the time reached.
+
+    ``reason`` says which, when the integrator knows: "left_table", "step_collapse",
+    "not_finite" or "" (unknown); ``y`` is the lateral displacement where it failed, m (None if
+    unknown). A caller tells a flange climb from a numerical failure by them.
+    """
+
+    def __init__(self, message: str, *, reason: str = "", y: float | None = None):
+        super().__init__(message)
+        self.reason = reason
+        self.y = y

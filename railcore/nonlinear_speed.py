@@ -39,7 +39,9 @@ largest ``|y|`` in the last window and ``A_0`` the reference (initial) amplitude
 * ``"decaying"``   : ``A < floor_rel A_0`` or ``ratio < 1 - ratio_tol``;
 * ``"persisting"`` : otherwise (a limit cycle);
 * ``"failed"``     : the simulator raised, or ``y`` holds a NaN/inf; reported
-  with the speed and the time of failure, never as stable or unstable.
+  with the speed and the time of failure, never as stable or unstable, and with its
+  ``failure_kind``: ``"flange_climb"`` (a physical outcome: the wheel climbed its flange)
+  or ``"numerical"`` (step-size collapse, non-finite state, any other integrator failure).
 
 Defaults ``ratio_tol = 0.02`` and ``floor_rel = 0.05``. "Hunting" means
 persisting or growing. Near a threshold the verdict depends on ``t_end`` (a
@@ -53,8 +55,30 @@ Resume
 rewritten atomically (temporary file + ``os.replace``) after each one; runs are
 keyed by kind ("constant" or "ramp"), speed(s), ``y0``, ``t_end``, window and the
 simulator's model fingerprint, so an interrupted search resumes from its finished
-speeds. Failures are not stored (a resumed run retries them). The verdict is
+speeds. A flange climb is stored (a physical outcome of the model, which a rerun would
+repeat); numerical failures are not (a resumed run retries them). The verdict is
 recomputed from the stored metrics with the current criterion.
+
+Flange climb
+------------
+A simulator says that a failure is a flange climb with ``SimulationFailure(kind="flange_climb")``:
+
+* real profiles: the contact table's lateral range ends on the flange (S1002/UIC60: the table
+  ends at +-10 mm, the flange contact starts at the 6.25 mm jump, 45.9 deg at the edge), so a
+  wheelset that leaves the table while the leading wheel's contact there is on the flange
+  (contact angle above :data:`FLANGE_CONTACT_ANGLE`, :func:`table_flange_edges`) has climbed
+  it; leaving a table whose edge is on the tread is numerical (the table is too narrow);
+* cones with the dead-band flange spring: the wheel has climbed once it has moved past the
+  flange clearance by the flange's lateral extent, the height over the tangent of the flange
+  angle (:func:`flange_climb_limit`: S1002's nominal 28 mm at 70 deg, 10.2 mm, so 19.3 mm
+  with the Cooperrider 9.1 mm clearance); the spring itself never lets go, so this is where
+  the run is stopped and called a flange climb.
+
+Progress
+--------
+``simulate(..., progress=callback)`` reports :class:`RunProgress` (speed, disturbance,
+simulated and wall time) during a run; the searches pass their ``run_progress`` argument on.
+Throttling and printing are the caller's (:class:`validation.cli_common.ProgressPrinter`).
 
 Units: SI (m, s, m/s, Hz).
 """
@@ -66,6 +90,7 @@ import math
 import os
 import re
 import tempfile
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Protocol, Sequence, runtime_checkable
@@ -82,21 +107,35 @@ __all__ = [
     "RampResult",
     "RampRun",
     "ResultStore",
+    "RunProgress",
     "SimulationFailure",
     "Simulator",
     "Verdict",
     "bifurcation_diagram",
     "classify",
     "collapse_speed",
+    "flange_climb_limit",
+    "fraction_progress",
     "hopf_character",
     "hunting_frequency",
     "nonlinear_critical_speed_bisection",
     "nonlinear_critical_speed_ramp",
     "run_speed",
+    "table_flange_edges",
 ]
 
 VERDICTS = ("decaying", "persisting", "growing", "failed")
 HUNTING = ("persisting", "growing")
+#: ``Verdict.failure_kind`` of a failed run ("" for the others).
+FAILURE_KINDS = ("flange_climb", "numerical")
+
+#: Nominal flange height of S1002 (EN 13715), m, and its flange angle, rad: the flange a cone
+#: model's dead-band spring stands for (:func:`flange_climb_limit`).
+FLANGE_HEIGHT = 0.028
+FLANGE_ANGLE = math.radians(70.0)
+#: A contact with a contact angle above this is on the flange, rad. S1002/UIC60: tread and
+#: flange root up to 24.3 deg, flange flank 45.9 .. 67.5 deg.
+FLANGE_CONTACT_ANGLE = math.radians(30.0)
 
 #: Exponent of the ramp lag of a saddle-node passage, lag ~ rate^(2/3).
 RAMP_LAG_EXPONENT = 2.0 / 3.0
@@ -133,12 +172,82 @@ class History:
 
 
 class SimulationFailure(RuntimeError):
-    """A simulator failed; ``speed`` (m/s) and ``time`` (s, None if unknown) say where."""
+    """A simulator failed; ``speed`` (m/s) and ``time`` (s, None if unknown) say where, ``kind``
+    what it was: ``"flange_climb"`` (physical) or ``"numerical"`` (see the module docstring)."""
 
-    def __init__(self, message: str, speed: float | None = None, time: float | None = None):
+    def __init__(self, message: str, speed: float | None = None, time: float | None = None, *,
+                 kind: str = "numerical"):
+        if kind not in FAILURE_KINDS:
+            raise ValueError(f"kind: got {kind!r}, expected one of {FAILURE_KINDS}")
         super().__init__(message)
         self.speed = speed
         self.time = time
+        self.kind = kind
+
+
+@dataclass(frozen=True)
+class RunProgress:
+    """How far a run has got, as a simulator reports it to a ``progress`` callback.
+
+    Attributes
+    ----------
+    speed : float
+        Current speed, m/s (V(t) on a ramp).
+    y0 : float or None
+        The disturbance the run started from, m (None when it continues a previous run).
+    t, t_end : float
+        Simulated time reached and the run's length, s.
+    elapsed : float
+        Wall time since the run started, s.
+    """
+
+    speed: float
+    y0: float | None
+    t: float
+    t_end: float
+    elapsed: float
+
+
+def fraction_progress(progress: Callable[[RunProgress], None] | None, t_end: float,
+                      speed_at: Callable[[float], float], y0=None,
+                      clock: Callable[[], float] = time.perf_counter) -> Callable[[float], None] | None:
+    """A ``progress(fraction of t_end)`` callback for a model's integrator that reports
+    :class:`RunProgress` to ``progress`` (None: None); the wall clock starts now.
+
+    ``speed_at(t)`` is the speed at simulated time t (m/s); ``y0`` a float disturbance (m) or
+    anything else (a continued history: reported as None).
+    """
+    if progress is None:
+        return None
+    start = clock()
+    y0 = float(y0) if isinstance(y0, (int, float, np.floating)) else None
+
+    def report(fraction: float) -> None:
+        t = float(fraction) * t_end
+        progress(RunProgress(float(speed_at(t)), y0, t, float(t_end), clock() - start))
+
+    return report
+
+
+def flange_climb_limit(flange) -> float:
+    """Lateral displacement at which a wheel on the dead-band flange spring ``flange``
+    (:class:`railcore.flange.FlangeContact`) has climbed its flange, m.
+
+    The clearance plus the flange's lateral extent ``FLANGE_HEIGHT / tan(FLANGE_ANGLE)``
+    (10.2 mm): the spring has no flange tip, so its own force never lets the wheel go over.
+    """
+    return float(flange.clearance) + FLANGE_HEIGHT / math.tan(FLANGE_ANGLE)
+
+
+def table_flange_edges(table) -> tuple[bool, bool]:
+    """Whether the leading wheel's contact is on its flange at each end of a contact table.
+
+    At the low end (y_min < 0, the wheelset displaced to the right) the right wheel leads, at
+    the high end the left one; "on the flange" is a contact angle above
+    :data:`FLANGE_CONTACT_ANGLE`. Leaving the table at such an end is a flange climb.
+    """
+    return (bool(abs(float(table.delta_r[0])) > FLANGE_CONTACT_ANGLE),
+            bool(abs(float(table.delta_l[-1])) > FLANGE_CONTACT_ANGLE))
 
 
 @runtime_checkable
@@ -154,13 +263,17 @@ class Simulator(Protocol):
     ``NotImplementedError`` for it. Failures raise :class:`SimulationFailure` (or a
     ``RuntimeError``/``ArithmeticError``/``LinAlgError``, whose message may say ``t = ... s``).
 
+    ``progress``, when given, receives :class:`RunProgress` during the run (a simulator that
+    cannot report simply never calls it).
+
     ``fingerprint`` identifies the model and its integrator settings in a
     :class:`ResultStore`: two simulators with equal fingerprints must give the same runs.
     """
 
     fingerprint: str
 
-    def simulate(self, V: float, y0, t_end: float, *, ramp: tuple[float, float] | None = None) -> History:
+    def simulate(self, V: float, y0, t_end: float, *, ramp: tuple[float, float] | None = None,
+                 progress: Callable[[RunProgress], None] | None = None) -> History:
         ...
 
 
@@ -177,13 +290,15 @@ class CallableSimulator:
         (rate in m/s^2, negative when decelerating). None: ramps unsupported.
     fingerprint : str
         Model fingerprint for the :class:`ResultStore`.
+
+    Plain callables report no progress: ``progress`` is accepted and not called.
     """
 
     constant: Callable[..., History]
     ramp: Callable[..., History] | None = None
     fingerprint: str = ""
 
-    def simulate(self, V, y0, t_end, *, ramp=None):
+    def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
         if ramp is None:
             return self.constant(float(V), y0, float(t_end))
         if self.ramp is None:
@@ -251,6 +366,9 @@ class Verdict:
         Failure message ("" otherwise).
     cached : bool
         Taken from a :class:`ResultStore` (no new simulation).
+    failure_kind : str
+        "" (not failed), "flange_climb" (the wheel climbed its flange: a physical outcome) or
+        "numerical" (the integration failed).
     """
 
     speed: float
@@ -268,10 +386,15 @@ class Verdict:
     failure_time: float | None = None
     message: str = ""
     cached: bool = False
+    failure_kind: str = ""
 
     @property
     def hunting(self) -> bool:
         return self.verdict in HUNTING
+
+    @property
+    def failed(self) -> bool:
+        return self.verdict == "failed"
 
     def to_dict(self) -> dict:
         return {k: _plain(v) for k, v in asdict(self).items()}
@@ -388,11 +511,12 @@ def _verdict_from_metrics(m: WindowMetrics, criterion, V, y0, t_end, cached=Fals
                    stopped=m.stopped, cached=cached)
 
 
-def _failed(V, y0, t_end, time_, message) -> Verdict:
+def _failed(V, y0, t_end, time_, message, kind="numerical", cached=False) -> Verdict:
     nan = float("nan")
     return Verdict(speed=float(V), verdict="failed", rms=nan, amplitude=nan, frequency=None, wavelength=None,
                    ratio=nan, reference=nan, y0=None if y0 is None else float(y0), t_end=float(t_end),
-                   t_final=nan if time_ is None else float(time_), failure_time=time_, message=message)
+                   t_final=nan if time_ is None else float(time_), failure_time=time_, message=message,
+                   cached=cached, failure_kind=kind)
 
 
 def _nonfinite_time(history: History) -> float | None:
@@ -510,21 +634,47 @@ def _failure_time(exc) -> float | None:
     return float(m.group(1)) if m else None
 
 
+def _failure_kind(exc) -> str:
+    """"flange_climb" when the simulator said so, else "numerical"."""
+    kind = getattr(exc, "kind", "")
+    return kind if kind in FAILURE_KINDS else "numerical"
+
+
+def _failure_record(v: Verdict) -> dict:
+    return {"failed": {"failure_kind": v.failure_kind, "failure_time": v.failure_time, "message": v.message}}
+
+
+def _simulate(sim, V, y0, t_end, ramp=None, progress=None):
+    # simulators written before progress reporting take no ``progress`` keyword
+    if progress is None:
+        return sim.simulate(V, y0, t_end) if ramp is None else sim.simulate(V, y0, t_end, ramp=ramp)
+    return sim.simulate(V, y0, t_end, ramp=ramp, progress=progress)
+
+
 def run_speed(sim: Simulator, V: float, y0: float, t_end: float, window: float,
-              criterion: Criterion = Criterion(), store: ResultStore | None = None) -> Verdict:
+              criterion: Criterion = Criterion(), store: ResultStore | None = None,
+              run_progress: Callable[[RunProgress], None] | None = None) -> Verdict:
     """One constant-speed run from the disturbance ``y0`` (m), classified; resumable.
 
     The reference amplitude is ``|y0|``. A failure (an exception in :data:`FAILURES`,
-    or a NaN/inf in y) gives a "failed" verdict with the speed and the time; it is
-    not stored.
+    or a NaN/inf in y) gives a "failed" verdict with the speed, the time and its
+    ``failure_kind``; a flange climb is stored, a numerical failure is not (a resumed
+    search retries it). ``run_progress`` is passed to the simulator as ``progress``.
     """
     key = ResultStore.key("constant", V, y0, t_end, window, sim.fingerprint)
     if store is not None and (rec := store.get(key)) is not None:
+        if "failed" in rec:
+            f = rec["failed"]
+            return _failed(V, y0, t_end, f.get("failure_time"), f.get("message", ""),
+                           f.get("failure_kind") or "numerical", cached=True)
         return _verdict_from_metrics(_metrics_from_record(rec), criterion, V, y0, t_end, cached=True)
     try:
-        h = sim.simulate(V, y0, t_end)
+        h = _simulate(sim, V, y0, t_end, progress=run_progress)
     except FAILURES as exc:
-        return _failed(V, y0, t_end, _failure_time(exc), f"{type(exc).__name__}: {exc}")
+        v = _failed(V, y0, t_end, _failure_time(exc), f"{type(exc).__name__}: {exc}", _failure_kind(exc))
+        if store is not None and v.failure_kind == "flange_climb":
+            store.put(key, _failure_record(v))
+        return v
     bad = _nonfinite_time(h)
     if bad is not None:
         return _failed(V, y0, t_end, bad, f"non-finite y at t = {bad:g} s")
@@ -534,10 +684,25 @@ def run_speed(sim: Simulator, V: float, y0: float, t_end: float, window: float,
     return _verdict_from_metrics(m, criterion, V, y0, t_end)
 
 
+def failure_reason(message: str) -> str:
+    """The reason of a failure message, without the exception name and the "... failed at V =
+    ..., t = ... s:" preamble that the verdict's own fields already give."""
+    text = re.sub(r"^\w+: ", "", message)
+    m = re.search(r"\bt = [-+0-9.eE]+ s(?: \(of [^)]*\))?: ", text)
+    return text[m.end():] if m else text
+
+
+def describe_failure(v: Verdict) -> str:
+    """One line for a failed run: "flange climb at V = ... m/s from y0 = ... mm (t = ... s: reason)"."""
+    what = "flange climb" if v.failure_kind == "flange_climb" else "numerical failure"
+    y0 = "" if v.y0 is None else f" from y0 = {v.y0 * 1e3:g} mm"
+    when = "time unknown" if v.failure_time is None else f"t = {v.failure_time:.4g} s"
+    return f"{what} at V = {v.speed:.4f} m/s{y0} ({when}: {failure_reason(v.message)})"
+
+
 def _describe(v: Verdict) -> str:
     if v.verdict == "failed":
-        where = "unknown time" if v.failure_time is None else f"t = {v.failure_time:.4g} s"
-        return f"V = {v.speed:.4f} m/s: FAILED at {where}: {v.message}"
+        return f"FAILED: {describe_failure(v)}{' [stored]' if v.cached else ''}"
     f = "-" if v.frequency is None else f"{v.frequency:.3f} Hz"
     return (f"V = {v.speed:.4f} m/s, y0 = {v.y0:g} m: {v.verdict} (amplitude {v.amplitude:.4g} m, "
             f"rms ratio {v.ratio:.4f}, f {f}){' [stored]' if v.cached else ''}")
@@ -583,8 +748,19 @@ class NonlinearCriticalSpeed:
     method: str = "bisection"
     n_simulations: int = 0
 
+    @property
+    def converged(self) -> bool:
+        """The bracket closed to ``tol_rel`` (status "converged")."""
+        return self.status == "converged"
+
+    @property
+    def failure_kind(self) -> str:
+        """The ``failure_kind`` of the run that stopped the search ("" unless status is "failed")."""
+        return next((v.failure_kind for v in self.verdicts if v.failed), "") if self.status == "failed" else ""
+
     def to_dict(self) -> dict:
-        return {"method": self.method, "status": self.status, "speed_m_s": _plain(self.speed),
+        return {"method": self.method, "status": self.status, "converged": self.converged,
+                "failure_kind": self.failure_kind, "speed_m_s": _plain(self.speed),
                 "bracket_m_s": _plain(list(self.bracket)), "y0_m": self.y0, "t_end_s": self.t_end,
                 "window_s": self.window, "criterion": asdict(self.criterion), "tol_rel": self.tol_rel,
                 "n_simulations": self.n_simulations, "verdicts": [v.to_dict() for v in self.verdicts]}
@@ -594,7 +770,9 @@ def nonlinear_critical_speed_bisection(sim: Simulator, V_min: float, V_max: floa
                                        *, window: float | None = None, tol_rel: float = 5e-3,
                                        max_speeds: int = 12, criterion: Criterion = Criterion(),
                                        store: ResultStore | None = None,
-                                       progress: Callable[[str], None] | None = None) -> NonlinearCriticalSpeed:
+                                       progress: Callable[[str], None] | None = None,
+                                       run_progress: Callable[[RunProgress], None] | None = None
+                                       ) -> NonlinearCriticalSpeed:
     """Lowest speed at which a run from the disturbance ``y0`` keeps hunting, by bisection.
 
     Runs ``V_min`` (must be stable) and ``V_max`` (must hunt), then ``V_mid`` of the
@@ -621,6 +799,8 @@ def nonlinear_critical_speed_bisection(sim: Simulator, V_min: float, V_max: floa
         Resume from / record finished runs.
     progress : callable, optional
         Receives one line per finished speed.
+    run_progress : callable, optional
+        Receives :class:`RunProgress` during each run (passed to the simulator).
     """
     if not (0.0 < V_min < V_max) or not math.isfinite(V_max):
         raise ValueError(f"speed range: got V_min = {V_min!r}, V_max = {V_max!r}, expected 0 < V_min < V_max")
@@ -634,7 +814,7 @@ def nonlinear_critical_speed_bisection(sim: Simulator, V_min: float, V_max: floa
 
     def run(V):
         nonlocal new
-        v = run_speed(sim, V, y0, t_end, window, criterion, store)
+        v = run_speed(sim, V, y0, t_end, window, criterion, store, run_progress)
         new += not v.cached
         verdicts.append(v)
         if progress is not None:
@@ -728,6 +908,8 @@ class RampRun:
     reference_amplitude: float
     cached: bool = False
     message: str = ""
+    #: "" or, for a failed ramp, "flange_climb" / "numerical" (as ``Verdict.failure_kind``)
+    failure_kind: str = ""
 
 
 @dataclass(frozen=True)
@@ -767,8 +949,23 @@ class RampResult:
     method: str = "ramp"
     n_simulations: int = 0
 
+    @property
+    def converged(self) -> bool:
+        """Two successive collapse speeds agreed to ``rate_tol_rel`` (status "converged")."""
+        return self.status == "converged"
+
+    @property
+    def failure_kind(self) -> str:
+        """The ``failure_kind`` of the failed settling run or ramp ("" unless status is "failed")."""
+        if self.status != "failed":
+            return ""
+        if self.settle is not None and self.settle.failed:
+            return self.settle.failure_kind
+        return next((r.failure_kind for r in self.runs if r.status == "failed"), "") or "numerical"
+
     def to_dict(self) -> dict:
-        return {"method": self.method, "status": self.status, "speed_m_s": _plain(self.speed),
+        return {"method": self.method, "status": self.status, "converged": self.converged,
+                "failure_kind": self.failure_kind, "speed_m_s": _plain(self.speed),
                 "extrapolated_m_s": _plain(self.extrapolated), "y0_m": self.y0, "V_start_m_s": self.V_start,
                 "t_settle_s": self.t_settle, "window_s": self.window, "collapse_fraction": self.fraction,
                 "rate_tol_rel": self.rate_tol_rel, "n_simulations": self.n_simulations,
@@ -780,7 +977,8 @@ def nonlinear_critical_speed_ramp(sim: Simulator, V_start: float, y0: float, rat
                                   V_end: float, t_settle: float, window: float, fraction: float = 0.5,
                                   rate_tol_rel: float = 2e-3, max_halvings: int = 8,
                                   criterion: Criterion = Criterion(), store: ResultStore | None = None,
-                                  progress: Callable[[str], None] | None = None) -> RampResult:
+                                  progress: Callable[[str], None] | None = None,
+                                  run_progress: Callable[[RunProgress], None] | None = None) -> RampResult:
     """Collapse speed of a large hunting cycle under a slow deceleration.
 
     Settles for ``t_settle`` at ``V_start`` from ``y0`` (must hunt), then ramps the speed
@@ -792,7 +990,8 @@ def nonlinear_critical_speed_ramp(sim: Simulator, V_start: float, y0: float, rat
     ramp collapses closer to the fold, i.e. earlier), or at ``V_end``.
 
     ``fraction`` must lie below the ratio of the cycle amplitude at the fold to that at
-    ``V_start`` (else the branch's own shrinking reads as a collapse).
+    ``V_start`` (else the branch's own shrinking reads as a collapse). ``run_progress``
+    receives :class:`RunProgress` during the settling run and each ramp.
     """
     if not rate0 > 0.0:
         raise ValueError(f"rate0: got {rate0!r}, expected > 0 (a deceleration, m/s^2)")
@@ -807,7 +1006,7 @@ def nonlinear_critical_speed_ramp(sim: Simulator, V_start: float, y0: float, rat
     def settled():
         nonlocal new, settle_verdict
         if not settle_hist:
-            h = sim.simulate(V_start, y0, t_settle)
+            h = _simulate(sim, V_start, y0, t_settle, progress=run_progress)
             new += 1
             settle_hist.append(h)
             settle_verdict = classify(h, window, criterion, y0=y0)
@@ -837,18 +1036,20 @@ def nonlinear_critical_speed_ramp(sim: Simulator, V_start: float, y0: float, rat
                     return result("failed", runs)
                 if settle_verdict.verdict not in HUNTING:
                     return result("no_cycle", runs)
-                h = sim.simulate(V_start, s, t_ramp, ramp=(V_start, stop))
+                h = _simulate(sim, V_start, s, t_ramp, ramp=(V_start, stop), progress=run_progress)
                 new += 1
             except FAILURES as exc:
                 runs.append(RampRun(rate, V_start, stop, "failed", None, _failure_time(exc), float("nan"),
-                                    message=f"{type(exc).__name__}: {exc}"))
+                                    message=f"{type(exc).__name__}: {exc}",
+                                    failure_kind=_failure_kind(exc)))
                 if progress is not None:
-                    progress(f"ramp rate {rate:g} m/s^2: FAILED ({runs[-1].message})")
+                    kind = "flange climb" if runs[-1].failure_kind == "flange_climb" else "numerical failure"
+                    progress(f"ramp rate {rate:g} m/s^2: FAILED, {kind} ({failure_reason(runs[-1].message)})")
                 return result("failed", runs)
             bad = _nonfinite_time(h)
             if bad is not None:
                 runs.append(RampRun(rate, V_start, stop, "failed", float(np.interp(bad, h.t, h.speed)), bad,
-                                    float("nan"), message=f"non-finite y at t = {bad:g} s"))
+                                    float("nan"), message=f"non-finite y at t = {bad:g} s", failure_kind="numerical"))
                 return result("failed", runs)
             status, Vc, tc, A_ref = collapse_speed(h, window, fraction)
             run = RampRun(rate, float(V_start), stop, status, Vc, tc, A_ref)
@@ -903,6 +1104,11 @@ class BifurcationDiagram:
         """The points started from ``y0``, in speed order."""
         return tuple(sorted((p for p in self.points if p.y0 == y0), key=lambda p: p.speed))
 
+    @property
+    def failures(self) -> tuple[BifurcationPoint, ...]:
+        """The failed runs (each with its ``verdict.failure_kind``)."""
+        return tuple(p for p in self.points if p.verdict.failed)
+
     def to_dict(self) -> dict:
         return {"t_end_s": self.t_end, "window_s": self.window, "criterion": asdict(self.criterion),
                 "speeds_m_s": list(self.speeds), "y0s_m": list(self.y0s), "n_simulations": self.n_simulations,
@@ -912,20 +1118,22 @@ class BifurcationDiagram:
 def bifurcation_diagram(sim: Simulator, speeds: Sequence[float], y0s: Sequence[float], t_end: float, *,
                         window: float | None = None, criterion: Criterion = Criterion(),
                         store: ResultStore | None = None,
-                        progress: Callable[[str], None] | None = None) -> BifurcationDiagram:
+                        progress: Callable[[str], None] | None = None,
+                        run_progress: Callable[[RunProgress], None] | None = None) -> BifurcationDiagram:
     """Runs at every speed from every disturbance in ``y0s`` (e.g. a small and a large one).
 
     From a small disturbance the runs follow the stable centred run and, beyond the
     linear critical speed, the cycle it grows into; from a large one the large cycle
     down to the fold. Hunting frequency and wavelength come from the zero crossings
-    of the last two windows. Failed runs are kept as "failed" points.
+    of the last two windows. Failed runs are kept as "failed" points (:attr:`BifurcationDiagram.failures`).
+    ``run_progress`` receives :class:`RunProgress` during each run.
     """
     window = t_end / 5.0 if window is None else float(window)
     points, new = [], 0
     total = len(speeds) * len(y0s)
     for y0 in y0s:
         for V in speeds:
-            v = run_speed(sim, V, y0, t_end, window, criterion, store)
+            v = run_speed(sim, V, y0, t_end, window, criterion, store, run_progress)
             new += not v.cached
             points.append(BifurcationPoint(float(V), float(y0), v))
             if progress is not None:

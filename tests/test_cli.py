@@ -86,12 +86,14 @@ def test_conicity_of_a_linear_delta_r_table(capsys, tmp_path):
     # Delta r = 2 gamma y: the equivalent conicity is gamma at every amplitude inside the table
     table = tmp_path / "dr.csv"
     _write_delta_r(table)
-    code, out, _ = run(capsys, "conicity", str(table), "--json", "--amplitude", "0.002", "0.006", "0.012")
+    code, out, _ = run(capsys, "conicity", str(table), "--json", "--amplitude", "0.002", "0.006")
     assert code == 0
     res = json.loads(out)["results"]
-    assert [r["status"] for r in res] == ["ok", "ok", "beyond_table"]
+    assert [r["status"] for r in res] == ["ok", "ok"]
     assert res[0]["equivalent_conicity"] == pytest.approx(0.1, rel=1e-9)
-    assert res[2]["equivalent_conicity"] is None  # never extrapolated
+    # a typed amplitude beyond the table is never extrapolated: a usage error naming the unit
+    code, out, err = run(capsys, "conicity", str(table), "--amplitude", "0.002", "0.012")
+    assert code == 2 and out == "" and "--amplitude 0.012 m is beyond the table's half-range 0.008 m" in err
     code, out, _ = run(capsys, "conicity", str(table))
     assert code == 0 and "gamma_e" in out
 

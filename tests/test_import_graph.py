@@ -29,11 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("railcore", "native_model", "exudyn_models", "validation")
 
 #: Edges (importer, imported) left out of the cycle checks, each with its reason.
-KNOWN_EXCEPTIONS: dict[tuple[str, str], str] = {
-    # The CLI's UsageError, imported back by the nonlinear subcommands (validation.cli imports
-    # validation.nonlinear_cli for them): being untangled separately; drop this entry then.
-    ("validation.nonlinear_cli", "validation.cli"): "UsageError of the command line",
-}
+KNOWN_EXCEPTIONS: dict[tuple[str, str], str] = {}
 
 
 def _modules() -> dict[str, tuple[Path, bool]]:

@@ -357,7 +357,7 @@ def test_cli_nonlinear_speed_json_and_default_store(hopf_cli, tmp_path, monkeypa
     assert s["method"] == "bisection" and s["status"] == "converged"
     assert s["verdicts"][0]["speed"] == 0.5 * V_H and s["verdicts"][1]["speed"] == 1.1 * V_H  # default range
     assert abs(s["speed_m_s"] - V_FOLD) < 2e-3 * V_FOLD + (math.pi / 200) ** 2 * V_H
-    assert s["linear_critical_speed_m_s"] == V_H and "shen_hedrick_elkins" in s["contact_forces"]
+    assert s["linear_critical_speed_m_s"] == V_H and s["contact_forces"]["saturation"] == "shen_hedrick_elkins"
     assert err.count("\n") == len(s["verdicts"])           # one progress line per finished speed
     assert (tmp_path / "suspended_wheelset_exact.nonlinear-store.json").exists()
     n = h.calls
@@ -423,4 +423,6 @@ def test_profile_simulators_accept_disturbances_within_their_contact_table_only(
     case = load_case("s1002_uic60_wheelset")
     assert cli.make_simulator(case, "native", 1e-8).max_disturbance == pytest.approx(0.01)
     assert cli.make_simulator(case, "exudyn", 1e-8).max_disturbance == pytest.approx(0.01)
-    assert cli.make_simulator(load_case("suspended_wheelset_exact"), "native", 1e-8).max_disturbance == 0.02
+    # a cone with the flange spring: up to where the wheel would have climbed its flange (19.3 mm)
+    assert cli.make_simulator(load_case("suspended_wheelset_exact"), "native", 1e-8).max_disturbance == \
+        pytest.approx(9.1e-3 + 0.028 / math.tan(math.radians(70.0)))

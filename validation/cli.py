@@ -1,5 +1,8 @@
-"""The ``railhunt`` command line.
+"""railhunt: hunting (lateral) stability of rail vehicles, a native DeNOC linkage model of the
+suspended wheelset cross-validated against an Exudyn rigid-body model: linear and nonlinear
+critical speeds, bifurcation diagrams, contact geometry and equivalent conicity, validation reports.
 
+    railhunt --version
     railhunt cases
     railhunt critical-speed CASE_OR_FILE [--json] [--plot DIR] [--zeta-min Z]
     railhunt validate [CASES_OR_FILES ...] --report DIR [--full]
@@ -8,8 +11,11 @@
     railhunt nonlinear-speed CASE_OR_FILE [--method bisection|ramp] [--model native] [--json] [--store FILE]
     railhunt bifurcation CASE_OR_FILE --report DIR
 
-Bad input (an unknown case, an invalid case file, an out-of-range option) gives
-one line on stderr and exit code 2, without a traceback unless ``--debug``.
+Exit codes (:mod:`validation.cli_common`): 0 success; 1 the command ran but its answer is missing
+or partial (a failed run, a search that did not converge, a failed check); 2 bad input (an
+unknown case, an invalid case file, an out-of-range option, an output path that cannot be
+written), one line on stderr without a traceback unless ``--debug``; 130 interrupted by Ctrl-C,
+one line on stderr saying what was interrupted and what is kept.
 """
 
 from __future__ import annotations
@@ -25,12 +31,24 @@ from railcore.case_file import builtin_case_names, load_case
 from railcore.errors import CaseError, ModelError
 from railcore.parameters import KMH_PER_M_S
 from validation.api import native_critical_speed
+from validation.cli_common import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, ExtendAction, Interrupted, UsageError,
+                                   check_output_dir)
 
-EXIT_BAD_INPUT = 2
+#: What ``railhunt --help`` says railhunt is (the module docstring's first paragraph).
+DESCRIPTION = " ".join(__doc__.split("\n\n")[0].split())
+#: Default amplitudes of ``railhunt conicity``, m.
+DEFAULT_AMPLITUDES = (0.001, 0.002, 0.003, 0.004, 0.005, 0.006)
 
+def version() -> str:
+    """The installed railhunt version (``importlib.metadata``), else the source tree's."""
+    from importlib import metadata
 
-class UsageError(ValueError):
-    """A command-line option is out of range."""
+    try:
+        return metadata.version("railhunt")
+    except metadata.PackageNotFoundError:
+        from railcore.version import __version__
+
+        return __version__
 
 
 def _cmd_cases(args) -> int:
@@ -107,13 +125,12 @@ def _print_table(case, result) -> None:
 def _cmd_critical_speed(args) -> int:
     if not (0.0 <= args.zeta_min < 1.0) or math.isnan(args.zeta_min):
         raise UsageError(f"--zeta-min: got {args.zeta_min!r}, expected 0 <= value < 1")
+    out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the computation
     case = load_case(args.case)
     result = native_critical_speed(case, zeta_min=args.zeta_min)
-    if args.plot:
+    if out is not None:
         from validation.plots import plot_real_parts, plot_root_locus
 
-        out = Path(args.plot)
-        out.mkdir(parents=True, exist_ok=True)
         plot_real_parts(result, out / f"{case.name}_real_parts.png", f"{case.name}: Re(lambda) vs V")
         plot_root_locus(result, out / f"{case.name}_root_locus.png", f"{case.name}: root locus")
     if args.json:
@@ -128,20 +145,44 @@ def _cmd_critical_speed(args) -> int:
 def _cmd_validate(args) -> int:
     from validation.report import validate
 
-    return validate(args.cases, args.report, full=args.full)
+    out = check_output_dir("--report", args.report)
+    try:
+        return validate(args.cases, out, full=args.full)
+    except KeyboardInterrupt:
+        raise Interrupted(f"validate interrupted; REPORT.md not written{_kept_runs(out)}") from None
+
+
+def _kept_runs(report_dir: Path) -> str:
+    """", N finished nonlinear runs kept in ... (re-run to resume)" for the stores of ``validate --full``."""
+    n, stores = 0, sorted(report_dir.glob("*_nonlinear_store.json"))
+    for p in stores:
+        try:
+            n += len(json.loads(p.read_text()).get("entries", {}))
+        except (OSError, ValueError, AttributeError):  # a store being replaced, or foreign: not counted
+            pass
+    if not stores:
+        return ""
+    return f"; {n} finished nonlinear run{'s' if n != 1 else ''} kept in {', '.join(map(str, stores))} " \
+           "(re-run the same command to resume)"
 
 
 def _cmd_conicity(args) -> int:
     from railcore.conicity import equivalent_conicity, read_delta_r_csv
 
+    explicit = args.amplitude is not None
+    amplitudes = list(DEFAULT_AMPLITUDES) if args.amplitude is None else args.amplitude
     try:
         y, delta_r = read_delta_r_csv(args.table)
-        results = equivalent_conicity(y, delta_r, args.r0, args.e, args.amplitude)
+        results = equivalent_conicity(y, delta_r, args.r0, args.e, amplitudes)
     except OSError as exc:
         raise UsageError(f"{args.table}: cannot read file ({exc.strerror})") from None
     except ValueError as exc:  # the table or an option is out of range: say which, no traceback
         text = str(exc)
         raise UsageError(text if text.startswith(str(args.table)) else f"{args.table}: {text}") from None
+    if explicit:  # a typed amplitude beyond the table is a mistake (often mm for m); defaults are only marked
+        beyond = [r.amplitude for r in results if r.status != "ok"]
+        if beyond:
+            raise UsageError(beyond_table_message(beyond[0], y))
     rows = [{"amplitude_m": r.amplitude, "equivalent_conicity": None if r.status != "ok" else r.conicity,
              "wavelength_m": None if r.status != "ok" else r.wavelength, "status": r.status} for r in results]
     if args.json:
@@ -157,6 +198,17 @@ def _cmd_conicity(args) -> int:
         else:
             print(f"{r['amplitude_m'] * 1e3:15.3f} {'-':>12s} {'-':>15s}  {r['status']} (not extrapolated)")
     return 0
+
+
+def beyond_table_message(amplitude: float, y) -> str:
+    """The one line for an ``--amplitude`` (m) that the Delta r table (lateral positions ``y``, m)
+    cannot carry: its turning points would lie outside the table."""
+    half = 0.5 * (float(y[-1]) - float(y[0]))
+    span = f"y from {y[0] * 1e3:g} to {y[-1] * 1e3:g} mm; amplitudes are in metres"
+    if amplitude > half:
+        return f"--amplitude {amplitude:g} m is beyond the table's half-range {half:.4g} m ({span})"
+    # an asymmetric Delta r: the amplitude fits the span but one turning point would not
+    return f"--amplitude {amplitude:g} m needs a turning point outside the table ({span})"
 
 
 def _cmd_contact(args) -> int:
@@ -178,7 +230,13 @@ def _cmd_bifurcation(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="railhunt", description=__doc__.splitlines()[0])
+    from validation.nonlinear_cli import COST_NOTE
+
+    parser = argparse.ArgumentParser(
+        prog="railhunt", description=DESCRIPTION,
+        epilog="Exit codes: 0 success, 1 a failed run or check or a search that did not converge, 2 bad "
+               "input, 130 interrupted (Ctrl-C). 'railhunt COMMAND --help' for a command's options.")
+    parser.add_argument("--version", action="version", version=f"railhunt {version()}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("cases", help="list the built-in cases")
@@ -194,7 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="cross-check the built-in (or given) cases and write a report")
     p.add_argument("cases", nargs="*", help="built-in case names or TOML files (default: all built-in)")
     p.add_argument("--report", metavar="DIR", required=True, help="folder for REPORT.md, metrics.json, plots")
-    p.add_argument("--full", action="store_true", help="longer checks (more contact stiffnesses)")
+    p.add_argument("--full", action="store_true",
+                   help="also the profile cases' time responses and their nonlinear checks, native against "
+                        "Exudyn (nonlinear critical speed, limit cycles): 15-25 min, nearly all of it Exudyn "
+                        "runs; resumable")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=_cmd_validate)
     p = sub.add_parser("conicity", help="equivalent conicity (EN 15302) from a measured Delta r table")
@@ -202,17 +263,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--r0", type=float, default=0.46, help="nominal rolling radius, m (default 0.46)")
     p.add_argument("--e", type=float, default=0.75,
                    help="half the distance between the contact points, m (default 0.75)")
-    p.add_argument("--amplitude", type=float, nargs="+", default=[0.001, 0.002, 0.003, 0.004, 0.005, 0.006],
-                   help="lateral amplitudes, m (default 0.001 ... 0.006)")
+    p.add_argument("--amplitude", type=float, nargs="+", action=ExtendAction,
+                   help="lateral amplitudes, m; repeated: accumulate; one beyond the table is an error "
+                        "(default 0.001 ... 0.006, those beyond the table marked as such)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=_cmd_conicity)
     from validation.nonlinear_cli import add_bifurcation_arguments, add_nonlinear_speed_arguments
 
-    p = sub.add_parser("nonlinear-speed", help="nonlinear critical speed by simulation (bisection or ramp-down)")
+    p = sub.add_parser("nonlinear-speed", help="nonlinear critical speed by simulation (bisection or ramp-down)",
+                       description="Nonlinear critical speed by time simulation: bisection at fixed speeds from "
+                                   "a disturbance, or ramp-down from a large cycle.", epilog=COST_NOTE)
     add_nonlinear_speed_arguments(p)
     p.set_defaults(func=_cmd_nonlinear_speed)
-    p = sub.add_parser("bifurcation", help="hunting amplitude vs speed from small and large disturbances (PNG + JSON)")
+    p = sub.add_parser("bifurcation", help="hunting amplitude vs speed from small and large disturbances (PNG + JSON)",
+                       description="Bifurcation diagram: runs on a speed grid from each disturbance; hunting "
+                                   "amplitude and frequency against speed, the Hopf character.", epilog=COST_NOTE)
     add_bifurcation_arguments(p)
     p.set_defaults(func=_cmd_bifurcation)
     p = sub.add_parser("contact", help="contact functions against y, jumps and equivalent conicity of a case")
@@ -225,17 +291,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code (see the module docstring)."""
     if hasattr(signal, "SIGPIPE"):  # `railhunt ... | head` should not end in a traceback
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = None
     try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except (CaseError, ModelError, UsageError) as exc:
-        if args.debug:
+        if getattr(args, "debug", False):
             raise
         print(f"railhunt: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Interrupted as exc:  # the command says what it was doing and what it kept
+        if getattr(args, "debug", False):
+            raise
+        print(f"railhunt: {exc}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        # numba-compiled chunks and Exudyn's solver return to Python often enough for Ctrl-C to land
+        # here within a second (see tests/test_cli_failures.py)
+        if getattr(args, "debug", False):
+            raise
+        what = f"{args.command} interrupted" if args is not None else "interrupted"
+        print(f"railhunt: {what}; nothing kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

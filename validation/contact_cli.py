@@ -262,10 +262,13 @@ def plot_summary(s: dict, out: Path) -> list[Path]:
 
 def run(args) -> int:
     """The ``railhunt contact`` command (``args.case``, ``args.json``, ``args.plot``)."""
+    from validation.cli_common import check_output_dir
+
+    out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the contact search
     case = load_case(args.case)
     summary = contact_summary(case)
-    if args.plot:
-        plot_summary(summary, Path(args.plot))
+    if out is not None:
+        plot_summary(summary, out)
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     else:

@@ -29,21 +29,30 @@ Cost of one 10 s run: about 1 s for a profile case on the native model (the comp
 docs/compiled_dynamics.md), ~5 min for a cone case (the reference DeNOC path; 311 s measured at
 1.1 V_lin, rtol 1e-8), and ~2 min on the Exudyn model with tabulated contact (117 s at the
 0.25 ms step, benchmarks/README.md). Progress goes to
-stderr, one line per finished speed, and every finished speed is kept in a resume store (``--store``; default ``<case>.nonlinear-store.json`` next to a case
+stderr: one line per finished speed and, during a run that lasts more than 3 s, its speed,
+simulated time, elapsed and estimated remaining time (a line every 10 s, or one line updated in
+place on a terminal; :class:`validation.cli_common.ProgressPrinter`). Every finished speed is kept
+in a resume store (``--store``; default ``<case>.nonlinear-store.json`` next to a case
 file or in the working directory for a built-in case, and ``DIR/<case>_bifurcation_store.json``
-for ``bifurcation``). Re-running the same command resumes.
+for ``bifurcation``). Re-running the same command resumes; Ctrl-C says how many runs the store keeps.
+
+Exit codes: 0 a converged search (every run finished), or a bifurcation diagram without failed
+runs; 1 a search that failed, did not converge (the bracket or the ramp rates) or found no
+speed, or a diagram with failed runs (each named: speed, disturbance, time, and whether the wheel
+climbed its flange or the integration failed); 2 bad input; 130 interrupted.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from railcore.case_file import load_case
 from railcore.errors import ModelError
+from validation.cli_common import (EXIT_FAILED, EXIT_OK, ExtendAction, Interrupted, ProgressPrinter, UsageError,
+                                   check_output_dir, check_output_file)
 
 DEFAULT_Y0_LARGE = 8e-3      #: m, large disturbance (flange clearance 9.1 mm)
 DEFAULT_Y0_SMALL = 5e-4      #: m, small disturbance
@@ -79,9 +88,16 @@ def defaults_for(case) -> SearchDefaults:
 
 
 def _usage(message):
-    from validation.cli import UsageError
-
     return UsageError(message)
+
+
+#: What the runs cost, for --help (the measured figures of the module docstring).
+COST_NOTE = ("Cost of one 10 s run, measured: about 1 s for a profile case on the native model (compiled "
+             "engine), ~5 min for a cone case (the reference DeNOC path; 311 s at 1.1 V_lin, rtol 1e-8), "
+             "~2 min on the Exudyn model with tabulated contact (117 s at the 0.25 ms step). A run that "
+             "lasts more than 3 s reports its progress on stderr; every finished run is kept in the "
+             "resume store, and re-running the same command resumes. Exit code 0: a result; 1: a run "
+             "failed or the search did not converge; 2: bad input; 130: interrupted.")
 
 
 def add_nonlinear_speed_arguments(p) -> None:
@@ -119,9 +135,11 @@ def add_bifurcation_arguments(p) -> None:
     p.add_argument("--report", metavar="DIR", required=True, help="folder for the PNG and JSON")
     p.add_argument("--model", choices=("native", "exudyn"), default="native", help="model (default native; exudyn: constant-speed runs, no ramp)")
     p.add_argument("--store", metavar="FILE", help="resume store (default DIR/<case>_bifurcation_store.json)")
-    p.add_argument("--speeds", type=float, nargs="+",
-                   help="speeds, m/s (default 0.6 ... 1.1 V_lin cones, 0.3 ... 1.0 V_lin profiles)")
-    p.add_argument("--y0", type=float, nargs="+", help="initial disturbances, m (default 5e-4 8e-3 cones, 5e-4 5e-3 profiles)")
+    p.add_argument("--speeds", type=float, nargs="+", action=ExtendAction,
+                   help="speeds, m/s (default 0.6 ... 1.1 V_lin cones, 0.3 ... 1.0 V_lin profiles; repeated: "
+                        "accumulate)")
+    p.add_argument("--y0", type=float, nargs="+", action=ExtendAction,
+                   help="initial disturbances, m (default 5e-4 8e-3 cones, 5e-4 5e-3 profiles; repeated: accumulate)")
     p.add_argument("--t-end", type=float, default=DEFAULT_T_END, help="run length, s (default 10)")
     p.add_argument("--window", type=float, default=DEFAULT_WINDOW, help="classification window, s (default 2)")
     p.add_argument("--rtol", type=float, default=1e-8, help="integrator relative tolerance (default 1e-8)")
@@ -180,8 +198,10 @@ def linear_critical_speed(case) -> float | None:
     return None if res.critical_speed is None else res.critical_speed.speed
 
 
-def _progress(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+def contact_forces_summary(case, creep_coefficients: str = "frozen") -> tuple[str, dict]:
+    """(readable line, JSON dict) of the contact forces of the runs."""
+    forces = contact_forces_of(case, creep_coefficients)
+    return forces.describe(flange_in_table=not case.wheelset.is_conical), forces.to_dict()
 
 
 def _check_positive(**values):
@@ -209,13 +229,26 @@ def default_store_path(case_arg: str, case) -> Path:
     return Path(f"{case.name}.nonlinear-store.json")
 
 
-def _open_store(path):
+def _open_store(path, option="--store"):
     from railcore.nonlinear_speed import ResultStore
 
+    check_output_file(option, path)
     try:
         return ResultStore(path)
     except ValueError as exc:
-        raise _usage(str(exc)) from None
+        raise _usage(f"{option}: {exc}") from None
+
+
+def _interrupted(command, store, store_path) -> Interrupted:
+    n = len(store)
+    return Interrupted(f"{command} interrupted; {n} finished run{'s' if n != 1 else ''} kept in {store_path} "
+                       "(re-run the same command to resume)")
+
+
+def _failure_lines(verdicts) -> list[str]:
+    from railcore.nonlinear_speed import describe_failure
+
+    return [describe_failure(v) for v in verdicts if v.failed]
 
 
 def _need_linear(case, V_lin, what):
@@ -239,6 +272,8 @@ def cmd_nonlinear_speed(args) -> int:
                     v_start=args.v_start, v_end=args.v_end)
     if args.collapse_fraction is not None and not 0.0 < args.collapse_fraction < 1.0:
         raise _usage(f"--collapse-fraction: got {args.collapse_fraction!r}, expected 0 < fraction < 1")
+    if args.store:  # a bad path must not wait for the case and the model to be built
+        check_output_file("--store", args.store)
     case = load_case(args.case)
     d = defaults_for(case)
     args.y0 = d.y0 if args.y0 is None else args.y0
@@ -248,9 +283,10 @@ def cmd_nonlinear_speed(args) -> int:
         raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
     sim = make_simulator(case, args.model, args.rtol, args.creep_coefficients)
     _check_ranges(sim, args.rtol, [args.y0] if isinstance(args.y0, float) else list(args.y0))
-    V_lin = linear_critical_speed(case)
     store_path = Path(args.store) if args.store else default_store_path(args.case, case)
-    store = _open_store(store_path)
+    store = _open_store(store_path, "--store" if args.store else "--store (default)")
+    V_lin = linear_critical_speed(case)
+    printer = ProgressPrinter()
     wall = time.perf_counter()
     try:
         if args.method == "bisection":
@@ -262,7 +298,8 @@ def cmd_nonlinear_speed(args) -> int:
                 raise _usage(f"--window {args.window:g} s: two windows must fit in --t-end {args.t_end:g} s")
             result = nonlinear_critical_speed_bisection(sim, lo, hi, args.y0, args.t_end, window=args.window,
                                                         tol_rel=args.tol_rel, max_speeds=args.max_speeds,
-                                                        criterion=Criterion(), store=store, progress=_progress)
+                                                        criterion=Criterion(), store=store, progress=printer.line,
+                                                        run_progress=printer)
         else:
             Vs = args.v_start if args.v_start is not None else d.ramp[0] * _need_linear(case, V_lin, "--v-start")
             Ve = args.v_end if args.v_end is not None else d.ramp[1] * _need_linear(case, V_lin, "--v-end")
@@ -270,20 +307,25 @@ def cmd_nonlinear_speed(args) -> int:
                 raise _usage(f"--v-end {Ve:g} m/s must be below --v-start {Vs:g} m/s")
             result = nonlinear_critical_speed_ramp(sim, Vs, args.y0, args.rate0, V_end=Ve, t_settle=args.t_settle,
                                                    window=args.window, fraction=args.collapse_fraction,
-                                                   store=store, progress=_progress)
+                                                   store=store, progress=printer.line, run_progress=printer)
     except ValueError as exc:
         raise _usage(str(exc)) from None
+    except KeyboardInterrupt:
+        printer.clear()
+        raise _interrupted("nonlinear-speed", store, store_path) from None
     wall = time.perf_counter() - wall
-    summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case, args.creep_coefficients)),
+    forces_text, forces_dict = contact_forces_summary(case, args.creep_coefficients)
+    summary = {"case": case.name, "model": args.model, "contact_forces": forces_dict,
+               "contact_forces_description": forces_text,
                "linear_critical_speed_m_s": V_lin, "store": str(store_path), "wall_time_s": wall,
                **result.to_dict()}
-    # exit 1 when no speed was found (every run failed, or the bracket never closed): a script
-    # must not mistake a failed search for a result
-    code = 0 if result.speed is not None else 1
+    # exit 1 unless the search converged: a failed run, a bracket that never closed or ramp rates
+    # that never agreed must not pass for a result in a script
+    code = EXIT_OK if result.converged else EXIT_FAILED
     if args.json:
         print(json.dumps(summary))
         return code
-    print(f"case        {case.name}  (model {args.model}, {summary['contact_forces']})")
+    print(f"case        {case.name}  (model {args.model}; {forces_text})")
     print(f"linear V_cr {'-' if V_lin is None else f'{V_lin:.3f} m/s'}")
     print(f"method      {result.method} from y0 = {result.y0 * 1e3:g} mm: status {result.status}")
     if result.method == "bisection":
@@ -291,22 +333,62 @@ def cmd_nonlinear_speed(args) -> int:
         for v in sorted(result.verdicts, key=lambda v: v.speed):
             f = "-" if v.frequency is None else f"{v.frequency:.3f}"
             L = "-" if v.wavelength is None else f"{v.wavelength:.2f}"
-            extra = "" if v.verdict != "failed" else f"  at t = {v.failure_time} s: {v.message}"
+            kind = {"flange_climb": "flange climb", "numerical": "numerical failure"}.get(v.failure_kind, "")
+            extra = "" if not v.failed else f"  {kind} at t = {v.failure_time} s"
             print(f"{v.speed:10.4f} {v.verdict:>11s} {v.amplitude * 1e3:9.4f} {v.ratio:9.4f} {f:>7s} {L:>7s}{extra}")
-        if result.speed is not None:
-            print(f"nonlinear critical speed {result.speed:.3f} m/s, bracket {result.bracket[0]:.3f} .. "
-                  f"{result.bracket[1]:.3f} m/s")
     else:
         for r in result.runs:
             vc = "-" if r.collapse_speed is None else f"{r.collapse_speed:.4f} m/s"
             print(f"  rate {r.rate:8.4g} m/s^2: {r.status:12s} collapse at {vc}")
-        if result.speed is not None:
-            print(f"collapse speed {result.speed:.3f} m/s (lower estimate), extrapolated to rate 0 "
-                  f"{result.extrapolated:.3f} m/s")
     print(f"{result.n_simulations} new simulations, {wall:.1f} s; store {store_path}")
-    if code:
-        print("no nonlinear critical speed found (see the verdicts above)")
+    for line in search_outcome(result):
+        print(line)
     return code
+
+
+def search_outcome(result) -> list[str]:
+    """The closing lines of ``nonlinear-speed``: the speed, or why there is none (a failed run
+    named with its speed, disturbance, time and kind; a search that did not converge, with its
+    bracket or last collapse speeds)."""
+    from railcore.nonlinear_speed import describe_failure, failure_reason
+
+    if result.method == "bisection":
+        lo, hi = result.bracket
+        bracket = f"bracket {lo:.3f} .. {hi:.3f} m/s"
+        if result.status == "converged":
+            return [f"nonlinear critical speed {result.speed:.3f} m/s, {bracket}"]
+        if result.status == "max_speeds":
+            width = (hi - lo) / (0.5 * (lo + hi))
+            return [f"NOT CONVERGED: the budget of {len(result.verdicts)} runs (--max-speeds) ended with the "
+                    f"{bracket} ({width:.2%} wide, --tol-rel {result.tol_rel:g} asked); no nonlinear critical speed"]
+        if result.status == "failed":
+            return [f"FAILED: {line}" for line in _failure_lines(result.verdicts)] + \
+                   ["no nonlinear critical speed (a run failed; see above)"]
+        what = {"hunting_at_V_min": f"the run at V_min = {lo:.3f} m/s already hunts (lower --v-min)",
+                "stable_at_V_max": f"the run at V_max = {hi:.3f} m/s does not hunt (raise --v-max)"}
+        return [f"no nonlinear critical speed: {what.get(result.status, result.status)}"]
+    if result.status == "converged":
+        return [f"collapse speed {result.speed:.3f} m/s (lower estimate), extrapolated to rate 0 "
+                f"{result.extrapolated:.3f} m/s"]
+    if result.status == "max_halvings":
+        v1, v2 = result.runs[-2].collapse_speed, result.runs[-1].collapse_speed
+        return [f"NOT CONVERGED: the last two ramps collapsed at {v1:.3f} and {v2:.3f} m/s "
+                f"({abs(v2 - v1) / abs(v2):.2%} apart, tolerance {result.rate_tol_rel:.2%}) after "
+                f"{len(result.runs)} rates; no collapse speed"]
+    if result.status == "failed":
+        lines = []
+        if result.settle is not None and result.settle.failed:
+            lines.append(f"FAILED: settling run: {describe_failure(result.settle)}")
+        for r in result.runs:
+            if r.status == "failed":
+                kind = "flange climb" if r.failure_kind == "flange_climb" else "numerical failure"
+                when = "time unknown" if r.collapse_time is None else f"t = {r.collapse_time:.4g} s"
+                lines.append(f"FAILED: ramp at {r.rate:g} m/s^2 from {r.V_start:.3f} m/s: {kind} "
+                             f"({when}: {failure_reason(r.message)})")
+        return lines + ["no collapse speed (a run failed; see above)"]
+    what = {"no_cycle": "no cycle at V_start (raise --v-start or --y0)",
+            "no_collapse": "the cycle did not collapse before V_end (lower --v-end)"}
+    return [f"no collapse speed: {what.get(result.status, result.status)}"]
 
 
 def plot_bifurcation(diagram, V_lin, path, title) -> None:
@@ -361,6 +443,9 @@ def cmd_bifurcation(args) -> int:
             raise _usage(f"--y0 and --speeds must be > 0, got {v!r}")
     if 2.0 * args.window > args.t_end:
         raise _usage(f"--window {args.window:g} s: two windows must fit in --t-end {args.t_end:g} s")
+    out = check_output_dir("--report", args.report)  # a bad path must not wait for the model
+    if args.store:
+        check_output_file("--store", args.store)
     case = load_case(args.case)
     defaults = defaults_for(case)
     args.y0 = list(defaults.bifurcation_y0s) if args.y0 is None else args.y0
@@ -368,26 +453,37 @@ def cmd_bifurcation(args) -> int:
         raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
     sim = make_simulator(case, args.model, args.rtol, args.creep_coefficients)
     _check_ranges(sim, args.rtol, list(args.y0))
+    store_path = Path(args.store) if args.store else out / f"{case.name}_bifurcation_store.json"
+    store = _open_store(store_path, "--store" if args.store else "--store (default)")
     V_lin = linear_critical_speed(case)
     speeds = args.speeds or [f * _need_linear(case, V_lin, "--speeds") for f in defaults.bifurcation_speeds]
-    out = Path(args.report)
-    out.mkdir(parents=True, exist_ok=True)
-    store_path = Path(args.store) if args.store else out / f"{case.name}_bifurcation_store.json"
-    store = _open_store(store_path)
+    printer = ProgressPrinter()
     wall = time.perf_counter()
-    d = bifurcation_diagram(sim, sorted(speeds), args.y0, args.t_end, window=args.window, store=store,
-                            progress=_progress)
+    try:
+        d = bifurcation_diagram(sim, sorted(speeds), args.y0, args.t_end, window=args.window, store=store,
+                                progress=printer.line, run_progress=printer)
+    except KeyboardInterrupt:
+        printer.clear()
+        raise _interrupted("bifurcation", store, store_path) from None
     wall = time.perf_counter() - wall
     png, js = out / f"{case.name}_bifurcation.png", out / f"{case.name}_bifurcation.json"
     hopf = hopf_character(d, V_lin)
     plot_bifurcation(d, V_lin, png, f"{case.name}: hunting amplitude vs speed ({args.model}; {hopf} Hopf)")
-    summary = {"case": case.name, "model": args.model, "contact_forces": repr(contact_forces_of(case, args.creep_coefficients)),
+    forces_text, forces_dict = contact_forces_summary(case, args.creep_coefficients)
+    failures = [p.verdict for p in d.failures]
+    summary = {"case": case.name, "model": args.model, "contact_forces": forces_dict,
+               "contact_forces_description": forces_text,
                "linear_critical_speed_m_s": V_lin, "hopf": hopf, "store": str(store_path), "wall_time_s": wall,
+               "n_failed": len(failures), "failure_kinds": sorted({v.failure_kind for v in failures}),
                **d.to_dict()}
     js.write_text(json.dumps(summary, indent=1))
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"{len(d.points)} runs ({d.n_simulations} new, {wall:.1f} s): {png}, {js}")
+        failed = f", {len(failures)} FAILED" if failures else ""
+        print(f"{len(d.points)} runs ({d.n_simulations} new{failed}, {wall:.1f} s): {png}, {js}")
+        for line in _failure_lines(failures):
+            print(f"FAILED: {line}")
         print(f"Hopf bifurcation: {hopf} (cycles below the linear critical speed: subcritical)")
-    return 0
+    # a diagram with holes is not the diagram asked for: a script must see it
+    return EXIT_FAILED if failures else EXIT_OK

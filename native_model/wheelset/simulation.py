@@ -86,7 +86,9 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
     y_stop : float, optional
         Stop when |y| reaches this value, m (growth window above the critical speed).
     progress : callable, optional
-        Called with the fraction of t_end done, at most every 5 % of t_end.
+        Called with the fraction of t_end done: on the reference engine at most every 1 % of
+        t_end (a 10 s cone run takes minutes there), on the compiled one after every chunk of
+        steps. It may raise (e.g. KeyboardInterrupt) to stop the run.
     engine : {"auto", "reference", "compiled"}
         See the module docstring.
 
@@ -100,11 +102,13 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
     state0 = np.concatenate([q0, q_dot0])
     if resolve_engine(model, engine) == "compiled":
         return _simulate_compiled(model, V, state0, t_end, output_period, rtol, atol, y_stop, progress)
-    last = [0.0]
+    last = [0.0, float(q0[1])]  # time and y of the last evaluation: where a failure happened
+    reported = [0.0]
 
     def rhs(t, s):
-        if progress is not None and t - last[0] >= 0.05 * t_end:
-            last[0] = t
+        last[0], last[1] = t, s[1]
+        if progress is not None and t - reported[0] >= 0.01 * t_end:
+            reported[0] = t
             progress(t / t_end)
         return np.concatenate([s[3:], accelerations(model, s[:3], s[3:], V)])
 
@@ -120,10 +124,15 @@ def simulate(model: WheelsetModel, V: float, q0, q_dot0=None, t_end: float = 5.0
         sol = solve_ivp(rhs, (0.0, t_end), state0, method=method, t_eval=t_eval, rtol=rtol,
                         atol=atol, events=events)
     except RuntimeError as exc:
-        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {last[0]:.4f} s: {exc}") from None
+        from railcore.errors import ContactTableRangeError
+
+        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {last[0]:.4f} s: {exc}",
+                              reason="left_table" if isinstance(exc, ContactTableRangeError) else "",
+                              y=float(last[1])) from None
     wall = time.perf_counter() - wall
     if sol.status < 0:
-        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {sol.t[-1]:.4f} s: {sol.message}")
+        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {sol.t[-1]:.4f} s: {sol.message}",
+                              reason="step_collapse" if "step size" in sol.message else "", y=float(last[1]))
     q = sol.y[:3]
     z = np.empty(q.shape[1])
     phi = np.empty(q.shape[1])
@@ -175,7 +184,9 @@ def compiled_run(model: WheelsetModel, state0, t_end: float, *, V0: float, rate:
                cs.NOT_FINITE: "the state became non-finite",
                cs.LEFT_TABLE: f"|y| = {abs(final[1]) * 1e3:.3f} mm left the contact table "
                               f"[{cw.y_range[0] * 1e3:.3f}, {cw.y_range[1] * 1e3:.3f}] mm"}[code]
-        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {t_final:.4f} s: {why}")
+        reason = {cs.STEP_COLLAPSE: "step_collapse", cs.NOT_FINITE: "not_finite", cs.LEFT_TABLE: "left_table"}[code]
+        raise SimulationError(f"native simulation failed at V = {V:g} m/s, t = {t_final:.4f} s: {why}",
+                              reason=reason, y=float(final[1]))
     return t, states, code == cs.STOPPED, final, stats
 
 
