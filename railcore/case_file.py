@@ -9,16 +9,15 @@ naming the file, the key, the value and the allowed range.
 The schema is documented in ``docs/case_files.md``; :data:`SCHEMA` below is the
 single source of truth for it.
 
-A case read here keeps its tables as written (:class:`CaseDocument`, ``case.document``), so
-that a parameter can be read and changed by its case-file path, the TOML table path and key
-(``"wheelset.gamma"``, ``"primary.k_x_p"``): :func:`get_parameter` (also ``case.get(path)``)
+A case read here keeps its tables as written (:class:`railcore.case_document.CaseDocument`,
+``case.document``), so that a parameter can be read and changed by its case-file path, the TOML
+table path and key (``"wheelset.gamma"``, ``"primary.k_x_p"``): :func:`get_parameter`
 and :func:`with_parameters`, which re-runs this reader on the changed tables and so validates
 exactly as a case file is validated. :func:`parameter_paths` lists the valid paths.
 """
 
 from __future__ import annotations
 
-import copy
 import difflib
 import math
 import sys
@@ -34,6 +33,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
+from railcore.case_document import CaseDocument
 from railcore.errors import CaseError
 from railcore.parameters import (
     GRAVITY,
@@ -554,59 +554,6 @@ def builtin_case_header(name: str) -> CaseHeader:
 # Parameters by case-file path
 # --------------------------------------------------------------------------------------------------
 
-def _plain(data: Any) -> Any:
-    """A deep copy of a TOML document with every table a plain dict."""
-    if isinstance(data, Mapping):
-        return {str(k): _plain(v) for k, v in data.items()}
-    return copy.deepcopy(data)
-
-
-@dataclass(frozen=True, eq=False)
-class CaseDocument:
-    """The tables of a case as written (before defaults and derived values), and its folder.
-
-    Kept on every case the reader builds (``case.document``) so that parameters can be
-    read and changed by their case-file path (:func:`get_parameter`, :func:`with_parameters`).
-
-    Attributes
-    ----------
-    tables : dict
-        The parsed TOML document, nested dicts (a private copy: read it with
-        :meth:`to_dict`, change it with :func:`with_parameters`).
-    base_dir : str
-        Folder that relative paths in [profiles] are read from.
-    """
-
-    tables: dict
-    base_dir: str
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any], base_dir: str | Path) -> "CaseDocument":
-        """A private deep copy of ``data`` (nested mappings become dicts)."""
-        return cls(_plain(data), str(base_dir))
-
-    def to_dict(self) -> dict:
-        """A deep copy of the tables, free to modify."""
-        return _plain(self.tables)
-
-    def with_value(self, path: tuple[str, ...], value: Any) -> "CaseDocument":
-        """A copy with the key at ``path`` (table names, then the key) set to ``value``.
-
-        Missing tables on the way are created; ``value=None`` removes the key (TOML has no
-        null: the key is then not given, as if left out of the file). The path is not
-        checked against :data:`SCHEMA` here (:func:`with_parameters` does).
-        """
-        tables = self.to_dict()
-        node = tables
-        for name in path[:-1]:
-            node = node.setdefault(name, {})
-        if value is None:
-            node.pop(path[-1], None)
-        else:
-            node[path[-1]] = value
-        return CaseDocument(tables, self.base_dir)
-
-
 def _schema_paths(node: Mapping[str, Any] = SCHEMA, prefix: str = "") -> list[str]:
     out = []
     for name, sub in node.items():
@@ -684,7 +631,7 @@ def _document(case: SuspendedWheelsetCase) -> CaseDocument:
 
 
 def get_parameter(case: SuspendedWheelsetCase, path: str) -> Any:
-    """The value of a case-file parameter, by its path (also ``case.get(path)``).
+    """The value of a case-file parameter, by its path: ``get_parameter(case, "wheelset.gamma")``.
 
     Parameters
     ----------

@@ -23,7 +23,7 @@ from railcore.creep.coefficients import CreepCoefficients
 from railcore.errors import ModelError
 
 if TYPE_CHECKING:  # pragma: no cover - for annotations only
-    from railcore.case_file import CaseDocument
+    from railcore.case_document import CaseDocument
     from railcore.geometry.profile_contact import ContactTable, WheelsetContact
     from railcore.profiles import Profile, TrackLayout
 
@@ -288,10 +288,11 @@ class SuspendedWheelsetCase:
         Free text; ``source`` cites where the numbers come from.
     origin : str
         The file (or built-in name) the case was read from, for messages.
-    document : railcore.case_file.CaseDocument or None
+    document : railcore.case_document.CaseDocument or None
         The case-file tables as written, kept by the reader (None for a case built
-        directly): read a parameter by its path with :meth:`get`, change parameters with
-        :func:`railcore.case_file.with_parameters`. Not compared and not in the repr.
+        directly): read a parameter by its path with :func:`railcore.case_file.get_parameter`,
+        change parameters with :func:`railcore.case_file.with_parameters`. Not compared and
+        not in the repr.
 
     Notes
     -----
@@ -318,12 +319,3 @@ class SuspendedWheelsetCase:
         """The same case with other contact kinematics (its case-file tables follow)."""
         document = None if self.document is None else self.document.with_value(("case", "kinematics"), kinematics)
         return replace(self, kinematics=kinematics, document=document)
-
-    def get(self, path: str):
-        """A case-file parameter by its path, e.g. ``case.get("wheelset.gamma")``.
-
-        See :func:`railcore.case_file.get_parameter` (units as in the case file, SI).
-        """
-        from railcore.case_file import get_parameter
-
-        return get_parameter(self, path)

@@ -13,7 +13,7 @@ Everything here is a thin layer over the functions that do the work, with the de
 of the command line (``docs/python_api.md``):
 
 - cases: :func:`railcore.case_file.load_case`, :func:`railcore.case_file.with_parameters`,
-  :func:`railcore.case_file.get_parameter` (also ``case.get(path)``),
+  :func:`railcore.case_file.get_parameter`,
   :func:`railcore.case_file.parameter_paths`;
 - linear critical speed: :func:`railcore.critical_speed.find_critical_speeds` on the speed
   family of :func:`native_model.wheelset.linearization.speed_family` or
