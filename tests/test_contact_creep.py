@@ -1,10 +1,14 @@
 """Creep coefficients that follow the contact (railcore.creep.contact_coefficients) in both models.
 
 References: Hertz + Kalker computed directly at each load (the load scaling H1 must reproduce it
-to rounding: at fixed curvatures a/b does not change); the case's frozen coefficients (the centred
-entry at the static load must be them); the reference DeNOC path (the compiled kernel must equal
+to rounding: at fixed curvatures a/b does not change); the closed-form Hertz circle and Kalker's
+tabulated a/b = 1 coefficients (an entry with equal curvature sums); the reference DeNOC path (the compiled kernel must equal
 it, as for frozen coefficients); and the other model (both interpolate the same table).
 """
+
+import csv
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -41,14 +45,46 @@ def test_load_scaling_is_hertz_exactly():
     assert all(v == 0.0 for v in scaled_to_load((1.0, 1.0, 1.0, 1.0), -5.0, 60e3))  # a lifted wheel
 
 
-def test_centred_entry_at_the_static_load_is_the_frozen_case(case):
+def _kalker_csv_row(g: float, nu: str) -> dict[str, float]:
+    """C11, C22, C23 of railcore/data/kalker_C11_C22_C23.csv (Kalker's Table E.3 as CONTACT
+    transcribes it), read here with the csv module, not through railcore.creep.kalker."""
+    path = Path(__file__).resolve().parents[1] / "railcore" / "data" / "kalker_C11_C22_C23.csv"
+    rows = csv.DictReader(line for line in path.read_text().splitlines() if not line.startswith("#"))
+    row = next(r for r in rows if r["case"] == "a_le_b" and float(r["g"]) == g)
+    return {c: float(row[f"{c}_nu{nu}"]) for c in ("C11", "C22", "C23")}
+
+
+def test_circular_contact_entry_is_hertz_closed_form_and_kalkers_table():
+    """A table entry with equal curvature sums A = B: the Hertz contact is a circle (m = n = 1) of
+    radius a = (3 N R (1 - nu^2) / (2 E))^(1/3) with 1/R = A + B (a sphere of radius R on a flat,
+    equal steels), and Kalker's coefficients are his tabulated a/b = 1 entries at nu = 0.25: C11 4.12,
+    C22 3.67, C23 1.47 from the CSV and C33 1.19 (docs/references.md, Kalker). f33 = G a^2 C11,
+    f11 = G a^2 C22, f12 = G a^3 C23, f22 = G a^4 C33 with G = E / (2 (1 + nu)). Tolerance 1e-12: the
+    closed forms are exact and the table is read at one of its nodes (no interpolation in a/b or nu),
+    so only rounding is left (seen 2e-16)."""
+    E, nu, N, R = 210e9, 0.25, 60e3, 0.3
+    kappa = 1.0 / R  # A = kappa_roll / 2 = B = (kappa_wheel + kappa_rail) / 2 = 1 / (2 R)
+    table = SimpleNamespace(y=np.array([0.0]),
+                            **{f"{k}_{s}": np.array([v]) for s in "lr"
+                               for k, v in (("kappa_roll", kappa), ("kappa_wheel", 0.25 * kappa),
+                                            ("kappa_rail", 0.75 * kappa))})
+    material = SimpleNamespace(E_w=E, nu_w=nu, E_r=E, nu_r=nu)
+    res = contact_creep_table(table, material, N)
+    a = (3.0 * N * R * (1.0 - nu ** 2) / (2.0 * E)) ** (1.0 / 3.0)
+    G = E / (2.0 * (1.0 + nu))
+    C = _kalker_csv_row(1.0, "0.25")
+    assert (C["C11"], C["C22"], C["C23"]) == (4.12, 3.67, 1.47)
+    expected = (G * a ** 2 * C["C22"], G * a ** 3 * C["C23"], G * a ** 4 * 1.19, G * a ** 2 * C["C11"])
+    for side in (0, 1):
+        assert res.f[0, side] == pytest.approx(expected, rel=1e-12)
+    assert res.clamped == ()
+
+
+def test_flange_flank_is_beyond_kalkers_C33_table(case):
+    """The flange flank (beyond the 6.25 mm jump, a/b ~ 20) lies beyond Kalker's C33 table
+    (min(a/b, b/a) >= 0.1): clamped at the edge and listed, or refused by default."""
     table = table_for_case(case)
     res = contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset), c33_beyond_table="clamp")
-    i = int(np.argmin(np.abs(np.asarray(table.y))))
-    c = case.creep.coefficients
-    for side in (0, 1):
-        assert np.allclose(res.f[i, side], (c.f11, c.f12, c.f22, c.f33), rtol=1e-10)
-    # the flange flank (beyond the 6.25 mm jump) is beyond Kalker's C33 table: clamped and listed
     assert res.clamped and all(abs(y) > 6.25e-3 for y, _ in res.clamped)
     with pytest.raises(ValueError, match="C33"):
         contact_creep_table(table, case.creep.material, static_normal_load(case.wheelset))

@@ -38,9 +38,27 @@ def _fake_exudyn(case_transform=lambda c: c):
     return make
 
 
-def test_contact_functions_are_the_same_table():
-    diff, where = nc.contact_function_difference(load_case("s1002_uic60_wheelset"), n=201)
-    assert diff <= nc.TABLE_ATOL, where
+def test_contact_tables_match_a_fresh_contact_search():
+    """Both models' interpolated contact functions against ProfileContact.solve at the interval
+    midpoints over the range validate --full checks for S1002/UIC60 (1.1 x 5 mm): within the
+    check's tolerances (seen 1.2e-7 m, 3.8e-6 rad)."""
+    errors = nc.contact_table_errors(load_case("s1002_uic60_wheelset"), y_max=5.5e-3)
+    worst = nc.worst_table_error(errors)
+    assert worst["points"] > 100
+    assert worst["lengths"][0] <= nc.TABLE_LENGTH_ATOL, worst
+    assert worst["angles"][0] <= nc.TABLE_ANGLE_ATOL, worst
+    # and the check sees something: the errors are interpolation errors, not zero
+    assert worst["lengths"][0] > 1e-12 and worst["angles"][0] > 1e-12
+
+
+def test_a_coarse_contact_table_fails_the_table_check():
+    """The same profiles tabulated every 1 mm instead of 0.1 mm: cubic interpolation over ten times
+    the step (its error grows ~ h^4) must exceed the tolerances the 0.1 mm table meets."""
+    case = load_case("s1002_uic60_wheelset")
+    coarse = replace(case.wheelset.profile, n_table=21)
+    case = replace(case, wheelset=replace(case.wheelset, profile=coarse))
+    worst = nc.worst_table_error(nc.contact_table_errors(case, y_max=5.5e-3))
+    assert worst["lengths"][0] > nc.TABLE_LENGTH_ATOL or worst["angles"][0] > nc.TABLE_ANGLE_ATOL, worst
 
 
 def test_same_model_on_both_sides_passes_every_check(short_runs, monkeypatch, tmp_path):
@@ -48,7 +66,8 @@ def test_same_model_on_both_sides_passes_every_check(short_runs, monkeypatch, tm
     case = load_case("s1002_uic60_wheelset")
     res = nc.compare_nonlinear(case, tmp_path, progress=lambda *_: None, V_lin=V_LIN)
     names = [c["name"] for c in res["checks"]]
-    assert len(names) == 8 and all(c["pass"] for c in res["checks"]), res["checks"]
+    assert len(names) == 9 and all(c["pass"] for c in res["checks"]), res["checks"]
+    assert names[0].startswith("contact table vs a fresh contact search, lengths")
     assert res["native_bisection"]["status"] == "converged"
     assert res["exudyn_bisection"]["status"] == "converged"
     assert res["hopf"] == "subcritical"  # cycles at 0.6 and 0.9 V_lin < V_lin

@@ -191,10 +191,20 @@ def test_bifurcation_diagram_shows_both_branches_of_the_subcritical_hopf():
             assert p.amplitude == pytest.approx(large_cycle(p.speed), rel=1e-3)
             assert p.verdict.frequency == pytest.approx(FREQ, rel=1e-6)
             assert p.verdict.wavelength == pytest.approx(p.speed / FREQ, rel=1e-6)
-    # coexistence between the fold and V_H: the two branches differ at 80, 90, 95 m/s
-    both = [V for V in speeds if V_FOLD < V < V_H]
-    assert both == [80.0, 90.0, 95.0]
-    json.dumps(d.to_dict())
+    # coexistence: the diagram itself must show both attractors (the small disturbance decays, the
+    # large one persists) at exactly the speeds between the fold and V_H (80, 90, 95 m/s) and
+    # nowhere else; the two amplitudes differ there by more than the large cycle at the fold,
+    # sqrt(1/2) = 0.707, less the 1e-3 allowed for the decayed one
+    coexisting = [a.speed for a, b in zip(small, large, strict=True)
+                  if a.verdict.verdict == "decaying" and b.verdict.verdict == "persisting"]
+    assert coexisting == [V for V in speeds if V_FOLD < V < V_H] == [80.0, 90.0, 95.0]
+    for a, b in zip(small, large, strict=True):
+        assert a.speed == b.speed
+        if a.speed in coexisting:
+            assert b.amplitude - a.amplitude > math.sqrt(0.5) - 1e-3
+        else:
+            assert a.verdict.verdict == b.verdict.verdict
+    assert len(json.loads(json.dumps(d.to_dict()))["points"]) == 2 * len(speeds)
     assert hopf_character(d, V_H) == "subcritical"
     assert hopf_character(d, None) == "undetermined"
     # only the small disturbance, speeds below V_H: no cycle at all

@@ -7,9 +7,44 @@ This runs the README's main job (``railhunt validate``) on all built-in cases
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
-from validation.exudyn_comparison import EIG_RTOL, FREQ_RTOL, NRMS_MAX, SPEED_RTOL, ZETA_ATOL
 from validation.report import validate
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "validation.md"
+
+#: Each report check (by the start of its name) and the row of the tolerance table of
+#: docs/validation.md that states its tolerance (by the start of the row's first column), with
+#: the position of its figure among the figures of that row's tolerance column.
+DOC_ROWS = {
+    "textbook speed vs Routh-Hurwitz": ("native textbook critical speed and frequency vs Routh-Hurwitz", 0),
+    "textbook frequency vs Routh-Hurwitz": ("native textbook critical speed and frequency vs Routh-Hurwitz", 0),
+    "DeNOC chain vs Exudyn ObjectKinematicTree": ("DeNOC chain vs Exudyn `ObjectKinematicTree`", 0),
+    "critical speed, native exact vs Exudyn": ("critical speed, native exact vs Exudyn", 0),
+    "hunting frequency at V_cr, native vs Exudyn": ("hunting frequency at V_cr, native vs Exudyn", 0),
+    "eigenvalues at 0.": ("eigenvalues at 0.5, 0.8, 0.95 V_cr", 0),
+    "damping ratios at 0.": ("eigenvalues at 0.5, 0.8, 0.95 V_cr", 1),
+    "time response at 0.9 V_cr": ("time response at 0.9 V_cr", 0),
+    "hunting frequency at 1.1 V_cr from the time histories": ("hunting frequency above V_cr", 0),
+    "critical speed, native (2-D tables) vs Exudyn (contact from the full 3-D pose)":
+        ("profiles: critical speed, native (2-D tables) vs Exudyn", 0),
+    "contact shift along the rail at 5 mrad yaw": ("profiles: contact shift along the rail", 0),
+}
+
+
+def documented_tolerances() -> dict[str, list[float]]:
+    """First column of the "Checks and tolerances" table -> the numbers of its tolerance column
+    (percentages as fractions)."""
+    text = DOCS.read_text(encoding="utf-8").split("## Checks and tolerances", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]  # not at "\|"
+        if len(cells) < 3 or cells[0] in ("check", "") or set(cells[0]) <= set("-"):
+            continue
+        rows[cells[0]] = [float(x) * (0.01 if pct else 1.0)
+                          for x, pct in re.findall(r"(\d+(?:\.\d+)?(?:e-?\d+)?)\s*(%)?", cells[1])]
+    return rows
 
 
 def test_builtin_cases_validate(tmp_path):
@@ -20,10 +55,27 @@ def test_builtin_cases_validate(tmp_path):
     assert code == 0 and metrics["pass"] and not failed, failed
     assert any("Exudyn critical speed" in msg for msg in messages)  # progress is reported
     exact = {m["case"]: m for m in metrics["cases"]}["suspended_wheelset_exact"]
-    tolerances = {c["name"]: c["tolerance"] for c in exact["checks"]}
-    assert tolerances["critical speed, native exact vs Exudyn"] == SPEED_RTOL == 1e-3
-    assert tolerances["time response at 0.9 V_cr, NRMS of y over 5 s"] == NRMS_MAX == 0.03
-    assert EIG_RTOL == 0.01 and ZETA_ATOL == 0.002 and FREQ_RTOL == 0.01
+    # every check applies the tolerance docs/validation.md states for it, and its verdict is that
+    # tolerance applied to its error; where the check reports both figures, the error is the
+    # relative difference of the reported figures (to 1e-13: a few ulps of a relative difference
+    # recomputed from the rounded doubles, far below the smallest tolerance, 1e-10)
+    documented = documented_tolerances()
+    for m in metrics["cases"]:
+        for c in m["checks"]:
+            where = f"{m['case']}: {c['name']}"
+            keys = [k for k in DOC_ROWS if c["name"].startswith(k)]
+            assert len(keys) == 1, f"{where}: no row of docs/validation.md's tolerance table is assigned to it"
+            row, position = DOC_ROWS[keys[0]]
+            rows = [r for r in documented if r.startswith(row)]
+            assert len(rows) == 1 and len(documented[rows[0]]) > position, \
+                f"{where}: docs/validation.md has no row {row!r} with a tolerance at position {position}"
+            stated = documented[rows[0]][position]
+            assert abs(c["tolerance"] - stated) <= 1e-12 * stated, \
+                f"{where}: tolerance {c['tolerance']} is not the documented {stated}"
+            assert c["pass"] == (c["relative_error"] is not None and c["relative_error"] <= c["tolerance"]), where
+            if isinstance(c.get("native"), float) and isinstance(c.get("reference"), float):
+                recomputed = abs(c["reference"] - c["native"]) / abs(c["native"])
+                assert abs(recomputed - c["relative_error"]) <= 1e-13, where
     conv = exact["exudyn"]["stiffness_convergence"]
     # the elastic critical speed approaches the constrained one monotonically as k_n grows
     gaps = [abs(v - conv["native_m_s"]) for v in conv["critical_speed_m_s"]]

@@ -1,10 +1,20 @@
 """Native against Exudyn on nonlinear hunting of a profile case (``railhunt validate --full``).
 
-Checks (tolerances from issue 4, section 5):
+Checks (the acceptance tolerances of the nonlinear-hunting comparison):
 
-- the contact functions both models evaluate: the native linkage's and the Exudyn contact's
-  interpolation of the same railcore table, at 2001 lateral positions: equal to 1e-12 m/rad
-  (both are cubic splines between the same jumps; any larger difference is a different table);
+- the contact functions both models evaluate (the native linkage's and the Exudyn contact's
+  interpolation of the same railcore table, cubic splines between the jumps) against a fresh 2-D
+  contact search (:meth:`railcore.geometry.profile_contact.ProfileContact.solve`) at the midpoint
+  of every table interval, over the lateral range the compared runs start from and settle in (the
+  larger of the 5 mm disturbance and the largest compared cycle): lengths (z, Y, Z, r) within 1e-6 m,
+  angles (phi, delta, delta_wheel) within 1e-5 rad. 1 um is a hundredth of the 0.1 mm table step
+  and of the elastic approach of a loaded wheel-rail contact (the scale of ProfileContact's
+  two-point tolerance); 1e-5 rad of contact angle turns N sin(delta) by 0.7 N at 66.7 kN, 0.03 % of
+  the primary suspension's lateral force at 1 mm (2 x 1 MN/m), far below the 3 % / 1 % of the cycle
+  checks. (Comparing the two models' interpolations with each other, as before, compared the same
+  splines with themselves.) The worst error over the whole table is reported too: S1002/UIC60's
+  flange root, where the contact sweeps up the flank before the 6.25 mm jump, is under-resolved
+  by the 0.1 mm table (contact angle 2.4e-2 rad off at 6.23 mm), outside the compared range;
 - the nonlinear critical speed, native against Exudyn: within 1 %. Both by bisection from
   y0 = 5 mm with 10 s runs classified on 2 s windows (:mod:`railcore.nonlinear_speed`). The native
   search spans [0.3, 0.9] x V_lin (V_lin the linear critical speed); the Exudyn search, whose runs
@@ -50,28 +60,65 @@ CYCLE_SPEEDS = (("1.1 V_nl", 1.1, "nl"), ("0.9 V_lin", 0.9, "lin"))
 #: the limit cycle compared with creep coefficients that follow the contact (docs/creep_coefficients.md)
 HERTZ_CYCLE = ("0.6 V_lin, Hertz creep coefficients", 0.6, "lin")
 BIFURCATION_FRACTIONS = PROFILE_DEFAULTS.bifurcation_speeds  #: x V_lin
-TABLE_ATOL = 1e-12
+TABLE_LENGTH_ATOL = 1e-6    #: m, interpolated contact lengths against a fresh contact search
+TABLE_ANGLE_ATOL = 1e-5     #: rad, the same for the contact angles
+_LENGTHS = ("z", "Y_l", "Z_l", "r_l", "Y_r", "Z_r", "r_r")
+_ANGLES = ("phi", "delta_l", "delta_wheel_l", "delta_r", "delta_wheel_r")
 NL_SPEED_RTOL = 0.01
 AMPLITUDE_RTOL = 0.03
 FREQUENCY_RTOL = 0.01
 EXUDYN_STEP = 2.5e-4   #: s (see the module docstring)
 
 
-def contact_function_difference(case, n: int = 2001) -> tuple[float, str]:
-    """Largest |native - Exudyn| over the table quantities at n lateral positions, and where."""
-    from exudyn_models.profile_contact import TableContact, table_for_case
+def contact_table_errors(case, y_max: float | None = None) -> list[tuple[float, dict]]:
+    """The contact functions both models interpolate against a fresh 2-D contact search.
+
+    At the midpoint of every interval of the case's refined contact table with |y| <= ``y_max``
+    (all when None; intervals that straddle a jump, where the contact is two-point, are left out),
+    the native linkage's and the Exudyn contact's interpolated z, phi and per side Y, Z, r, delta,
+    delta_wheel against :meth:`ProfileContact.solve` there. Returns, per midpoint y, the largest
+    error of either model among the lengths and among the angles: ``(y, {"lengths": (m, name),
+    "angles": (rad, name)})``.
+    """
+    from exudyn_models.profile_contact import TableContact
     from native_model.wheelset.equations_of_motion import wheelset_model
-    from native_model.wheelset.profile_kinematics import _QUANTITIES
+    from railcore.geometry.profile_contact import ProfileContact
 
     kin = wheelset_model(case).kinematics
-    tab = TableContact(table_for_case(case))
-    worst, where = 0.0, ""
-    for y in np.linspace(kin.y_min, kin.y_max, n):
-        for name in _QUANTITIES:
-            d = abs(float(kin._at(y, name)) - tab.value(y, name))
-            if d > worst:
-                worst, where = d, f"{name} at y = {y * 1e3:.3f} mm"
-    return worst, where
+    table = kin.table
+    exudyn = TableContact(table)
+    p = case.wheelset.profile
+    solver = ProfileContact(p.wheel, p.rail, p.layout)
+    y = np.asarray(table.y, float)
+    jumps = [(min(j.y_before, j.y_after), max(j.y_before, j.y_after)) for j in table.jumps]
+    out = []
+    for a, b in zip(y[:-1], y[1:]):
+        mid = 0.5 * (a + b)
+        if (y_max is not None and abs(mid) > y_max) or any(lo <= a and b <= hi for lo, hi in jumps):
+            continue
+        c = solver.solve(mid)
+        fresh = {"z": c.z, "phi": c.phi}
+        for suffix, side in (("l", c.left), ("r", c.right)):
+            fresh.update({f"Y_{suffix}": side.wheel_point[0], f"Z_{suffix}": side.wheel_point[1],
+                          f"r_{suffix}": side.r, f"delta_{suffix}": side.delta,
+                          f"delta_wheel_{suffix}": side.delta_wheel})
+        errors = {}
+        for group, names in (("lengths", _LENGTHS), ("angles", _ANGLES)):
+            errors[group] = max((max(abs(float(kin._at(mid, k)) - fresh[k]), abs(exudyn.value(mid, k) - fresh[k])), k)
+                                for k in names)
+        out.append((float(mid), errors))
+    return out
+
+
+def worst_table_error(errors, y_max: float | None = None) -> dict:
+    """The largest errors of :func:`contact_table_errors` with |y| <= ``y_max`` (all when None):
+    ``{"lengths": (m, where), "angles": (rad, where), "points": n}``."""
+    kept = [(y, e) for y, e in errors if y_max is None or abs(y) <= y_max]
+    worst = {"points": len(kept)}
+    for group in ("lengths", "angles"):
+        d, name, y = max(((e[group][0], e[group][1], y) for y, e in kept), default=(0.0, "", 0.0))
+        worst[group] = (float(d), f"{name} at y = {y * 1e3:.4f} mm" if name else "")
+    return worst
 
 
 def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = None) -> dict:
@@ -95,10 +142,25 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     result["contact_forces"] = repr(forces)
     result["settings"] = {"y0_m": NL_Y0, "t_end_s": NL_T_END, "window_s": NL_WINDOW}
 
-    progress(f"  {case.name}: contact functions, native vs Exudyn interpolation")
-    diff, where = contact_function_difference(case)
-    checks.append(_check("contact functions, native vs Exudyn interpolation of the table", None, None, diff,
-                         TABLE_ATOL, "m, rad", f"largest: {where}" if where else "identical at 2001 positions"))
+    def table_checks(y_max: float) -> None:
+        """The contact-table checks over |y| <= y_max, first in the list."""
+        progress(f"  {case.name}: contact tables against a fresh contact search, |y| <= {y_max * 1e3:.2f} mm")
+        errors = contact_table_errors(case)
+        err, whole = worst_table_error(errors, y_max), worst_table_error(errors)
+        result["contact_table_error"] = {
+            "checked_range_m": y_max, "points": err["points"],
+            "lengths_m": err["lengths"][0], "angles_rad": err["angles"][0],
+            "whole_table": {"points": whole["points"], "lengths_m": whole["lengths"][0],
+                            "lengths_where": whole["lengths"][1], "angles_rad": whole["angles"][0],
+                            "angles_where": whole["angles"][1]}}
+        for k, (group, tol, unit) in enumerate((("lengths", TABLE_LENGTH_ATOL, "m"),
+                                                ("angles", TABLE_ANGLE_ATOL, "rad"))):
+            checks.insert(k, _check(f"contact table vs a fresh contact search, {group} (|y| <= "
+                                    f"{y_max * 1e3:.2f} mm)", None, None, err[group][0], tol, unit,
+                                    f"{err['points']} interval midpoints, native and Exudyn interpolation; "
+                                    f"largest: {err[group][1]}; whole table: {whole[group][0]:.3g} {unit} "
+                                    f"({whole[group][1]})"))
+
     result["contact_plots"] = [p.name for p in plot_summary(contact_summary(case), out)]
 
     from exudyn_models.wheelset import ContactSettings
@@ -120,6 +182,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     if nat.speed is None:
         checks.append(_check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
                              f"native search: {nat.status}"))
+        table_checks(NL_Y0)
         return result
     progress(f"  {case.name}: nonlinear critical speed, Exudyn (bisection on {nat.speed:.3f} m/s "
              f"-+ {100 * EXUDYN_HALF_WIDTH:g} %)")
@@ -153,14 +216,16 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
         checks.append(_check(f"hunting frequency of the limit cycle at {label}", fn, fe,
                              abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
     result["cycles"] = cycles
+    table_checks(max([NL_Y0] + [c[m]["amplitude"] for c in cycles for m in ("native", "exudyn")
+                                if c[m]["amplitude"] is not None]))
 
     progress(f"  {case.name}: native bifurcation diagram")
     diagram = bifurcation_diagram(native, [f * V_lin for f in BIFURCATION_FRACTIONS], [NL_Y0_SMALL, NL_Y0],
                                   NL_T_END, window=NL_WINDOW, store=store, progress=report)
     result["native_bifurcation"] = diagram.to_dict()
     result["hopf"] = hopf_character(diagram, V_lin)
-    exudyn_points = [(v["speed"], v["amplitude"], v["verdict"]) for v in result["exudyn_bisection"]["verdicts"]]
-    exudyn_points += [(c["speed_m_s"], c["exudyn"]["amplitude"], c["exudyn"]["verdict"]) for c in cycles]
+    runs = result["exudyn_bisection"]["verdicts"] + [c["exudyn"] for c in cycles]
+    exudyn_points = [(v["speed"], v["amplitude"], v["verdict"], v.get("failure_kind") or "numerical") for v in runs]
     png = out / f"{case.name}_bifurcation_native_vs_exudyn.png"
     plot_nonlinear_comparison(diagram, exudyn_points, V_lin, nat.speed, exu.speed, png,
                               f"{case.name}: limit cycles ({result['hopf']} Hopf bifurcation)")
@@ -168,4 +233,4 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     return result
 
 
-__all__ = ["compare_nonlinear", "contact_function_difference"]
+__all__ = ["compare_nonlinear", "contact_table_errors", "worst_table_error"]
