@@ -16,7 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from railcore.case_file import load_case
 from railcore.nonlinear_speed import BifurcationDiagram, BifurcationPoint, Criterion, Verdict
 from validation import plots
-from validation.cli import native_critical_speed
+from validation.api import native_critical_speed
 
 
 @pytest.fixture(scope="module")

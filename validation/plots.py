@@ -46,6 +46,9 @@ ZOOM = 3.0
 _LAMBDA = r"$\lambda$"
 _HUNTING_COLOUR = "C3"
 _OTHER_COLOURS = ("C0", "C2", "C1", "C4", "C5", "C6", "C7", "C8", "C9")
+#: Amplitude frame top over the largest amplitude: the failed-run row (at 0.96 of the frame)
+#: stays clear of the data.
+_HEADROOM = 1.25
 _FAILURE_STYLE = {  # verdict.failure_kind -> (marker, colour, legend text)
     "flange_climb": ("^", "tab:red", "flange climb (run failed; drawn at the top)"),
     "numerical": ("X", "0.35", "numerical failure (drawn at the top)"),
@@ -76,8 +79,12 @@ def add_speed_axis(ax, which: str = "x"):
     return sec
 
 
-def _title(ax, title: str, width: int = 72) -> None:
-    ax.set_title(textwrap.fill(title, width), fontsize=10)
+def _title(ax, title: str, width: int | None = None) -> None:
+    """Title wrapped to the axes width (about 12 characters per inch at 10 pt)."""
+    if width is None:  # the constrained layout widens the axes from the default 0.775 of the figure
+        share = min(1.0, ax.get_position().width / 0.775) * 0.9
+        width = max(40, int(12 * ax.get_figure().get_figwidth() * share))
+    ax.set_title("\n".join(textwrap.fill(line, width) for line in title.split("\n")), fontsize=10)
 
 
 def _save(fig, path: str | Path):
@@ -354,7 +361,8 @@ def plot_eigen_comparison(native, other, path: str | Path, title: str = "", *, a
         inside, (lo, hi) = _zoom(native_branches, zoom)
         ax1.set_ylim(lo, hi)
         ax2.set_xlim(lo, hi)
-        ax2.set_ylim(0.0, 1.1 * max(float(np.nanmax(b.eigenvalues.imag)) for b in inside))
+        top = 1.1 * max(float(np.nanmax(b.eigenvalues.imag)) for b in inside)
+        ax2.set_ylim(-0.03 * top, top)  # real modes on the axis stay visible
         note = _off_scale_note(native_branches, lo)
         if note is not None:
             handles.append(note)
@@ -365,10 +373,11 @@ def plot_eigen_comparison(native, other, path: str | Path, title: str = "", *, a
                                    label="native " + _crossing_label(c)))
     ax1.axhline(0.0, color="0.3", lw=0.8)
     ax2.axvline(0.0, color="0.3", lw=0.8)
+    ax1.set_xlim(native.V_min * KMH_PER_M_S, native.V_max * KMH_PER_M_S)
     ax1.legend(handles=handles, fontsize=7, loc="best")
     ax1.set_xlabel("V (km/h)")
     ax1.set_ylabel(f"Re {_LAMBDA} (1/s)")
-    _title(ax1, "real parts" + ("" if all_modes else " (zoom on the least damped modes)"), 60)
+    _title(ax1, "real parts" + ("" if all_modes else " (zoom on the least damped modes)"))
     ax1.grid(alpha=0.3)
     add_speed_axis(ax1)
     plain_ticks(ax1)
@@ -388,7 +397,7 @@ def plot_time_histories(histories: dict, path: str | Path, title: str = ""):
         ax.set_ylabel("y (mm)")
         _title(ax, f"{title + ': ' if title else ''}{label} the critical speed, V = {_speed_label(rn.speed)}")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left")
+        ax.legend(fontsize=8, loc="best")
         plain_ticks(ax)
     ax = axes[-1, 0]
     return _finish_figure(fig, ax, path, "t (s)", "y (mm)", ax.get_title())
@@ -519,7 +528,7 @@ def plot_bifurcation(diagram, V_lin, path: str | Path, title: str = ""):
 def _amplitude_top(points) -> float:
     """Frame top (mm) with room above the largest cycle for the failed-run markers."""
     amps = [p.amplitude * 1e3 for p in points if math.isfinite(p.amplitude)]
-    return 1.15 * max(amps) if amps and max(amps) > 0 else 1.0
+    return _HEADROOM * max(amps) if amps and max(amps) > 0 else 1.0
 
 
 def plot_nonlinear_comparison(diagram, exudyn_points, V_lin, V_nl_native, V_nl_exudyn, path: str | Path,
@@ -563,7 +572,7 @@ def plot_nonlinear_comparison(diagram, exudyn_points, V_lin, V_nl_native, V_nl_e
             ax.plot(*np.array(sel).T, marker, color="k", ms=8, ls="none", label=text)
     amps = [p.amplitude * 1e3 for p in diagram.points if math.isfinite(p.amplitude)]
     amps += [a * 1e3 for _, a, v, _ in points if v != "failed" and a is not None and math.isfinite(a)]
-    ax.set_ylim(0.0, 1.15 * max(amps) if amps and max(amps) > 0 else 1.0)
+    ax.set_ylim(0.0, _HEADROOM * max(amps) if amps and max(amps) > 0 else 1.0)
     _failed_runs(ax, failed_native, "native: ")
     _failed_runs(ax, [(V, k or "numerical") for V, _, v, k in points if v == "failed"], "Exudyn: ")
     _speed_lines([ax], V_lin, ((V_nl_native, f"V_nl native {_speed_label(V_nl_native)}" if V_nl_native else "", ":"),
@@ -592,7 +601,7 @@ def plot_contact_summary(s: dict, out: str | Path) -> dict:
     cuts = [j["y_m"] * 1e3 for j in s["jumps"]]
     cuts_l = [j["y_m"] * 1e3 for j in s["jumps"] if j["side"] == "left"]
     cuts_r = [j["y_m"] * 1e3 for j in s["jumps"] if j["side"] == "right"]
-    title = f"{s['case']} ({s['wheel']} on {s['rail']}): "
+    title = f"{s['case']} ({s['wheel']} on {s['rail']})\n"
     figures = {}
 
     def marks(ax):
