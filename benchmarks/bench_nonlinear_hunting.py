@@ -3,9 +3,10 @@
     .venv/bin/python benchmarks/bench_nonlinear_hunting.py [--case NAME] [--quick] [--no-exudyn]
                                                            [--flange-speeds 65 70] [--repeats 3]
 
-Issue 4, section 6, on the built-in case ``s1002_uic60_wheelset`` (S1002 on UIC60 1:40) with the
-contact forces of ``railhunt nonlinear-speed`` (:func:`validation.nonlinear_cli.contact_forces_of`:
-Shen-Hedrick-Elkins saturation, mu 0.3, no dead-band spring: the flange is in the contact table).
+The performance figures of nonlinear hunting on real profiles, on the built-in case
+``s1002_uic60_wheelset`` (S1002 on UIC60 1:40) with the contact forces of ``railhunt
+nonlinear-speed`` (:func:`validation.nonlinear_cli.contact_forces_of`: Shen-Hedrick-Elkins
+saturation, mu 0.3, no dead-band spring: the flange is in the contact table).
 All figures are measured in the same run, single-threaded (BLAS/OpenMP/numba threads set to 1
 unless the environment says otherwise; Exudyn runs one thread with Python user functions):
 

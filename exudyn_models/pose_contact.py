@@ -1,6 +1,6 @@
 """Elastic wheel-rail contact of the Exudyn wheelset from its full 3-D pose (yaw included).
 
-The secondary contact model of issue 4: instead of the 2-D contact table
+The secondary contact model for curved profiles: instead of the 2-D contact table
 (:mod:`exudyn_models.profile_contact`, no yaw in the geometry, the contact's shift along the rail
 by the first-order eq. T2), each evaluation finds, for the body's own pose (y, roll, yaw), the
 point of each wheel's contact trace line closest to its rail

@@ -24,7 +24,7 @@ How the expressions are built (Exudyn 1.13.6, ``src/Linalg/Symbolic*.h``)
 -------------------------------------------------------------------------
 * ``CreateSymbolicUserFunction`` records ``q`` of ``ObjectGenericODE2`` with length 0, so the
   arguments are recorded by hand (``esym.Vector('q', [0.]*6)``) and the dictionary is passed
-  to ``esym.UserFunction().SetUserFunctionFromDict`` (EXUDYN_NOTES).
+  to ``esym.UserFunction().SetUserFunctionFromDict`` (docs/references.md, Exudyn).
 * An expression tree is evaluated recursively with **no common-subexpression caching**: a
   sub-expression referenced k times is evaluated k times, and indexing a vector expression
   (``v[i]``) evaluates the whole vector. A literal scalar transcription of the Python law

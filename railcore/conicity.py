@@ -60,7 +60,7 @@ conicity" (method of Annex B; reference cases Annex E, tolerances Annex F) - the
 not available here; its procedure was read from the open code criogenox/B_ECC (MIT,
 https://github.com/criogenox/B_ECC-Equivalent-Conicity-Calculation: README and
 ``src/main/java/eqcon/mvnver/{PreCalc,PreAcon,Calc}.java``).  Klingel's formula:
-``shared/REFERENCES.md``, "Kinematics".
+``docs/references.md``, Klingel.
 """
 
 from __future__ import annotations

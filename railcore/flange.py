@@ -9,8 +9,8 @@ delta (m, > 0) and flange (rail lateral) stiffness k_f (N/m, > 0):
 
 i.e. ``F = -k_f [ramp(y - delta) - ramp(-y - delta)]`` with ``ramp(x) = max(x, 0)``; the
 derivative is ``dF/dy = -k_f`` outside the clearance, 0 inside.  This is the flange model of the
-Cooperrider bogie; the values in ``shared/REFERENCES.md`` (flange clearance 9.1 mm, stiffness
-14.6e6 N/m, Kaas-Petersen's reconstruction, marked unverified there) are provided as
+Cooperrider bogie; the values of ``docs/references.md``, Cooperrider flange (clearance 9.1 mm,
+stiffness 14.6e6 N/m, Kaas-Petersen's reconstruction, unverified) are provided as
 :data:`COOPERRIDER_FLANGE_CLEARANCE` and :data:`COOPERRIDER_FLANGE_STIFFNESS`.
 
 Smoothing (optional, never implicit)
@@ -49,9 +49,9 @@ __all__ = [
     "flange_force_derivative",
 ]
 
-#: Cooperrider bogie flange clearance [m] (shared/REFERENCES.md; unverified there).
+#: Cooperrider bogie flange clearance [m] (docs/references.md, Cooperrider flange; unverified).
 COOPERRIDER_FLANGE_CLEARANCE = 9.1e-3
-#: Cooperrider bogie flange stiffness [N/m] (shared/REFERENCES.md; unverified there).
+#: Cooperrider bogie flange stiffness [N/m] (docs/references.md, Cooperrider flange; unverified).
 COOPERRIDER_FLANGE_STIFFNESS = 14.6e6
 
 

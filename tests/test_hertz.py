@@ -1,6 +1,6 @@
 """Tests of railcore.contact.hertz.
 
-Reference values: shared/REFERENCES.md, "Hertz contact" (m, n at theta = 30, 60, 90 deg, given
+Reference values: docs/references.md, Hertz (m, n at theta = 30, 60, 90 deg, given
 there to 3 decimals, hence compared with abs tolerance 1e-3; sphere on flat).
 """
 
@@ -33,7 +33,7 @@ STEEL = ElasticMaterials.equal(210e9, 0.3)
     [(30.0, 2.731, 0.493), (60.0, 1.486, 0.717), (90.0, 1.0, 1.0)],
 )
 def test_hertz_coefficients_reference_values(theta_deg, m_ref, n_ref):
-    # REFERENCES.md gives 3 decimals: compare to abs 1e-3 (half a unit of the last digit is
+    # docs/references.md gives 3 decimals: compare to abs 1e-3 (half a unit of the last digit is
     # 5e-4; 1e-3 allows for the reference's own rounding).
     m, n = hertz_coefficients(math.radians(theta_deg))
     assert m == pytest.approx(m_ref, abs=1e-3)

@@ -1,7 +1,8 @@
 """Tests of railcore.creep (Kalker coefficients, mapping to the thesis's f11..f33).
 
 Sources: railcore/data/kalker_C11_C22_C23.csv (Kalker's Table E.3 as in CONTACT's
-src/m_hertz.f90, linrol); shared/REFERENCES.md for C33 at nu = 0.25 and the a/b = 1 cross-check.
+src/m_hertz.f90, linrol); docs/references.md, Kalker, for C33 at nu = 0.25 and the a/b = 1
+cross-check.
 """
 
 import math

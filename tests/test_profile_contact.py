@@ -74,7 +74,7 @@ def test_cone_on_knife_edge_matches_exact_3d_geometry(y):
 
 
 def test_cone_rolling_radii_first_order():
-    """r = r0 +- gamma*y to first order; the exact linear factor is 1/(1 - r0 gamma/a) (REFERENCES.md)."""
+    """r = r0 +- gamma*y to first order; the exact linear factor is 1/(1 - r0 gamma/a) (docs/references.md)."""
     pc = ProfileContact(conical_wheel(GAMMA), knife_edge_rail(), CONE_LAYOUT)
     y = 1e-5
     c = pc.solve(y)
@@ -82,8 +82,8 @@ def test_cone_rolling_radii_first_order():
     assert R0 - c.right.r == pytest.approx(GAMMA * y, rel=0.04)
     factor = 1.0 / (1.0 - R0 * GAMMA / A)
     assert c.delta_r / (2 * GAMMA * y) == pytest.approx(factor, rel=1e-6)
-    assert c.phi / (GAMMA * y / A) == pytest.approx(1.031, abs=5e-4)         # REFERENCES.md
-    # centre height h = r0 + 1.048 gamma y^2 / a (REFERENCES.md)
+    assert c.phi / (GAMMA * y / A) == pytest.approx(1.031, abs=5e-4)         # docs/references.md
+    # centre height h = r0 + 1.048 gamma y^2 / a (docs/references.md)
     y = 1e-3
     assert (pc.solve(y).z - R0) / (GAMMA * y * y / A) == pytest.approx(1.048, abs=2e-3)
 

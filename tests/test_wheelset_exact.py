@@ -2,7 +2,7 @@
 
 Independent references: a brute-force minimisation of the tread-rail distance,
 finite differences of the nonlinear model (loose tolerances, stated), the
-numbers in REFERENCES.md ('Conical wheels on knife-edge rails, exact geometry'),
+numbers in docs/references.md ('Cones on knife edges: project reference values'),
 and the closed-form links of the centred conical wheelset.
 """
 
@@ -98,8 +98,9 @@ def test_centred_links_have_closed_form():
 
 
 def test_exact_geometry_matches_reference_numbers():
-    # REFERENCES.md (a = 0.75, r0 = 0.45, gamma = 0.05): phi = 1.031 gamma y / a,
-    # h = r0 + 1.048 gamma y^2 / a, lateral gravitational stiffness 2.10 W gamma / a;
+    # docs/references.md, cones on knife edges (a = 0.75, r0 = 0.45, gamma = 0.05):
+    # phi = 1.031 gamma y / a, h = r0 + 1.048 gamma y^2 / a, lateral gravitational stiffness
+    # 2.10 W gamma / a;
     # quoted to 3-4 digits, so compared to half a unit of the last digit.
     case = exact_case()
     model = wheelset_model(case)
@@ -115,7 +116,7 @@ def test_exact_geometry_matches_reference_numbers():
     # yaw gravitational stiffness 'about -W a gamma (1 - r0 gamma / a)': to 1 %
     k_yaw = lin.K[2, 2] - 2 * case.primary.k_x_p * case.primary.d_p ** 2
     assert k_yaw == pytest.approx(-W * a * g * (1 - r0 * g / a), rel=1e-2)
-    # roll inertia adds I_x phi_y^2 to the lateral mass (REFERENCES: I_x gamma^2/(a - r0 gamma)^2)
+    # roll inertia adds I_x phi_y^2 to the lateral mass (docs/references.md: I_x gamma^2/(a - r0 gamma)^2)
     assert lin.M[1, 1] - case.wheelset.m_w == pytest.approx(700.0 * (g / (a - r0 * g)) ** 2, rel=2e-3)
 
 
@@ -140,7 +141,7 @@ def test_complex_step_agrees_with_finite_differences():
 
 
 def test_gyroscopic_coupling_is_skew_and_proportional_to_spin():
-    # The spinning rotor adds +-I_y Omega phi_y to C between y and psi (REFERENCES:
+    # The spinning rotor adds +-I_y Omega phi_y to C between y and psi (docs/references.md:
     # I_y V gamma / (r0 (a - r0 gamma)) reduced to (y, psi)); it is skew-symmetric.
     V = 40.0
     base = linearize(wheelset_model(exact_case(I_y=0.0)), V)

@@ -1,6 +1,6 @@
 """The native wheelset in textbook kinematics against the textbook equations.
 
-Independent references: the textbook equations of REFERENCES.md (written out by
+Independent references: the textbook equations of docs/references.md (written out by
 hand below, not taken from the model), the Routh-Hurwitz closed form
 (validation.routh_hurwitz) and Klingel's kinematic wavelength.
 """
@@ -35,7 +35,7 @@ def textbook_case(m=1022.0, I_z=678.0, r0=0.4572, a=0.7163, gamma=0.05, W=133400
 
 
 def textbook_equations(p, V):
-    """REFERENCES.md, 'The textbook suspended wheelset', in (y, psi)."""
+    """docs/references.md, 'The textbook suspended wheelset', in (y, psi)."""
     M = np.diag([p["m"], p["I_z"]])
     C = np.diag([2 * p["f11"] / V, 2 * p["f33"] * p["a"] ** 2 / V])
     K = np.array([[2 * p["ky"] + p["W"] * p["gamma"] / p["a"], -2 * p["f11"]],
@@ -108,8 +108,8 @@ def test_critical_speed_equals_routh_hurwitz(p):
 
 
 def test_unsuspended_wheelset_has_klingel_wavelength():
-    # Klingel: L = 2 pi sqrt(r0 a / gamma). The textbook equations give it as V -> 0;
-    # the issue asks |L/L_K - 1| < 1e-3 at V = 10 m/s.
+    # Klingel: L = 2 pi sqrt(r0 a / gamma). The textbook equations give it as V -> 0, where the
+    # creep forces dominate the inertia; required: |L/L_K - 1| < 1e-3 at V = 10 m/s.
     case = textbook_case(kx=0.0, ky=0.0)
     w = case.wheelset
     L_K = 2 * math.pi * math.sqrt(w.r_0 * w.a / w.gamma)

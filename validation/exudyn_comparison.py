@@ -1,6 +1,7 @@
 """Native DeNOC model against the Exudyn rigid-body model, for one case.
 
-Checks (tolerances from issue 3, each reported with pass/fail):
+Checks (the acceptance tolerances of the native-vs-Exudyn cross-validation, each reported with
+pass/fail; why each is what it is: docs/validation.md):
 
 - eigenvalues at 0.5, 0.8 and 0.95 of the native critical speed, paired mode by
   mode (every native mode): |lambda_N - lambda_E| / |lambda_N| <= 1 % and
@@ -135,7 +136,7 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
     runs = (("below", 0.9, None, 5.0), ("above", 1.1, y_stop, 20.0))
     if not conical and not full:
         # the Exudyn model on contact tables runs ~10x slower than real time (Python user
-        # functions): behind --full, with the nonlinear checks (issue 4)
+        # functions): behind --full, with the nonlinear-hunting checks
         runs = ()
         result["time_responses"] = "run with --full for profile cases"
     for label, frac, stop, t_end in runs:

@@ -1,8 +1,8 @@
 r"""Closed-form critical speed of the textbook suspended wheelset (Routh-Hurwitz).
 
 An independent reference for :func:`railcore.critical_speed.find_critical_speeds`: no
-eigenvalues, no iteration. The model (see ``/work/shared/REFERENCES.md``, "The textbook
-suspended wheelset") is
+eigenvalues, no iteration. The model (see ``docs/references.md``, "The textbook suspended
+wheelset") is
 
     m   y''   + (2 f11 / V) y'         + (k_y + W gamma / a) y - 2 f11 psi = 0
     I_z psi'' + (2 f33 a^2 / V) psi'   + k_psi psi + (2 f33 a gamma / r0) y = 0
@@ -10,7 +10,7 @@ suspended wheelset") is
 with ``k_y = 2 k_y^p`` and ``k_psi = 2 k_x^p d^2`` (axleboxes at ``+-d``). It rests on the
 thesis's first set of assumptions (constant roll centre, link lengths and contact parameters)
 and uses the contact-angle part ``W gamma / a`` of the gravitational stiffness only; the exact
-cone-on-knife-edge geometry differs at O(r0 gamma / a) (REFERENCES.md).
+cone-on-knife-edge geometry differs at O(r0 gamma / a) (docs/references.md, "Cones on knife edges").
 
 Derivation
 ----------

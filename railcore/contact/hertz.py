@@ -1,7 +1,7 @@
 """Hertz theory of elliptic point contact, for wheel/rail contact.
 
-Conventions (see ``shared/REFERENCES.md``, section "Hertz contact")
--------------------------------------------------------------------
+Conventions (see ``docs/references.md``, Hertz)
+-----------------------------------------------
 * ``x`` is the rolling direction, ``y`` the lateral direction in the contact plane.
 * The undeformed gap is ``h(x, y) = A x^2 + B y^2``; ``A`` and ``B`` are *half* the sums of the
   principal curvatures of wheel and rail in ``x`` and ``y`` (a concave radius counts negative):
@@ -160,7 +160,7 @@ def principal_curvature_sums(
 
     ``r``     rolling radius of the wheel at the contact point (> 0) [m]
     ``delta`` contact angle [rad]; the wheel's curvature in the rolling direction, seen in the
-              contact plane, is ``cos(delta)/r`` (REFERENCES.md; it matters at the flange)
+              contact plane, is ``cos(delta)/r`` (docs/references.md, Hertz; it matters at the flange)
     ``R_wy``  transverse radius of the wheel profile [m]: ``inf`` for a cone, negative for a
               concave (hollow) profile
     ``R_ry``  rail crown radius [m] (e.g. 0.3 for the UIC60 crown); ``inf`` for a flat rail

@@ -8,7 +8,7 @@ WARNING: index clash between the thesis and Kalker.
   C33 spin.
 
 With G the combined shear modulus and a_e (rolling direction), b_e (lateral) the semi-axes
-(``shared/REFERENCES.md``, "Notation: thesis versus Kalker"):
+(``docs/references.md``, Kalker):
 
     f33 = G a_e b_e C11          (longitudinal)
     f11 = G a_e b_e C22          (lateral)

@@ -43,7 +43,7 @@ C33 (spin)
 ----------
 CONTACT's ``linrol`` has no C33.  Kalker's Table E.3 values for nu = 0 and 0.5 were not found in
 a citable public source, so C33 is supported **only at nu = 0.25**, from the values recorded in
-``shared/REFERENCES.md`` (taken there from the MIT-licensed ``SimRail`` code):
+``docs/references.md``, Kalker (taken there from the MIT-licensed ``SimRail`` code):
 a/b = 0.1 ... 1.0: 8.28 4.27 2.96 2.32 1.93 1.68 1.50 1.37 1.27 1.19;
 b/a = 0.9 ... 0.1: 1.11 1.04 0.97 0.89 0.82 0.75 0.67 0.60 0.53.
 It is interpolated linearly in g between the rows (same row/weight rule as above) for
@@ -75,7 +75,7 @@ NU_TABLE = (0.0, 0.25, 0.5)
 C33_NU = 0.25
 G_SWITCH = 0.101  # CONTACT: asymptotes for g < 0.101
 
-# C33 at nu = 0.25 (REFERENCES.md, from MIT SimRail): index 0..9 <-> a/b = 0.1..1.0 (case 1),
+# C33 at nu = 0.25 (docs/references.md, Kalker; from MIT SimRail): index 0..9 <-> a/b = 0.1..1.0 (case 1),
 # then b/a = 0.9..0.1 (case 2).
 _C33_NU025_CASE1 = (8.28, 4.27, 2.96, 2.32, 1.93, 1.68, 1.50, 1.37, 1.27, 1.19)  # g = 0.1..1.0
 _C33_NU025_CASE2 = (0.53, 0.60, 0.67, 0.75, 0.82, 0.89, 0.97, 1.04, 1.11, 1.19)  # g = 0.1..1.0

@@ -8,7 +8,7 @@ t_y lateral tangent, n normal), for creepages xi_x, xi_y and spin phi_sp (1/m):
     M_z = +f12 xi_y - f22 phi_sp
 
 (Kalker 1967; Garg & Dukkipati, "Dynamics of Railway Vehicle Systems", 1984,
-ch. 5; ``shared/REFERENCES.md``). The creepages are the relative velocity of the
+ch. 5; ``docs/references.md``, Garg & Dukkipati). The creepages are the relative velocity of the
 wheel's material point at the contact with respect to the rail, divided by V.
 """
 

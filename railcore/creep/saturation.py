@@ -7,8 +7,8 @@ friction coefficient mu (>= 0), and returns the saturated ones.  Inputs may be f
 numbers or numpy arrays (element-wise).  :data:`SATURATION_LAWS` maps names to laws;
 :func:`get_saturation_law` looks one up.
 
-Cubic saturation (Vermeulen & Johnson 1964; used with linear forces as in shared/REFERENCES.md)
------------------------------------------------------------------------------------------------
+Cubic saturation (Vermeulen & Johnson 1964, with the linear forces; docs/references.md, Johnson-Vermeulen)
+---------------------------------------------------------------------------------------------------------
 With the resultant of the linear tangential force F_L = sqrt(F_x^2 + F_y^2) and u = F_L/(mu N):
 
     F = F_lin (1 - u/3 + u^2/27)       u < 3
@@ -36,7 +36,7 @@ With linear forces as input, the two cubic laws differ only in M_z; the differen
 which linear forces the caller passes in (with or without the spin part of F_y).
 
 Polach (2005) is **not** implemented: its formulas (and the dry/wet parameter sets listed as
-unverified in shared/REFERENCES.md) could not be checked against an accessible source here, and it
+unverified in docs/references.md) could not be checked against an accessible source here, and it
 needs the creepages, slip velocity and contact ellipse, which this ``(F_x, F_y, M_z, N, mu)``
 signature does not carry.
 
