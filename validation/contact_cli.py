@@ -210,54 +210,9 @@ def _broken(x: np.ndarray, v: np.ndarray, cuts) -> tuple[np.ndarray, np.ndarray]
 
 def plot_summary(s: dict, out: Path) -> list[Path]:
     """PNGs of Delta r, the contact angles and the roll angle against y, and gamma_e against amplitude."""
-    from validation.plots import _finish, plt
+    from validation.plots import plot_contact_summary
 
-    out.mkdir(parents=True, exist_ok=True)
-    t = s["table"]
-    ymm = np.array(t["y_m"]) * 1e3
-    cuts = [j["y_m"] * 1e3 for j in s["jumps"]]
-    cuts_l = [j["y_m"] * 1e3 for j in s["jumps"] if j["side"] == "left"]
-    cuts_r = [j["y_m"] * 1e3 for j in s["jumps"] if j["side"] == "right"]
-    title = f"{s['case']} ({s['wheel']} on {s['rail']})\n"
-    paths = []
-
-    def marks(ax):
-        for c in cuts:
-            ax.axvline(c, color="0.6", lw=0.6, ls=":")
-
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(*_broken(ymm, np.array(t["rolling_radius_difference_m"]) * 1e3, cuts), lw=1.2)
-    marks(ax)
-    paths.append(_finish(fig, ax, out / f"{s['case']}_delta_r.png", "y (mm)", "Delta r = r_l - r_r (mm)",
-                         title + "rolling-radius difference (dotted: jumps)"))
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(*_broken(ymm, np.degrees(t["contact_angle_l_rad"]), cuts_l), lw=1.2, label="left")
-    ax.plot(*_broken(ymm, np.degrees(t["contact_angle_r_rad"]), cuts_r), lw=1.2, ls="--", label="right")
-    marks(ax)
-    ax.legend()
-    paths.append(_finish(fig, ax, out / f"{s['case']}_contact_angles.png", "y (mm)", "contact angle (deg)",
-                         title + "contact angles (track frame)"))
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(ymm, np.array(t["roll_rad"]) * 1e3, lw=1.2)
-    paths.append(_finish(fig, ax, out / f"{s['case']}_roll.png", "y (mm)", "roll angle phi (mrad)",
-                         title + "roll angle"))
-    cc = s.get("creep_coefficients")
-    if cc:
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        for name, label, scale in (("f11_l_N", "f11 (MN)", 1e-6), ("f33_l_N", "f33 (MN)", 1e-6),
-                                   ("f12_l_Nm", "f12 (10 kN m)", 1e-4), ("f22_l_Nm2", "f22 (100 N m^2)", 1e-2)):
-            ax.plot(*_broken(ymm, np.array(cc[name]) * scale, cuts_l), lw=1.2, label=label)
-        marks(ax)
-        ax.legend()
-        paths.append(_finish(fig, ax, out / f"{s['case']}_creep_coefficients.png", "y (mm)",
-                             "creep coefficient, left wheel",
-                             title + f"creep coefficients following the contact (N0 = {cc['normal_load_N'] / 1e3:.1f} kN)"))
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    res = [r for r in s["equivalent_conicity"]["results"] if r["status"] == "ok"]
-    ax.plot([r["amplitude_m"] * 1e3 for r in res], [r["equivalent_conicity"] for r in res], "o-", lw=1.2)
-    paths.append(_finish(fig, ax, out / f"{s['case']}_equivalent_conicity.png", "amplitude (mm)",
-                         "equivalent conicity gamma_e (-)", title + "equivalent conicity (EN 15302)"))
-    return paths
+    return list(plot_contact_summary(s, out))
 
 
 def run(args) -> int:

@@ -391,48 +391,6 @@ def search_outcome(result) -> list[str]:
     return [f"no collapse speed: {what.get(result.status, result.status)}"]
 
 
-def plot_bifurcation(diagram, V_lin, path, title) -> None:
-    """Amplitude against speed, one marker series per disturbance; V_lin dashed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax, axf) = plt.subplots(2, 1, figsize=(7, 7), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]})
-    markers = "osD^v"
-    for i, y0 in enumerate(diagram.y0s):
-        pts = diagram.branch(y0)
-        m = markers[i % len(markers)]
-        hunt = [p for p in pts if p.verdict.hunting]
-        stable = [p for p in pts if p.verdict.verdict == "decaying"]
-        failed = [p for p in pts if p.verdict.verdict == "failed"]
-        line = ax.plot([p.speed for p in hunt], [p.amplitude * 1e3 for p in hunt], m + "-",
-                       label=f"from y0 = {y0 * 1e3:g} mm: hunting")[0]
-        ax.plot([p.speed for p in stable], [p.amplitude * 1e3 for p in stable], m, mfc="none",
-                color=line.get_color(), label=f"from y0 = {y0 * 1e3:g} mm: decaying")
-        if failed:
-            ax.plot([p.speed for p in failed], [0.0] * len(failed), "x", color=line.get_color(), ms=9,
-                    label=f"from y0 = {y0 * 1e3:g} mm: failed")
-        axf.plot([p.speed for p in hunt], [p.verdict.frequency or float("nan") for p in hunt], m,
-                 color=line.get_color())
-    for a in (ax, axf):
-        if V_lin is not None:
-            a.axvline(V_lin, ls="--", color="k", lw=1)
-    if V_lin is not None:
-        ax.text(V_lin, ax.get_ylim()[1] * 0.97, f" linear V_cr {V_lin:.1f} m/s", va="top", fontsize=8)
-    ax.set_ylabel("max |y| over the last window (mm)")
-    ax.set_title(title)
-    ax.legend(fontsize=7, loc="upper left")
-    ax.grid(alpha=0.3)
-    axf.set_xlabel("V (m/s)")
-    axf.set_ylabel("hunting f (Hz)")
-    axf.ticklabel_format(axis="y", useOffset=False)
-    axf.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def cmd_bifurcation(args) -> int:
     """``railhunt bifurcation``: runs on a speed grid from each disturbance; PNG + JSON in --report."""
     from railcore.nonlinear_speed import bifurcation_diagram, hopf_character
@@ -468,6 +426,8 @@ def cmd_bifurcation(args) -> int:
     wall = time.perf_counter() - wall
     png, js = out / f"{case.name}_bifurcation.png", out / f"{case.name}_bifurcation.json"
     hopf = hopf_character(d, V_lin)
+    from validation.plots import plot_bifurcation
+
     plot_bifurcation(d, V_lin, png, f"{case.name}: hunting amplitude vs speed ({args.model}; {hopf} Hopf)")
     forces_text, forces_dict = contact_forces_summary(case, args.creep_coefficients)
     failures = [p.verdict for p in d.failures]
