@@ -473,10 +473,9 @@ def builtin_case_names(include_profile_cases: bool = False) -> list[str]:
     """Names of the cases shipped with railhunt (file stems in ``railcore/cases``).
 
     Cases with real wheel/rail profiles (``wheelset.profile = "profiles"``) are
-    listed only with ``include_profile_cases=True``: the native and Exudyn
-    models, and so ``railhunt cases`` and ``railhunt validate`` which iterate
-    over this list, handle conical cases only so far. :func:`load_case` finds
-    every built-in case by name.
+    listed only with ``include_profile_cases=True`` (as ``railhunt cases`` and
+    ``railhunt validate`` ask for them); without it, the conical cases only.
+    :func:`load_case` finds every built-in case by name.
     """
     folder = resources.files("railcore.cases")
     names = []
