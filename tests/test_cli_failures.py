@@ -282,6 +282,19 @@ def test_a_repeated_list_option_accumulates(argv, dest, expected):
     assert getattr(build_parser().parse_args(argv), dest) == expected
 
 
+def test_validate_cases_accumulate_around_an_option(capsys):
+    from validation.cli import parse_args
+
+    parser = build_parser()
+    args = parse_args(parser, ["validate", "a", "--report", "r", "b", "c.toml"])
+    assert args.cases == ["a", "b", "c.toml"] and args.report == "r"
+    with pytest.raises(SystemExit) as e:  # anything else left over is still an error
+        parse_args(parser, ["validate", "a", "--report", "r", "--fast"])
+    assert e.value.code == 2 and "unrecognized arguments: --fast" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        parse_args(parser, ["cases", "extra"])
+
+
 def test_accumulation_replaces_a_default_and_never_extends_it():
     import argparse
 

@@ -290,13 +290,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def parse_args(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> argparse.Namespace:
+    """``parser.parse_args``, except that ``validate``'s cases may stand on both sides of an option
+    (``validate a --report r b``: cases a and b), as every repeated list option accumulates."""
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        if args.command == "validate" and not any(e.startswith("-") for e in extra):
+            args.cases = [*args.cases, *extra]
+        else:
+            parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code (see the module docstring)."""
     if hasattr(signal, "SIGPIPE"):  # `railhunt ... | head` should not end in a traceback
         signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     args = None
     try:
-        args = build_parser().parse_args(argv)
+        args = parse_args(build_parser(), argv)
         return args.func(args)
     except (CaseError, ModelError, UsageError) as exc:
         if getattr(args, "debug", False):
