@@ -196,18 +196,6 @@ def print_summary(s: dict) -> None:
             print(f"{r['amplitude_m'] * 1e3:15.3f} {'-':>12s} {'-':>15s}  {r['status']} (not extrapolated)")
 
 
-def _broken(x: np.ndarray, v: np.ndarray, cuts) -> tuple[np.ndarray, np.ndarray]:
-    """Insert NaN between neighbouring points that straddle a jump (no line across it)."""
-    xs, vs = [x[0]], [v[0]]
-    for k in range(1, x.size):
-        if any(min(x[k - 1], x[k]) < c < max(x[k - 1], x[k]) for c in cuts):
-            xs.append(np.nan)
-            vs.append(np.nan)
-        xs.append(x[k])
-        vs.append(v[k])
-    return np.array(xs), np.array(vs)
-
-
 def plot_summary(s: dict, out: Path) -> list[Path]:
     """PNGs of Delta r, the contact angles and the roll angle against y, and gamma_e against amplitude."""
     from validation.plots import plot_contact_summary

@@ -583,6 +583,18 @@ def plot_nonlinear_comparison(diagram, exudyn_points, V_lin, V_nl_native, V_nl_e
 
 
 # ----------------------------------------------------------------------------- contact functions
+def _broken(x: np.ndarray, v: np.ndarray, cuts) -> tuple[np.ndarray, np.ndarray]:
+    """Insert NaN between neighbouring points that straddle a jump (no line across it)."""
+    xs, vs = [x[0]], [v[0]]
+    for k in range(1, x.size):
+        if any(min(x[k - 1], x[k]) < c < max(x[k - 1], x[k]) for c in cuts):
+            xs.append(np.nan)
+            vs.append(np.nan)
+        xs.append(x[k])
+        vs.append(v[k])
+    return np.array(xs), np.array(vs)
+
+
 def plot_contact_summary(s: dict, out: str | Path) -> dict:
     """PNGs of Delta r, the contact angles, the roll angle and the creep coefficients against y,
     and gamma_e against amplitude, from :func:`validation.contact_cli.contact_summary`.
@@ -592,8 +604,6 @@ def plot_contact_summary(s: dict, out: str | Path) -> dict:
     dict
         PNG path -> its saved (closed) Figure.
     """
-    from validation.contact_cli import _broken  # no line across a contact jump
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t = s["table"]
