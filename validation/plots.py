@@ -29,6 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
 from matplotlib.ticker import ScalarFormatter  # noqa: E402
 from matplotlib.transforms import blended_transform_factory  # noqa: E402
 
@@ -50,8 +51,8 @@ _OTHER_COLOURS = ("C0", "C2", "C1", "C4", "C5", "C6", "C7", "C8", "C9")
 #: stays clear of the data.
 _HEADROOM = 1.25
 _FAILURE_STYLE = {  # verdict.failure_kind -> (marker, colour, legend text)
-    "flange_climb": ("^", "tab:red", "flange climb (run failed; drawn at the top)"),
-    "numerical": ("X", "0.35", "numerical failure (drawn at the top)"),
+    "flange_climb": ("^", "tab:red", "flange climb (failed run, in the top band)"),
+    "numerical": ("X", "0.35", "numerical failure (failed run, in the top band)"),
 }
 
 
@@ -93,7 +94,7 @@ def _save(fig, path: str | Path):
     return fig
 
 
-def _finish_figure(fig, ax, path: Path, xlabel: str, ylabel: str, title: str):
+def _finish(fig, ax, path: Path, xlabel: str, ylabel: str, title: str):
     """Labels, grid, plain ticks, save; returns the Figure."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -101,12 +102,6 @@ def _finish_figure(fig, ax, path: Path, xlabel: str, ylabel: str, title: str):
     ax.grid(alpha=0.3)
     plain_ticks(ax)
     return _save(fig, path)
-
-
-def _finish(fig, ax, path: Path, xlabel: str, ylabel: str, title: str) -> Path:
-    """As :func:`_finish_figure`, returning the path (for callers that collect PNG names)."""
-    _finish_figure(fig, ax, path, xlabel, ylabel, title)
-    return Path(path)
 
 
 def _speed_label(V: float) -> str:
@@ -259,7 +254,7 @@ def plot_real_parts(result, path: str | Path, title: str = "", *, all_modes: boo
     ax.set_xlim(V[0], V[-1])
     fig.legend(handles=handles, loc="outside right upper", fontsize=8, title="modes", title_fontsize=8)
     add_speed_axis(ax)
-    return _finish_figure(fig, ax, path, "V (km/h)", f"Re {_LAMBDA} (1/s)",
+    return _finish(fig, ax, path, "V (km/h)", f"Re {_LAMBDA} (1/s)",
                    title or "Real parts of the eigenvalues")
 
 
@@ -294,7 +289,7 @@ def plot_root_locus(result, path: str | Path, title: str = "", *, all_modes: boo
     V = np.asarray(result.scan_speeds)
     fig, ax = plt.subplots(figsize=(8.5, 5.5), layout="constrained")
     if not branches:
-        return _finish_figure(fig, ax, path, f"Re {_LAMBDA} (1/s)", f"Im {_LAMBDA} (1/s)", title or "Root locus")
+        return _finish(fig, ax, path, f"Re {_LAMBDA} (1/s)", f"Im {_LAMBDA} (1/s)", title or "Root locus")
     if all_modes:
         inside = branches
         re = np.concatenate([b.eigenvalues.real for b in branches])
@@ -323,7 +318,7 @@ def plot_root_locus(result, path: str | Path, title: str = "", *, all_modes: boo
             handles.append(note)
     handles.append(Line2D([], [], ls="none", label="(conjugates not drawn)"))
     fig.legend(handles=handles, loc="outside right upper", fontsize=8, title="modes", title_fontsize=8)
-    return _finish_figure(fig, ax, path, f"Re {_LAMBDA} (1/s)", f"Im {_LAMBDA} (1/s)", title or "Root locus")
+    return _finish(fig, ax, path, f"Re {_LAMBDA} (1/s)", f"Im {_LAMBDA} (1/s)", title or "Root locus")
 
 
 def _mark_speeds(ax, branch: ModeBranch, V: np.ndarray) -> None:
@@ -383,7 +378,7 @@ def plot_eigen_comparison(native, other, path: str | Path, title: str = "", *, a
     plain_ticks(ax1)
     fig.suptitle(f"{title}: eigenvalues, native DeNOC vs Exudyn" if title else "eigenvalues, native DeNOC vs Exudyn",
                  fontsize=11)
-    return _finish_figure(fig, ax2, path, f"Re {_LAMBDA} (1/s)", f"Im {_LAMBDA} (1/s)", "root loci (upper half)")
+    return _finish(fig, ax2, path, f"Re {_LAMBDA} (1/s)", f"Im {_LAMBDA} (1/s)", "root loci (upper half)")
 
 
 # ----------------------------------------------------------------------------- time responses, contact stiffness
@@ -400,7 +395,7 @@ def plot_time_histories(histories: dict, path: str | Path, title: str = ""):
         ax.legend(fontsize=8, loc="best")
         plain_ticks(ax)
     ax = axes[-1, 0]
-    return _finish_figure(fig, ax, path, "t (s)", "y (mm)", ax.get_title())
+    return _finish(fig, ax, path, "t (s)", "y (mm)", ax.get_title())
 
 
 def _compliance_unit(x_max: float) -> tuple[float, str]:
@@ -444,7 +439,7 @@ def plot_stiffness_convergence(k_n, speeds, native, v_inf, c, path: str | Path, 
             label=f"native, constrained contact: {native * KMH_PER_M_S:.3f} km/h ({native:.4f} m/s)")
     ax.legend(fontsize=8, loc="best")
     add_speed_axis(ax, "y").set_ylabel("V_cr (m/s)")
-    return _finish_figure(fig, ax, path, f"contact compliance 1 / k_n ({unit})", "critical speed V_cr (km/h)",
+    return _finish(fig, ax, path, f"contact compliance 1 / k_n ({unit})", "critical speed V_cr (km/h)",
                    f"{title}: contact-stiffness convergence" if title else "contact-stiffness convergence")
 
 
@@ -454,17 +449,22 @@ def _failure_kind(verdict) -> str:
     return kind if kind in _FAILURE_STYLE else "numerical"
 
 
-def _failed_runs(ax, runs: list[tuple[float, str]], prefix: str = "") -> None:
-    """Failed runs (speed m/s, failure kind) as their own markers at the top of the frame.
+def _failed_runs(ax, runs: list[tuple[float, str]], prefix: str = "", hollow: bool = False) -> None:
+    """Failed runs (speed m/s, failure kind) as their own markers in a band at the top of the frame.
 
     A failed run has no amplitude (NaN): drawn at 0 mm it would read as a decaying run.
+    ``hollow``: open markers (a second model's runs).
     """
     top = blended_transform_factory(ax.transData, ax.transAxes)
+    if runs and not any(p.get_gid() == "failed-runs" for p in ax.patches):
+        # grey: the row is not on the amplitude scale
+        ax.add_patch(Rectangle((0.0, 0.925), 1.0, 0.075, transform=ax.transAxes, color="0.93", lw=0, zorder=0,
+                               gid="failed-runs"))
     for kind, (marker, colour, text) in _FAILURE_STYLE.items():
         V = [v for v, k in runs if k == kind]
         if V:
             ax.plot(np.asarray(V) * KMH_PER_M_S, [0.96] * len(V), marker, color=colour, ms=8, ls="none",
-                    transform=top, clip_on=False, label=prefix + text)
+                    mfc="none" if hollow else colour, mew=1.5, transform=top, clip_on=False, label=prefix + text)
 
 
 def _speed_lines(axes, V_lin, extra=()) -> None:
@@ -518,11 +518,11 @@ def plot_bifurcation(diagram, V_lin, path: str | Path, title: str = ""):
     _speed_lines((ax, axf), V_lin)
     ax.set_ylabel("max |y| over the last window (mm)")
     _title(ax, title or "Bifurcation diagram")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.92))  # under the failed-run band
     ax.grid(alpha=0.3)
     add_speed_axis(ax)
     plain_ticks(ax)
-    return _finish_figure(fig, axf, path, "V (km/h)", "hunting f (Hz)", "")
+    return _finish(fig, axf, path, "V (km/h)", "hunting f (Hz)", "")
 
 
 def _amplitude_top(points) -> float:
@@ -574,12 +574,12 @@ def plot_nonlinear_comparison(diagram, exudyn_points, V_lin, V_nl_native, V_nl_e
     amps += [a * 1e3 for _, a, v, _ in points if v != "failed" and a is not None and math.isfinite(a)]
     ax.set_ylim(0.0, _HEADROOM * max(amps) if amps and max(amps) > 0 else 1.0)
     _failed_runs(ax, failed_native, "native: ")
-    _failed_runs(ax, [(V, k or "numerical") for V, _, v, k in points if v == "failed"], "Exudyn: ")
+    _failed_runs(ax, [(V, k or "numerical") for V, _, v, k in points if v == "failed"], "Exudyn: ", hollow=True)
     _speed_lines([ax], V_lin, ((V_nl_native, f"V_nl native {_speed_label(V_nl_native)}" if V_nl_native else "", ":"),
                                (V_nl_exudyn, f"V_nl Exudyn {_speed_label(V_nl_exudyn)}" if V_nl_exudyn else "", "-.")))
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.92))  # under the failed-run band
     add_speed_axis(ax)
-    return _finish_figure(fig, ax, path, "V (km/h)", "max |y| over the last window (mm)", title or "Limit cycles")
+    return _finish(fig, ax, path, "V (km/h)", "max |y| over the last window (mm)", title or "Limit cycles")
 
 
 # ----------------------------------------------------------------------------- contact functions
@@ -620,7 +620,7 @@ def plot_contact_summary(s: dict, out: str | Path) -> dict:
 
     def finish(fig, ax, name, xlabel, ylabel, what):
         path = out / f"{s['case']}_{name}.png"
-        figures[path] = _finish_figure(fig, ax, path, xlabel, ylabel, title + what)
+        figures[path] = _finish(fig, ax, path, xlabel, ylabel, title + what)
 
     fig, ax = plt.subplots(figsize=(7, 4.5), layout="constrained")
     ax.plot(*_broken(ymm, np.array(t["rolling_radius_difference_m"]) * 1e3, cuts), lw=1.2)
