@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from validation.cli import main
@@ -43,6 +44,28 @@ def test_critical_speed_table_and_plots(capsys, tmp_path):
     for suffix in ("real_parts.png", "root_locus.png"):
         png = tmp_path / f"suspended_wheelset_exact_{suffix}"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_all_modes_plot_reaches_the_creep_modes(capsys, tmp_path, monkeypatch):
+    """--all-modes: the Re(lambda) frame holds every mode (default: zoomed on the least damped)."""
+    import validation.plots as plots
+
+    seen = {}
+
+    def keep(result, path, title="", **kw):
+        fig = original(result, path, title, **kw)
+        seen[kw.get("all_modes", False)] = (fig.axes[0].get_ylim(), result)
+        return fig
+
+    original = plots.plot_real_parts
+    monkeypatch.setattr(plots, "plot_real_parts", keep)
+    for extra in ([], ["--all-modes"]):
+        code, _, _ = run(capsys, "critical-speed", "suspended_wheelset_textbook", "--plot", str(tmp_path), *extra)
+        assert code == 0
+    (lo_zoom, _), _ = seen[False]
+    (lo_all, _), result = seen[True]
+    deepest = float(np.nanmin(result.scan_eigenvalues.real))
+    assert lo_all <= deepest < lo_zoom
 
 
 def test_zeta_min_lowers_the_critical_speed(capsys):

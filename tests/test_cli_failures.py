@@ -102,6 +102,7 @@ def test_a_failed_bifurcation_run_is_named_and_exits_1(fake, capsys, tmp_path, k
     assert [p["failure_kind"] for p in d["points"]] == ["", "", kind]
     assert d["contact_forces"]["saturation"] == "shen_hedrick_elkins"      # structured in JSON
     assert d["contact_forces_description"].startswith("creep saturation Shen-Hedrick-Elkins, mu 0.3")
+    assert d["provenance"]["railhunt"] and d["provenance"]["command"]               # what produced it
 
 
 def test_a_bifurcation_without_failures_exits_0(fake, capsys, tmp_path):
@@ -122,6 +123,7 @@ def test_a_bisection_that_did_not_converge_says_so_and_exits_1(fake, capsys, tmp
                        "--window", "20", "--max-speeds", "4", "--store", tmp_path / "s.json", "--json")
     s = json.loads(out)
     assert code == EXIT_FAILED and s["status"] == "max_speeds" and s["converged"] is False
+    assert set(s["provenance"]) >= {"railhunt", "git_commit", "date_utc", "command", "versions"}
 
 
 def test_a_bisection_stopped_by_a_flange_climb_names_it(fake, capsys, tmp_path):

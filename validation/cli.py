@@ -4,7 +4,7 @@ critical speeds, bifurcation diagrams, contact geometry and equivalent conicity,
 
     railhunt --version
     railhunt cases
-    railhunt critical-speed CASE_OR_FILE [--json] [--plot DIR] [--zeta-min Z]
+    railhunt critical-speed CASE_OR_FILE [--json] [--plot DIR [--all-modes]] [--zeta-min Z]
     railhunt validate [CASES_OR_FILES ...] --report DIR [--full]
     railhunt conicity DELTA_R.csv [--r0 R] [--e E] [--amplitude A ...] [--json]
     railhunt contact CASE_OR_FILE [--json] [--plot DIR]
@@ -131,8 +131,10 @@ def _cmd_critical_speed(args) -> int:
     if out is not None:
         from validation.plots import plot_real_parts, plot_root_locus
 
-        plot_real_parts(result, out / f"{case.name}_real_parts.png", f"{case.name}: Re(lambda) vs V")
-        plot_root_locus(result, out / f"{case.name}_root_locus.png", f"{case.name}: root locus")
+        plot_real_parts(result, out / f"{case.name}_real_parts.png", f"{case.name}: Re(lambda) vs V",
+                        all_modes=args.all_modes)
+        plot_root_locus(result, out / f"{case.name}_root_locus.png", f"{case.name}: root locus",
+                        all_modes=args.all_modes)
     if args.json:
         print(json.dumps(critical_speed_summary(case, result)))
     else:
@@ -245,6 +247,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", help="built-in case name or TOML file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR", help="write Re(lambda)-vs-V and root-locus PNGs to DIR")
+    p.add_argument("--all-modes", action="store_true",
+                   help="plot every mode (default: zoom on the least damped ones, the others named off-scale)")
     p.add_argument("--zeta-min", type=float, default=0.0,
                    help="critical when the least damping ratio falls below this (default 0)")
     p.add_argument("--debug", action="store_true", help="show tracebacks")

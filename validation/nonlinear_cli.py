@@ -51,6 +51,7 @@ from pathlib import Path
 
 from railcore.case_file import load_case
 from railcore.errors import ModelError
+from validation.provenance import provenance
 from validation.cli_common import (EXIT_FAILED, EXIT_OK, ExtendAction, Interrupted, ProgressPrinter, UsageError,
                                    check_output_dir, check_output_file)
 
@@ -318,7 +319,7 @@ def cmd_nonlinear_speed(args) -> int:
     summary = {"case": case.name, "model": args.model, "contact_forces": forces_dict,
                "contact_forces_description": forces_text,
                "linear_critical_speed_m_s": V_lin, "store": str(store_path), "wall_time_s": wall,
-               **result.to_dict()}
+               **result.to_dict(), "provenance": provenance().to_dict()}
     # exit 1 unless the search converged: a failed run, a bracket that never closed or ramp rates
     # that never agreed must not pass for a result in a script
     code = EXIT_OK if result.converged else EXIT_FAILED
@@ -435,7 +436,7 @@ def cmd_bifurcation(args) -> int:
                "contact_forces_description": forces_text,
                "linear_critical_speed_m_s": V_lin, "hopf": hopf, "store": str(store_path), "wall_time_s": wall,
                "n_failed": len(failures), "failure_kinds": sorted({v.failure_kind for v in failures}),
-               **d.to_dict()}
+               **d.to_dict(), "provenance": provenance().to_dict()}
     js.write_text(json.dumps(summary, indent=1))
     if args.json:
         print(json.dumps(summary))

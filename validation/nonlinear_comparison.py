@@ -139,7 +139,8 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                              "m/s", "no linear critical speed to scale the search"))
         return result
     forces = contact_forces_of(case)
-    result["contact_forces"] = repr(forces)
+    result["contact_forces"] = forces.describe(flange_in_table=not case.wheelset.is_conical)
+    result["contact_forces_model"] = forces.to_dict()
     result["settings"] = {"y0_m": NL_Y0, "t_end_s": NL_T_END, "window_s": NL_WINDOW}
 
     def table_checks(y_max: float) -> None:
