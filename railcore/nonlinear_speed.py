@@ -756,7 +756,8 @@ class NonlinearCriticalSpeed:
     @property
     def failure_kind(self) -> str:
         """The ``failure_kind`` of the run that stopped the search ("" unless status is "failed")."""
-        return next((v.failure_kind for v in self.verdicts if v.failed), "") if self.status == "failed" else ""
+        # the search stops at the run that failed numerically: the last one
+        return self.verdicts[-1].failure_kind if self.status == "failed" and self.verdicts else ""
 
     def to_dict(self) -> dict:
         return {"method": self.method, "status": self.status, "converged": self.converged,
@@ -777,7 +778,9 @@ def nonlinear_critical_speed_bisection(sim: Simulator, V_min: float, V_max: floa
 
     Runs ``V_min`` (must be stable) and ``V_max`` (must hunt), then ``V_mid`` of the
     bracket until its width is at most ``tol_rel * V_mid`` or ``max_speeds`` runs are
-    used (10 bisections after the two ends: (V_max - V_min) / 1024).
+    used (10 bisections after the two ends: (V_max - V_min) / 1024). A run that climbs the
+    flange counts as not decaying (it is listed among the verdicts with its
+    ``failure_kind``); a numerical failure stops the search with status "failed".
 
     Parameters
     ----------
@@ -827,25 +830,34 @@ def nonlinear_critical_speed_bisection(sim: Simulator, V_min: float, V_max: floa
                                       y0=float(y0), t_end=float(t_end), window=window, criterion=criterion,
                                       tol_rel=float(tol_rel), n_simulations=new)
 
+    # A flange climb is a physical outcome on the unstable side: the disturbance grew until the
+    # wheel left the tread, so the run did not decay and the speed is above V_nl. Only a
+    # numerical failure leaves the speed unclassified and stops the search.
+    def numerical(v):
+        return v.failed and v.failure_kind != "flange_climb"
+
+    def unstable(v):
+        return v.hunting or v.failure_kind == "flange_climb"
+
     lo, hi = float(V_min), float(V_max)
     v = run(lo)
-    if v.verdict == "failed":
+    if numerical(v):
         return result("failed", lo, hi)
-    if v.hunting:
+    if unstable(v):
         return result("hunting_at_V_min", lo, hi)
     v = run(hi)
-    if v.verdict == "failed":
+    if numerical(v):
         return result("failed", lo, hi)
-    if not v.hunting:
+    if not unstable(v):
         return result("stable_at_V_max", lo, hi)
     while hi - lo > tol_rel * 0.5 * (lo + hi):
         if len(verdicts) >= max_speeds:
             return result("max_speeds", lo, hi)
         mid = 0.5 * (lo + hi)
         v = run(mid)
-        if v.verdict == "failed":
+        if numerical(v):
             return result("failed", lo, hi)
-        if v.hunting:
+        if unstable(v):
             hi = mid
         else:
             lo = mid

@@ -126,18 +126,37 @@ def test_a_bisection_that_did_not_converge_says_so_and_exits_1(fake, capsys, tmp
     assert set(s["provenance"]) >= {"railhunt", "git_commit", "date_utc", "command", "versions"}
 
 
-def test_a_bisection_stopped_by_a_flange_climb_names_it(fake, capsys, tmp_path):
+def test_a_flange_climb_in_a_bisection_counts_as_not_decaying(fake, capsys, tmp_path):
+    """The run at V_max = 110 m/s climbs the flange: a physical outcome above V_nl, so the search
+    goes on and converges on the fold of the normal form's large cycle (mu = -1/4: V = 75 m/s)."""
     fake(FakeModel(fail_above=100.0, kind="flange_climb"))
-    code, out, _ = run(capsys, "nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100",
-                       "--window", "20", "--store", tmp_path / "s.json", "--json")
+    argv = ["nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100", "--window", "20",
+            "--store", tmp_path / "s.json"]
+    code, out, _ = run(capsys, *argv, "--json")
     s = json.loads(out)
-    assert code == EXIT_FAILED and s["status"] == "failed" and s["failure_kind"] == "flange_climb"
-    assert s["verdicts"][-1]["failure_kind"] == "flange_climb" and s["verdicts"][0]["failure_kind"] == ""
-    code, out, _ = run(capsys, "nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100",
-                       "--window", "20", "--store", tmp_path / "s.json")
-    assert "FAILED: flange climb at V = 110.0000 m/s from y0 = 1000 mm (t = 1.25 s" in out
-    assert "[stored]" not in out  # stdout is the table; the stored flange climb was reused (no new run)
-    assert "0 new simulations" in out
+    assert code == EXIT_OK and s["status"] == "converged" and s["failure_kind"] == ""
+    # the fold at 75 m/s, to the bracket's 0.5 % plus the Euler integration's offset (seen 75.3)
+    assert s["speed_m_s"] == pytest.approx(75.0, rel=0.01)
+    kinds = {round(v["speed"], 3): v["failure_kind"] for v in s["verdicts"]}
+    assert kinds[110.0] == "flange_climb" and kinds[50.0] == ""
+    code, out, _ = run(capsys, *argv)
+    assert code == EXIT_OK
+    assert "flange climb at V = 110.0000 m/s from y0 = 1000 mm (t = 1.25 s" in out
+    assert "(counted as not decaying)" in out and "FAILED" not in out
+    assert "0 new simulations" in out  # the stored flange climb was reused
+
+
+def test_a_numerical_failure_stops_the_bisection(fake, capsys, tmp_path):
+    fake(FakeModel(fail_above=100.0, kind="numerical"))
+    argv = ["nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100", "--window", "20",
+            "--store", tmp_path / "s.json"]
+    code, out, _ = run(capsys, *argv, "--json")
+    s = json.loads(out)
+    assert code == EXIT_FAILED and s["status"] == "failed" and s["failure_kind"] == "numerical"
+    assert s["speed_m_s"] is None and s["verdicts"][-1]["failure_kind"] == "numerical"
+    code, out, _ = run(capsys, *argv)
+    assert "FAILED: numerical failure at V = 110.0000 m/s from y0 = 1000 mm (t = 1.25 s" in out
+    assert out.splitlines()[-1] == "no nonlinear critical speed (a run failed; see above)"
 
 
 def test_a_ramp_that_did_not_converge_says_so_and_exits_1(fake, capsys, tmp_path, monkeypatch):

@@ -95,11 +95,17 @@ def test_records_written_before_failure_kind_still_load(tmp_path):
 
 
 def test_bisection_and_ramp_results_carry_the_failure_kind():
-    res = nonlinear_critical_speed_bisection(_sim("flange_climb"), 30.0, 70.0, 1e-3, 10.0, window=2.0)
-    assert res.status == "failed" and res.failure_kind == "flange_climb" and not res.converged
+    res = nonlinear_critical_speed_bisection(_sim("numerical"), 30.0, 70.0, 1e-3, 10.0, window=2.0)
+    assert res.status == "failed" and res.failure_kind == "numerical" and not res.converged
     d = json.loads(json.dumps(res.to_dict()))
-    assert d["failure_kind"] == "flange_climb" and d["converged"] is False
-    assert [v["failure_kind"] for v in d["verdicts"]] == ["", "flange_climb"]
+    assert d["failure_kind"] == "numerical" and d["converged"] is False
+    assert [v["failure_kind"] for v in d["verdicts"]] == ["", "numerical"]
+    # a flange climb is on the unstable side: the search converges on where the climbs begin
+    # (every run above 50 m/s climbs, every run below decays), within its 0.5 % bracket
+    climbs = nonlinear_critical_speed_bisection(_sim("flange_climb"), 30.0, 70.0, 1e-3, 10.0, window=2.0)
+    assert climbs.converged and climbs.failure_kind == ""
+    assert climbs.bracket[0] <= 50.0 <= climbs.bracket[1] and climbs.speed == pytest.approx(50.0, rel=5e-3)
+    assert {v.failure_kind for v in climbs.verdicts if v.speed > 50.0} == {"flange_climb"}
     ok = nonlinear_critical_speed_bisection(_sim("flange_climb", fail_above=1e9), 30.0, 70.0, 1e-3, 10.0, window=2.0)
     assert ok.status == "stable_at_V_max" and ok.failure_kind == ""
 

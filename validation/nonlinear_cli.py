@@ -356,18 +356,22 @@ def search_outcome(result) -> list[str]:
     if result.method == "bisection":
         lo, hi = result.bracket
         bracket = f"bracket {lo:.3f} .. {hi:.3f} m/s"
+        climbs = [f"{describe_failure(v)} (counted as not decaying)" for v in result.verdicts
+                  if v.failure_kind == "flange_climb"]
         if result.status == "converged":
-            return [f"nonlinear critical speed {result.speed:.3f} m/s, {bracket}"]
+            return climbs + [f"nonlinear critical speed {result.speed:.3f} m/s, {bracket}"]
         if result.status == "max_speeds":
             width = (hi - lo) / (0.5 * (lo + hi))
-            return [f"NOT CONVERGED: the budget of {len(result.verdicts)} runs (--max-speeds) ended with the "
-                    f"{bracket} ({width:.2%} wide, --tol-rel {result.tol_rel:g} asked); no nonlinear critical speed"]
+            return climbs + [f"NOT CONVERGED: the budget of {len(result.verdicts)} runs (--max-speeds) ended "
+                             f"with the {bracket} ({width:.2%} wide, --tol-rel {result.tol_rel:g} asked); no "
+                             f"nonlinear critical speed"]
         if result.status == "failed":
-            return [f"FAILED: {line}" for line in _failure_lines(result.verdicts)] + \
+            return climbs + [f"FAILED: {describe_failure(v)}" for v in result.verdicts
+                             if v.failed and v.failure_kind != "flange_climb"] + \
                    ["no nonlinear critical speed (a run failed; see above)"]
         what = {"hunting_at_V_min": f"the run at V_min = {lo:.3f} m/s already hunts (lower --v-min)",
                 "stable_at_V_max": f"the run at V_max = {hi:.3f} m/s does not hunt (raise --v-max)"}
-        return [f"no nonlinear critical speed: {what.get(result.status, result.status)}"]
+        return climbs + [f"no nonlinear critical speed: {what.get(result.status, result.status)}"]
     if result.status == "converged":
         return [f"collapse speed {result.speed:.3f} m/s (lower estimate), extrapolated to rate 0 "
                 f"{result.extrapolated:.3f} m/s"]
