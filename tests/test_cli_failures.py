@@ -126,14 +126,20 @@ def test_a_bisection_that_did_not_converge_says_so_and_exits_1(fake, capsys, tmp
     assert set(s["provenance"]) >= {"railhunt", "git_commit", "date_utc", "command", "versions"}
 
 
+BISECT = ["nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100", "--window", "20"]
+
+
+def run_json(capsys, *argv):
+    code, out, _ = run(capsys, *argv, "--json")
+    return code, json.loads(out)
+
+
 def test_a_flange_climb_in_a_bisection_counts_as_not_decaying(fake, capsys, tmp_path):
     """The run at V_max = 110 m/s climbs the flange: a physical outcome above V_nl, so the search
     goes on and converges on the fold of the normal form's large cycle (mu = -1/4: V = 75 m/s)."""
     fake(FakeModel(fail_above=100.0, kind="flange_climb"))
-    argv = ["nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100", "--window", "20",
-            "--store", tmp_path / "s.json"]
-    code, out, _ = run(capsys, *argv, "--json")
-    s = json.loads(out)
+    argv = [*BISECT, "--store", tmp_path / "s.json"]
+    code, s = run_json(capsys, *argv)
     assert code == EXIT_OK and s["status"] == "converged" and s["failure_kind"] == ""
     # the fold at 75 m/s, to the bracket's 0.5 % plus the Euler integration's offset (seen 75.3)
     assert s["speed_m_s"] == pytest.approx(75.0, rel=0.01)
@@ -148,10 +154,8 @@ def test_a_flange_climb_in_a_bisection_counts_as_not_decaying(fake, capsys, tmp_
 
 def test_a_numerical_failure_stops_the_bisection(fake, capsys, tmp_path):
     fake(FakeModel(fail_above=100.0, kind="numerical"))
-    argv = ["nonlinear-speed", "suspended_wheelset_exact", "--y0", "1.0", "--t-end", "100", "--window", "20",
-            "--store", tmp_path / "s.json"]
-    code, out, _ = run(capsys, *argv, "--json")
-    s = json.loads(out)
+    argv = [*BISECT, "--store", tmp_path / "s.json"]
+    code, s = run_json(capsys, *argv)
     assert code == EXIT_FAILED and s["status"] == "failed" and s["failure_kind"] == "numerical"
     assert s["speed_m_s"] is None and s["verdicts"][-1]["failure_kind"] == "numerical"
     code, out, _ = run(capsys, *argv)
