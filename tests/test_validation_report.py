@@ -51,7 +51,7 @@ def test_builtin_cases_validate(tmp_path):
     messages = []
     code = validate(None, tmp_path, progress=messages.append)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    failed = [(m["case"], c["name"], c["relative_error"]) for m in metrics["cases"] for c in m["checks"] if not c["pass"]]
+    failed = [(m["case"], c["name"], c["error"]) for m in metrics["cases"] for c in m["checks"] if not c["pass"]]
     assert code == 0 and metrics["pass"] and not failed, failed
     assert any("Exudyn critical speed" in msg for msg in messages)  # progress is reported
     exact = {m["case"]: m for m in metrics["cases"]}["suspended_wheelset_exact"]
@@ -72,10 +72,18 @@ def test_builtin_cases_validate(tmp_path):
             stated = documented[rows[0]][position]
             assert abs(c["tolerance"] - stated) <= 1e-12 * stated, \
                 f"{where}: tolerance {c['tolerance']} is not the documented {stated}"
-            assert c["pass"] == (c["relative_error"] is not None and c["relative_error"] <= c["tolerance"]), where
+            assert c["pass"] == (c["error"] is not None and c["error"] <= c["tolerance"]), where
+            # differences of damping ratios (dimensionless) and of contact lengths and angles are
+            # absolute, everything else relative; the report says which
+            absolute = c["name"].startswith(("damping ratios", "contact table vs a fresh contact search"))
+            assert c["error_kind"] == ("absolute" if absolute else "relative"), where
             if isinstance(c.get("native"), float) and isinstance(c.get("reference"), float):
                 recomputed = abs(c["reference"] - c["native"]) / abs(c["native"])
-                assert abs(recomputed - c["relative_error"]) <= 1e-13, where
+                assert abs(recomputed - c["error"]) <= 1e-13, where
+    report = (tmp_path / "REPORT.md").read_text()
+    damping_rows = [r for r in report.splitlines() if "| damping ratios at" in r]
+    assert damping_rows and all(" abs. | " in r and " rel. " not in r for r in damping_rows)
+    assert all(" rel. | " in r for r in report.splitlines() if "| critical speed, native exact vs Exudyn" in r)
     conv = exact["exudyn"]["stiffness_convergence"]
     # the elastic critical speed approaches the constrained one monotonically as k_n grows
     gaps = [abs(v - conv["native_m_s"]) for v in conv["critical_speed_m_s"]]

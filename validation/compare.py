@@ -1,4 +1,5 @@
-"""Formulation-neutral comparison metrics: eigenvalue pairing, response errors, frequencies.
+"""Formulation-neutral comparison metrics: eigenvalue pairing, response errors, frequencies,
+and the record of one validation check (:func:`check`).
 
 Small pure functions used by the validation report; each is tested on inputs
 with a known answer (tests/test_compare.py).
@@ -129,3 +130,36 @@ def extrapolate_inverse_stiffness(stiffness, values) -> tuple[float, float]:
     A = np.column_stack([np.ones_like(k), 1.0 / k])
     (v_inf, c), *_ = np.linalg.lstsq(A, v, rcond=None)
     return float(v_inf), float(c)
+
+
+#: How a check's error is measured: a ratio (|b / a - 1|, NRMS, ...) or a difference in the
+#: check's unit (damping ratios, lengths, angles).
+ERROR_KINDS = ("relative", "absolute")
+
+
+def check(name: str, native, reference, error, tolerance: float, unit: str = "", detail: str = "", *,
+          kind: str = "relative") -> dict:
+    """One validation check as the report records it (metrics.json, REPORT.md).
+
+    Parameters
+    ----------
+    name : str
+        What is compared.
+    native, reference : float or None
+        The two figures, in ``unit``, where the check has them.
+    error : float or None
+        The measured error (None: the check could not be made, and fails).
+    tolerance : float
+        The check passes when ``error <= tolerance``.
+    unit : str
+        Unit of ``native`` and ``reference`` (and of ``error`` when ``kind`` is "absolute").
+    detail : str
+        Where the error is largest, settings, ...
+    kind : {"relative", "absolute"}
+        Whether ``error`` (and ``tolerance``) is a ratio or a difference in ``unit``.
+    """
+    if kind not in ERROR_KINDS:
+        raise ValueError(f"check kind: got {kind!r}, expected one of {ERROR_KINDS}")
+    return {"name": name, "native": native, "reference": reference, "error": error, "error_kind": kind,
+            "tolerance": tolerance, "unit": unit, "detail": detail,
+            "pass": bool(error is not None and error <= tolerance)}

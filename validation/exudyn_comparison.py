@@ -33,7 +33,7 @@ import numpy as np
 from railcore.critical_speed import find_critical_speeds
 from railcore.errors import ModelError
 from railcore.parameters import ConicalProfile
-from validation.compare import dominant_frequency, extrapolate_inverse_stiffness, nrms, pair_eigenvalues
+from validation.compare import check, dominant_frequency, extrapolate_inverse_stiffness, nrms, pair_eigenvalues
 
 EIG_RTOL = 0.01
 ZETA_ATOL = 0.002
@@ -49,12 +49,6 @@ Y0 = 1e-3        # initial lateral displacement for the time responses, m
 CONTACT_STIFFNESS = 4e10
 Y_STOP = 3e-3    # growth window above the critical speed ends at |y| = 3 mm
 PROFILE_Y0, PROFILE_Y_STOP = 1e-4, 2e-4  # the same for real profiles, inside the central contact
-
-
-def _check(name, native, other, error, tolerance, unit="", detail=""):
-    return {"name": name, "native": native, "reference": other, "relative_error": error,
-            "tolerance": tolerance, "unit": unit, "detail": detail,
-            "pass": bool(error is not None and error <= tolerance)}
 
 
 def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, native=None) -> dict:
@@ -92,13 +86,13 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
     result["exudyn_search_wall_time_s"] = time.perf_counter() - t0
     cn, ce = crit_n.critical_speed, crit_e.critical_speed
     if cn is None or ce is None:
-        checks.append(_check("critical speed, native exact vs Exudyn", None if cn is None else cn.speed,
+        checks.append(check("critical speed, native exact vs Exudyn", None if cn is None else cn.speed,
                              None if ce is None else ce.speed, None, SPEED_RTOL, "m/s"))
         return result
     Vc = cn.speed
-    checks.append(_check("critical speed, native exact vs Exudyn", cn.speed, ce.speed,
+    checks.append(check("critical speed, native exact vs Exudyn", cn.speed, ce.speed,
                          abs(ce.speed / cn.speed - 1.0), SPEED_RTOL, "m/s"))
-    checks.append(_check("hunting frequency at V_cr, native vs Exudyn (linear)", cn.frequency_hz, ce.frequency_hz,
+    checks.append(check("hunting frequency at V_cr, native vs Exudyn (linear)", cn.frequency_hz, ce.frequency_hz,
                          abs(ce.frequency_hz / cn.frequency_hz - 1.0), FREQ_RTOL, "Hz"))
 
     if not isinstance(case.wheelset.profile, ConicalProfile):
@@ -116,11 +110,12 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
                        p.damping_ratio_difference] for p in pairs],
             "unpaired_exudyn": [[z.real, z.imag] for z in unpaired]}
         worst = max(pairs, key=lambda p: p.relative_error)
-        checks.append(_check(f"eigenvalues at {frac:g} V_cr, worst relative error", None, None,
+        checks.append(check(f"eigenvalues at {frac:g} V_cr, worst relative error", None, None,
                              worst.relative_error, EIG_RTOL,
                              detail=f"{worst.native:.5g} vs {worst.other:.5g} 1/s"))
         dz = max(abs(p.damping_ratio_difference) for p in pairs)
-        checks.append(_check(f"damping ratios at {frac:g} V_cr, worst difference", None, None, dz, ZETA_ATOL))
+        checks.append(check(f"damping ratios at {frac:g} V_cr, worst difference", None, None, dz, ZETA_ATOL,
+                            kind="absolute"))
     plot_eigen_comparison(crit_n, crit_e, out / f"{case.name}_eigen_native_vs_exudyn.png", case.name)
 
     # time responses below and above the critical speed
@@ -147,12 +142,12 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
         histories[label] = (rn, re)
         if label == "below":
             err = nrms(rn.t, rn.y, re.t, re.y)
-            checks.append(_check("time response at 0.9 V_cr, NRMS of y over 5 s", None, None, err, NRMS_MAX,
+            checks.append(check("time response at 0.9 V_cr, NRMS of y over 5 s", None, None, err, NRMS_MAX,
                                  detail=f"y0 = {y0 * 1e3:g} mm"))
         else:
             fn = dominant_frequency(rn.t, rn.y)
             fe = dominant_frequency(re.t, re.y)
-            checks.append(_check("hunting frequency at 1.1 V_cr from the time histories", fn, fe,
+            checks.append(check("hunting frequency at 1.1 V_cr from the time histories", fn, fe,
                                  abs(fe / fn - 1.0), FREQ_RTOL, "Hz",
                                  detail=f"{y0 * 1e3:g} to {y_stop * 1e3:g} mm"))
         result[f"time_{label}"] = {"speed_m_s": V, "t_end_s": float(rn.t[-1]),
@@ -201,7 +196,7 @@ def _pose_contact_checks(case, contact, cn, ce, result, progress) -> list[dict]:
                               "frequency_hz": None if cp is None else cp.frequency_hz,
                               "vs_exudyn_table": None if cp is None else cp.speed / ce.speed - 1.0,
                               "wall_time_s": time.perf_counter() - t0}
-    out = [_check("critical speed, native (2-D tables) vs Exudyn (contact from the full 3-D pose)", cn.speed,
+    out = [check("critical speed, native (2-D tables) vs Exudyn (contact from the full 3-D pose)", cn.speed,
                   None if cp is None else cp.speed, None if cp is None else abs(cp.speed / cn.speed - 1.0),
                   POSE_RTOL, "m/s", "secondary contact model")]
     p = case.wheelset.profile
@@ -215,6 +210,6 @@ def _pose_contact_checks(case, contact, cn, ce, result, progress) -> list[dict]:
             err = abs(yc.x(s) / p2 - 1.0)
             if err > worst:
                 worst, where = err, f"{'left' if s > 0 else 'right'} wheel at y = {y * 1e3:g} mm"
-    out.append(_check("contact shift along the rail at 5 mrad yaw, first order (P2) vs trace line", None, None,
+    out.append(check("contact shift along the rail at 5 mrad yaw, first order (P2) vs trace line", None, None,
                       worst, SHIFT_RTOL, detail=where))
     return out

@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from validation.exudyn_comparison import _check
+from validation.compare import check
 from validation.nonlinear_cli import DEFAULT_T_END, DEFAULT_WINDOW, PROFILE_DEFAULTS
 
 NL_Y0 = PROFILE_DEFAULTS.y0                         #: m, disturbance of the searches and cycles
@@ -135,7 +135,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     result: dict = {"checks": []}
     checks = result["checks"]
     if V_lin is None:
-        checks.append(_check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL,
+        checks.append(check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL,
                              "m/s", "no linear critical speed to scale the search"))
         return result
     forces = contact_forces_of(case)
@@ -156,11 +156,11 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                             "angles_where": whole["angles"][1]}}
         for k, (group, tol, unit) in enumerate((("lengths", TABLE_LENGTH_ATOL, "m"),
                                                 ("angles", TABLE_ANGLE_ATOL, "rad"))):
-            checks.insert(k, _check(f"contact table vs a fresh contact search, {group} (|y| <= "
-                                    f"{y_max * 1e3:.2f} mm)", None, None, err[group][0], tol, unit,
-                                    f"{err['points']} interval midpoints, native and Exudyn interpolation; "
-                                    f"largest: {err[group][1]}; whole table: {whole[group][0]:.3g} {unit} "
-                                    f"({whole[group][1]})"))
+            checks.insert(k, check(f"contact table vs a fresh contact search, {group} (|y| <= "
+                                   f"{y_max * 1e3:.2f} mm)", None, None, err[group][0], tol, unit,
+                                   f"{err['points']} interval midpoints, native and Exudyn interpolation; "
+                                   f"largest: {err[group][1]}; whole table: {whole[group][0]:.3g} {unit} "
+                                   f"({whole[group][1]})", kind="absolute"))
 
     result["contact_plots"] = [p.name for p in plot_summary(contact_summary(case), out)]
 
@@ -181,7 +181,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                                              NL_T_END, window=NL_WINDOW, store=store, progress=report)
     result["native_bisection"] = nat.to_dict()
     if nat.speed is None:
-        checks.append(_check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
+        checks.append(check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
                              f"native search: {nat.status}"))
         table_checks(NL_Y0)
         return result
@@ -192,7 +192,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                                              window=NL_WINDOW, store=store, progress=report)
     result["exudyn_bisection"] = exu.to_dict()
     err = None if exu.speed is None else abs(exu.speed / nat.speed - 1.0)
-    checks.append(_check("nonlinear critical speed, native vs Exudyn", nat.speed, exu.speed, err, NL_SPEED_RTOL,
+    checks.append(check("nonlinear critical speed, native vs Exudyn", nat.speed, exu.speed, err, NL_SPEED_RTOL,
                          "m/s", f"bisection from y0 = {NL_Y0 * 1e3:g} mm, {NL_T_END:g} s runs; Exudyn: {exu.status}"))
 
     runs = [(label, frac * (nat.speed if base == "nl" else V_lin), native, exudyn)
@@ -211,10 +211,10 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
         cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
         both = vn.verdict == ve.verdict == "persisting"
         detail = f"{V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
-        checks.append(_check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
+        checks.append(check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
                              abs(ve.amplitude / vn.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail))
         fn, fe = vn.frequency, ve.frequency
-        checks.append(_check(f"hunting frequency of the limit cycle at {label}", fn, fe,
+        checks.append(check(f"hunting frequency of the limit cycle at {label}", fn, fe,
                              abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
     result["cycles"] = cycles
     table_checks(max([NL_Y0] + [c[m]["amplitude"] for c in cycles for m in ("native", "exudyn")

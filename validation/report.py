@@ -30,6 +30,7 @@ import numpy as np
 from railcore.case_file import builtin_case_names, load_case
 from railcore.critical_speed import find_critical_speeds
 from railcore.parameters import KMH_PER_M_S, ConicalProfile
+from validation.compare import check
 from validation.formulation_comparison import compare_kinematics
 
 #: Tolerance on native textbook vs Routh-Hurwitz (relative), see module docstring.
@@ -101,14 +102,14 @@ def validate_case(case, out: Path, progress=print, full: bool = False) -> dict:
         if ct is not None and rh.regime == "critical":
             for name, got, want in (("speed", ct.speed, rh.speed), ("frequency", ct.frequency_hz, rh.frequency_hz)):
                 err = abs(got / want - 1.0)
-                metrics["checks"].append({"name": f"textbook {name} vs Routh-Hurwitz", "native": got,
-                                          "reference": want, "relative_error": err, "tolerance": RH_RTOL,
-                                          "pass": bool(err <= RH_RTOL)})
+                metrics["checks"].append(check(f"textbook {name} vs Routh-Hurwitz", got, want, err, RH_RTOL,
+                                               "m/s" if name == "speed" else "Hz"))
         else:
-            metrics["checks"].append({"name": "textbook critical speed vs Routh-Hurwitz",
-                                      "native": None if ct is None else ct.speed, "reference": rh.speed,
-                                      "relative_error": None, "tolerance": RH_RTOL,
-                                      "pass": bool(ct is None and rh.regime != "critical")})
+            # no crossing on either side is agreement (error 0); a crossing on one side only fails
+            agree = ct is None and rh.regime != "critical"
+            metrics["checks"].append(check("textbook critical speed vs Routh-Hurwitz",
+                                           None if ct is None else ct.speed, rh.speed, 0.0 if agree else None,
+                                           RH_RTOL, "m/s", f"Routh-Hurwitz regime {rh.regime}"))
     metrics["checks"].append(kinematic_tree_check(case))
     from validation.exudyn_comparison import compare_with_exudyn
 
@@ -155,9 +156,17 @@ def kinematic_tree_check(case, n_states: int = 5, seed: int = 1) -> dict:
         f = f - convective_inertia(chain, data)
         M_t, f_t = tree.evaluate(theta, theta_dot)
         worst = max(worst, np.max(np.abs(I - M_t)) / np.max(np.abs(I)), np.max(np.abs(f - f_t)) / np.max(np.abs(f)))
-    return {"name": "DeNOC chain vs Exudyn ObjectKinematicTree (I and tau_g - h)", "native": None,
-            "reference": None, "relative_error": float(worst), "tolerance": TREE_RTOL,
-            "pass": bool(worst <= TREE_RTOL)}
+    return check("DeNOC chain vs Exudyn ObjectKinematicTree (I and tau_g - h)", None, None, float(worst),
+                 TREE_RTOL, detail="largest entry difference over the largest entry")
+
+
+def _error_cell(c: dict, value) -> str:
+    """An error or tolerance of the check ``c`` with its kind: "2.4e-06 rel.", "1.1e-05 abs. (rad)"."""
+    if value is None:
+        return "-"
+    if c["error_kind"] == "relative":
+        return f"{value:.2e} rel."
+    return f"{value:.2e} abs." + (f" ({c['unit']})" if c.get("unit") else "")
 
 
 def _fmt(x, spec=".4f"):
@@ -201,7 +210,8 @@ def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
         dec = m.get("kinematics_decomposition_percent")
         if dec:
             lines.append(f"- {m['case']}: " + "; ".join(f"{k} {v:+.3f} %" for k, v in dec.items()))
-    lines += ["", "## Checks", "", "| case | check | native | reference | relative error | tolerance | result |",
+    lines += ["", "## Checks", "", "Errors are relative (rel.) or absolute differences in the unit given (abs.).",
+              "", "| case | check | native | reference | error | tolerance | result |",
               "|---|---|---|---|---|---|---|"]
     n_pass = sum(c["pass"] for m in all_metrics for c in m["checks"])
     n_all = sum(len(m["checks"]) for m in all_metrics)
@@ -209,7 +219,8 @@ def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
         for c in m["checks"]:
             name = c["name"] + (f" ({c['detail']})" if c.get("detail") else "")
             lines.append(f"| {m['case']} | {name} | {_fmt(c['native'], '.9g')} | {_fmt(c['reference'], '.9g')} | "
-                         f"{_fmt(c['relative_error'], '.2e')} | {c['tolerance']:g} | {'PASS' if c['pass'] else 'FAIL'} |")
+                         f"{_error_cell(c, c['error'])} | {_error_cell(c, c['tolerance'])} | "
+                         f"{'PASS' if c['pass'] else 'FAIL'} |")
     lines += ["", f"{n_pass} of {n_all} checks pass.", "", "## Native vs Exudyn", ""]
     for m in all_metrics:
         e = m.get("exudyn", {})
