@@ -64,9 +64,13 @@ def test_a_coarse_contact_table_fails_the_table_check():
 def test_same_model_on_both_sides_passes_every_check(short_runs, monkeypatch, tmp_path):
     monkeypatch.setattr(exudyn_nonlinear, "exudyn_simulator", _fake_exudyn())
     case = load_case("s1002_uic60_wheelset")
-    res = nc.compare_nonlinear(case, tmp_path, progress=lambda *_: None, V_lin=V_LIN)
+    reports = []
+    res = nc.compare_nonlinear(case, tmp_path, progress=lambda *_: None, V_lin=V_LIN, run_progress=reports.append)
     names = [c["name"] for c in res["checks"]]
     assert len(names) == 9 and all(c["pass"] for c in res["checks"]), res["checks"]
+    # the runs report how far they have got (validate --full shows it on stderr)
+    assert reports and all(0.0 <= r.t <= r.t_end == nc.NL_T_END for r in reports)
+    assert {round(r.speed, 6) for r in reports} >= {round(0.3 * V_LIN, 6)}  # the bisection's first run
     assert names[0].startswith("contact table vs a fresh contact search, lengths")
     assert res["native_bisection"]["status"] == "converged"
     assert res["exudyn_bisection"]["status"] == "converged"

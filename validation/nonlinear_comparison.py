@@ -121,8 +121,12 @@ def worst_table_error(errors, y_max: float | None = None) -> dict:
     return worst
 
 
-def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = None) -> dict:
-    """Run the nonlinear native-vs-Exudyn checks on a profile case; plots and store go to ``out``."""
+def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = None, run_progress=None) -> dict:
+    """Run the nonlinear native-vs-Exudyn checks on a profile case; plots and store go to ``out``.
+
+    ``progress`` receives one line per step and finished run, ``run_progress`` (optional) the
+    :class:`railcore.nonlinear_speed.RunProgress` of each run while it lasts.
+    """
     from exudyn_models.nonlinear_simulator import exudyn_simulator
     from native_model.wheelset.equations_of_motion import wheelset_model
     from native_model.wheelset.nonlinear_simulator import native_simulator
@@ -178,7 +182,8 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     progress(f"  {case.name}: nonlinear critical speed, native (bisection on "
              f"[{NATIVE_BRACKET[0]:g}, {NATIVE_BRACKET[1]:g}] V_lin)")
     nat = nonlinear_critical_speed_bisection(native, NATIVE_BRACKET[0] * V_lin, NATIVE_BRACKET[1] * V_lin, NL_Y0,
-                                             NL_T_END, window=NL_WINDOW, store=store, progress=report)
+                                             NL_T_END, window=NL_WINDOW, store=store, progress=report,
+                                             run_progress=run_progress)
     result["native_bisection"] = nat.to_dict()
     if nat.speed is None:
         checks.append(check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
@@ -189,7 +194,8 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
              f"-+ {100 * EXUDYN_HALF_WIDTH:g} %)")
     exu = nonlinear_critical_speed_bisection(exudyn, nat.speed * (1 - EXUDYN_HALF_WIDTH),
                                              nat.speed * (1 + EXUDYN_HALF_WIDTH), NL_Y0, NL_T_END,
-                                             window=NL_WINDOW, store=store, progress=report)
+                                             window=NL_WINDOW, store=store, progress=report,
+                                             run_progress=run_progress)
     result["exudyn_bisection"] = exu.to_dict()
     err = None if exu.speed is None else abs(exu.speed / nat.speed - 1.0)
     checks.append(check("nonlinear critical speed, native vs Exudyn", nat.speed, exu.speed, err, NL_SPEED_RTOL,
@@ -206,8 +212,8 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     cycles = []
     for label, V, sim_n, sim_e in runs:
         progress(f"  {case.name}: limit cycle at {label} = {V:.3f} m/s (native, Exudyn)")
-        vn = run_speed(sim_n, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
-        ve = run_speed(sim_e, V, NL_Y0, NL_T_END, NL_WINDOW, store=store)
+        vn = run_speed(sim_n, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
+        ve = run_speed(sim_e, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
         cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
         both = vn.verdict == ve.verdict == "persisting"
         detail = f"{V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
@@ -222,7 +228,8 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
 
     progress(f"  {case.name}: native bifurcation diagram")
     diagram = bifurcation_diagram(native, [f * V_lin for f in BIFURCATION_FRACTIONS], [NL_Y0_SMALL, NL_Y0],
-                                  NL_T_END, window=NL_WINDOW, store=store, progress=report)
+                                  NL_T_END, window=NL_WINDOW, store=store, progress=report,
+                                  run_progress=run_progress)
     result["native_bifurcation"] = diagram.to_dict()
     result["hopf"] = hopf_character(diagram, V_lin)
     runs = result["exudyn_bisection"]["verdicts"] + [c["exudyn"] for c in cycles]

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -59,7 +58,7 @@ def _crossing_dict(result):
             "n_evaluations": result.n_evaluations}
 
 
-def validate_case(case, out: Path, progress=print, full: bool = False) -> dict:
+def validate_case(case, out: Path, progress=print, full: bool = False, run_progress=None) -> dict:
     """Run the checks on one case; write its plots into ``out``; return its metrics."""
     from validation.plots import plot_real_parts, plot_root_locus
     from validation.routh_hurwitz import textbook_critical_speed
@@ -120,7 +119,7 @@ def validate_case(case, out: Path, progress=print, full: bool = False) -> dict:
         from validation.nonlinear_comparison import compare_nonlinear
 
         V_lin = None if ce is None else ce.speed
-        metrics["nonlinear"] = compare_nonlinear(case, out, progress, V_lin)
+        metrics["nonlinear"] = compare_nonlinear(case, out, progress, V_lin, run_progress=run_progress)
         metrics["checks"].extend(metrics["nonlinear"]["checks"])
     return metrics
 
@@ -319,7 +318,8 @@ def _case_dict(case) -> dict:
     return json.loads(json.dumps(d, default=str))
 
 
-def validate(cases_or_files: list | None, report_dir: str | Path, progress=None, full: bool = False) -> int:
+def validate(cases_or_files: list | None, report_dir: str | Path, progress=None, full: bool = False,
+             run_progress=None) -> int:
     """Validate the given cases (default: all built-in); write REPORT.md and metrics.json.
 
     ``cases_or_files`` holds built-in case names, case-file paths or case objects
@@ -330,7 +330,11 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
     from railcore.parameters import SuspendedWheelsetCase
     from validation.provenance import provenance
 
-    progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if progress is None:  # the command line: finished steps and, throttled, long runs on stderr
+        from validation.cli_common import ProgressPrinter
+
+        printer = ProgressPrinter()
+        progress, run_progress = printer.line, run_progress or printer
     names = cases_or_files or builtin_case_names(include_profile_cases=True)
     cases = [n if isinstance(n, SuspendedWheelsetCase) else load_case(n) for n in names]
     out = Path(report_dir)
@@ -339,7 +343,7 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
     all_metrics = []
     for i, case in enumerate(cases, 1):
         progress(f"[{i}/{len(cases)}] {case.name}")
-        all_metrics.append(validate_case(case, out, progress, full=full))
+        all_metrics.append(validate_case(case, out, progress, full=full, run_progress=run_progress))
     passed = all(c["pass"] for m in all_metrics for c in m["checks"])
     (out / "metrics.json").write_text(json.dumps({"pass": passed, "provenance": prov, "versions": prov["versions"],
                                                   "cases": all_metrics}, indent=1, default=float))
