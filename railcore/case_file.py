@@ -14,6 +14,13 @@ A case read here keeps its tables as written (:class:`railcore.case_document.Cas
 table path and key (``"wheelset.gamma"``, ``"primary.k_x_p"``): :func:`get_parameter`
 and :func:`with_parameters`, which re-runs this reader on the changed tables and so validates
 exactly as a case file is validated. :func:`parameter_paths` lists the valid paths.
+
+Bogie and car cases (``model = "bogie"``, ``"car"``) are described by components: a table of
+defaults per component kind (:data:`VEHICLE_KEYS`), overridden per component and side
+(``[wheelset.w3]``, ``[primary.w2.left]``), resolved into a :class:`railcore.vehicle.Vehicle` with
+the static axle loads from the masses (:func:`railcore.vehicle.static_axle_loads`). Their
+parameter paths are those of :func:`vehicle_schema` (``"wheelset.w3.gamma"``). No model runs them
+yet: :func:`require_model_implementation` says so.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ import sys
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
@@ -34,7 +41,10 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 from railcore.case_document import CaseDocument
-from railcore.errors import CaseError
+from railcore.creep.contact_coefficients import CREEP_COEFFICIENT_MODES
+from railcore.creep.saturation import SATURATION_LAWS
+from railcore.flange import COOPERRIDER_FLANGE_CLEARANCE, COOPERRIDER_FLANGE_STIFFNESS
+from railcore.errors import CaseError, ModelError
 from railcore.parameters import (
     GRAVITY,
     ConicalProfile,
@@ -47,6 +57,9 @@ from railcore.parameters import (
     Wheelset,
 )
 from railcore.profiles import INCLINATION_1_40
+
+if TYPE_CHECKING:  # pragma: no cover - for annotations only
+    from railcore.vehicle import VehicleCase
 
 _REQUIRED = object()
 
@@ -89,7 +102,9 @@ def _nonneg(unit: str, doc: str, default: Any = _REQUIRED) -> Key:
 SCHEMA: dict[str, dict[str, Key]] = {
     "case": {
         "name": Key("str", doc="case name"),
-        "model": Key("str", choices=("suspended_wheelset",), doc="vehicle model"),
+        "model": Key("str", choices=("suspended_wheelset", "bogie", "car"),
+                     doc="vehicle model: one suspended wheelset; a bogie under a fixed body; a car "
+                         "(see \"Vehicles\" below)"),
         "kinematics": Key("str", "exact", choices=("exact", "textbook"),
                           doc="contact kinematics of the native linkage model"),
         "description": Key("str", "", doc="free text"),
@@ -157,6 +172,20 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "V_min": _pos("m/s", "lowest forward speed searched"),
         "V_max": _pos("m/s", "highest forward speed searched"),
         "n_scan": Key("int", 40, low=3, high=100000, doc="scan points before refinement"),
+    },
+    "contact_forces": {
+        "saturation": Key("str", "shen_hedrick_elkins", choices=tuple(SATURATION_LAWS),
+                          doc="creep saturation law applied to the linear creep forces (\"linear\": none)"),
+        "mu": _pos("-", "friction coefficient of the saturation law", default=0.3),
+        "flange": Key("str", "auto", choices=("auto", "spring", "none"),
+                      doc="lateral flange contact: \"auto\" a dead-band spring for conical treads, none for "
+                          "real profiles (their flange is in the contact table); \"spring\"; \"none\""),
+        "flange_clearance": _pos("m", "flange clearance of the dead-band spring", default=COOPERRIDER_FLANGE_CLEARANCE),
+        "flange_stiffness": _pos("N/m", "stiffness of the dead-band spring", default=COOPERRIDER_FLANGE_STIFFNESS),
+        "flange_smoothing": _nonneg("m", "smoothing width of the spring's corners (0: sharp)", default=0.0),
+        "creep_coefficients": Key("str", "frozen", choices=CREEP_COEFFICIENT_MODES,
+                                  doc="\"frozen\": the case's creep coefficients everywhere; \"hertz\": Hertz and "
+                                      "Kalker at each contact (profile cases with [material])"),
     },
 }
 
@@ -286,7 +315,7 @@ def builtin_profile_names() -> list[str]:
     return sorted(Path(p).stem for p in Path(PROFILE_DIR).iterdir() if p.suffix.lower() in (".prw", ".prr"))
 
 
-def _read_profile(source: str, key: str, value: str, kind: str, base_dir: Path):
+def _read_profile(source: str, key: str, value: str, kind: str, base_dir: Path, where: str | None = None):
     """The Profile named by [profiles] wheel/rail ``value``, and its resolved path.
 
     Built-in names are read as :func:`railcore.profiles.manchester_benchmark_profiles` reads
@@ -296,7 +325,7 @@ def _read_profile(source: str, key: str, value: str, kind: str, base_dir: Path):
     """
     from railcore.profiles import PROFILE_DIR, manchester_benchmark_profiles, read_simpack_profile
 
-    where = f"profiles.{key}"
+    where = f"profiles.{key}" if where is None else where
     builtin = builtin_profile_names()
     if value in builtin:
         if value in ("MBench_S1002_v3", "MBench_UIC60_v3"):
@@ -325,14 +354,18 @@ def _read_profile(source: str, key: str, value: str, kind: str, base_dir: Path):
     return profile, str(path)
 
 
-def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path) -> WheelRailProfiles:
+def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
+              wheel_name: str | None = None, wheel_where: str | None = None) -> WheelRailProfiles:
+    """The profile pair of [profiles]; ``wheel_name`` (given at ``wheel_where``) replaces its wheel."""
     from railcore.profiles import TrackLayout
 
-    p = _read_section(source, data, "profiles")
+    p = dict(_read_section(source, data, "profiles"))
     if p["n_table"] % 2 == 0:
         raise CaseError(source, "profiles.n_table",
                         f"got {p['n_table']!r}, expected an odd integer (y = 0 must be a table entry)")
-    wheel, wheel_path = _read_profile(source, "wheel", p["wheel"], "wheel", base_dir)
+    if wheel_name is not None:
+        p["wheel"] = wheel_name
+    wheel, wheel_path = _read_profile(source, "wheel", p["wheel"], "wheel", base_dir, where=wheel_where)
     rail, rail_path = _read_profile(source, "rail", p["rail"], "rail", base_dir)
     layout = TrackLayout(gauge=p["gauge"], gauge_depth=p["gauge_depth"], rail_inclination=p["rail_inclination"],
                          flange_back_distance=p["flange_back_distance"], r0=r_0)
@@ -396,8 +429,13 @@ def _wheelset(source: str, data: Mapping[str, Any], case: dict[str, Any], base_d
 
 
 def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
-                      base_dir: str | Path | None = None) -> SuspendedWheelsetCase:
+                      base_dir: str | Path | None = None) -> SuspendedWheelsetCase | VehicleCase:
     """Build and validate a case from a parsed TOML mapping.
+
+    ``case.model = "suspended_wheelset"`` gives a :class:`railcore.parameters.SuspendedWheelsetCase`
+    (a :class:`railcore.vehicle.SuspendedWheelsetCaseWithForces` when the file has
+    ``[contact_forces]``); ``"bogie"`` and ``"car"`` a :class:`railcore.vehicle.VehicleCase`, read
+    by components (``docs/case_files.md``, "Vehicles").
 
     Parameters
     ----------
@@ -415,6 +453,9 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
         On any missing, unknown, mistyped or out-of-range key.
     """
     base_dir = Path(".") if base_dir is None else Path(base_dir)
+    header = data.get("case")
+    if isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS:
+        return _vehicle_case(data, source, base_dir)
     for section in data:
         if section not in SCHEMA:
             raise CaseError(source, section,
@@ -432,14 +473,44 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
         raise CaseError(source, "speed.V_max",
                         f"got V_max = {s['V_max']!r} <= V_min = {s['V_min']!r}; expected V_min < V_max (m/s)")
     speed = SpeedRange(**s)
-    return SuspendedWheelsetCase(
+    fields = dict(
         name=case["name"], wheelset=wheelset, creep=creep, primary=primary, speed=speed,
         kinematics=case["kinematics"], description=case["description"], source=case["source"],
         origin=source, model=case["model"], document=CaseDocument.from_mapping(data, base_dir),
     )
+    if "contact_forces" in data:  # without the table: contact_forces is not set, today's defaults apply
+        from railcore.vehicle import SuspendedWheelsetCaseWithForces
+
+        forces = _contact_forces(source, data, "contact_forces", conical=wheelset.is_conical)
+        return SuspendedWheelsetCaseWithForces(**fields, contact_forces=forces)
+    return SuspendedWheelsetCase(**fields)
 
 
-def read_case_file(path: str | Path) -> SuspendedWheelsetCase:
+def _contact_forces(source: str, data: Mapping[str, Any], path: str, conical: bool):
+    """The :class:`railcore.contact_model.ContactForceModel` of ``[contact_forces]`` (its defaults for
+    a missing table); ``conical``: the flange "auto" is a dead-band spring (cones on knife edges have
+    no flange of their own), else none (real profiles carry the flange in the contact table)."""
+    from railcore.contact_model import ContactForceModel
+    from railcore.flange import FlangeContact
+
+    c = _read_section(source, data, "contact_forces")
+    raw = data.get("contact_forces", {})
+    spring = c["flange"] == "spring" or (c["flange"] == "auto" and conical)
+    if not spring:
+        for k in ("flange_clearance", "flange_stiffness", "flange_smoothing"):
+            if k in raw:
+                raise CaseError(source, f"{path}.{k}",
+                                f"got {raw[k]!r}, but there is no flange spring (flange = {c['flange']!r}"
+                                + (" on real profiles, whose flange is in the contact table" if c["flange"] == "auto"
+                                   else "") + "); set flange = \"spring\" or remove the key")
+    try:
+        flange = FlangeContact(c["flange_clearance"], c["flange_stiffness"], c["flange_smoothing"]) if spring else None
+    except ValueError as exc:
+        raise CaseError(source, f"{path}.flange_smoothing", str(exc)) from None
+    return ContactForceModel(c["saturation"], c["mu"], flange, creep_coefficients=c["creep_coefficients"])
+
+
+def read_case_file(path: str | Path) -> SuspendedWheelsetCase | VehicleCase:
     """Read and validate a TOML case file.
 
     Raises
@@ -460,35 +531,41 @@ def read_case_file(path: str | Path) -> SuspendedWheelsetCase:
     return case_from_mapping(data, source, base_dir=path.parent)
 
 
-def _is_profile_case(text: str) -> bool:
+def _kind_of_case(text: str) -> tuple[bool, bool]:
+    """(a profile case, a vehicle case) of a case file's text."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError:
-        return False
+        return False, False
     wheelset = data.get("wheelset", {})
-    return isinstance(wheelset, Mapping) and wheelset.get("profile") == "profiles"
+    header = data.get("case", {})
+    vehicle = isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS
+    return isinstance(wheelset, Mapping) and wheelset.get("profile") == "profiles", vehicle
 
 
-def builtin_case_names(include_profile_cases: bool = False) -> list[str]:
+def builtin_case_names(include_profile_cases: bool = False, include_vehicle_cases: bool = False) -> list[str]:
     """Names of the cases shipped with railhunt (file stems in ``railcore/cases``).
 
     Cases with real wheel/rail profiles (``wheelset.profile = "profiles"``) are
     listed only with ``include_profile_cases=True`` (as ``railhunt cases`` and
     ``railhunt validate`` ask for them); without it, the conical cases only.
-    :func:`load_case` finds every built-in case by name.
+    Vehicle cases (``model = "bogie"`` or ``"car"``, which no model runs yet) are listed only
+    with ``include_vehicle_cases=True`` (``railhunt cases`` asks for them, ``railhunt validate``
+    does not). :func:`load_case` finds every built-in case by name.
     """
     folder = resources.files("railcore.cases")
     names = []
     for p in folder.iterdir():
         if not p.name.endswith(".toml"):
             continue
-        if not include_profile_cases and _is_profile_case(p.read_text(encoding="utf-8")):
+        profile, vehicle = _kind_of_case(p.read_text(encoding="utf-8"))
+        if (profile and not include_profile_cases and not vehicle) or (vehicle and not include_vehicle_cases):
             continue
         names.append(p.name[:-5])
     return sorted(names)
 
 
-def load_case(name_or_path: str | Path) -> SuspendedWheelsetCase:
+def load_case(name_or_path: str | Path) -> SuspendedWheelsetCase | VehicleCase:
     """Load a built-in case by name, or a case file by path.
 
     Raises
@@ -497,7 +574,7 @@ def load_case(name_or_path: str | Path) -> SuspendedWheelsetCase:
         If it is neither a built-in name nor a readable, valid case file.
     """
     text = str(name_or_path)
-    if text in builtin_case_names(include_profile_cases=True):
+    if text in builtin_case_names(include_profile_cases=True, include_vehicle_cases=True):
         folder = resources.files("railcore.cases")
         resource = folder / f"{text}.toml"
         data = tomllib.loads(resource.read_text(encoding="utf-8"))
@@ -505,7 +582,7 @@ def load_case(name_or_path: str | Path) -> SuspendedWheelsetCase:
     path = Path(text)
     if not path.exists():
         raise CaseError(text, "", "no such file and no built-in case of that name; built-in cases: "
-                        + ", ".join(builtin_case_names(include_profile_cases=True)))
+                        + ", ".join(builtin_case_names(include_profile_cases=True, include_vehicle_cases=True)))
     return read_case_file(path)
 
 
@@ -537,7 +614,7 @@ def builtin_case_header(name: str) -> CaseHeader:
     CaseError
         If ``name`` is not a built-in case, or its ``[case]`` table is invalid.
     """
-    names = builtin_case_names(include_profile_cases=True)
+    names = builtin_case_names(include_profile_cases=True, include_vehicle_cases=True)
     if name not in names:
         raise CaseError(name, "", "no built-in case of that name; built-in cases: " + ", ".join(names))
     source = f"<built-in {name}>"
@@ -547,6 +624,451 @@ def builtin_case_header(name: str) -> CaseHeader:
     c = _read_section(source, data, "case")
     return CaseHeader(name=name, title=c["name"], model=c["model"], kinematics=c["kinematics"],
                       description=c["description"], source=c["source"])
+
+
+# --------------------------------------------------------------------------------------------------
+# Vehicles: bogie and car cases by components
+# --------------------------------------------------------------------------------------------------
+
+#: Case models described by components (``railcore.vehicle.Vehicle``); the suspended wheelset is read
+#: by the tables of :data:`SCHEMA`.
+VEHICLE_MODELS = ("bogie", "car")
+
+#: Keys of the component kinds of a vehicle case: the defaults of every component of that kind
+#: (``[wheelset]``), overridden per component (``[wheelset.w3]``) and, where it matters, per side
+#: (``[primary.w2.left]``); see :func:`vehicle_schema` and ``docs/case_files.md``, "Vehicles".
+VEHICLE_KEYS: dict[str, dict[str, Key]] = {
+    "wheelset": {
+        "m_w": _pos("kg", "wheelset mass m^wj"),
+        "I_x_w": _pos("kg m^2", "roll moment of inertia I_x^wj"),
+        "I_y_w": _nonneg("kg m^2", "spin moment of inertia I_y^wj (0: no gyroscopic coupling)"),
+        "I_z_w": _pos("kg m^2", "yaw moment of inertia I_z^wj"),
+        "r_0": _pos("m", "nominal rolling radius r_0^wj (profiles: the tape circle is at r_0 from the axle)"),
+        "profile": Key("str", choices=("conical", "profiles"),
+                       doc="cones on knife edges, or real profiles (the rails and track of [profiles])"),
+        "a": _pos("m", "half the distance between the contact points (conical only)", default=None),
+        "gamma": Key("float", None, low=0.0, high=0.5, low_open=True, high_open=True, unit="-",
+                     doc="conicity gamma^wj (conical only)"),
+        "wheel": Key("str", None, doc="wheel profile of both wheels (profiles only; default profiles.wheel): a "
+                                      "built-in name or a .prw path; per side in [wheelset.wJ.left]/[.right]"),
+    },
+    "bogie": {
+        "m_b": _pos("kg", "bogie frame mass m^bk"),
+        "I_x_b": _pos("kg m^2", "roll moment of inertia I_x^bk"),
+        "I_y_b": _pos("kg m^2", "pitch moment of inertia I_y^bk"),
+        "I_z_b": _pos("kg m^2", "yaw moment of inertia I_z^bk"),
+        "l_x_b": _pos("m", "half wheelbase l_x^bk: bogie centre to each of its axles, along x"),
+        "l_y_b": _pos("m", "lateral semi-spacing l_y^bk of the primary suspension: track centreline to the "
+                           "primary spring of each axlebox"),
+        "h_b": _pos("m", "height of the frame's CG above the top of rail"),
+        "dx_b": Key("float", 0.0, unit="m", doc="CG offset ahead of the bogie centre (static loads)"),
+    },
+    "carbody": {
+        "m_c": _pos("kg", "carbody mass m^c"),
+        "I_x_c": _pos("kg m^2", "roll moment of inertia I_x^c"),
+        "I_y_c": _pos("kg m^2", "pitch moment of inertia I_y^c"),
+        "I_z_c": _pos("kg m^2", "yaw moment of inertia I_z^c"),
+        "l_x_c": _pos("m", "half the bogie-centre distance l_x^c: vehicle origin to each bogie centre, along x"),
+        "l_y_c": _pos("m", "lateral semi-spacing l_y^c of the secondary suspension: track centreline to the "
+                           "secondary spring of each bogie side"),
+        "h_c": _pos("m", "height of the carbody's CG above the top of rail"),
+        "dx_c": Key("float", 0.0, unit="m", doc="CG offset ahead of the midpoint between the bogie centres"),
+        "W_c": _nonneg("N", "vertical load of the fixed body on the bogie, at the bogie centre", default=0.0),
+    },
+    "primary": {
+        "k_x_p": _nonneg("N/m", "longitudinal stiffness per axlebox"),
+        "k_y_p": _nonneg("N/m", "lateral stiffness per axlebox"),
+        "k_z_p": _nonneg("N/m", "vertical stiffness per axlebox"),
+        "c_x_p": _nonneg("N s/m", "longitudinal damping per axlebox", default=0.0),
+        "c_y_p": _nonneg("N s/m", "lateral damping per axlebox", default=0.0),
+        "c_z_p": _nonneg("N s/m", "vertical damping per axlebox", default=0.0),
+        "h_p": _pos("m", "height of the primary suspension above the top of rail (default: the axle, r_0)",
+                    default=None),
+    },
+    "secondary": {
+        "k_x_s": _nonneg("N/m", "longitudinal stiffness per bogie side"),
+        "k_y_s": _nonneg("N/m", "lateral stiffness per bogie side"),
+        "k_z_s": _nonneg("N/m", "vertical stiffness per bogie side"),
+        "c_x_s": _nonneg("N s/m", "longitudinal damping per bogie side", default=0.0),
+        "c_y_s": _nonneg("N s/m", "lateral damping per bogie side", default=0.0),
+        "c_z_s": _nonneg("N s/m", "vertical damping per bogie side", default=0.0),
+        "h_s": _pos("m", "height of the secondary suspension above the top of rail"),
+    },
+    "yaw_damper": {
+        "c_yd": _nonneg("N s/m", "damping of the yaw damper along x, per bogie side"),
+        "k_yd": _pos("N/m", "series stiffness of the yaw damper"),
+        "l_y_yd": _pos("m", "lateral semi-spacing of the yaw dampers: track centreline to each damper"),
+        "h_yd": _pos("m", "height of the yaw damper above the top of rail (default: h_s)", default=None),
+    },
+}
+
+#: Keys of ``[carbody]`` per model: the car's carbody, or the fixed body above a bogie.
+_CARBODY_KEYS = {"car": ("m_c", "I_x_c", "I_y_c", "I_z_c", "l_x_c", "l_y_c", "h_c", "dx_c"),
+                 "bogie": ("l_y_c", "W_c")}
+
+#: Tables of a vehicle case: the component kinds, then the tables shared with :data:`SCHEMA`.
+_VEHICLE_TABLES = ("case", "wheelset", "bogie", "carbody", "primary", "secondary", "yaw_damper",
+                   "creep", "material", "profiles", "contact_forces", "speed")
+_VEHICLE_REQUIRED = ("case", "wheelset", "bogie", "carbody", "primary", "secondary", "speed")
+
+
+def _topology(model: str) -> tuple[int, int]:
+    from railcore.vehicle import TOPOLOGIES
+
+    return TOPOLOGIES[model]
+
+
+def _components(model: str, kind: str) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
+    """(component names, side names, keys allowed per side) of a component kind in ``model``."""
+    n_w, n_b = _topology(model)
+    wheelsets = tuple(f"w{j}" for j in range(1, n_w + 1))
+    bogies = tuple(f"b{k}" for k in range(1, n_b + 1))
+    return {"wheelset": (wheelsets, ("left", "right"), ("wheel",)),
+            "bogie": (bogies, (), ()),
+            "carbody": ((), (), ()),
+            "primary": (wheelsets, ("left", "right"), tuple(VEHICLE_KEYS["primary"])),
+            "secondary": (bogies, ("left", "right"), tuple(VEHICLE_KEYS["secondary"])),
+            "yaw_damper": (bogies, ("left", "right"), tuple(VEHICLE_KEYS["yaw_damper"]))}[kind]
+
+
+def _kind_keys(model: str, kind: str) -> dict[str, Key]:
+    keys = VEHICLE_KEYS[kind]
+    if kind == "carbody":
+        return {k: keys[k] for k in _CARBODY_KEYS[model]}
+    return dict(keys)
+
+
+def vehicle_schema(model: str) -> dict[str, Any]:
+    """The schema of a ``model`` case as a tree of tables (nested dicts) and :class:`Key` leaves.
+
+    ``"suspended_wheelset"``: :data:`SCHEMA`. ``"bogie"``, ``"car"``: each component kind with
+    its keys, and below it its components (``w1`` .. ``w4``, ``b1``, ``b2``: the same keys) and
+    their sides (``left``, ``right``); then [creep], [material], [profiles], [contact_forces],
+    [speed] as in :data:`SCHEMA`. Parameter paths (``"wheelset.w3.gamma"``,
+    ``"primary.w2.left.k_x_p"``) are paths in this tree.
+    """
+    if model not in VEHICLE_MODELS:
+        return SCHEMA
+    tree: dict[str, Any] = {}
+    for table in _VEHICLE_TABLES:
+        if table not in VEHICLE_KEYS:
+            tree[table] = dict(SCHEMA[table])
+            continue
+        keys = _kind_keys(model, table)
+        names, sides, side_keys = _components(model, table)
+        node: dict[str, Any] = dict(keys)
+        for name in names:
+            sub: dict[str, Any] = dict(keys)
+            for side in sides:
+                sub[side] = {k: keys[k] for k in side_keys}
+            node[name] = sub
+        tree[table] = node
+    return tree
+
+
+def _plain_keys(node: Mapping[str, Any]) -> list[str]:
+    return [k for k, v in node.items() if isinstance(v, Key)]
+
+
+def _scan_table(source: str, raw: Any, path: str, keys: Mapping[str, Key], subtables: tuple[str, ...],
+                what: str) -> tuple[dict[str, tuple[Any, str]], dict[str, Mapping]]:
+    """The checked keys of one table (value and the path it was given at) and its subtables."""
+    if not isinstance(raw, Mapping):
+        raise CaseError(source, path, f"expected a table [{path}], got {raw!r}")
+    values: dict[str, tuple[Any, str]] = {}
+    subs: dict[str, Mapping] = {}
+    for name, value in raw.items():
+        if name in keys:
+            values[name] = (_check_value(source, path, name, keys[name], value), f"{path}.{name}")
+        elif name in subtables:
+            if not isinstance(value, Mapping):
+                raise CaseError(source, f"{path}.{name}", f"expected a table [{path}.{name}], got {value!r}")
+            subs[name] = value
+        elif isinstance(value, Mapping):
+            allowed = (f"allowed {what}s: {', '.join(subtables)}" if subtables else f"[{path}] has no {what}s")
+            raise CaseError(source, f"{path}.{name}", f"unknown {what} [{path}.{name}]; {allowed}"
+                            + (" (left at +y)" if what == "side" else ""))
+        elif name == "W" and path.startswith("wheelset"):
+            raise CaseError(source, f"{path}.W", f"got {value!r}, but W is not given for a vehicle: the axle loads "
+                            "follow from the masses and the geometry (railcore.vehicle.static_axle_loads)")
+        else:
+            tables = f"; tables: {', '.join(f'[{path}.{t}]' for t in subtables)}" if subtables else ""
+            raise CaseError(source, f"{path}.{name}",
+                            f"unknown key; allowed keys in [{path}]: {', '.join(keys)}{tables}")
+    return values, subs
+
+
+_COMPONENT_WORDS = {"wheelset": "wheelset", "bogie": "bogie", "primary": "wheelset",
+                    "secondary": "bogie", "yaw_damper": "bogie", "carbody": "component"}
+
+
+def _resolve_kind(source: str, data: Mapping[str, Any], model: str, kind: str) -> dict[tuple[str, str], dict]:
+    """Each component (and side) of ``kind``: name -> (value, path given at or the default's path).
+
+    Keys are ``(component, side)`` with side ``""`` for kinds without sides (and the wheelset's
+    own keys); a key not given anywhere takes its default, a required one is an error naming the
+    component's path.
+    """
+    keys = _kind_keys(model, kind)
+    names, sides, side_keys = _components(model, kind)
+    top, subs = _scan_table(source, data.get(kind, {}), kind, keys, names, _COMPONENT_WORDS[kind])
+    out: dict[tuple[str, str], dict] = {}
+    for name in names or ("",):
+        comp_values, side_tables = ({}, {}) if not name else _scan_table(
+            source, subs.get(name, {}), f"{kind}.{name}", keys, sides, "side")
+        merged = {**top, **comp_values}
+        for side in (sides if kind != "wheelset" else ("",)) or ("",):
+            side_values = {}
+            if side:
+                side_values, _ = _scan_table(source, side_tables.get(side, {}), f"{kind}.{name}.{side}",
+                                             {k: keys[k] for k in side_keys}, (), "table")
+            here = {**merged, **side_values}
+            path = ".".join(p for p in (kind, name, side) if p)
+            resolved = {}
+            for k, key in keys.items():
+                if k in here:
+                    resolved[k] = here[k]
+                elif key.default is _REQUIRED:
+                    where = f"[{kind}]" + (f" or [{kind}.{name}]" if name else "") + (f" or [{path}]" if side else "")
+                    raise CaseError(source, f"{path}.{k}", f"missing required key ({key.doc}; {key.allowed()}); "
+                                    f"give it in {where}")
+                else:
+                    resolved[k] = (key.default, f"{path}.{k}")
+            resolved["@path"] = path
+            out[(name, side)] = resolved
+        if kind == "wheelset" and name:
+            for side in sides:
+                side_values, _ = _scan_table(source, side_tables.get(side, {}), f"{kind}.{name}.{side}",
+                                             {k: keys[k] for k in side_keys}, (), "table")
+                out[(name, side)] = side_values
+    return out
+
+
+def _unknown_components(source: str, data: Mapping[str, Any], model: str) -> None:
+    """An override of a component the topology does not have (``wheelset.w5`` on a car) names the allowed ones."""
+    for kind in VEHICLE_KEYS:
+        raw = data.get(kind)
+        if not isinstance(raw, Mapping):
+            continue
+        names, _, _ = _components(model, kind)
+        keys = _kind_keys(model, kind)
+        for name, value in raw.items():
+            if isinstance(value, Mapping) and name not in names and name not in keys:
+                allowed = (f"this {model} has {', '.join(f'[{kind}.{n}]' for n in names)}, numbered from the front"
+                           if names else f"[{kind}] has no components to override (one {kind} per {model})")
+                raise CaseError(source, f"{kind}.{name}", f"unknown component; {allowed}")
+
+
+def _value(resolved: dict, key: str) -> Any:
+    return resolved[key][0]
+
+
+def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
+    """Read a ``model = "bogie"`` or ``"car"`` case (see :func:`case_from_mapping`)."""
+    from railcore import vehicle as V
+
+    case = _read_section(source, data, "case")
+    model = case["model"]
+    if "bogie" not in data:
+        raise CaseError(source, "case.model",
+                        f"got {model!r}, but the file has no [bogie] table: model {model!r} is described by "
+                        "components ([wheelset], [bogie], [carbody], [primary], [secondary]; docs/case_files.md, "
+                        "\"Vehicles\"); a file of one suspended wheelset is model 'suspended_wheelset'")
+    for section in data:
+        if section not in _VEHICLE_TABLES:
+            raise CaseError(source, section, f"unknown table [{section}]; allowed tables for model {model!r}: "
+                            + ", ".join(_VEHICLE_TABLES))
+    for section in _VEHICLE_REQUIRED:
+        if section not in data:
+            raise CaseError(source, section, f"missing required table [{section}]")
+    _unknown_components(source, data, model)
+    n_w, n_b = _topology(model)
+    wheel_vals = _resolve_kind(source, data, model, "wheelset")
+    bogie_vals = _resolve_kind(source, data, model, "bogie")
+    body = _resolve_kind(source, data, model, "carbody")[("", "")]
+    primary_vals = _resolve_kind(source, data, model, "primary")
+    secondary_vals = _resolve_kind(source, data, model, "secondary")
+    damper_vals = _resolve_kind(source, data, model, "yaw_damper") if "yaw_damper" in data else None
+
+    # bodies and the static loads
+    bogies_raw = [bogie_vals[(f"b{k}", "")] for k in range(1, n_b + 1)]
+    l_x_b = [_value(b, "l_x_b") for b in bogies_raw]
+    if model == "car":
+        l_x_c = _value(body, "l_x_c")
+        if 2.0 * l_x_c <= l_x_b[0] + l_x_b[1]:
+            raise CaseError(source, "carbody.l_x_c",
+                            f"got {l_x_c!r}: the bogies overlap (2 l_x_c = {2 * l_x_c:g} m <= l_x_b1 + l_x_b2 = "
+                            f"{l_x_b[0] + l_x_b[1]:g} m); expected the rear axle of b1 ahead of the front axle of b2")
+        carbody = V.Carbody(**{k: _value(body, k) for k in _CARBODY_KEYS["car"]})
+        fixed = None
+        centres = [l_x_c, -l_x_c]
+    else:
+        l_x_c = 0.0
+        carbody = None
+        fixed = V.FixedBody(l_y_c=_value(body, "l_y_c"), W_c=_value(body, "W_c"))
+        centres = [0.0]
+    l_y_c = _value(body, "l_y_c")
+    wheel_own = [wheel_vals[(f"w{j}", "")] for j in range(1, n_w + 1)]
+    m_w = [_value(w, "m_w") for w in wheel_own]
+    try:
+        loads = V.static_axle_loads(m_w, [_value(b, "m_b") for b in bogies_raw], l_x_b,
+                                    [_value(b, "dx_b") for b in bogies_raw],
+                                    m_c=None if carbody is None else carbody.m_c, l_x_c=l_x_c,
+                                    dx_c=0.0 if carbody is None else carbody.dx_c,
+                                    W_c=0.0 if fixed is None else fixed.W_c)
+    except ValueError as exc:
+        bad = [b for k, b in enumerate(bogies_raw, 1) if f"bogie b{k}'s" in str(exc)]
+        where = bad[0]["dx_b"][1] if bad else "carbody.dx_c" if carbody is not None else "bogie.dx_b"
+        raise CaseError(source, where, str(exc)) from None
+    x = V.wheelset_positions(l_x_b, l_x_c)
+    bogies = tuple(V.BogieFrame(index=k, **{n: _value(b, n) for n in VEHICLE_KEYS["bogie"]}, x=centres[k - 1],
+                                wheelsets=(2 * k - 1, 2 * k)) for k, b in enumerate(bogies_raw, 1))
+
+    # wheelsets and their creep
+    any_profiles = any(_value(w, "profile") == "profiles" for w in wheel_own)
+    if any_profiles and case["kinematics"] != "exact":
+        raise CaseError(source, "case.kinematics",
+                        f"got {case['kinematics']!r}, expected 'exact' with profile = 'profiles' (the textbook "
+                        "kinematics linearise cones on knife-edge rails about one conicity)")
+    if "profiles" in data and not any_profiles:
+        raise CaseError(source, "profiles", "a [profiles] table is given but every wheelset is conical; set "
+                        "profile = \"profiles\" (then without gamma and a) or remove [profiles]")
+    if any_profiles and "profiles" not in data:
+        raise CaseError(source, "profiles", "missing required table [profiles] (a wheelset has profile = "
+                        "'profiles'): give at least wheel and rail")
+    material = None
+    c = _read_section(source, data, "creep")
+    if "material" in data:
+        given = [k for k in ("f11", "f12", "f22", "f33") if c[k] is not None]
+        if given:
+            raise CaseError(source, f"creep.{given[0]}",
+                            "creep coefficients given together with [material]; give either "
+                            "f11, f12, f22, f33 or [material] (then only creep.reduction is allowed)")
+        material = _material(source, _read_section(source, data, "material"),
+                             conical=any(_value(w, "profile") == "conical" for w in wheel_own))
+    tables: dict[tuple[str, float], WheelRailProfiles] = {}
+
+    def pair(wheel: str, where: str, r_0: float) -> WheelRailProfiles:
+        if (wheel, r_0) not in tables:
+            tables[(wheel, r_0)] = _profiles(source, data, r_0, base_dir, wheel_name=wheel, wheel_where=where)
+        return tables[(wheel, r_0)]
+
+    wheelsets, creeps = [], []
+    for j, (w, W) in enumerate(zip(wheel_own, loads), 1):
+        path = f"wheelset.w{j}"
+        sides = {s: wheel_vals[(f"w{j}", s)] for s in V.SIDES}
+        inertia = {k: _value(w, k) for k in ("m_w", "I_x_w", "I_y_w", "I_z_w", "r_0")}
+        if _value(w, "profile") == "conical":
+            for k in ("a", "gamma"):
+                if _value(w, k) is None:
+                    spec = VEHICLE_KEYS["wheelset"][k]
+                    raise CaseError(source, f"{path}.{k}", f"missing required key ({spec.doc}; {spec.allowed()}); "
+                                    f"give it in [wheelset] or [{path}]")
+            for s in V.SIDES:
+                if "wheel" in sides[s] or _value(w, "wheel") is not None:
+                    bad = sides[s]["wheel"][1] if "wheel" in sides[s] else w["wheel"][1]
+                    raise CaseError(source, bad, "a wheel profile is given but the wheelset is conical (profile = "
+                                    "'conical'); set profile = \"profiles\" or remove it")
+            wheelset = Wheelset(**inertia, a=_value(w, "a"), W=float(W), profile=ConicalProfile(_value(w, "gamma")))
+            if wheelset.r_0 * wheelset.gamma >= wheelset.a:
+                raise CaseError(source, f"{path}.gamma",
+                                f"got {wheelset.gamma!r}: the contact normals must meet above the axle, which needs "
+                                f"r_0 * gamma < a (here r_0 * gamma = {wheelset.r_0 * wheelset.gamma:g} m, "
+                                f"a = {wheelset.a:g} m)")
+            side_sets = {s: wheelset for s in V.SIDES}
+        else:
+            for k in ("a", "gamma"):
+                if _value(w, k) is not None:
+                    raise CaseError(source, w[k][1], f"got {_value(w, k)!r}, but {k} is not allowed with profile = "
+                                    "'profiles': it follows from the profiles (the contact table at y = 0)")
+            default_wheel = _read_section(source, data, "profiles")["wheel"]
+            pairs = {}
+            for s in V.SIDES:
+                given = sides[s].get("wheel") or w["wheel"]
+                name, where = (given if given[0] is not None else (default_wheel, "profiles.wheel"))
+                pairs[s] = pair(name, where, inertia["r_0"])
+            profile = pairs["left"] if pairs["left"] == pairs["right"] else V.SidedWheelProfiles(**pairs)
+            wheelset = Wheelset(**inertia, a=profile.a, W=float(W), profile=profile)
+            side_sets = {s: Wheelset(**inertia, a=pairs[s].a, W=float(W), profile=pairs[s]) for s in V.SIDES}
+        wheelsets.append(wheelset)
+        creeps.append(V.SideCreep(**{s: _vehicle_creep(source, data, c, material, side_sets[s], path)
+                                     for s in V.SIDES}))
+
+    # suspensions
+    primary = []
+    for j in range(1, n_w + 1):
+        k = (j + 1) // 2
+        for s in V.SIDES:
+            p = primary_vals[(f"w{j}", s)]
+            vals = {n: _value(p, n) for n in VEHICLE_KEYS["primary"]}
+            vals["h_p"] = wheelsets[j - 1].r_0 if vals["h_p"] is None else vals["h_p"]
+            primary.append(V.PrimarySuspension(wheelset=j, side=s, y=(1 if s == "left" else -1) * bogies[k - 1].l_y_b,
+                                               bogie=k, **vals))
+    secondary, dampers = [], []
+    for k in range(1, n_b + 1):
+        for s in V.SIDES:
+            sgn = 1.0 if s == "left" else -1.0
+            q = {n: _value(secondary_vals[(f"b{k}", s)], n) for n in VEHICLE_KEYS["secondary"]}
+            secondary.append(V.SecondarySuspension(bogie=k, side=s, y=sgn * l_y_c, **q))
+            if damper_vals is not None:
+                d = {n: _value(damper_vals[(f"b{k}", s)], n) for n in VEHICLE_KEYS["yaw_damper"]}
+                h = q["h_s"] if d["h_yd"] is None else d["h_yd"]
+                dampers.append(V.YawDamper(bogie=k, side=s, c_yd=d["c_yd"], k_yd=d["k_yd"], y=sgn * d["l_y_yd"],
+                                           h_yd=h))
+    s = _read_section(source, data, "speed")
+    if s["V_min"] >= s["V_max"]:
+        raise CaseError(source, "speed.V_max",
+                        f"got V_max = {s['V_max']!r} <= V_min = {s['V_min']!r}; expected V_min < V_max (m/s)")
+    vehicle = V.Vehicle(model=model, wheelsets=tuple(wheelsets), wheelset_x=tuple(float(v) for v in x),
+                        wheelset_bogie=tuple((j + 1) // 2 for j in range(1, n_w + 1)), creep=tuple(creeps),
+                        bogies=bogies, carbody=carbody, fixed_body=fixed, primary=tuple(primary),
+                        secondary=tuple(secondary), yaw_dampers=tuple(dampers))
+    forces = _contact_forces(source, data, "contact_forces", conical=not any_profiles)
+    return V.VehicleCase(name=case["name"], model=model, vehicle=vehicle, contact_forces=forces,
+                         speed=SpeedRange(**s), kinematics=case["kinematics"], description=case["description"],
+                         source=case["source"], origin=source, document=CaseDocument.from_mapping(data, base_dir))
+
+
+def _vehicle_creep(source: str, data: Mapping[str, Any], c: dict, material: Material | None,
+                   wheelset: Wheelset, path: str) -> Creep:
+    """The creep coefficients of one contact of a vehicle's wheelset: [creep] as given, or Hertz and
+    Kalker from [material] at that wheelset's static load and that side's profile pair."""
+    from railcore.creep.coefficients import CreepCoefficients
+
+    if material is not None:
+        from railcore.contact_loads import hertz_curvature_sums, static_creep_coefficients
+
+        if not wheelset.is_conical:
+            A, B = hertz_curvature_sums(wheelset, material)
+            if not (A > 0.0 and B > 0.0):
+                raise CaseError(source, path, f"the centred contact is not Hertzian (curvature sums A = {A:.6g} "
+                                f"1/m, B = {B:.6g} 1/m, both must be > 0): [material] cannot give creep "
+                                "coefficients; give [creep] f11, f12, f22, f33")
+        try:
+            coefficients = static_creep_coefficients(wheelset, material)
+        except ValueError as exc:
+            raise CaseError(source, "material.nu", f"cannot compute the creep coefficients: {exc}") from None
+        return Creep(coefficients.scaled(c["reduction"]), c["reduction"], "hertz-kalker", material)
+    if "creep" not in data:
+        raise CaseError(source, "creep", "missing table: give [creep] f11, f12, f22, f33 or [material]")
+    for k in ("f11", "f12", "f22", "f33"):
+        if c[k] is None:
+            raise CaseError(source, f"creep.{k}",
+                            f"missing required key ({SCHEMA['creep'][k].doc}; {SCHEMA['creep'][k].allowed()})")
+    raw = CreepCoefficients(f11=c["f11"], f12=c["f12"], f22=c["f22"], f33=c["f33"])
+    return Creep(raw.scaled(c["reduction"]), c["reduction"], "given", None)
+
+
+def require_model_implementation(case: Any) -> Any:
+    """``case`` if a model can run it, else :class:`railcore.errors.ModelError`: the bogie and car
+    cases are read and validated, but neither the native nor the Exudyn model implements them yet.
+    Commands that need a model call it on every case they load."""
+    from railcore.vehicle import VehicleCase
+
+    if isinstance(case, VehicleCase):
+        raise ModelError(f"{case.origin}: model {case.model!r} has no native/Exudyn implementation yet (the case "
+                         "is read and validated; only model 'suspended_wheelset' runs)")
+    return case
 
 
 # --------------------------------------------------------------------------------------------------
@@ -563,18 +1085,30 @@ def _schema_paths(node: Mapping[str, Any] = SCHEMA, prefix: str = "") -> list[st
     return out
 
 
-def parameter_paths() -> list[str]:
-    """Every parameter path of :data:`SCHEMA`, ``"TABLE.KEY"`` in schema order (e.g. ``"wheelset.gamma"``)."""
-    return _schema_paths()
+def _model_of(case_or_model: Any) -> str:
+    if case_or_model is None:
+        return "suspended_wheelset"
+    return case_or_model if isinstance(case_or_model, str) else getattr(case_or_model, "model", "suspended_wheelset")
 
 
-def _suggestions(path: str) -> str:
+def parameter_paths(model: Any = None) -> list[str]:
+    """Every parameter path, ``"TABLE.KEY"`` in schema order (e.g. ``"wheelset.gamma"``).
+
+    ``model``: a case or a model name; default (None) the suspended wheelset (:data:`SCHEMA`). For
+    ``"bogie"`` and ``"car"`` the paths of :func:`vehicle_schema`: the kind tables' keys
+    (``"wheelset.gamma"``, the defaults of all wheelsets) and each component's and side's
+    (``"wheelset.w3.gamma"``, ``"primary.w2.left.k_x_p"``).
+    """
+    return _schema_paths(vehicle_schema(_model_of(model)))
+
+
+def _suggestions(path: str, model: str = "suspended_wheelset") -> str:
     """``"; did you mean ...?"`` with up to three valid paths near ``path``, or ``""``.
 
     In order: the same key in another table, a near key in the same table, a near key in
     a near table.
     """
-    split = [p.rsplit(".", 1) for p in parameter_paths()]
+    split = [p.rsplit(".", 1) for p in parameter_paths(model)]
     table, _, key = path.rpartition(".")
     out = [f"{t}.{k}" for t, k in split if k == key and t != table]
     out += [f"{table}.{k}" for k in difflib.get_close_matches(key, [k for t, k in split if t == table], 3, 0.6)]
@@ -584,7 +1118,7 @@ def _suggestions(path: str) -> str:
     return f"; did you mean {', '.join(out[:3])}?" if out else ""
 
 
-def _resolve(source: str, path: str) -> tuple[tuple[str, ...], Key]:
+def _resolve(source: str, path: str, model: str = "suspended_wheelset") -> tuple[tuple[str, ...], Key]:
     """The table names and key of ``path`` in :data:`SCHEMA`, and its :class:`Key`.
 
     The path is the TOML table path and the key, as in the case file, split at dots; it is
@@ -601,19 +1135,27 @@ def _resolve(source: str, path: str) -> tuple[tuple[str, ...], Key]:
         raise CaseError(source, str(path), "expected a parameter path TABLE.KEY as in the case file, "
                         "e.g. 'wheelset.gamma'")
     parts = tuple(path.split("."))
-    node: Any = SCHEMA
+    schema = vehicle_schema(model)
+    node: Any = schema
     for depth, name in enumerate(parts):
         table = ".".join(parts[:depth])
         if isinstance(node, Key):
-            raise CaseError(source, path, f"{table} is a key, not a table" + _suggestions(path))
+            raise CaseError(source, path, f"{table} is a key, not a table" + _suggestions(path, model))
         if name not in node:
+            subtables = [k for k, v in node.items() if not isinstance(v, Key)]
             if depth == 0:
-                what = (f"unknown table [{name}]; allowed tables: {', '.join(SCHEMA)}" if len(parts) > 1 else
+                what = (f"unknown table [{name}]; allowed tables: {', '.join(schema)}" if len(parts) > 1 else
                         "expected a parameter path TABLE.KEY as in the case file, e.g. 'wheelset.gamma'")
+            elif depth < len(parts) - 1 and depth == 1 and parts[0] in VEHICLE_KEYS and model in VEHICLE_MODELS:
+                what = (f"unknown component [{table}.{name}]; this {model} has "
+                        f"{', '.join(f'[{table}.{k}]' for k in subtables)}, numbered from the front"
+                        if subtables else f"unknown component; [{table}] has no components to override")
             else:
                 allowed = ", ".join(k for k, v in node.items() if isinstance(v, Key))
                 what = f"unknown key; allowed keys in [{table}]: {allowed}"
-            raise CaseError(source, path, what + _suggestions(path))
+                if subtables:
+                    what += f"; tables: {', '.join(f'[{table}.{k}]' for k in subtables)}"
+            raise CaseError(source, path, what + _suggestions(path, model))
         node = node[name]
     if not isinstance(node, Key):
         raise CaseError(source, path, f"[{path}] is a table, not a key; keys in it: "
@@ -649,18 +1191,29 @@ def get_parameter(case: SuspendedWheelsetCase, path: str) -> Any:
         is not given and has no fixed default (a derived value: ``wheelset.W`` -> m_w g,
         ``wheelset.a`` of a profile case, ``creep.f11`` with [material]; read the values the
         models use from the dataclasses: ``case.wheelset.W``, ``case.creep.coefficients.f11``).
+        For a bogie or car case, a component's path (``"wheelset.w3.gamma"``,
+        ``"primary.w2.left.k_x_p"``) gives the value that applies to that component: its own
+        table's, else inherited from its component's and then its kind's table, else the default.
 
     Raises
     ------
     CaseError
-        For an unknown path (naming it and the nearest valid ones).
+        For an unknown path (naming it and the nearest valid ones), or a component the vehicle
+        does not have (naming the ones it has).
     """
-    parts, key = _resolve(case.origin, path)
-    node: Any = _document(case).tables
-    for name in parts[:-1]:
-        node = node.get(name, {}) if isinstance(node, Mapping) else {}
-    if isinstance(node, Mapping) and parts[-1] in node:
-        return _check_value(case.origin, ".".join(parts[:-1]), parts[-1], key, node[parts[-1]])
+    model = _model_of(case)
+    parts, key = _resolve(case.origin, path, model)
+    tables = _document(case).tables
+    # a component's key not given in its own table is inherited: side -> component -> kind table
+    chain = [parts[:-1]]
+    if model in VEHICLE_MODELS and parts[0] in VEHICLE_KEYS:
+        chain = [parts[:n] for n in range(len(parts) - 1, 0, -1)]
+    for tables_path in chain:
+        node: Any = tables
+        for name in tables_path:
+            node = node.get(name, {}) if isinstance(node, Mapping) else {}
+        if isinstance(node, Mapping) and parts[-1] in node:
+            return _check_value(case.origin, ".".join(tables_path), parts[-1], key, node[parts[-1]])
     return None if key.default is _REQUIRED else key.default
 
 
@@ -686,7 +1239,10 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
     changes : mapping of str to value
         Path (TOML table path and key, e.g. ``"wheelset.gamma"``, ``"primary.k_x_p"``; see
         :func:`parameter_paths`) to the new value in the case file's units (SI). ``None``
-        removes the key, as if it were left out of the file (its default applies).
+        removes the key, as if it were left out of the file (its default applies). For a bogie
+        or car, a component's path changes that component only (``"wheelset.w3.gamma"``,
+        ``"primary.w2.left.k_x_p"``; the others stay equal), a kind's (``"wheelset.gamma"``)
+        every component that does not override it.
 
     Returns
     -------
@@ -716,7 +1272,8 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
         raise CaseError(case.origin, "", "the case differs from the case-file tables it was read from (changed "
                         "with dataclasses.replace?), so with_parameters would lose that change; make every "
                         "change with with_parameters")
-    resolved = [(_resolve(case.origin, path)[0], _python_scalar(value)) for path, value in dict(changes).items()]
+    model = _model_of(case)
+    resolved = [(_resolve(case.origin, path, model)[0], _python_scalar(value)) for path, value in dict(changes).items()]
     for parts, value in resolved:
         document = document.with_value(parts, value)
     changed = case_from_mapping(document.tables, case.origin, base_dir=base_dir)

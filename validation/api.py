@@ -35,9 +35,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from railcore.case_file import get_parameter, load_case, parameter_paths, with_parameters
+from railcore.case_file import get_parameter, load_case, parameter_paths, require_model_implementation, with_parameters
 from railcore.errors import CaseError, ModelError
 from railcore.parameters import SuspendedWheelsetCase
+from railcore.vehicle import VehicleCase
 
 #: Models a critical speed can be computed on.
 MODELS = ("native", "exudyn")
@@ -66,7 +67,7 @@ def __getattr__(name: str):
 
 def _as_case(case) -> SuspendedWheelsetCase:
     """A case object as given, or the case of a built-in name or a case-file path."""
-    return case if isinstance(case, SuspendedWheelsetCase) else load_case(case)
+    return require_model_implementation(case if isinstance(case, (SuspendedWheelsetCase, VehicleCase)) else load_case(case))
 
 
 def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:

@@ -27,7 +27,7 @@ import signal
 import sys
 from pathlib import Path
 
-from railcore.case_file import builtin_case_names, load_case
+from railcore.case_file import builtin_case_names, load_case, require_model_implementation
 from railcore.errors import CaseError, ModelError
 from railcore.parameters import KMH_PER_M_S
 from validation.api import native_critical_speed
@@ -55,7 +55,7 @@ def _cmd_cases(args) -> int:
     # the [case] tables only: loading a whole profile case would compute its contact table
     from railcore.case_file import builtin_case_header
 
-    for name in builtin_case_names(include_profile_cases=True):
+    for name in builtin_case_names(include_profile_cases=True, include_vehicle_cases=True):
         header = builtin_case_header(name)
         print(f"{name:40s} {header.kinematics:9s} {header.description}")
     return 0
@@ -126,7 +126,7 @@ def _cmd_critical_speed(args) -> int:
     if not (0.0 <= args.zeta_min < 1.0) or math.isnan(args.zeta_min):
         raise UsageError(f"--zeta-min: got {args.zeta_min!r}, expected 0 <= value < 1")
     out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the computation
-    case = load_case(args.case)
+    case = require_model_implementation(load_case(args.case))
     result = native_critical_speed(case, zeta_min=args.zeta_min)
     if out is not None:
         from validation.plots import plot_real_parts, plot_root_locus

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.case_file import SCHEMA, load_case
+from railcore.case_file import SCHEMA, load_case, require_model_implementation
 from railcore.errors import ModelError
 
 #: Table range and size for conical cases (the [profiles] defaults).
@@ -208,7 +208,7 @@ def run(args) -> int:
     from validation.cli_common import check_output_dir
 
     out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the contact search
-    case = load_case(args.case)
+    case = require_model_implementation(load_case(args.case))
     summary = contact_summary(case)
     if out is not None:
         plot_summary(summary, out)

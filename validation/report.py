@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from railcore.case_file import builtin_case_names, load_case
+from railcore.case_file import builtin_case_names, load_case, require_model_implementation
 from railcore.critical_speed import find_critical_speeds
 from railcore.parameters import KMH_PER_M_S, ConicalProfile
 from validation.compare import check
@@ -328,6 +328,7 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
     passes, 1 otherwise.
     """
     from railcore.parameters import SuspendedWheelsetCase
+    from railcore.vehicle import VehicleCase
     from validation.provenance import provenance
 
     if progress is None:  # the command line: finished steps and, throttled, long runs on stderr
@@ -336,7 +337,8 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
         printer = ProgressPrinter()
         progress, run_progress = printer.line, run_progress or printer
     names = cases_or_files or builtin_case_names(include_profile_cases=True)
-    cases = [n if isinstance(n, SuspendedWheelsetCase) else load_case(n) for n in names]
+    cases = [require_model_implementation(n if isinstance(n, (SuspendedWheelsetCase, VehicleCase)) else load_case(n))
+             for n in names]
     out = Path(report_dir)
     out.mkdir(parents=True, exist_ok=True)
     prov = provenance().to_dict()  # at the start: the date is when the run began
