@@ -75,9 +75,10 @@ def pose_wrench(contact: PoseProfileContact, coeffs, normal_force, V: float, for
             out.append(TableSide(s, gap, P, n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, zero, creep_point=P.copy()))
             continue
         N = normal_force(gap, gap_t)
-        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep = creep_at(coeffs, forces, N, V, v, omega, s, side.delta)
+        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(coeffs, forces, N, V, v, omega, s,
+                                                                      side.delta, rc)
         force = N * n + creep
-        moment = np.cross(rc, force) + M_z * n
+        moment = np.cross(rc, N * n) + m_creep
         out.append(TableSide(s, gap, P, n, N, xi_x, xi_y, phi_sp, F_x, F_y, M_z, force, moment, creep_point=P))
     return out[0], out[1]
 

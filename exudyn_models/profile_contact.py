@@ -56,9 +56,10 @@ model's eq. (P2):
 C_s = (x_c,s, Y_s, Z_s); t_x = e_x, t_y = n_s x t_x = (0, cos delta_s, s sin delta_s);
 creepages of the wheel's material velocity v(C_s) = v_G + omega x (C_s - G) relative to the
 rail (-V e_x): xi_x = (v + V e_x) . t_x / V, xi_y = v . t_y / V, phi_sp = omega . n_s / V;
-linear Kalker forces with the case's coefficients (or, with ``creep_coefficients = "hertz"``,
-Hertz and Kalker at this contact's curvatures and its own N_s, railcore eq. H1), then the case's
-saturation law with this contact's own N_s; F_x t_x + F_y t_y at C_s and the spin moment M_z n_s.
+by the one per-contact law of :mod:`railcore.contact_law` (:func:`creep_at`): linear Kalker
+forces with the case's coefficients (or, with ``creep_coefficients = "hertz"``, Hertz and Kalker
+at this contact's curvatures and its own N_s, railcore eq. H1), then the case's saturation law
+with this contact's own N_s; F_x t_x + F_y t_y at C_s and the spin moment M_z n_s.
 """
 
 from __future__ import annotations
@@ -67,6 +68,8 @@ import math
 
 import numpy as np
 
+from railcore.contact_law import contact_wrench, creep_forces, creepages
+from railcore.contact_model import law_of
 from railcore.errors import ContactTableRangeError
 from railcore.geometry.profile_contact import refined_contact_table
 from railcore.geometry.table_splines import piecewise_splines, segment_of
@@ -144,27 +147,28 @@ def _rot_x(a):
 _E_X = np.array([1.0, 0.0, 0.0])
 
 
-def creep_at(coeffs, forces, N: float, V: float, v, omega, s: int, delta: float):
-    """Creepages, creep forces and the creep force vector of one contact (track-aligned frame).
+def creep_at(coeffs, forces, N: float, V: float, v, omega, s: int, delta: float, arm=None):
+    """Creepages, creep forces and the creep wrench of one contact (track-aligned frame).
 
     ``v`` is the velocity of the wheel's material point at the contact, ``omega`` the wheel's
     angular velocity, ``delta`` the contact angle of side ``s``: t_x = e_x, t_y = (0, cos delta,
-    s sin delta), n = (0, -s sin delta, cos delta). Kalker's linear law, then the saturation of
-    ``forces`` (a ContactForceModel or None) with this contact's load N.
+    s sin delta), n = (0, -s sin delta, cos delta). The one per-contact law of
+    :mod:`railcore.contact_law`: creepages (L1), Kalker's linear law and the saturation of
+    ``forces`` (a ContactForceModel or None) with this contact's load N (L2, L3), and the wrench
+    (L4) of the creep forces about the point from which ``arm`` reaches the contact (None: zero).
 
-    Returns (xi_x, xi_y, phi_sp, F_x, F_y, M_z, F_x t_x + F_y t_y).
+    Returns (xi_x, xi_y, phi_sp, F_x, F_y, M_z, F_x t_x + F_y t_y, arm x (F_x t_x + F_y t_y) + M_z n).
     """
-    from railcore.creep.linear_law import linear_creep_forces
-
     sd, cd = math.sin(delta), math.cos(delta)
-    xi_x = (v[0] + V) / V
-    xi_y = float(v[1] * cd + v[2] * s * sd) / V
-    phi_sp = float(omega[2] * cd - omega[1] * s * sd) / V
-    F_x, F_y, M_z = linear_creep_forces(coeffs, xi_x, xi_y, phi_sp)
-    if forces is not None and forces.needs_normal_loads:
-        F_x, F_y, M_z = forces.law(F_x, F_y, M_z, N, forces.mu)
-    F_x, F_y, M_z = float(F_x), float(F_y), float(M_z)
-    return xi_x, xi_y, phi_sp, F_x, F_y, M_z, np.array([F_x, F_y * cd, F_y * s * sd])
+    t_y = np.array([0.0, cd, s * sd])
+    n = np.array([0.0, -s * sd, cd])
+    v_rel = np.array([v[0] + V, v[1], v[2]])
+    xi_x, xi_y, phi_sp = (float(c) for c in creepages(v_rel, omega, _E_X, t_y, n, V))
+    law, mu = law_of(forces)
+    F_x, F_y, M_z = (float(f) for f in creep_forces(coeffs.f11, coeffs.f12, coeffs.f22, coeffs.f33,
+                                                     xi_x, xi_y, phi_sp, N, mu, law))
+    creep, moment = contact_wrench(np.zeros(3) if arm is None else arm, _E_X, t_y, n, 0.0, F_x, F_y, M_z)
+    return xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, moment
 
 
 def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z_ref: float, v_G, omega,
@@ -203,9 +207,9 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
             coeffs_s = tab.creep.at(y, s, N)
         else:
             coeffs_s = coeffs
-        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep = creep_at(coeffs_s, forces, N, V, v_G + np.cross(omega, rc),
-                                                            omega, s, delta)
+        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(
+            coeffs_s, forces, N, V, v_G + np.cross(omega, rc), omega, s, delta, rc)
         force = N * n + creep
-        moment = np.cross(r0, N * n) + np.cross(rc, creep) + M_z * n
+        moment = np.cross(r0, N * n) + m_creep
         out.append(TableSide(s, gap, P, n, N, xi_x, xi_y, phi_sp, F_x, F_y, M_z, force, moment, creep_point=C))
     return out[0], out[1]

@@ -13,8 +13,11 @@ the module docstring of :mod:`exudyn_models.wheelset`):
 * normal force ``N = max(k_n (-g) - d_n gdot, 0)`` ("linear") or
   ``max(k_h (-g)^1.5 - d_n gdot, 0)`` ("hertz") while ``g < 0``;
 * creepages from the material-point velocity ``v_P = v_G + omega x (P - G)`` relative to the
-  rail moving at ``-V e_x``; Kalker's linear law with the case's frozen coefficients
-  (:func:`railcore.creep.linear_law.linear_creep_forces`);
+  rail moving at ``-V e_x``; Kalker's linear law with the case's frozen coefficients and the
+  contact wrench: the per-contact law of :mod:`railcore.contact_law`, which a symbolic function
+  cannot call, so it is written out here and held to that law entry by entry
+  (``tests/test_contact_law.py``: the creepages, F_x, F_y, M_z and the six wrench components of
+  each side, recorded in :attr:`SymbolicContact.sides`, at random states);
 * generalized forces ``Q = [F; G^T M]`` of the Rxyz node.
 
 The forward speed is the named symbolic variable ``V`` (``esym.Real('V', V)``): change it
@@ -86,7 +89,7 @@ class SymbolicContact:
     user_function : esym.UserFunction or None   set by :meth:`attach`.
     """
 
-    def __init__(self, V, q, q_t, t, item, Q, params):
+    def __init__(self, V, q, q_t, t, item, Q, params, sides=()):
         self.V = V
         self.q = q
         self.q_t = q_t
@@ -94,6 +97,10 @@ class SymbolicContact:
         self.itemNumber = item
         self.Q = Q
         self.params = params
+        #: per side (left, right): the recorded sub-expressions of the per-contact law, by name
+        #: (gap, N, n, arm, xi_x, xi_y, phi_sp, F_x, F_y, M_z, W), for the entry-by-entry test
+        #: against railcore.contact_law (tests/test_contact_law.py)
+        self.sides = tuple(sides)
         self.user_function = None
 
     def set_speed(self, V: float) -> None:
@@ -108,6 +115,20 @@ class SymbolicContact:
         self.q.SetVector([float(v) for v in q])
         self.q_t.SetVector([float(v) for v in q_t])
         return np.asarray(self.Q.Evaluate(), dtype=float)
+
+    def evaluate_sides(self, q, q_t) -> tuple[dict, dict]:
+        """Every recorded per-contact quantity (:attr:`sides`) at node state (q, q_t), as floats
+        or arrays, left then right."""
+        self.q.SetVector([float(v) for v in q])
+        self.q_t.SetVector([float(v) for v in q_t])
+        out = []
+        for side in self.sides:
+            vals = {}
+            for name, expr in side.items():
+                v = expr.Evaluate()
+                vals[name] = float(v) if np.ndim(v) == 0 else np.asarray(v, dtype=float)
+            out.append(vals)
+        return out[0], out[1]
 
     def attach(self, mbs, object_index) -> None:
         """Make this the ``forceUserFunction`` of the ObjectGenericODE2 ``object_index``."""
@@ -180,6 +201,7 @@ def record_contact_force(case, contact, V: float, k_h: float | None = None, forc
         alpha = c1 * c1                      # w0^2 + w2^2 with w = R^T e_x = (c1, s1, 0)
 
         W_total = None
+        sides = []
         for side in (1.0, -1.0):
             sa = side * a_half
             sg = side * gamma
@@ -226,6 +248,8 @@ def record_contact_force(case, contact, V: float, k_h: float | None = None, forc
             # wrench [f; e x f + M_z n], f = N n + F_x e_x + F_y (n x e_x); A e_x = (1,0,0,0,d2,-d1)
             W = ((A * (N * I3 + F_y * P) + M_z * Z) * n
                  + F_x * esym.Vector([1.0, 0.0, 0.0, 0.0, d2, -d1]))
+            sides.append(dict(gap=gap, N=N, n=n, arm=e, xi_x=xi_x, xi_y=xi_y, phi_sp=phi_sp,
+                              F_x=F_x, F_y=F_y, M_z=M_z, W=W))
             inside = esym.IfThenElse(gap < 0.0, one, zero)
             W = inside * W
             W_total = W if W_total is None else W_total + W
@@ -240,7 +264,7 @@ def record_contact_force(case, contact, V: float, k_h: float | None = None, forc
     finally:
         esym.SetRecording(was)
     return SymbolicContact(Vs, q, q_t, t_arg, item, Q,
-                           params=dict(r_0=r_0, a=a_half, gamma=gamma, law=contact.law))
+                           params=dict(r_0=r_0, a=a_half, gamma=gamma, law=contact.law), sides=sides)
 
 
 def expanded_size(expr) -> int:

@@ -2,8 +2,9 @@
 
 This model is the independent cross-check of the native DeNOC (constrained) model: it
 shares only the case data (:mod:`railcore.parameters`), the contact geometry
-(:func:`railcore.geometry.cone_knife_edge.cone_rail_contact`) and the creep law
-(:func:`railcore.creep.linear_law.linear_creep_forces`). Everything else -- the rigid-body
+(:func:`railcore.geometry.cone_knife_edge.cone_rail_contact`) and the per-contact law
+(:mod:`railcore.contact_law`: creepages, Kalker's linear law, saturation, contact wrench; the
+native model calls the same functions). Everything else -- the rigid-body
 equations, the gyroscopic terms, the linearization -- is Exudyn's; the creepages are
 derived here from the velocity of the Exudyn body's material point at the contact.
 
@@ -70,8 +71,9 @@ Contact law (per wheel, s = +1 left, -1 right; see :class:`ContactSettings`)
 
   Creepages relative to the rail moving at -V e_x, with t_x = e_x, t_y = n x t_x:
   xi_x = (v_P + V e_x) . t_x / V, xi_y = (v_P + V e_x) . t_y / V, phi_sp = omega . n / V.
-  Creep forces from :func:`linear_creep_forces` with the case's coefficients frozen at the
-  nominal load: F = F_x t_x + F_y t_y at P, spin moment M_z n, plus N n at P.
+  Creep forces from :func:`railcore.contact_law.creep_forces` with the case's coefficients
+  frozen at the nominal load: F = F_x t_x + F_y t_y at P, spin moment M_z n, plus N n at P
+  (:func:`railcore.contact_law.contact_wrench`).
   Generalized forces: Q_trans = F_tot, Q_rot = G(angles)^T (r x F_tot + M_z n) with
   r = P - G and G the matrix with omega = G theta_t in TRACK axes (virtual power
   Q . q_t = F_tot . v_P + M_z n . omega; tested).
@@ -116,9 +118,10 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 from exudyn.utilities import RotationMatrixX  # noqa: F401  (re-exported helper)
 
-from railcore.contact_model import ContactForceModel
+from railcore.contact_model import ContactForceModel, law_of
 from railcore.creep.coefficients import CreepCoefficients
-from railcore.creep.linear_law import linear_creep_forces
+from railcore import contact_law
+from railcore.contact_law import creep_forces, creepages
 from railcore.errors import ModelError, SimulationError
 from railcore.parameters import ConicalProfile, WheelRailProfiles
 from railcore.geometry.cone_knife_edge import cone_rail_contact
@@ -318,6 +321,7 @@ def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v
     G = np.asarray(centre, dtype=float)
     v_G = np.asarray(v_G, dtype=float)
     omega = np.asarray(omega, dtype=float)
+    law, mu = law_of(forces)
     out = []
     for s in (1, -1):
         c = cone_rail_contact(G, rotation, s, w.r_0, w.a, w.profile.gamma)
@@ -331,17 +335,14 @@ def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v
         t_x = np.array([1.0, 0.0, 0.0])
         t_y = np.cross(n, t_x)
         v_rel = v_P + np.array([V, 0.0, 0.0])
-        xi_x = float(v_rel @ t_x) / V
-        xi_y = float(v_rel @ t_y) / V
-        phi_sp = float(omega @ n) / V
+        # the one per-contact law (railcore.contact_law): creepages, Kalker, saturation, wrench
+        xi_x, xi_y, phi_sp = (float(v) for v in creepages(v_rel, omega, t_x, t_y, n, V))
         if gap < 0.0:
-            F_x, F_y, M_z = linear_creep_forces(coeffs, xi_x, xi_y, phi_sp)
-            if forces is not None and forces.needs_normal_loads:
-                F_x, F_y, M_z = forces.law(F_x, F_y, M_z, N, forces.mu)
+            F_x, F_y, M_z = creep_forces(coeffs.f11, coeffs.f12, coeffs.f22, coeffs.f33, xi_x, xi_y, phi_sp,
+                                         N, mu, law)
         else:  # lifted wheel: no normal load, no creep force
             F_x = F_y = M_z = 0.0
-        force = N * n + F_x * t_x + F_y * t_y
-        moment = np.cross(r, force) + M_z * n
+        force, moment = contact_law.contact_wrench(r, t_x, t_y, n, N, F_x, F_y, M_z)
         out.append(WheelContact(s, gap, P, n, N, xi_x, xi_y, phi_sp, float(F_x), float(F_y),
                                 float(M_z), force, moment))
     return out[0], out[1]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from railcore.contact_law import LAW_IDS, LINEAR
 from railcore.creep.contact_coefficients import CREEP_COEFFICIENT_MODES
 from railcore.creep.saturation import SATURATION_LAWS, get_saturation_law
 from railcore.flange import FlangeContact
@@ -87,6 +88,13 @@ class ContactForceModel:
     def needs_normal_loads(self) -> bool:
         """The creep forces depend on the normal loads (saturation, or load-dependent coefficients)."""
         return self.saturation != "linear" or self.creep_coefficients == "hertz"
+
+
+def law_of(forces: ContactForceModel | None) -> tuple[int, float]:
+    """(saturation law code of :mod:`railcore.contact_law`, mu) for ``forces``; None: linear."""
+    if forces is None:
+        return LINEAR, 0.0
+    return LAW_IDS[forces.saturation], float(forces.mu)
 
 
 #: Names of the saturation laws as written in the literature.

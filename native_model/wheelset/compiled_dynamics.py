@@ -32,12 +32,13 @@ exactly as :func:`~native_model.wheelset.equations_of_motion.dynamics` does. The
 derivative S' q' is taken by a complex step in y through the same spline tables.
 
 The forces are those of :func:`~native_model.wheelset.equations_of_motion.external_wrenches`:
-axle load, primary suspension, the dead-band flange (:mod:`railcore.flange`) and Kalker's linear
-creep law (:mod:`railcore.creep.linear_law`), with the frozen coefficients or those that follow
-the contact (:mod:`railcore.creep.contact_coefficients`, eq. H1), saturated by the cubic law
-(:func:`railcore.creep.saturation.saturation_factor`), whose scalar formulas are repeated here
-in compiled form; ``tests/test_compiled_dynamics.py`` holds the kernel to the reference path at
-random states for every law, with and without flange, to 1e-10 relative.
+axle load, primary suspension, the dead-band flange (:mod:`railcore.flange`) and the per-contact
+law of :mod:`railcore.contact_law` (creepages, Kalker's linear law, the cubic saturation, the
+contact wrench), with the frozen coefficients or those that follow the contact
+(:mod:`railcore.creep.contact_coefficients`, eq. H1). The kernel calls numba twins of that very
+law (:mod:`native_model.wheelset.compiled_kernels`, its cache stamped with the law's source);
+``tests/test_compiled_dynamics.py`` holds the kernel to the reference path at random states for
+every law, with and without flange, to 1e-10 relative.
 """
 
 from __future__ import annotations
@@ -48,10 +49,11 @@ import numpy as np
 
 from native_model.wheelset.profile_kinematics import _QUANTITIES, TabulatedProfileKinematics
 from native_model.wheelset.compiled_kernels import _dynamics, _heights
+from railcore.contact_law import LAW_IDS
 from railcore.errors import ContactTableRangeError, ModelError
 
-#: saturation law names -> kernel codes
-_LAWS = {"linear": 0, "johnson_vermeulen": 1, "shen_hedrick_elkins": 2}
+#: saturation law names -> kernel codes (the one law's)
+_LAWS = LAW_IDS
 assert _QUANTITIES[:2] == ("z", "phi")  # the kernels' _ZQ, _PHIQ
 
 

@@ -5,14 +5,45 @@
 jitted code of both lives here, in one file, because numba's on-disk cache is invalidated per
 source file: an integrator cached in another file would keep calling a stale copy of the
 equations after they change.
+
+The per-contact law (creepages, Kalker's linear law, saturation, contact wrench) is not written
+here: it is :mod:`railcore.contact_law`, plain Python, compiled below into numba twins that the
+kernel calls (``_creepages``, ``_creep_forces``, ``_contact_wrench``). numba's cache of a kernel
+does not notice an edit of a function it calls from another file (the stale copy above), so the
+kernels' cache is stamped with that file: :data:`CONTACT_LAW_SHA256` is its SHA-256, and a
+kernel is cached only while the file matches it (otherwise it is compiled afresh in every process,
+with a warning, until the stamp is updated, which edits this file and so invalidates its cache;
+``tests/test_contact_law.py`` fails on a stale stamp). See docs/compiled_dynamics.md.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import types
+import warnings
 
 import numba
 import numpy as np
+
+from railcore import contact_law as _contact_law
+
+#: SHA-256 of railcore/contact_law.py, the per-contact law compiled into these kernels
+CONTACT_LAW_SHA256 = "16f968b8d8d7a4a98e280eb71f9e187c260fd58b98103120b1e1eba3e1e88ef3"
+
+
+def contact_law_source_hash() -> str:
+    """SHA-256 of the source of :mod:`railcore.contact_law` as it is now."""
+    with open(_contact_law.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+#: the on-disk cache is used only while the law compiled in is the law on disk
+CACHE = contact_law_source_hash() == CONTACT_LAW_SHA256
+if not CACHE:
+    warnings.warn("railcore/contact_law.py does not match CONTACT_LAW_SHA256 in "
+                  "native_model/wheelset/compiled_kernels.py: the compiled kernels are not cached "
+                  "(compiled in every process) until the stamp is updated", RuntimeWarning, stacklevel=2)
 
 #: complex step for S' q' (the table polynomials are analytic in y)
 _STEP = 1e-30
@@ -24,7 +55,23 @@ _ZQ, _PHIQ = 0, 1
 
 # error_model "numpy": a division by zero gives inf/nan (reported as NOT_FINITE with V and t), not a
 # ZeroDivisionError from inside the kernel
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_jit = numba.njit(cache=CACHE, nogil=True, error_model="numpy")
+
+
+def _compiled_twins(module, names):
+    """numba twins of the functions ``names`` of ``module``, each calling the others' twins (the
+    same code objects, with globals in which the names are the twins). Not cached themselves: they
+    are compiled into the kernels that call them, whose cache is stamped (module docstring)."""
+    ns = dict(vars(module))
+    twin = numba.njit(cache=False, nogil=True, error_model="numpy")
+    for name in names:
+        f = getattr(module, name)
+        ns[name] = twin(types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__))
+    return tuple(ns[name] for name in names)
+
+
+_creepages, _creep_forces, _contact_wrench = _compiled_twins(
+    _contact_law, ("creepages", "creep_forces", "contact_wrench", "saturate", "saturation_factor"))[:3]
 
 
 @_jit
@@ -124,17 +171,6 @@ def _solve(M, b):
 
 
 @_jit
-def _saturation_factor(FL, muN):
-    """The cubic law's epsilon (railcore.creep.saturation.saturation_factor), real scalars."""
-    if muN <= 0.0:
-        return 1.0 if FL == 0.0 else 0.0
-    u = FL / muN
-    if u < 3.0:
-        return 1.0 - u / 3.0 + u * u / 27.0
-    return 1.0 / u
-
-
-@_jit
 def _ramp(x, w, branch):
     """railcore.flange's ramp_w(x) on a given branch: 0 (zero), 1 (quadratic blend), 2 (x)."""
     if branch == 0:
@@ -219,16 +255,14 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         sd, cd = np.sin(dlt_c), np.cos(dlt_c)
         t_y[j, 0], t_y[j, 1], t_y[j, 2] = 0.0, cd, side * sd
         nrm[j, 0], nrm[j, 1], nrm[j, 2] = 0.0, -side * sd, cd
-    # creepages (they do not depend on the loads; the coefficients may)
+    # creepages (they do not depend on the loads; the coefficients may): railcore.contact_law (L1)
     creepage = np.empty((2, 3))
     arms = np.empty((2, 3))
     for j in range(2):
         arms[j] = pts[j] - G
         slip = v_G + _cross(w_r, arms[j])
         slip[0] += V
-        creepage[j, 0] = slip[0] / V
-        creepage[j, 1] = (slip[1] * t_y[j, 1] + slip[2] * t_y[j, 2]) / V
-        creepage[j, 2] = (w_r[1] * nrm[j, 1] + w_r[2] * nrm[j, 2]) / V
+        creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_r, e_x, t_y[j], nrm[j], V)
     hertz = prm[24] != 0.0
     N_ref = prm[25]
 
@@ -286,17 +320,11 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
                 f12_j = g[13 + 4 * j] * ratio
                 f22_j = g[14 + 4 * j] * ratio * ratio ** (1.0 / 3.0)
                 f33_j = g[15 + 4 * j] * r23
-            xi_x, xi_y, phi_sp = creepage[j, 0], creepage[j, 1], creepage[j, 2]
-            Fx = -f33_j * xi_x
-            Fy = -f11_j * xi_y - f12_j * phi_sp
-            Mz = f12_j * xi_y - f22_j * phi_sp
-            if law != 0:
-                eps = _saturation_factor(np.sqrt(Fx * Fx + Fy * Fy), mu * loads[j])
-                Fx, Fy = eps * Fx, eps * Fy
-                if law == 2:
-                    Mz = eps * Mz
-            Fc = Fx * e_x + Fy * t_y[j]
-            M_r += _cross(arms[j], Fc) + Mz * nrm[j]
+            # railcore.contact_law: Kalker's linear law and the saturation (L2, L3), the wrench (L4)
+            Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1],
+                                       creepage[j, 2], loads[j], mu, law)
+            Fc, Mc = _contact_wrench(arms[j], e_x, t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
+            M_r += Mc
             F_r += Fc
         # bias residual at q'' = 0, joint by joint (C1)
         Fsum = m * a_b - F_f - F_r

@@ -14,7 +14,8 @@ The external wrenches w^E are: the axle load W at the wheelset centre, the
 primary suspension at the axleboxes (frame link), and the linear Kalker creep
 forces and spin moments at the contact points (rotor link), with the creepages
 taken from the velocity of the wheel's material point at the contact relative
-to the rail (``docs/linkage.md``, section 4).
+to the rail (``docs/linkage.md``, section 4), by the one per-contact law of
+:mod:`railcore.contact_law` (``docs/contact_law.md``).
 """
 
 from __future__ import annotations
@@ -45,9 +46,9 @@ from native_model.wheelset.mechanism import (
 )
 from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics, refined_contact_table
 from railcore.geometry.cone_knife_edge import cross3
-from railcore.contact_model import ContactForceModel
+from railcore.contact_model import ContactForceModel, law_of
 from railcore.errors import ModelError
-from railcore.creep.linear_law import linear_creep_forces
+from railcore.contact_law import contact_wrench, creep_forces, creepages
 from railcore.parameters import SuspendedWheelsetCase, WheelRailProfiles, Wheelset
 
 
@@ -201,27 +202,27 @@ def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal
     if model.forces.flange is not None:
         w[FRAME_LINK, 4] += model.forces.flange.force(theta[1])
 
-    # creep forces at the contacts, from the material velocity of the wheel
+    # creep forces at the contacts, from the material velocity of the wheel: the one per-contact
+    # law of railcore.contact_law (creepages L1, Kalker L2, saturation L3, wrench L4)
     coeff = case.creep.coefficients
     saturate = model.forces.needs_normal_loads
     if saturate and normal_loads is None:
         raise ValueError(f"the contact-force model {model.forces!r} needs the normal loads (saturation or "
                          "load-dependent creep coefficients)")
+    law, mu = law_of(model.forces)
     omega_r, v_G = tw[ROTOR_LINK, :3], tw[ROTOR_LINK, 3:]
     rail_velocity = np.array([-V, 0.0, 0.0])  # the rails run backwards in the moving frame
     for k_side, ck in enumerate(model.kinematics.contacts(_q_of(theta), theta)):
         arm = ck.point - G
         slip = v_G + cross3(omega_r, arm) - rail_velocity
-        xi_x = np.dot(slip, ck.t_x) / V
-        xi_y = np.dot(slip, ck.t_y) / V
-        phi_sp = np.dot(omega_r, ck.spin_normal) / V
+        xi_x, xi_y, phi_sp = creepages(slip, omega_r, ck.t_x, ck.t_y, ck.spin_normal, V)
         if model.creep_table is not None:  # Hertz at this contact's curvatures and load (H1)
             coeff = model.creep_table.at(theta[1], 1 if k_side == 0 else -1, normal_loads[k_side])
-        F_x, F_y, M_z = linear_creep_forces(coeff, xi_x, xi_y, phi_sp)
-        if saturate:
-            F_x, F_y, M_z = model.forces.law(F_x, F_y, M_z, normal_loads[k_side], model.forces.mu)
-        F = F_x * ck.t_x + F_y * ck.t_y
-        w[ROTOR_LINK, :3] += cross3(arm, F) + M_z * ck.normal
+        N_k = normal_loads[k_side] if saturate else 0.0
+        F_x, F_y, M_z = creep_forces(coeff.f11, coeff.f12, coeff.f22, coeff.f33, xi_x, xi_y, phi_sp,
+                                     N_k, mu, law)
+        F, M = contact_wrench(arm, ck.t_x, ck.t_y, ck.normal, 0.0, F_x, F_y, M_z)
+        w[ROTOR_LINK, :3] += M
         w[ROTOR_LINK, 3:] += F
     return w
 

@@ -10,10 +10,14 @@ t_y lateral tangent, n normal), for creepages xi_x, xi_y and spin phi_sp (1/m):
 (Kalker 1967; Garg & Dukkipati, "Dynamics of Railway Vehicle Systems", 1984,
 ch. 5; ``docs/references.md``, Garg & Dukkipati). The creepages are the relative velocity of the
 wheel's material point at the contact with respect to the rail, divided by V.
+
+The law itself is :func:`railcore.contact_law.creep_forces` (the one per-contact law of every
+model path); this is its array-capable form on a :class:`CreepCoefficients`.
 """
 
 from __future__ import annotations
 
+from railcore.contact_law import LINEAR, creep_forces
 from railcore.creep.coefficients import CreepCoefficients
 
 
@@ -33,6 +37,4 @@ def linear_creep_forces(c: CreepCoefficients, xi_x, xi_y, phi_sp):
     -------
     F_x, F_y, M_z
     """
-    return (-c.f33 * xi_x,
-            -c.f11 * xi_y - c.f12 * phi_sp,
-            c.f12 * xi_y - c.f22 * phi_sp)
+    return creep_forces(c.f11, c.f12, c.f22, c.f33, xi_x, xi_y, phi_sp, 0.0, 0.0, LINEAR)

@@ -59,6 +59,8 @@ from typing import Callable
 
 import numpy as np
 
+from railcore import contact_law as _law
+
 __all__ = [
     "SATURATION_LAWS",
     "SaturationLaw",
@@ -81,25 +83,34 @@ def _check_load(normal_load, mu) -> None:
         raise ValueError(f"mu (friction coefficient) must be finite and >= 0, got {mu!r}")
 
 
+def _elementwise(law_id, F_x, F_y, M_z, normal_load, mu):
+    """The one law's saturation (:func:`railcore.contact_law.saturate`),
+    element by element over the broadcast inputs; scalars for scalar inputs."""
+    _check_load(normal_load, mu)
+    args = np.broadcast_arrays(*(np.asarray(a) for a in (F_x, F_y, M_z, normal_load, mu)))
+    dtype = np.result_type(*args, float)
+    out = np.empty((3,) + args[0].shape, dtype=dtype)
+    for idx in np.ndindex(args[0].shape):
+        Fx, Fy, Mz, N, m = (a[idx] for a in args)
+        out[(0,) + idx], out[(1,) + idx], out[(2,) + idx] = _law.saturate(Fx, Fy, Mz, N, m, law_id)
+    if out.ndim == 1:
+        return out[0][()], out[1][()], out[2][()]
+    return out[0], out[1], out[2]
+
+
 def saturation_factor(F_x, F_y, normal_load, mu):
     """epsilon = F_saturated / F_L of the cubic law, for the resultant of (F_x, F_y).
 
     epsilon = 1 - u/3 + u^2/27 for Re(u) < 3, 1/u for Re(u) >= 3, with u = F_L / (mu N);
-    epsilon = 1 at F_L = 0 and 0 when mu N = 0 (no adhesion) with F_L > 0.
+    epsilon = 1 at F_L = 0 and 0 when mu N = 0 (no adhesion) with F_L > 0
+    (:func:`railcore.contact_law.saturation_factor`, element by element).
     """
     _check_load(normal_load, mu)
-    Fx = np.asarray(F_x)
-    Fy = np.asarray(F_y)
-    muN = np.asarray(mu) * np.asarray(normal_load)
-    FL = np.sqrt(Fx * Fx + Fy * Fy)  # analytic (principal branch) for complex steps, not abs()
-    zero_load = np.real(muN) <= 0.0
-    safe_muN = np.where(zero_load, 1.0, muN)
-    u = FL / safe_muN
-    inner = 1.0 - u / 3.0 + u * u / 27.0
-    safe_u = np.where(np.real(u) >= 3.0, u, 3.0)
-    outer = 1.0 / safe_u
-    eps = np.where(np.real(u) < 3.0, inner, outer)
-    eps = np.where(zero_load, np.where(np.real(FL) == 0.0, 1.0, 0.0), eps)
+    args = np.broadcast_arrays(*(np.asarray(a) for a in (F_x, F_y, normal_load, mu)))
+    eps = np.empty(args[0].shape, dtype=np.result_type(*args, float))
+    for idx in np.ndindex(eps.shape):
+        Fx, Fy, N, m = (a[idx] for a in args)
+        eps[idx] = _law.saturation_factor(np.sqrt(Fx * Fx + Fy * Fy), m * N)
     if eps.ndim == 0:
         eps = eps[()]
     return eps
@@ -114,15 +125,13 @@ def linear(F_x, F_y, M_z, normal_load, mu):
 def johnson_vermeulen(F_x, F_y, M_z, normal_load, mu):
     """Cubic (Vermeulen-Johnson) saturation of (F_x, F_y); M_z returned unchanged (no spin in the
     theory: pass M_z = 0 and the spin-free linear forces, as for the Cooperrider bogie)."""
-    eps = saturation_factor(F_x, F_y, normal_load, mu)
-    return eps * F_x, eps * F_y, M_z
+    return _elementwise(_law.JOHNSON_VERMEULEN, F_x, F_y, M_z, normal_load, mu)
 
 
 def shen_hedrick_elkins(F_x, F_y, M_z, normal_load, mu):
     """Shen-Hedrick-Elkins: the linear Kalker forces (spin included in F_y) and, by the choice
     documented in the module, the spin moment M_z, all scaled by the cubic-law factor epsilon."""
-    eps = saturation_factor(F_x, F_y, normal_load, mu)
-    return eps * F_x, eps * F_y, eps * M_z
+    return _elementwise(_law.SHEN_HEDRICK_ELKINS, F_x, F_y, M_z, normal_load, mu)
 
 
 SATURATION_LAWS: dict[str, SaturationLaw] = {
