@@ -435,7 +435,7 @@ def test_cases_computes_no_contact_table(monkeypatch, capsys):
     from validation.cli import main
 
     expected = []
-    for name in builtin_case_names(include_profile_cases=True):
+    for name in builtin_case_names(include_profile_cases=True, include_vehicle_cases=True):
         case = load_case(name)                                  # the whole case, as before
         expected.append(f"{name:40s} {case.kinematics:9s} {case.description}")
     assert any("s1002" in line for line in expected)            # a profile case is listed
