@@ -262,22 +262,38 @@ def _material(source: str, m: dict[str, Any], conical: bool) -> Material:
 
 
 def _creep(source: str, data: Mapping[str, Any], wheelset: Wheelset) -> Creep:
+    c, material = _creep_tables(source, data, wheelset.is_conical)
+    return _creep_of(source, data, c, material, wheelset, "profiles")
+
+
+def _creep_tables(source: str, data: Mapping[str, Any], conical: bool) -> tuple[dict, Material | None]:
+    """[creep] as read, and the [material] of Hertz + Kalker when the case gives one (not both)."""
     c = _read_section(source, data, "creep")
-    has_material = "material" in data
+    if "material" not in data:
+        return c, None
     given = [k for k in ("f11", "f12", "f22", "f33") if c[k] is not None]
-    if has_material:
-        if given:
-            raise CaseError(source, f"creep.{given[0]}",
-                            "creep coefficients given together with [material]; give either "
-                            "f11, f12, f22, f33 or [material] (then only creep.reduction is allowed)")
-        material = _material(source, _read_section(source, data, "material"), wheelset.is_conical)
+    if given:
+        raise CaseError(source, f"creep.{given[0]}",
+                        "creep coefficients given together with [material]; give either "
+                        "f11, f12, f22, f33 or [material] (then only creep.reduction is allowed)")
+    return c, _material(source, _read_section(source, data, "material"), conical)
+
+
+def _creep_of(source: str, data: Mapping[str, Any], c: dict, material: Material | None,
+              wheelset: Wheelset, path: str) -> Creep:
+    """The creep coefficients of a wheelset's contacts: [creep] as given (``c``, read), or Hertz
+    and Kalker from ``material`` at the wheelset's static load ``W`` and its centred contact
+    (a vehicle calls it per wheelset and side; ``path`` names the profiles in errors)."""
+    from railcore.creep.coefficients import CreepCoefficients
+
+    if material is not None:
         from railcore.contact_loads import hertz_curvature_sums, static_creep_coefficients
 
         if not wheelset.is_conical:
             A, B = hertz_curvature_sums(wheelset, material)
             if not (A > 0.0 and B > 0.0):
                 c0 = wheelset.profile.centred.left
-                raise CaseError(source, "profiles",
+                raise CaseError(source, path,
                                 f"the centred contact is not Hertzian (curvature sums A = {A:.6g} 1/m, "
                                 f"B = {B:.6g} 1/m, both must be > 0; wheel {c0.kappa_wheel:.6g} 1/m, rail "
                                 f"{c0.kappa_rail:.6g} 1/m across): [material] cannot give creep coefficients; "
@@ -293,8 +309,6 @@ def _creep(source: str, data: Mapping[str, Any], wheelset: Wheelset) -> Creep:
         if c[k] is None:
             raise CaseError(source, f"creep.{k}",
                             f"missing required key ({SCHEMA['creep'][k].doc}; {SCHEMA['creep'][k].allowed()})")
-    from railcore.creep.coefficients import CreepCoefficients
-
     raw = CreepCoefficients(f11=c["f11"], f12=c["f12"], f22=c["f22"], f33=c["f33"])
     return Creep(raw.scaled(c["reduction"]), c["reduction"], "given", None)
 
@@ -936,16 +950,7 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
     if any_profiles and "profiles" not in data:
         raise CaseError(source, "profiles", "missing required table [profiles] (a wheelset has profile = "
                         "'profiles'): give at least wheel and rail")
-    material = None
-    c = _read_section(source, data, "creep")
-    if "material" in data:
-        given = [k for k in ("f11", "f12", "f22", "f33") if c[k] is not None]
-        if given:
-            raise CaseError(source, f"creep.{given[0]}",
-                            "creep coefficients given together with [material]; give either "
-                            "f11, f12, f22, f33 or [material] (then only creep.reduction is allowed)")
-        material = _material(source, _read_section(source, data, "material"),
-                             conical=any(_value(w, "profile") == "conical" for w in wheel_own))
+    c, material = _creep_tables(source, data, any(_value(w, "profile") == "conical" for w in wheel_own))
     tables: dict[tuple[str, float], WheelRailProfiles] = {}
 
     def pair(wheel: str, where: str, r_0: float) -> WheelRailProfiles:
@@ -991,7 +996,7 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
             wheelset = Wheelset(**inertia, a=profile.a, W=float(W), profile=profile)
             side_sets = {s: Wheelset(**inertia, a=pairs[s].a, W=float(W), profile=pairs[s]) for s in V.SIDES}
         wheelsets.append(wheelset)
-        creeps.append(V.SideCreep(**{s: _vehicle_creep(source, data, c, material, side_sets[s], path)
+        creeps.append(V.SideCreep(**{s: _creep_of(source, data, c, material, side_sets[s], path)
                                      for s in V.SIDES}))
 
     # suspensions
@@ -1027,36 +1032,6 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
     return V.VehicleCase(name=case["name"], model=model, vehicle=vehicle, contact_forces=forces,
                          speed=SpeedRange(**s), kinematics=case["kinematics"], description=case["description"],
                          source=case["source"], origin=source, document=CaseDocument.from_mapping(data, base_dir))
-
-
-def _vehicle_creep(source: str, data: Mapping[str, Any], c: dict, material: Material | None,
-                   wheelset: Wheelset, path: str) -> Creep:
-    """The creep coefficients of one contact of a vehicle's wheelset: [creep] as given, or Hertz and
-    Kalker from [material] at that wheelset's static load and that side's profile pair."""
-    from railcore.creep.coefficients import CreepCoefficients
-
-    if material is not None:
-        from railcore.contact_loads import hertz_curvature_sums, static_creep_coefficients
-
-        if not wheelset.is_conical:
-            A, B = hertz_curvature_sums(wheelset, material)
-            if not (A > 0.0 and B > 0.0):
-                raise CaseError(source, path, f"the centred contact is not Hertzian (curvature sums A = {A:.6g} "
-                                f"1/m, B = {B:.6g} 1/m, both must be > 0): [material] cannot give creep "
-                                "coefficients; give [creep] f11, f12, f22, f33")
-        try:
-            coefficients = static_creep_coefficients(wheelset, material)
-        except ValueError as exc:
-            raise CaseError(source, "material.nu", f"cannot compute the creep coefficients: {exc}") from None
-        return Creep(coefficients.scaled(c["reduction"]), c["reduction"], "hertz-kalker", material)
-    if "creep" not in data:
-        raise CaseError(source, "creep", "missing table: give [creep] f11, f12, f22, f33 or [material]")
-    for k in ("f11", "f12", "f22", "f33"):
-        if c[k] is None:
-            raise CaseError(source, f"creep.{k}",
-                            f"missing required key ({SCHEMA['creep'][k].doc}; {SCHEMA['creep'][k].allowed()})")
-    raw = CreepCoefficients(f11=c["f11"], f12=c["f12"], f22=c["f22"], f33=c["f33"])
-    return Creep(raw.scaled(c["reduction"]), c["reduction"], "given", None)
 
 
 def require_model_implementation(case: Any) -> Any:
