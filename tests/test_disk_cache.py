@@ -468,3 +468,32 @@ def test_import_of_the_cli_is_light():
             "'llvmlite') or m.startswith(('scipy.optimize', 'scipy.interpolate', 'scipy.special')))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == []
+
+
+def test_a_profile_command_builds_each_table_once(cache, monkeypatch):
+    """What nonlinear-speed builds in one process on an empty cache (the case, the native and the
+    Exudyn simulators, the linear critical speed): every distinct table is computed once, and a
+    second process (the LRU emptied) computes none."""
+    from validation import nonlinear_cli
+
+    grids = []
+    real = profile_contact._compute_table
+
+    def counting(*args, **kwargs):
+        grids.append(np.asarray(args[3], float).tobytes())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(profile_contact, "_compute_table", counting)
+
+    def one_process():
+        case = load_case("s1002_uic60_wheelset")
+        nonlinear_cli.make_simulator(case, "native", 1e-8)
+        nonlinear_cli.make_simulator(case, "exudyn", 1e-8)
+        nonlinear_cli.linear_critical_speed(case)
+
+    one_process()
+    assert grids and len(grids) == len(set(grids)), f"{len(grids)} tables computed, {len(set(grids))} distinct"
+    built = len(grids)
+    clear_contact_cache()
+    one_process()
+    assert len(grids) == built  # all from disk
