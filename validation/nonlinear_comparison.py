@@ -133,7 +133,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     from railcore.nonlinear_speed import (ResultStore, bifurcation_diagram, hopf_character,
                                           nonlinear_critical_speed_bisection, run_speed)
     from validation.contact_cli import contact_summary, plot_summary
-    from validation.nonlinear_cli import contact_forces_of
+    from validation.nonlinear_cli import contact_forces_of, contact_forces_summary
     from validation.plots import plot_nonlinear_comparison
 
     result: dict = {"checks": []}
@@ -143,8 +143,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
                              "m/s", "no linear critical speed to scale the search"))
         return result
     forces = contact_forces_of(case)
-    result["contact_forces"] = forces.describe(flange_in_table=not case.wheelset.is_conical)
-    result["contact_forces_model"] = forces.to_dict()
+    result["contact_forces"], result["contact_forces_model"] = contact_forces_summary(case)
     result["settings"] = {"y0_m": NL_Y0, "t_end_s": NL_T_END, "window_s": NL_WINDOW}
 
     def table_checks(y_max: float) -> None:
