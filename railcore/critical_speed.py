@@ -377,8 +377,10 @@ def find_critical_speeds(
     speeds = np.linspace(V_min, V_max, n_scan)
     pairs = [eigenpairs(float(v)) for v in speeds]
     raw = [lam for lam, _ in pairs]
-    if raw[0].size != 2 * n:
-        raise ValueError(f"state_matrix has {raw[0].size} eigenvalues, expected 2n = {2 * n}")
+    # internal first-order states (yaw dampers) follow q and q' in the state
+    expected = int(getattr(family, "n_states", 2 * n))
+    if raw[0].size != expected:
+        raise ValueError(f"state_matrix has {raw[0].size} eigenvalues, expected {expected} (2n = {2 * n})")
     tracked, tracked_shapes = _track(raw, np.array([s for _, s in pairs]), speeds)
     rigid, undamped = _classify(tracked)
     excluded = rigid | undamped

@@ -18,6 +18,17 @@ proportional to ``V``) the dependence is a short Laurent polynomial
 with a constant mass matrix ``M``. :class:`LaurentSpeedFamily` stores the six matrices and
 assembles ``A(V)`` cheaply, which is what a critical-speed search evaluates many times.
 
+Force elements with an internal state (a yaw damper: a dashpot in series with a spring, whose
+elongation is not a coordinate of any body) add m first-order states s (:class:`FirstOrderStates`):
+
+    M q'' + C q' + K q + F s = 0,      s' = G q + H q' + E s,
+
+with the state ``x = [q; q'; s]`` and
+
+    A = [[0, I, 0], [-M^-1 K, -M^-1 C, -M^-1 F], [G, H, E]].
+
+They do not depend on the speed; a system without them has m = 0 and the plain 2n form.
+
 All quantities are SI: speeds in m/s, ``M`` in kg (or kg m^2), ``C`` in N s/m (N m s/rad),
 ``K`` in N/m (N m/rad), eigenvalues in 1/s.
 """
@@ -31,6 +42,7 @@ from typing import Callable, Protocol, Sequence, runtime_checkable
 import numpy as np
 
 __all__ = [
+    "FirstOrderStates",
     "LinearSystem",
     "SpeedFamily",
     "LaurentSpeedFamily",
@@ -65,6 +77,70 @@ def _solve_mass(M: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         return np.linalg.solve(M, rhs)
     except np.linalg.LinAlgError as exc:
         raise ValueError("mass matrix M is singular") from exc
+
+
+@dataclass(frozen=True, eq=False)
+class FirstOrderStates:
+    """m first-order internal states ``s`` coupled to ``M q'' + C q' + K q + F s = 0``.
+
+    Parameters
+    ----------
+    names : tuple of str
+        One per state, e.g. ``("yaw_damper.b1.left",)``.
+    F : (n, m) array_like
+        Generalized forces per unit state (sign as in the equation above), N/m or N m/m.
+    G, H : (m, n) array_like
+        State rates per unit displacement (1/s per unit) and per unit velocity (-).
+    E : (m, m) array_like
+        State rates per unit state, 1/s.
+    """
+
+    names: tuple[str, ...]
+    F: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    E: np.ndarray
+
+    def __post_init__(self) -> None:
+        names = tuple(str(x) for x in self.names)
+        m = len(names)
+        E = _square("E", self.E, m)
+        F, G, H = (np.array(getattr(self, k), dtype=float) for k in ("F", "G", "H"))
+        n = F.shape[0] if F.ndim == 2 else -1
+        if F.ndim != 2 or F.shape[1] != m or G.shape != (m, n) or H.shape != (m, n):
+            raise ValueError(f"first-order states: F must be n x {m}, G and H {m} x n; got F {F.shape}, "
+                             f"G {G.shape}, H {H.shape}")
+        for k, arr in (("F", F), ("G", G), ("H", H)):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{k} contains NaN or inf")
+            arr.setflags(write=False)
+            object.__setattr__(self, k, arr)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "E", E)
+
+    @property
+    def n_states(self) -> int:
+        """Number of internal states m."""
+        return len(self.names)
+
+    def augment(self, A2: np.ndarray, M: np.ndarray) -> np.ndarray:
+        """The (2n + m) state matrix from the (2n) matrix ``A2`` of the second-order part."""
+        n, m = M.shape[0], self.n_states
+        A = np.zeros((2 * n + m, 2 * n + m))
+        A[:2 * n, :2 * n] = A2
+        A[n:2 * n, 2 * n:] = -_solve_mass(M, self.F)
+        A[2 * n:, :n] = self.G
+        A[2 * n:, n:2 * n] = self.H
+        A[2 * n:, 2 * n:] = self.E
+        return A
+
+
+def _check_first_order(first_order, n: int):
+    if first_order is None or first_order.n_states == 0:
+        return None
+    if first_order.F.shape[0] != n:
+        raise ValueError(f"first-order states couple to {first_order.F.shape[0]} coordinates, the system has {n}")
+    return first_order
 
 
 def state_matrix(M, C, K) -> np.ndarray:
@@ -102,6 +178,8 @@ class LinearSystem:
         Names of the generalised coordinates ``q``, e.g. ``("y", "psi")``.
     speed : float
         Forward speed at which the system was linearised (m/s).
+    first_order : FirstOrderStates, optional
+        Internal first-order states (yaw dampers); the state is then ``[q; q'; s]``.
     """
 
     M: np.ndarray
@@ -109,10 +187,12 @@ class LinearSystem:
     K: np.ndarray
     coordinates: tuple[str, ...]
     speed: float
+    first_order: FirstOrderStates | None = None
 
     def __post_init__(self) -> None:
         M = _square("M", self.M, None)
         n = M.shape[0]
+        object.__setattr__(self, "first_order", _check_first_order(self.first_order, n))
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "C", _square("C", self.C, n))
         object.__setattr__(self, "K", _square("K", self.K, n))
@@ -127,18 +207,25 @@ class LinearSystem:
         """Number of degrees of freedom ``n``."""
         return self.M.shape[0]
 
+    @property
+    def n_states(self) -> int:
+        """Size of the first-order state: 2n plus the internal states."""
+        return 2 * self.n_dof + (0 if self.first_order is None else self.first_order.n_states)
+
     def state_matrix(self) -> np.ndarray:
-        """State matrix ``[[0, I], [-M^-1 K, -M^-1 C]]`` (state ``[q; q']``), shape (2n, 2n)."""
-        return state_matrix(self.M, self.C, self.K)
+        """State matrix ``[[0, I], [-M^-1 K, -M^-1 C]]`` (state ``[q; q']``), shape (2n, 2n);
+        with internal states the (2n + m) form of the module docstring."""
+        A = state_matrix(self.M, self.C, self.K)
+        return A if self.first_order is None else self.first_order.augment(A, self.M)
 
     def eigen(self) -> tuple[np.ndarray, np.ndarray]:
         """Eigenvalues and right eigenvectors of the state matrix.
 
         Returns
         -------
-        eigenvalues : (2n,) complex ndarray
+        eigenvalues : (2n + m,) complex ndarray
             In 1/s; ``Re`` is the growth rate, ``Im / (2 pi)`` the frequency in Hz.
-        eigenvectors : (2n, 2n) complex ndarray
+        eigenvectors : (2n + m, 2n + m) complex ndarray
             Column ``k`` belongs to ``eigenvalues[k]``; rows ``:n`` are the displacements
             ``q``, rows ``n:`` the velocities ``q'`` (unit 2-norm, as returned by LAPACK).
         """
@@ -185,6 +272,8 @@ class LaurentSpeedFamily:
         Stiffness parts: constant (N/m), times ``1/V`` (N/s), times ``V`` (N s/m^2).
     coordinates : tuple of str
         Names of the ``n`` generalised coordinates.
+    first_order : FirstOrderStates, optional
+        Speed-independent internal states (yaw dampers).
 
     Notes
     -----
@@ -202,12 +291,16 @@ class LaurentSpeedFamily:
     K_inv: np.ndarray
     K_lin: np.ndarray
     coordinates: tuple[str, ...]
+    first_order: FirstOrderStates | None = None
     _parts: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         M = _square("M", self.M, None)
         n = M.shape[0]
         object.__setattr__(self, "M", M)
+        fo = _check_first_order(self.first_order, n)
+        object.__setattr__(self, "first_order", fo)
+        N = 2 * n + (0 if fo is None else fo.n_states)
         for name in ("C0", "C_inv", "C_lin", "K0", "K_inv", "K_lin"):
             object.__setattr__(self, name, _square(name, getattr(self, name), n))
         object.__setattr__(self, "coordinates", _coordinates(self.coordinates, n))
@@ -215,10 +308,12 @@ class LaurentSpeedFamily:
         # whole-array operations without any slicing.
         parts = []
         for K, C in ((self.K0, self.C0), (self.K_inv, self.C_inv), (self.K_lin, self.C_lin)):
-            block = np.zeros((2 * n, 2 * n))
-            block[n:] = -_solve_mass(M, np.hstack((K, C)))
+            block = np.zeros((N, N))
+            block[n:2 * n, :2 * n] = -_solve_mass(M, np.hstack((K, C)))
             parts.append(block)
-        parts[0][:n, n:] = np.eye(n)
+        parts[0][:n, n:2 * n] = np.eye(n)
+        if fo is not None:  # speed-independent: all in the constant block
+            parts[0][:] = fo.augment(parts[0][:2 * n, :2 * n], M)
         for block in parts:
             block.setflags(write=False)
         # None marks an absent speed term so state_matrix skips it (the textbook family has
@@ -245,10 +340,16 @@ class LaurentSpeedFamily:
         V = float(V)
         if V == 0.0 or not math.isfinite(V):
             raise ValueError(f"speed must be finite and non-zero, got {V!r}")
-        return LinearSystem(self.M, self.damping(V), self.stiffness(V), self.coordinates, V)
+        return LinearSystem(self.M, self.damping(V), self.stiffness(V), self.coordinates, V, self.first_order)
+
+    @property
+    def n_states(self) -> int:
+        """Size of the first-order state: 2n plus the internal states."""
+        return self._parts[0].shape[0]
 
     def state_matrix(self, V: float) -> np.ndarray:
-        """State matrix ``A(V)`` for the state ``[q; q']``, shape (2n, 2n).
+        """State matrix ``A(V)`` for the state ``[q; q']`` (``[q; q'; s]`` with internal states),
+        shape (2n, 2n) (or 2n + m).
 
         Parameters
         ----------
@@ -340,6 +441,8 @@ class LaurentSpeedFamily:
         for v, s in zip(V, samples):
             if s.coordinates != ref.coordinates:
                 raise ValueError(f"coordinates differ between samples: {s.coordinates} vs {ref.coordinates}")
+            if s.n_states != ref.n_states:
+                raise ValueError(f"the number of internal states differs between samples (V = {v} m/s)")
             if not np.allclose(s.M, ref.M, rtol=rtol, atol=rtol * np.max(np.abs(ref.M))):
                 raise ValueError(f"mass matrix depends on the speed (sample at V = {v} m/s)")
 
@@ -360,6 +463,7 @@ class LaurentSpeedFamily:
             K_inv=X_inv[m:].reshape(n, n),
             K_lin=X_lin[m:].reshape(n, n),
             coordinates=ref.coordinates,
+            first_order=ref.first_order,
         )
 
         check = linearize(check_speed)
