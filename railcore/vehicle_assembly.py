@@ -44,6 +44,9 @@ import numpy as np
 from railcore.parameters import GRAVITY
 from railcore.vehicle import Vehicle
 
+#: Until both models build the Maxwell element, a case with yaw dampers is refused.
+_MODELS_WITH_DAMPERS = False
+
 #: Body kinds.
 WHEELSET, FRAME, CARBODY = "wheelset", "frame", "carbody"
 
@@ -126,6 +129,40 @@ class SpringDamper:
 
 
 @dataclass(frozen=True)
+class MaxwellDamper:
+    """A dashpot in series with a spring along one vehicle axis (a yaw damper), law (A2).
+
+    The elongation of the element is d = e . (u_l - u_u) (the attachment points' displacements
+    along the axis e); its internal state s is the dashpot's elongation, so the spring is
+    stretched by d - s:
+
+        f_l = -k (d - s) e,   f_u = -f_l,     c s_dot = k (d - s).                  (A2)
+
+    Attributes
+    ----------
+    name : str
+        ``"yaw_damper.b1.left"``.
+    upper, lower, arm_upper, arm_lower
+        As in :class:`SpringDamper`.
+    axis : numpy.ndarray
+        Unit vector e of the damper's line in vehicle axes (x for a yaw damper).
+    c : float
+        Dashpot coefficient, N s/m (> 0).
+    k : float
+        Series stiffness, N/m (> 0).
+    """
+
+    name: str
+    upper: str | None
+    lower: str
+    arm_upper: np.ndarray
+    arm_lower: np.ndarray
+    axis: np.ndarray
+    c: float
+    k: float
+
+
+@dataclass(frozen=True)
 class VehicleAssembly:
     """Bodies and force elements of a vehicle, and the coordinates of one kinematics.
 
@@ -140,6 +177,8 @@ class VehicleAssembly:
     fixed_load : float
         Vertical load of a fixed body on the secondary suspension (model ``"bogie"``), N; 0
         otherwise.
+    dampers : tuple of MaxwellDamper
+        Yaw dampers, per bogie side (each with one internal state).
     """
 
     vehicle: Vehicle
@@ -147,6 +186,7 @@ class VehicleAssembly:
     bodies: tuple[Body, ...]
     elements: tuple[SpringDamper, ...]
     fixed_load: float = 0.0
+    dampers: tuple[MaxwellDamper, ...] = ()
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -242,13 +282,21 @@ def assemble(vehicle: Vehicle, kinematics: str = "exact") -> VehicleAssembly:
         elements.append(SpringDamper(s.path, upper, frame.name, arm_u, point - frame.position,
                                      np.array([s.k_x_s, s.k_y_s, s.k_z_s]), np.array([s.c_x_s, s.c_y_s, s.c_z_s]),
                                      np.array([0.0, 0.0, -0.5 * R])))
-    if vehicle.yaw_dampers:
+    dampers = []
+    for d in vehicle.yaw_dampers:
+        frame = by_name[f"b{d.bogie}"]
+        point = np.array([vehicle.bogie(d.bogie).x, d.y, d.h_yd])
+        upper = "c" if vehicle.carbody is not None else None
+        arm_u = point if upper is None else point - by_name["c"].position
+        dampers.append(MaxwellDamper(d.path, upper, frame.name, arm_u, point - frame.position,
+                                     np.array([1.0, 0.0, 0.0]), d.c_yd, d.k_yd))
+    if dampers and not _MODELS_WITH_DAMPERS:
         from railcore.errors import ModelError
 
-        names = ", ".join(d.path for d in vehicle.yaw_dampers)
-        raise ModelError(f"yaw dampers ({names}) are described but not yet assembled into a model: "
-                         "remove the [yaw_damper] tables (the Maxwell element's internal state is not built)")
-    return VehicleAssembly(vehicle, kinematics, tuple(bodies), tuple(elements), fixed_load)
+        names = ", ".join(d.name for d in dampers)
+        raise ModelError(f"yaw dampers ({names}) are described but neither model builds the Maxwell element yet: "
+                         "remove the [yaw_damper] tables")
+    return VehicleAssembly(vehicle, kinematics, tuple(bodies), tuple(elements), fixed_load, tuple(dampers))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -269,6 +317,24 @@ def spring_damper_force(element: SpringDamper, u_lower, u_upper, v_lower, v_uppe
     Works on complex arrays (complex-step derivatives) and in numba-free NumPy.
     """
     return element.preload - element.k * (np.asarray(u_lower) - u_upper) - element.c * (np.asarray(v_lower) - v_upper)
+
+
+def maxwell_force(element: MaxwellDamper, d, s):
+    """Force (A2) of a Maxwell element on its lower body, N (vehicle axes).
+
+    Parameters
+    ----------
+    d : float
+        Elongation of the element, e . (u_l - u_u), m.
+    s : float
+        Elongation of its dashpot (the internal state), m.
+    """
+    return -element.k * (d - s) * element.axis
+
+
+def maxwell_rate(element: MaxwellDamper, d, s):
+    """The dashpot's elongation rate s_dot of (A2), m/s."""
+    return element.k * (d - s) / element.c
 
 
 def check_static_equilibrium(assembly: VehicleAssembly, g: float = GRAVITY, rtol: float = 1e-12) -> None:
@@ -301,5 +367,6 @@ def check_static_equilibrium(assembly: VehicleAssembly, g: float = GRAVITY, rtol
                                  f"(force residual {f} N, moment residual {m} N m)")
 
 
-__all__ = ["BODY_COORDINATES", "CARBODY", "FRAME", "TEXTBOOK_COORDINATES", "WHEELSET", "Body", "SpringDamper",
-           "VehicleAssembly", "assemble", "check_static_equilibrium", "spring_damper_force"]
+__all__ = ["BODY_COORDINATES", "CARBODY", "FRAME", "TEXTBOOK_COORDINATES", "WHEELSET", "Body", "MaxwellDamper",
+           "SpringDamper", "VehicleAssembly", "assemble", "check_static_equilibrium", "maxwell_force", "maxwell_rate",
+           "spring_damper_force"]
