@@ -511,8 +511,12 @@ def _settings():
     return sim
 
 
-def solver_matrices(mbs):
+def solver_matrices(mbs, loads_jacobian: int = 0):
     """M, K, C and RHS of the ODE2 equations of ``mbs`` at its INITIAL state.
+
+    ``loads_jacobian``: Exudyn's ``computeLoadsJacobian`` (0: loads not differentiated, right
+    for constant loads at node positions; 2: loads at body points differentiated numerically
+    with respect to their marker's coordinates, needed when they turn with the body).
 
     Exudyn writes the ODE2 equations as M q_tt = RHS(q, q_t) (forces on the right), and
     ``ComputeJacobianODE2RHS(mbs, f_q, f_qt, ...)`` stores f_q dRHS/dq + f_qt dRHS/dq_t;
@@ -527,9 +531,9 @@ def solver_matrices(mbs):
         n2 = ss.GetODE2size()
         ss.ComputeMassMatrix(mbs)
         M = np.array(ss.GetSystemMassMatrix())[:n2, :n2].copy()
-        ss.ComputeJacobianODE2RHS(mbs, -1.0, 0.0, 0.0, 0)
+        ss.ComputeJacobianODE2RHS(mbs, -1.0, 0.0, 0.0, loads_jacobian)
         K = np.array(ss.GetSystemJacobian())[:n2, :n2].copy()
-        ss.ComputeJacobianODE2RHS(mbs, 0.0, -1.0, 0.0, 0)
+        ss.ComputeJacobianODE2RHS(mbs, 0.0, -1.0, 0.0, loads_jacobian)
         C = np.array(ss.GetSystemJacobian())[:n2, :n2].copy()
         ss.ComputeODE2RHS(mbs)
         rhs = np.array(ss.GetSystemResidual())[:n2].copy()
@@ -585,6 +589,123 @@ def _table_of(case, table, forces: ContactForceModel | None = None):
     return TableContact(table, case_creep_coefficients(case, table))
 
 
+@dataclass(frozen=True)
+class WheelsetContactSetup:
+    """What one wheelset's contact needs, resolved from its case (shared by the wheelset and
+    the vehicle builders).
+
+    Attributes
+    ----------
+    forces : ContactForceModel
+        Saturation and flange (see :func:`build_wheelset`).
+    table : TableContact, PoseProfileContact or None
+        The tabulated contact, or None for the cone on knife edge.
+    z_ref : float
+        Reference height of the wheelset centre, m (r_0; the table's centred height z_t(0)).
+    rolling_radius : float
+        Centred rolling radius r_c, m: the spin rate is V / r_c.
+    k_h : float or None
+        Hertz constant, N/m^1.5 (law "hertz" only).
+    """
+
+    forces: ContactForceModel
+    table: object
+    z_ref: float
+    rolling_radius: float
+    k_h: float | None
+
+
+def wheelset_contact_setup(case, contact: ContactSettings, user_functions: str = "python",
+                           forces: ContactForceModel | None = None, table=None) -> WheelsetContactSetup:
+    """Check ``case`` and resolve its contact (``forces``, ``table``: see :func:`build_wheelset`).
+
+    ``case`` needs ``name``, ``origin``, ``wheelset`` and ``creep`` (and may have
+    ``contact_forces``): a suspended-wheelset case, or one wheelset of a vehicle.
+    """
+    check_case(case, allow_profiles=True)
+    _check_user_functions(user_functions)
+    forces = _forces_of(case, forces)
+    tab = _table_of(case, table, forces)
+    w = case.wheelset
+    if user_functions == "symbolic" and tab is not None:
+        raise ModelError(f"case {case.name!r}: the symbolic contact user function has the cone/knife-edge "
+                         "contact only; use user_functions='python' for the tabulated profile contact")
+    return WheelsetContactSetup(forces=forces, table=tab,
+                                z_ref=float(w.r_0 if tab is None else tab.z_centred),
+                                rolling_radius=float(w.r_0 if tab is None else tab.rolling_radius),
+                                k_h=hertz_constant(case, contact) if contact.law == "hertz" else None)
+
+
+def add_wheelset_body(mbs, wheelset, reference_position, Omega: float):
+    """Add the wheelset's rigid body (axle on the node's local z) to ``mbs``; no gravity.
+
+    Parameters
+    ----------
+    wheelset : railcore.parameters.Wheelset
+        Mass (kg) and inertia (kg m^2).
+    reference_position : array_like (3,)
+        Reference position of the centre, track axes, m.
+    Omega : float
+        Initial spin rate, rad/s.
+
+    Returns
+    -------
+    (node, body) : item numbers.
+    """
+    from exudyn.utilities import RigidBodyInertia
+
+    w = wheelset
+    # inertia in body axes: local z is the axle
+    inertia = RigidBodyInertia(mass=w.m_w, inertiaTensor=np.diag([w.I_x_w, w.I_z_w, w.I_y_w]))
+    b = mbs.CreateRigidBody(inertia=inertia, referencePosition=[float(v) for v in reference_position],
+                            referenceRotationMatrix=RotationMatrixX(-0.5 * math.pi),
+                            initialAngularVelocity=[0.0, Omega, 0.0],
+                            nodeType=exu.NodeType.RotationRxyz, gravity=[0.0, 0.0, 0.0],
+                            returnDict=True)
+    return b["nodeNumber"], b["bodyNumber"]
+
+
+def add_contact_object(mbs, node: int, case, contact: ContactSettings, setup: WheelsetContactSetup,
+                       params: "_Params", user_functions: str = "python"):
+    """Add the wheel-rail contact of one wheelset node as an ``ObjectGenericODE2`` force user function.
+
+    The user function reads the speed from ``params.V`` (and counts its calls there); its ``q``
+    are the node's coordinates without reference values, so the contact sees the centre's
+    displacement from its reference (the knife edges and the tables do not depend on x).
+
+    Returns
+    -------
+    (contact_object, user_function, symbolic) : the object number, the Python function or the
+        recorded symbolic one, and the :class:`~exudyn_models.symbolic_contact.SymbolicContact`
+        (None for Python; keep it alive with the model).
+    """
+    forces, tab, z_ref, k_h = setup.forces, setup.table, setup.z_ref, setup.k_h
+
+    def contact_force(mbs_, t, itemNumber, q, q_t):
+        params.calls += 1
+        return generalized_contact_forces(case, contact, params.V, q, q_t, k_h, forces, tab, z_ref).tolist()
+
+    symbolic = None
+    contact_object = mbs.AddObject(eii.ObjectGenericODE2(
+        nodeNumbers=[node], massMatrix=np.zeros((6, 6)),
+        forceUserFunction=contact_force if user_functions == "python" else 0,
+        visualization=eii.VObjectGenericODE2(show=False)))
+    if user_functions == "symbolic":
+        from exudyn_models.symbolic_contact import record_contact_force
+        symbolic = record_contact_force(case, contact, params.V, k_h, forces=forces)
+        symbolic.attach(mbs, contact_object)
+    return contact_object, (contact_force if symbolic is None else symbolic.user_function), symbolic
+
+
+def add_spin_constraint(mbs, node: int, Omega: float) -> int:
+    """Hold the spin rate theta3_t = Omega (rad/s): a velocity-level coordinate constraint to ground."""
+    gnode = mbs.AddNode(eii.NodePointGround())
+    m_ground = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=gnode, coordinate=0))
+    m_spin = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=_SPIN))
+    return mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[m_ground, m_spin],
+                                                  offset=Omega, velocityLevel=True))
+
+
 def build_wheelset(case, V: float, contact: ContactSettings | None = None,
                    initial=None, user_functions: str = "python", *,
                    forces: ContactForceModel | None = None, table=None) -> WheelsetModel:
@@ -614,35 +735,19 @@ def build_wheelset(case, V: float, contact: ContactSettings | None = None,
         centred height z_t(0) (q[2] = z - z_t(0)) and the spin V / r_c with r_c the
         table's centred rolling radius.
     """
-    check_case(case, allow_profiles=True)
-    _check_user_functions(user_functions)
     contact = ContactSettings() if contact is None else contact
-    forces = _forces_of(case, forces)
-    tab = _table_of(case, table, forces)
+    setup = wheelset_contact_setup(case, contact, user_functions, forces, table)
     V = float(V)
     if not (math.isfinite(V) and V > 0):
         raise ValueError(f"speed must be finite and positive (m/s), got {V!r}")
+    forces, tab, z_ref, r_c, k_h = setup.forces, setup.table, setup.z_ref, setup.rolling_radius, setup.k_h
     w, p = case.wheelset, case.primary
-    z_ref = w.r_0 if tab is None else tab.z_centred
-    r_c = w.r_0 if tab is None else tab.rolling_radius
     Omega = V / r_c
-    k_h = hertz_constant(case, contact) if contact.law == "hertz" else None
-    if user_functions == "symbolic" and tab is not None:
-        raise ModelError(f"case {case.name!r}: the symbolic contact user function has the cone/knife-edge "
-                         "contact only; use user_functions='python' for the tabulated profile contact")
 
     SC = exu.SystemContainer()
     mbs = SC.AddSystem()
     ground = mbs.AddObject(eii.ObjectGround())
-    # inertia in body axes: local z is the axle
-    from exudyn.utilities import RigidBodyInertia
-    inertia = RigidBodyInertia(mass=w.m_w, inertiaTensor=np.diag([w.I_x_w, w.I_z_w, w.I_y_w]))
-    b = mbs.CreateRigidBody(inertia=inertia, referencePosition=[0.0, 0.0, z_ref],
-                            referenceRotationMatrix=RotationMatrixX(-0.5 * math.pi),
-                            initialAngularVelocity=[0.0, Omega, 0.0],
-                            nodeType=exu.NodeType.RotationRxyz, gravity=[0.0, 0.0, 0.0],
-                            returnDict=True)
-    node, body = b["nodeNumber"], b["bodyNumber"]
+    node, body = add_wheelset_body(mbs, w, [0.0, 0.0, z_ref], Omega)
 
     # dead axle load
     m_centre = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
@@ -658,34 +763,14 @@ def build_wheelset(case, V: float, contact: ContactSettings | None = None,
         mbs.AddObject(eii.CartesianSpringDamper(markerNumbers=[mg, mb], stiffness=k, damping=c,
                                                 offset=[0.0, 0.0, 0.0]))
 
-    # wheel-rail contact as generalized forces of the node
     params = _Params(V=V)
-
-    def contact_force(mbs_, t, itemNumber, q, q_t):
-        params.calls += 1
-        return generalized_contact_forces(case, contact, params.V, q, q_t, k_h, forces, tab, z_ref).tolist()
-
-    symbolic = None
-    contact_object = mbs.AddObject(eii.ObjectGenericODE2(
-        nodeNumbers=[node], massMatrix=np.zeros((6, 6)),
-        forceUserFunction=contact_force if user_functions == "python" else 0,
-        visualization=eii.VObjectGenericODE2(show=False)))
-    if user_functions == "symbolic":
-        from exudyn_models.symbolic_contact import record_contact_force
-        symbolic = record_contact_force(case, contact, V, k_h, forces=forces)
-        symbolic.attach(mbs, contact_object)
-
-    # prescribed spin rate theta3_t = Omega (velocity-level coordinate constraint to ground)
-    gnode = mbs.AddNode(eii.NodePointGround())
-    m_ground = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=gnode, coordinate=0))
-    m_spin = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=_SPIN))
-    spin_constraint = mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[m_ground, m_spin],
-                                                             offset=Omega, velocityLevel=True))
+    contact_object, user_function, symbolic = add_contact_object(mbs, node, case, contact, setup, params,
+                                                                 user_functions)
+    spin_constraint = add_spin_constraint(mbs, node, Omega)
     mbs.Assemble()
     model = WheelsetModel(case=case, contact=contact, SC=SC, mbs=mbs, node=node, body=body,
                           contact_object=contact_object, spin_constraint=spin_constraint,
-                          params=params, k_h=k_h,
-                          user_function=contact_force if symbolic is None else symbolic.user_function,
+                          params=params, k_h=k_h, user_function=user_function,
                           user_functions=user_functions, symbolic=symbolic, forces=forces, table=tab,
                           z_ref=float(z_ref), rolling_radius=float(r_c))
     if initial is None:

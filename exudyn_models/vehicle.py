@@ -1,0 +1,535 @@
+"""Exudyn model of a vehicle (suspended wheelset, bogie, car) built component by component.
+
+The topology -- which bodies move, their reference pose, every spring-damper with its arms,
+stiffness, damping and static preload -- is read from :func:`railcore.vehicle_assembly.assemble`
+and nothing else, so that this model and the native DeNOC one cannot disagree on it. The rest is
+Exudyn's: rigid bodies, ``CartesianSpringDamper`` connectors, gravity loads, and per wheelset the
+contact of :mod:`exudyn_models.wheelset` (the same builders: body with the axle on the node's
+local z, ``ObjectGenericODE2`` contact user function, velocity-level spin constraint).
+Derivation and conventions: ``docs/vehicle_model.md``, "Exudyn model".
+
+Bodies (track = vehicle frame, moving at V; x forward, y left, z up)
+----------------------------------------------------------------------
+* Wheelset j: ``NodeRigidBodyRxyz`` with the axle on its local z (see
+  :mod:`exudyn_models.wheelset`), reference centre (x_j, 0, z_ref), z_ref = r_0 (cones) or the
+  contact table's centred height; node coordinates (x, y, z, theta1, theta2, theta3) =
+  (x, y, z, phi, -psi, spin) to first order.
+* Frames and carbody: ``NodeRigidBodyRxyz`` without reference rotation at their nominal CG;
+  coordinates (x, y, z, phi, chi, psi) (Tait-Bryan x-y-z, equal to the small rotations at the
+  reference). The carbody's x is held at 0 by a ``CoordinateConstraint`` to ground (the constant
+  speed; the assembly gives it no x coordinate).
+
+Force elements
+--------------
+Each :class:`railcore.vehicle_assembly.SpringDamper` is one ``CartesianSpringDamper`` from a
+marker on its upper body (marker 0; ground for ``upper`` None) to a marker on its lower body
+(marker 1) at the assembly's arms. Exudyn's force on marker 1 is
+-k (p_1 - p_0 - offset) - d (v_1 - v_0) (per global axis; marker 0 gets minus it), so with
+u = p - p_ref law (A1) holds for
+
+    offset = (p_1,ref - p_0,ref) + f_0 / k          (per axis; f_0 != 0 needs k != 0),
+
+which also absorbs the wheelset's reference height z_ref != r_0 (the assembly writes its
+elements in displacements from each model's own reference). A wheelset's arms must lie on the
+axle (on the spin axis: a point off it would turn with the spin).
+Gravity: a ``LoadForceVector`` -m g e_z at each body's CG (no user function, so Exudyn's
+Jacobians include it -- it is constant anyway). Each wheelset's rails carry W_j: its weight plus
+the preloads of its primary elements.
+
+Coordinates of the linear systems
+---------------------------------
+The assembly's coordinates in its order (``"w1.x", "w1.y", "w1.psi", ..., "b1.x", ...``), then
+per wheelset the two the elastic contact keeps, ``"wJ.z"`` and ``"wJ.phi"``. Wheelset yaw is
+-theta2 (sign -1, the wheelset's ``_SIGNS``); every other named coordinate is its node
+coordinate. The spin coordinates (held rate; the equations do not depend on the angle) and the
+carbody's x (held) are dropped: their rows are constraint equations, their columns multiply
+zero perturbations.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import exudyn as exu
+import exudyn.itemInterface as eii
+
+from railcore.contact_model import ContactForceModel
+from railcore.errors import ModelError, SimulationError
+from railcore.linear_system import LinearSystem
+from railcore.parameters import GRAVITY, Creep, SuspendedWheelsetCase, Wheelset, WheelRailProfiles
+from railcore.vehicle import VehicleCase, vehicle_of_suspended_wheelset
+from railcore.vehicle_assembly import CARBODY, FRAME, WHEELSET, SpringDamper, VehicleAssembly, assemble
+
+from exudyn_models.wheelset import (
+    _SPIN,
+    ContactSettings,
+    WheelsetContactSetup,
+    _Params,
+    _nominal_penetration,
+    _settings,
+    add_contact_object,
+    add_spin_constraint,
+    add_wheelset_body,
+    contact_sides,
+    manifold_pose,
+    solver_matrices,
+    wheelset_contact_setup,
+)
+
+__all__ = [
+    "ExudynVehicleSpeedFamily",
+    "VehicleModel",
+    "VehicleResponse",
+    "VehicleSteadyState",
+    "as_vehicle_case",
+    "build_vehicle",
+    "cartesian_offset",
+    "linearize",
+    "simulate",
+    "steady_state",
+]
+
+#: Named coordinate -> (node coordinate, sign) per body kind.
+_NODE_COORDINATE = {
+    WHEELSET: {"x": (0, 1.0), "y": (1, 1.0), "z": (2, 1.0), "phi": (3, 1.0), "psi": (4, -1.0)},
+    FRAME: {"x": (0, 1.0), "y": (1, 1.0), "z": (2, 1.0), "phi": (3, 1.0), "chi": (4, 1.0), "psi": (5, 1.0)},
+}
+_NODE_COORDINATE[CARBODY] = _NODE_COORDINATE[FRAME]
+#: The wheelset coordinates the elastic contact adds to the assembly's.
+_CONTACT_COORDINATES = ("z", "phi")
+
+
+@dataclass(frozen=True)
+class _WheelsetCase:
+    """One wheelset of a vehicle as the per-wheelset case the contact functions read."""
+
+    name: str
+    origin: str
+    wheelset: Wheelset
+    creep: Creep
+    contact_forces: ContactForceModel
+
+
+def as_vehicle_case(case) -> VehicleCase:
+    """``case`` as a :class:`railcore.vehicle.VehicleCase`: a suspended-wheelset case becomes the
+    one-wheelset vehicle (:func:`railcore.vehicle.vehicle_of_suspended_wheelset`; its
+    ``contact_forces`` or linear creep); a vehicle case is returned as is."""
+    if isinstance(case, VehicleCase):
+        return case
+    if isinstance(case, SuspendedWheelsetCase):
+        return VehicleCase(name=case.name, model="suspended_wheelset", vehicle=vehicle_of_suspended_wheelset(case),
+                           contact_forces=getattr(case, "contact_forces", None) or ContactForceModel(),
+                           speed=case.speed, kinematics=case.kinematics, origin=case.origin)
+    raise ModelError(f"expected a vehicle or suspended-wheelset case, got {type(case).__name__}")
+
+
+def cartesian_offset(element: SpringDamper, p_lower_ref, p_upper_ref) -> tuple[np.ndarray, np.ndarray]:
+    """``CartesianSpringDamper.offset`` (m) that makes the connector follow law (A1) of ``element``.
+
+    Parameters
+    ----------
+    element : railcore.vehicle_assembly.SpringDamper
+    p_lower_ref, p_upper_ref : array_like (3,)
+        Reference positions of the connector's markers 1 (lower body) and 0 (upper body), m.
+
+    Returns
+    -------
+    offset : numpy.ndarray (3,)
+        m.
+    rest : numpy.ndarray (3,)
+        The part of the preload no offset can carry (axes with k = 0, e.g. the suspended
+        wheelset's vertical primary), N: to be applied as a constant force at the points.
+    """
+    k = np.asarray(element.k, dtype=float)
+    f0 = np.asarray(element.preload, dtype=float)
+    stiff = k != 0.0
+    ratio = np.divide(f0, k, out=np.zeros(3), where=stiff)
+    offset = np.asarray(p_lower_ref, dtype=float) - np.asarray(p_upper_ref, dtype=float) + ratio
+    return offset, np.where(stiff, 0.0, f0)
+
+
+@dataclass
+class VehicleWheelset:
+    """One wheelset of a built vehicle: its items and its contact (the attribute names of
+    :class:`exudyn_models.wheelset.WheelsetModel` that :func:`manifold_pose` reads)."""
+
+    name: str
+    case: _WheelsetCase
+    contact: ContactSettings
+    setup: WheelsetContactSetup
+    params: _Params
+    node: int
+    body: int
+    contact_object: int
+    spin_constraint: int
+    user_function: object = field(repr=False)
+    #: the recorded SymbolicContact (symbolic user functions; keep alive with the model) or None
+    symbolic: object = field(default=None, repr=False)
+
+    @property
+    def z_ref(self) -> float:
+        return self.setup.z_ref
+
+    @property
+    def table(self):
+        return self.setup.table
+
+    @property
+    def Omega(self) -> float:
+        return self.params.V / self.setup.rolling_radius
+
+    def sides(self, q, q_t):
+        """Both wheels' contact states (left, right) at node state (q, q_t) (6 each, no reference)."""
+        s = self.setup
+        return contact_sides(self.case, self.contact, self.params.V, q, q_t, s.k_h, s.forces, s.table,
+                             s.z_ref)[0]
+
+
+@dataclass
+class VehicleModel:
+    """A built Exudyn vehicle.
+
+    Attributes
+    ----------
+    case : VehicleCase
+    assembly : VehicleAssembly
+        Its exact-kinematics assembly.
+    contact : ContactSettings
+    SC, mbs : the Exudyn system container and system.
+    params : the speed read by every contact user function (and their call count).
+    wheelsets : list of VehicleWheelset
+    nodes : dict
+        Body name -> node number.
+    connectors : dict
+        Element name -> ``CartesianSpringDamper`` object number.
+    coordinates : tuple of str
+        Named coordinates of the linear systems (see the module docstring).
+    index : numpy.ndarray of int
+        Global ODE2 index of each named coordinate.
+    signs : numpy.ndarray
+        Sign of each named coordinate relative to its ODE2 coordinate.
+    """
+
+    case: VehicleCase
+    assembly: VehicleAssembly
+    contact: ContactSettings
+    SC: object
+    mbs: object
+    params: _Params
+    wheelsets: list
+    nodes: dict
+    connectors: dict
+    coordinates: tuple
+    index: np.ndarray
+    signs: np.ndarray
+
+    @property
+    def V(self) -> float:
+        return self.params.V
+
+    @property
+    def n_ode2(self) -> int:
+        return self.mbs.systemData.ODE2Size()
+
+    def set_speed(self, V: float) -> None:
+        """Change the forward speed read by the contact laws and every prescribed spin rate."""
+        V = float(V)
+        if not (math.isfinite(V) and V > 0):
+            raise ValueError(f"speed must be finite and positive (m/s), got {V!r}")
+        self.params.V = V
+        for w in self.wheelsets:
+            if w.symbolic is not None:
+                w.symbolic.set_speed(V)
+            self.mbs.SetObjectParameter(w.spin_constraint, "offset", w.Omega)
+
+    def spin_rates(self) -> np.ndarray:
+        """ODE2 rates of the centred run: every spin at V / r_c, everything else at rest."""
+        qt = np.zeros(self.n_ode2)
+        for w in self.wheelsets:
+            qt[self.mbs.GetNodeODE2Index(w.node) + _SPIN] = w.Omega
+        return qt
+
+    def set_state(self, q, q_t) -> None:
+        """Write ODE2 coordinates and rates (no reference values) to the initial and current states."""
+        sd = self.mbs.systemData
+        for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+            sd.SetODE2Coordinates(np.asarray(q, dtype=float), cfg)
+            sd.SetODE2Coordinates_t(np.asarray(q_t, dtype=float), cfg)
+
+    def jacobians(self, q, q_t):
+        """M, K, C and the ODE2 RHS (full ODE2 size) at the state (q, q_t)."""
+        self.set_state(q, q_t)
+        return solver_matrices(self.mbs, loads_jacobian=2)
+
+    def named(self, q) -> dict:
+        """Named coordinates of an ODE2 vector (m, rad), e.g. ``{"w1.y": ..., "b1.psi": ...}``."""
+        q = np.asarray(q, dtype=float)
+        return dict(zip(self.coordinates, (self.signs * q[self.index]).tolist()))
+
+    def reduce(self, M, C, K) -> LinearSystem:
+        """The linear system in the named coordinates from full ODE2 matrices."""
+        idx = np.ix_(self.index, self.index)
+        T = np.diag(self.signs)
+        return LinearSystem(T @ M[idx] @ T, T @ C[idx] @ T, T @ K[idx] @ T, self.coordinates, self.V)
+
+
+def _wheelset_cases(case: VehicleCase) -> list[_WheelsetCase]:
+    v = case.vehicle
+    out = []
+    for j, (w, creep) in enumerate(zip(v.wheelsets, v.creep), start=1):
+        if creep.left != creep.right:
+            raise ModelError(f"case {case.name!r}: wheelset w{j} has different creep coefficients on its two "
+                             "contacts; the Exudyn contact user function takes one set per wheelset")
+        if not isinstance(w.profile, WheelRailProfiles) and not w.is_conical:
+            raise ModelError(f"case {case.name!r}: wheelset w{j}: the Exudyn vehicle has cones and symmetric "
+                             f"profile pairs only, got {type(w.profile).__name__}")
+        out.append(_WheelsetCase(f"{case.name}.w{j}", case.origin, w, creep.left, case.contact_forces))
+    return out
+
+
+def _local_arm(kind: str, arm, name: str) -> list[float]:
+    """A body-fixed arm (vehicle axes at the reference) in the node's local axes."""
+    arm = np.asarray(arm, dtype=float)
+    if kind != WHEELSET:
+        return arm.tolist()
+    if abs(arm[0]) > 1e-12 or abs(arm[2]) > 1e-12:
+        raise ModelError(f"{name}: the attachment point {arm.tolist()} m on the wheelset is off the axle; a point "
+                         "off the spin axis turns with the spin (put h_p at the axle height r_0)")
+    # node local axes: x -> track x, y -> track -z, z (axle) -> track y
+    return [arm[0], -arm[2], arm[1]]
+
+
+def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
+                  forces: ContactForceModel | None = None, user_functions: str = "python") -> VehicleModel:
+    """Build the Exudyn model of a vehicle case at forward speed ``V`` (m/s), in its reference pose.
+
+    Parameters
+    ----------
+    case : VehicleCase or SuspendedWheelsetCase
+        A bogie or car case, or a suspended wheelset (built as the one-wheelset vehicle).
+    V : float
+        Forward speed, m/s.
+    contact : ContactSettings or None
+        Elastic normal contact of every wheel (default ``ContactSettings()``).
+    forces : ContactForceModel or None
+        Saturation and flange of every wheelset; None: the case's ``contact_forces``.
+    user_functions : {"python", "symbolic"}
+        The contact user function of each wheelset (symbolic: cones only), as in
+        :func:`exudyn_models.wheelset.build_wheelset`.
+
+    Returns
+    -------
+    VehicleModel
+        State: the reference pose (every node coordinate 0), spins at V / r_c.
+    """
+    case = as_vehicle_case(case)
+    contact = ContactSettings() if contact is None else contact
+    assembly = assemble(case.vehicle, "exact")
+    wcases = _wheelset_cases(case)
+    V = float(V)
+    if not (math.isfinite(V) and V > 0):
+        raise ValueError(f"speed must be finite and positive (m/s), got {V!r}")
+
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    ground = mbs.AddObject(eii.ObjectGround())
+    params = _Params(V=V)
+    tables: dict = {}  # one contact table per distinct profile pair (equal wheelsets share it)
+    nodes, bodies, reference, wheelsets = {}, {}, {}, []
+    for b in assembly.bodies:
+        if b.kind == WHEELSET:
+            wc = wcases[b.index - 1]
+            key = wc.wheelset.profile if isinstance(wc.wheelset.profile, WheelRailProfiles) else None
+            table = tables.get(key) if key is not None else None
+            setup = wheelset_contact_setup(wc, contact, user_functions, forces, table)
+            if key is not None:
+                tables[key] = setup.table
+            position = np.array([b.position[0], b.position[1], setup.z_ref])
+            Omega = V / setup.rolling_radius
+            node, body = add_wheelset_body(mbs, wc.wheelset, position, Omega)
+            obj, uf, symbolic = add_contact_object(mbs, node, wc, contact, setup, params, user_functions)
+            spin = add_spin_constraint(mbs, node, Omega)
+            vw = VehicleWheelset(b.name, wc, contact, setup, params, node, body, obj, spin, uf, symbolic)
+            wheelsets.append(vw)
+        else:
+            position = np.asarray(b.position, dtype=float)
+            rb = mbs.CreateRigidBody(inertia=_inertia(b), referencePosition=position.tolist(),
+                                     nodeType=exu.NodeType.RotationRxyz, gravity=[0.0, 0.0, 0.0], returnDict=True)
+            node, body = rb["nodeNumber"], rb["bodyNumber"]
+        nodes[b.name], bodies[b.name], reference[b.name] = node, body, position
+        marker = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
+        mbs.AddLoad(eii.LoadForceVector(markerNumber=marker, loadVector=[0.0, 0.0, -b.mass * GRAVITY]))
+        if b.kind == CARBODY:
+            gnode = mbs.AddNode(eii.NodePointGround())
+            mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[
+                mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=gnode, coordinate=0)),
+                mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0))]))
+
+    kinds = {b.name: b.kind for b in assembly.bodies}
+    connectors = {}
+    for e in assembly.elements:
+        if e.upper is None:
+            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=np.asarray(e.arm_upper).tolist()))
+            p0 = np.asarray(e.arm_upper, dtype=float)
+        else:
+            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[e.upper],
+                                                      localPosition=_local_arm(kinds[e.upper], e.arm_upper, e.name)))
+            p0 = reference[e.upper] + e.arm_upper
+        m1 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[e.lower],
+                                                  localPosition=_local_arm(kinds[e.lower], e.arm_lower, e.name)))
+        p1 = reference[e.lower] + e.arm_lower
+        offset, rest = cartesian_offset(e, p1, p0)
+        connectors[e.name] = mbs.AddObject(eii.CartesianSpringDamper(
+            markerNumbers=[m0, m1], stiffness=np.asarray(e.k, dtype=float).tolist(),
+            damping=np.asarray(e.c, dtype=float).tolist(), offset=offset.tolist()))
+        if np.any(rest != 0.0):
+            # a body-point load turns with the body: linearized with the loads Jacobian (jacobians())
+            mbs.AddLoad(eii.LoadForceVector(markerNumber=m1, loadVector=rest.tolist()))
+            if e.upper is not None:
+                mbs.AddLoad(eii.LoadForceVector(markerNumber=m0, loadVector=(-rest).tolist()))
+    mbs.Assemble()
+
+    names, index, signs = [], [], []
+    extra = [f"{w.name}.{c}" for w in wheelsets for c in _CONTACT_COORDINATES]
+    for name in assembly.coordinates + tuple(extra):
+        body_name, coordinate = name.split(".")
+        local, sign = _NODE_COORDINATE[kinds[body_name]][coordinate]
+        names.append(name)
+        index.append(mbs.GetNodeODE2Index(nodes[body_name]) + local)
+        signs.append(sign)
+    model = VehicleModel(case=case, assembly=assembly, contact=contact, SC=SC, mbs=mbs, params=params,
+                         wheelsets=wheelsets, nodes=nodes, connectors=connectors, coordinates=tuple(names),
+                         index=np.array(index, dtype=int), signs=np.array(signs))
+    model.set_state(np.zeros(model.n_ode2), model.spin_rates())
+    return model
+
+
+def _inertia(body):
+    from exudyn.utilities import RigidBodyInertia
+
+    return RigidBodyInertia(mass=body.mass, inertiaTensor=np.diag(body.inertia))
+
+
+# --------------------------------------------------------------------------------------------------
+# Steady state and linearization
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class VehicleSteadyState:
+    """The centred steady run of a vehicle.
+
+    Attributes
+    ----------
+    q : numpy.ndarray
+        ODE2 coordinates (no reference values; spin angles 0).
+    displacement : dict
+        Named coordinates at the solution (m, rad), from each body's reference pose.
+    residual : float
+        max |RHS| over the solved equations, N or N m.
+    iterations : int
+        Newton iterations.
+    """
+
+    q: np.ndarray
+    displacement: dict
+    residual: float
+    iterations: int
+
+
+def _initial_guess(model: VehicleModel) -> np.ndarray:
+    # Every wheelset lowered by its nominal penetration (as the wheelset's own Newton starts);
+    # the bodies above at the reference: the springs are linear, Newton takes them in one step.
+    q = np.zeros(model.n_ode2)
+    for w in model.wheelsets:
+        angle = w.table.contact_angle if w.table is not None else w.case.wheelset.profile.contact_angle
+        q[model.mbs.GetNodeODE2Index(w.node) + 2] = -_nominal_penetration(w.case, model.contact, w.setup.k_h,
+                                                                          angle) / math.cos(angle)
+    return q
+
+
+def _solve_equilibrium(model: VehicleModel, rtol: float = 1e-9, max_iter: int = 30):
+    """Newton on the ODE2 equations of the named coordinates with Exudyn's RHS and Jacobian.
+
+    Returns (q, M, K, C, residual, iterations), the Jacobians AT the solution. Tolerance: rtol
+    times the total load on the rails (N).
+    """
+    q = _initial_guess(model)
+    qt = model.spin_rates()
+    keep = model.index
+    scale = float(sum(w.W for w in model.case.vehicle.wheelsets))
+    for it in range(max_iter + 1):
+        M, K, C, rhs = model.jacobians(q, qt)
+        err = float(np.max(np.abs(rhs[keep])))
+        if err <= rtol * scale:
+            return q, M, K, C, err, it
+        if it == max_iter:
+            break
+        q[keep] += np.linalg.solve(K[np.ix_(keep, keep)], rhs[keep])  # RHS(q + dq) ~ RHS - K dq = 0
+    raise ModelError(f"case {model.case.name!r}: steady-state Newton did not converge at V = {model.V:g} m/s "
+                     f"(max residual {err:.3e})")
+
+
+def steady_state(case, V: float, contact: ContactSettings | None = None, **options) -> VehicleSteadyState:
+    """Static equilibrium of the centred run at ``V`` (m/s); ``options``: see :func:`build_vehicle`."""
+    model = build_vehicle(case, V, contact, **options)
+    q, M, K, C, err, it = _solve_equilibrium(model)
+    return VehicleSteadyState(q=q, displacement=model.named(q), residual=err, iterations=it)
+
+
+def linearize(case, V: float, contact: ContactSettings | None = None, **options) -> LinearSystem:
+    """Linear system about the centred steady run at ``V`` (m/s), in the named coordinates.
+
+    ``options``: see :func:`build_vehicle`. Coordinates: the assembly's, then ``"wJ.z"``,
+    ``"wJ.phi"`` per wheelset (module docstring).
+    """
+    model = build_vehicle(case, V, contact, **options)
+    q, M, K, C, err, it = _solve_equilibrium(model)
+    return model.reduce(M, C, K)
+
+
+class ExudynVehicleSpeedFamily:
+    """:class:`railcore.linear_system.SpeedFamily` of the Exudyn vehicle.
+
+    Built once; each speed changes the V read by the contact user functions and the spin rates,
+    solves the equilibrium from the same nominal guess (so that the result does not depend on
+    the order of the speeds, as :class:`exudyn_models.wheelset.ExudynSpeedFamily`) and
+    re-linearizes. Cached per speed. ``linearization_time`` (s) and ``n_linearizations`` count
+    the work.
+    """
+
+    def __init__(self, case, contact: ContactSettings | None = None, **options):
+        case = as_vehicle_case(case)
+        self.case = case
+        self.contact = ContactSettings() if contact is None else contact
+        self._model = build_vehicle(case, 0.5 * (case.speed.V_min + case.speed.V_max), self.contact, **options)
+        self.coordinates = self._model.coordinates
+        self._cache: dict[float, LinearSystem] = {}
+        self.n_linearizations = 0
+        self.linearization_time = 0.0
+
+    @property
+    def model(self) -> VehicleModel:
+        return self._model
+
+    def at(self, V: float) -> LinearSystem:
+        V = float(V)
+        hit = self._cache.get(V)
+        if hit is not None:
+            return hit
+        t0 = time.perf_counter()
+        self._model.set_speed(V)
+        q, M, K, C, err, it = _solve_equilibrium(self._model)
+        system = self._model.reduce(M, C, K)
+        self.linearization_time += time.perf_counter() - t0
+        self.n_linearizations += 1
+        if len(self._cache) > 4096:
+            self._cache.clear()
+        self._cache[V] = system
+        return system
+
+    def state_matrix(self, V: float) -> np.ndarray:
+        return self.at(V).state_matrix()
