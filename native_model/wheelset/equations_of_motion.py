@@ -16,6 +16,11 @@ forces and spin moments at the contact points (rotor link), with the creepages
 taken from the velocity of the wheel's material point at the contact relative
 to the rail (``docs/linkage.md``, section 4), by the one per-contact law of
 :mod:`railcore.contact_law` (``docs/contact_law.md``).
+
+The linkage is a sub-assembly: :func:`contact_wrenches` (creep, flange) is the rails' part and
+:func:`suspension_wrenches` (axle load, primary to the moving frame) the suspended wheelset's
+own; a vehicle (:mod:`native_model.vehicle`, ``docs/vehicle_model.md``) keeps the first and puts
+its force elements and gravity in place of the second.
 """
 
 from __future__ import annotations
@@ -68,6 +73,9 @@ class WheelsetModel:
     rolling_radius: float = 0.0  #: centred rolling radius r_c, m; the spin is V / r_c (r_0 for cones)
     #: per-contact creep coefficients along the table (``forces.creep_coefficients == "hertz"``), or None
     creep_table: object = None
+    #: (left, right) linear creep coefficients when the two contacts differ (a vehicle's wheelset,
+    #: ``railcore.vehicle.SideCreep``); None: ``case.creep`` at both
+    side_creep: tuple | None = None
 
     @property
     def coordinates(self) -> tuple[str, ...]:
@@ -173,13 +181,25 @@ def mechanism_state(model: WheelsetModel, q, q_dot, V: float) -> MechanismState:
 def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal_loads=None) -> np.ndarray:
     """Link wrenches [moment about C_i; force] of load, suspension, flange and creep (6 x 6).
 
-    ``normal_loads`` (left, right), N, are needed only by a saturating creep law
-    (the model's ``forces.saturation``); the linear law does not depend on them.
+    The suspended wheelset's own loads (:func:`suspension_wrenches`) plus the rails' forces on
+    the linkage (:func:`contact_wrenches`). ``normal_loads`` (left, right), N, are needed only by
+    a saturating creep law (the model's ``forces.saturation``); the linear law does not depend
+    on them.
+    """
+    return contact_wrenches(model, st, V, normal_loads, out=suspension_wrenches(model, st))
+
+
+def suspension_wrenches(model: WheelsetModel, st: MechanismState) -> np.ndarray:
+    """Link wrenches (6 x 6) of the suspended wheelset's own loads: the axle load W at the centre
+    and the primary suspension from the moving frame to the axleboxes (frame link).
+
+    These are what make the linkage a *suspended wheelset*; a vehicle
+    (:mod:`native_model.vehicle`) replaces them by its gravity and force elements and keeps
+    :func:`contact_wrenches`.
     """
     case = model.case
     theta, tw = st.theta, st.twists
-    dtype = np.result_type(theta, tw, float)
-    w = np.zeros((6, 6), dtype=dtype)
+    w = np.zeros((6, 6), dtype=np.result_type(theta, tw, float))
     G = theta[:3]
 
     # axle load, a dead load at the centre (equivalent to W/2 at each axlebox)
@@ -197,6 +217,28 @@ def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal
         f = -k * (G + arm - rest) - c * (v_G + cross3(omega_f, arm))
         w[FRAME_LINK, :3] += cross3(arm, f)
         w[FRAME_LINK, 3:] += f
+    return w
+
+
+def contact_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal_loads=None,
+                     out=None) -> np.ndarray:
+    """Link wrenches (6 x 6) of the rails on the linkage: the flange spring on the frame link and
+    the creep forces and spin moments at the contacts on the rotor link.
+
+    The normal loads are constraint reactions of the linkage and so not among these wrenches.
+    Creep coefficients: ``model.side_creep`` (left, right) when set (a vehicle's wheelset), else
+    the case's, both contacts.
+
+    Parameters
+    ----------
+    normal_loads : (N_l, N_r), N, optional
+        Only a saturating law or load-dependent coefficients need them.
+    out : ndarray (6, 6), optional
+        Wrenches to add to (returned); default zeros.
+    """
+    theta, tw = st.theta, st.twists
+    w = np.zeros((6, 6), dtype=np.result_type(theta, tw, float)) if out is None else out
+    G = theta[:3]
 
     # dead-band flange spring, a lateral force on the wheelset (Cooperrider's model)
     if model.forces.flange is not None:
@@ -204,7 +246,7 @@ def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal
 
     # creep forces at the contacts, from the material velocity of the wheel: the one per-contact
     # law of railcore.contact_law (creepages L1, Kalker L2, saturation L3, wrench L4)
-    coeff = case.creep.coefficients
+    sides = model.side_creep or (model.case.creep.coefficients,) * 2
     saturate = model.forces.needs_normal_loads
     if saturate and normal_loads is None:
         raise ValueError(f"the contact-force model {model.forces!r} needs the normal loads (saturation or "
@@ -216,6 +258,7 @@ def external_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal
         arm = ck.point - G
         slip = v_G + cross3(omega_r, arm) - rail_velocity
         xi_x, xi_y, phi_sp = creepages(slip, omega_r, ck.t_x, ck.t_y, ck.spin_normal, V)
+        coeff = sides[k_side]
         if model.creep_table is not None:  # Hertz at this contact's curvatures and load (H1)
             coeff = model.creep_table.at(theta[1], 1 if k_side == 0 else -1, normal_loads[k_side])
         N_k = normal_loads[k_side] if saturate else 0.0

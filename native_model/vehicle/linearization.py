@@ -1,0 +1,199 @@
+"""Linearization of the vehicle about its centred reference pose, part by part
+(``docs/vehicle_model.md``, section "Linearization").
+
+About q = 0, q_dot = 0 (every body centred, the wheelsets spinning at V / r_c),
+
+    M q_ddot + C(V) q_dot + K(V) q = 0,   M = blockdiag(S_b^T I_b S_b),
+    C = d(V2)/d(q_dot),   K = d(V2)/dq,                                              (V7)
+
+by complex step (exact to rounding, as :mod:`native_model.wheelset.linearization`). (V2) is a
+sum of parts that each depend on few coordinates: the inertia and gravity of body b on q_b, the
+contact of wheelset j on q_j, force element e on the coordinates of its two bodies. Each part is
+differentiated over its own coordinates only and scattered into (V7): a car (29 coordinates)
+costs 2 x (3 per wheelset + 6 or 5 per body + up to 12 per element) part evaluations per speed
+instead of 2 x 29 evaluations of the whole vehicle. :func:`full_jacobians` is the
+unstructured reference the tests hold it to.
+
+The reference pose is the equilibrium of a laterally symmetric vehicle (the preloads balance the
+weights, the centred contact has no creepage); :func:`check_reference_equilibrium` verifies it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from native_model.denoc import generalized_inertia
+from native_model.vehicle.equations_of_motion import (
+    body_residual,
+    body_state,
+    contact_residual,
+    element_residual,
+    residual,
+)
+from native_model.vehicle.model import VehicleModel, vehicle_model
+from railcore.errors import ModelError
+from railcore.linear_system import LaurentSpeedFamily, LinearSystem
+
+_H = 1e-30
+#: The centred pose counts as an equilibrium when every residual is below this fraction of the
+#: largest axle load (N, or N m per m): rounding of the preload sums is ~1e-16 of it.
+EQUILIBRIUM_RTOL = 1e-9
+
+
+def _jacobian(f, n: int) -> np.ndarray:
+    """Complex-step Jacobian of f (vector function of an n-vector) at 0."""
+    cols = []
+    for k in range(n):
+        x = np.zeros(n, dtype=complex)
+        x[k] = 1j * _H
+        cols.append(np.imag(f(x)) / _H)
+    return np.column_stack(cols) if cols else np.zeros((0, 0))
+
+
+def _require_linear(model: VehicleModel) -> None:
+    if model.forces.needs_normal_loads:
+        raise ModelError(f"{model.name}: the linearization is about the centred pose with linear creep and the "
+                         f"vehicle's creep coefficients; this model has {model.forces!r} (build it with forces=None)")
+
+
+def check_reference_equilibrium(model: VehicleModel, V: float) -> float:
+    """The largest |residual| of (V2) at the centred reference pose, N or N m.
+
+    Raises
+    ------
+    railcore.errors.ModelError
+        If it exceeds :data:`EQUILIBRIUM_RTOL` times the largest axle load, naming the
+        coordinate: the vehicle's steady state is then not centred.
+    """
+    n = model.n_dof
+    r = residual(model, np.zeros(n), np.zeros(n), np.zeros(n), V)
+    k = int(np.argmax(np.abs(r)))
+    scale = float(np.max(model.assembly.vehicle.axle_loads))
+    if abs(r[k]) > EQUILIBRIUM_RTOL * scale:
+        raise ModelError(f"{model.name}: the centred reference pose is not an equilibrium at V = {V:g} m/s: the "
+                         f"largest residual is {r[k]:.6g} (N or N m) in {model.coordinates[k]}. The linearization "
+                         "needs the non-centred steady state of this uneven vehicle, found by a Newton search, "
+                         "which is not implemented yet")
+    return float(abs(r[k]))
+
+
+def mass_matrix(model: VehicleModel) -> np.ndarray:
+    """M = blockdiag(S_b^T I_b S_b) at the reference pose (kg, kg m^2)."""
+    n = model.n_dof
+    M = np.zeros((n, n))
+    for part, s in zip(model.parts, model.slices().values()):
+        k = s.stop - s.start
+        st = body_state(part, np.zeros(k), np.zeros(k), 1.0)
+        M[s, s] = st.S.T @ generalized_inertia(part.chain, st.data) @ st.S
+    return M
+
+
+def _add(C, K, index, f, k):
+    """Scatter the complex-step (C, K) of a part f(q, q_dot) of its own k coordinates into rows and
+    columns ``index``."""
+    ix = np.ix_(index, index)
+    z = np.zeros(k)
+    K[ix] += _jacobian(lambda x: f(x, z), k)
+    C[ix] += _jacobian(lambda x: f(z, x), k)
+
+
+def body_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the inertia, gravity and contact parts of (V2) at speed V (m/s), block diagonal."""
+    n = model.n_dof
+    C, K = np.zeros((n, n)), np.zeros((n, n))
+    for part, s in zip(model.parts, model.slices().values()):
+        k = s.stop - s.start
+        index = np.arange(s.start, s.stop)
+        _add(C, K, index, lambda q, qd: body_residual(model, part, body_state(part, q, qd, V), np.zeros(k)), k)
+        if part.is_wheelset:
+            _add(C, K, index, lambda q, qd: contact_residual(part, body_state(part, q, qd, V), V), k)
+    return C, K
+
+
+def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the force-element parts of (V2): each element over its two bodies' coordinates.
+
+    Independent of the speed: the elements act on the wheelsets' non-spinning frame links, whose
+    motion does not involve the spin (the linkage is evaluated at an arbitrary V = 1 m/s).
+    """
+    n = model.n_dof
+    C, K = np.zeros((n, n)), np.zeros((n, n))
+    sl = model.slices()
+    for e, element in enumerate(model.elements):
+        lower = model.part(element.lower)
+        upper = None if element.upper is None else model.part(element.upper)
+        s_l = sl[lower.body.name]
+        n_l = s_l.stop - s_l.start
+        index = np.arange(s_l.start, s_l.stop)
+        if upper is not None:
+            s_u = sl[upper.body.name]
+            index = np.concatenate([index, np.arange(s_u.start, s_u.stop)])
+
+        def f(x, xd, lower=lower, upper=upper, e=e, n_l=n_l):
+            sides_l = (lower, body_state(lower, x[:n_l], xd[:n_l], 1.0))
+            sides_u = None if upper is None else (upper, body_state(upper, x[n_l:], xd[n_l:], 1.0))
+            r_l, r_u = element_residual(model, e, sides_l, sides_u)
+            return r_l if r_u is None else np.concatenate([r_l, r_u])
+
+        _add(C, K, index, f, index.size)
+    return C, K
+
+
+def part_jacobians(model: VehicleModel, V: float, elements=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of (V7) assembled part by part (module docstring), at speed V (m/s).
+
+    ``elements``: :func:`element_jacobians` of the model if already computed (they do not depend
+    on V, so a speed family computes them once).
+    """
+    C_e, K_e = element_jacobians(model) if elements is None else elements
+    C_b, K_b = body_jacobians(model, V)
+    return C_b + C_e, K_b + K_e
+
+
+def full_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of (V7) by complex step on the whole residual (V2): the unstructured reference."""
+    n = model.n_dof
+    z = np.zeros(n)
+    K = _jacobian(lambda q: residual(model, q, z, z, V), n)
+    C = _jacobian(lambda qd: residual(model, z, qd, z, V), n)
+    return C, K
+
+
+def linearize(model: VehicleModel, V: float, check: bool = True, elements=None) -> LinearSystem:
+    """M, C(V), K(V) of (V7) at speed V (m/s), about the centred reference pose.
+
+    ``check``: verify first that the pose is an equilibrium (:func:`check_reference_equilibrium`).
+    ``elements``: precomputed :func:`element_jacobians`.
+    """
+    _require_linear(model)
+    if check:
+        check_reference_equilibrium(model, V)
+    C, K = part_jacobians(model, V, elements)
+    return LinearSystem(M=mass_matrix(model), C=C, K=K, coordinates=model.coordinates, speed=float(V))
+
+
+def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
+    """The linearized vehicle as a function of speed, C0 + C_inv/V + C_lin V form.
+
+    Parameters
+    ----------
+    case_or_model : VehicleModel, or anything :func:`vehicle_model` takes
+    speeds : three speeds (m/s), optional
+        Where to sample; default 0.5, 1 and 2 times the middle of the case's speed range (as
+        :func:`native_model.wheelset.linearization.speed_family`).
+    """
+    model = case_or_model if isinstance(case_or_model, VehicleModel) else vehicle_model(case_or_model)
+    _require_linear(model)
+    if speeds is None:
+        if model.speed is None:
+            raise ValueError(f"{model.name}: a bare vehicle has no speed range; pass speeds")
+        V_ref = 0.5 * (model.speed.V_min + model.speed.V_max)
+        speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
+    check_reference_equilibrium(model, speeds[1])
+    elements = element_jacobians(model)
+    return LaurentSpeedFamily.from_samples(lambda V: linearize(model, V, check=False, elements=elements),
+                                           speeds=tuple(speeds))
+
+
+__all__ = ["EQUILIBRIUM_RTOL", "body_jacobians", "check_reference_equilibrium", "element_jacobians", "full_jacobians", "linearize", "mass_matrix",
+           "part_jacobians", "speed_family"]

@@ -1,0 +1,167 @@
+"""The native DeNOC vehicle model: a forest of chains coupled by force elements
+(``docs/vehicle_model.md``, "Native DeNOC model").
+
+Build it once with :func:`vehicle_model`; the algorithms (:mod:`.equations_of_motion`,
+:mod:`.linearization`) are plain functions of it. Every body of the assembly
+(:func:`railcore.vehicle_assembly.assemble`) is one short chain from the moving vehicle frame:
+a wheelset is its linkage (:mod:`.wheelset_linkage`), a frame or the carbody a floating chain
+(:mod:`.floating_chain`). The suspensions are force elements between chains, not joints, so the
+linkage of each wheelset stays as it is and the mass matrix is block diagonal, one block per body.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from native_model.vehicle.floating_chain import BODY_LINK, floating_chain, free_joints
+from native_model.vehicle.wheelset_linkage import free_coordinates, wheelset_submodel
+from native_model.wheelset.mechanism import FRAME_LINK
+from railcore.contact_model import ContactForceModel
+from railcore.errors import ModelError
+from railcore.parameters import GRAVITY, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
+from railcore.vehicle import Vehicle, VehicleCase, vehicle_of_suspended_wheelset
+from railcore.vehicle_assembly import WHEELSET, Body, SpringDamper, VehicleAssembly, assemble
+
+
+@dataclass(frozen=True, eq=False)
+class BodyPart:
+    """One body of the forest: its chain and where the force elements and gravity act on it.
+
+    Attributes
+    ----------
+    body : railcore.vehicle_assembly.Body
+    chain : native_model.denoc.Chain
+        The wheelset's linkage chain or the body's floating chain.
+    link : int
+        The link (0-based) that carries the body's mass, gravity and the force elements: the
+        wheelset's non-spinning frame (the axleboxes) or the floating chain's last link.
+    free : tuple of int
+        Columns kept of the chain's coupling: linkage coordinates (x, y, psi) or joints.
+    c_ref : numpy.ndarray
+        Reference position of the carrying link's CG in the chain's frame, m.
+    wheelset : native_model.wheelset.equations_of_motion.WheelsetModel or None
+        The linkage sub-assembly (wheelsets only).
+    """
+
+    body: Body
+    chain: object
+    link: int
+    free: tuple[int, ...]
+    c_ref: np.ndarray
+    wheelset: object = None
+
+    @property
+    def is_wheelset(self) -> bool:
+        return self.wheelset is not None
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleModel:
+    """Constant description of the native vehicle model.
+
+    Attributes
+    ----------
+    name : str
+    assembly : railcore.vehicle_assembly.VehicleAssembly
+    parts : tuple of BodyPart
+        In the assembly's body order.
+    elements : tuple of railcore.vehicle_assembly.SpringDamper
+        The force elements (the assembly's).
+    forces : railcore.contact_model.ContactForceModel
+        The wheelsets' contact-force model (default: linear creep, no flange).
+    speed : railcore.parameters.SpeedRange or None
+        The case's speed range, m/s (None for a bare vehicle).
+    g : float
+        Gravity, m/s^2.
+    """
+
+    name: str
+    assembly: VehicleAssembly
+    parts: tuple[BodyPart, ...]
+    elements: tuple[SpringDamper, ...]
+    forces: ContactForceModel
+    speed: SpeedRange | None = None
+    g: float = GRAVITY
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """``"<body>.<coordinate>"``, body by body (the assembly's order)."""
+        return self.assembly.coordinates
+
+    @property
+    def n_dof(self) -> int:
+        return self.assembly.n_dof
+
+    def slices(self) -> dict[str, slice]:
+        """Each body's coordinates in the vehicle coordinate vector."""
+        return self.assembly.slices()
+
+    def part(self, name: str) -> BodyPart:
+        """The part of body ``name``."""
+        return self.parts[self.index(name)]
+
+    def index(self, name: str) -> int:
+        """Position of body ``name`` in :attr:`parts`."""
+        for i, p in enumerate(self.parts):
+            if p.body.name == name:
+                return i
+        raise KeyError(f"no body {name!r}; the bodies are {[p.body.name for p in self.parts]}")
+
+
+def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle, kinematics: str | None = None,
+                  forces: ContactForceModel | None = None) -> VehicleModel:
+    """The native model of a bogie or car case, of a suspended-wheelset case, or of a vehicle.
+
+    Parameters
+    ----------
+    case_or_vehicle : VehicleCase, SuspendedWheelsetCase or Vehicle
+        A suspended-wheelset case is the one-wheelset vehicle
+        (:func:`railcore.vehicle.vehicle_of_suspended_wheelset`: gravity m_w g on the wheelset,
+        (W - m_w g)/2 preload per axlebox).
+    kinematics : {"exact", "textbook"}, optional
+        Default: the case's (``"exact"`` for a bare vehicle). ``"textbook"`` needs conical
+        treads and gives the textbook twin's coordinates
+        (:data:`railcore.vehicle_assembly.TEXTBOOK_COORDINATES`).
+    forces : ContactForceModel, optional
+        The contact forces of every wheelset. Default: linear creep with the vehicle's
+        coefficients and no flange, the model the linearization is about (the case's
+        ``[contact_forces]`` saturation is for the time simulation, a later task).
+
+    Raises
+    ------
+    railcore.errors.ModelError
+        Textbook kinematics on real profiles; wheels with different profiles per side.
+    """
+    if isinstance(case_or_vehicle, Vehicle):
+        vehicle, name, speed, default_kin = case_or_vehicle, case_or_vehicle.model, None, "exact"
+    elif isinstance(case_or_vehicle, VehicleCase):
+        c = case_or_vehicle
+        vehicle, name, speed, default_kin = c.vehicle, c.name, c.speed, c.kinematics
+    elif isinstance(case_or_vehicle, SuspendedWheelsetCase):
+        c = case_or_vehicle
+        vehicle, name, speed, default_kin = vehicle_of_suspended_wheelset(c), c.name, c.speed, c.kinematics
+    else:
+        raise TypeError(f"expected a VehicleCase, SuspendedWheelsetCase or Vehicle, got {type(case_or_vehicle).__name__}")
+    kinematics = kinematics or default_kin
+    forces = forces or ContactForceModel()
+    for j, w in enumerate(vehicle.wheelsets, start=1):
+        if not (w.is_conical or isinstance(w.profile, WheelRailProfiles)):
+            raise ModelError(f"{name}: wheelset w{j} has a different wheel profile per side; the native vehicle "
+                             "model takes one contact table per wheelset")
+    assembly = assemble(vehicle, kinematics)
+    parts = []
+    for b in assembly.bodies:
+        if b.kind == WHEELSET:
+            wm = wheelset_submodel(vehicle, b.index, kinematics, forces, speed, name)
+            parts.append(BodyPart(b, wm.chain, FRAME_LINK, free_coordinates(b.coordinates),
+                                  np.array([0.0, 0.0, wm.z_ref]), wm))
+        else:
+            parts.append(BodyPart(b, floating_chain(b.name, b.mass, b.inertia, b.position), BODY_LINK,
+                                  free_joints(b.coordinates), np.array(b.position, dtype=float)))
+    return VehicleModel(name=name, assembly=assembly, parts=tuple(parts), elements=assembly.elements,
+                        forces=forces, speed=speed)
+
+
+__all__ = ["BodyPart", "VehicleModel", "vehicle_model"]
