@@ -76,6 +76,7 @@ from exudyn_models.wheelset import (
     add_wheelset_body,
     contact_sides,
     manifold_pose,
+    run_dynamic,
     solver_matrices,
     wheelset_contact_setup,
 )
@@ -329,6 +330,9 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     case = as_vehicle_case(case)
     contact = ContactSettings() if contact is None else contact
     assembly = assemble(case.vehicle, "exact")
+    if getattr(assembly, "dampers", ()):
+        raise ModelError(f"case {case.name!r}: the Exudyn vehicle does not build the Maxwell yaw dampers "
+                         f"({', '.join(d.name for d in assembly.dampers)}) yet")
     wcases = _wheelset_cases(case)
     V = float(V)
     if not (math.isfinite(V) and V > 0):
@@ -533,3 +537,95 @@ class ExudynVehicleSpeedFamily:
 
     def state_matrix(self, V: float) -> np.ndarray:
         return self.at(V).state_matrix()
+
+
+# --------------------------------------------------------------------------------------------------
+# Time simulation
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class VehicleResponse:
+    """Time history of a vehicle run (vehicle axes, SI).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        s.
+    y, psi : dict of str to numpy.ndarray
+        Per wheelset (``"w1"`` ..): lateral displacement of the centre (m) and yaw (rad).
+    stats : dict
+        Steps, Newton iterations, user-function calls, CPU time, the initial pose of w1.
+    """
+
+    t: np.ndarray
+    y: dict
+    psi: dict
+    stats: dict
+
+
+def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,
+             step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
+             newton_abs_tol: float = 1e-5, modified_newton: bool = True, verbose: int = 0,
+             forces: ContactForceModel | None = None, progress=None) -> VehicleResponse:
+    """Time response of the vehicle from a lateral offset ``y0`` (m) of the leading wheelset w1.
+
+    Starts from the centred steady run at ``V`` (m/s) with w1 moved to y0 on its contact manifold
+    (the height and roll at which both its gaps keep their static penetration, as
+    :func:`exudyn_models.wheelset.simulate`); every other body at its steady pose, all rates
+    zero except the spins. Integration: :func:`exudyn_models.wheelset.run_dynamic`
+    (generalized-alpha, fixed ``step`` s; the options are documented there and in
+    :func:`exudyn_models.wheelset.simulate`).
+
+    Raises
+    ------
+    SimulationError
+        If the solver fails.
+    """
+    if not (t_end > 0 and step > 0 and output_period > 0):
+        raise ValueError(f"t_end, step and output_period must be positive, got {t_end!r}, {step!r}, {output_period!r}")
+    model = build_vehicle(case, V, contact, forces=forces)
+    q_eq, *_ = _solve_equilibrium(model)
+    qt = model.spin_rates()
+    mbs = model.mbs
+    w1 = model.wheelsets[0]
+    i1 = mbs.GetNodeODE2Index(w1.node)
+    node_q, node_qt = q_eq[i1:i1 + 6], qt[i1:i1 + 6]
+    penetration = tuple(-c.gap for c in w1.sides(node_q, node_qt))
+    z0, phi0 = manifold_pose(w1.case, model.contact, y0, penetration, x0=float(node_q[0]),
+                             z_guess=w1.z_ref + float(node_q[2]), model=w1)
+    q0 = q_eq.copy()
+    q0[i1 + 1], q0[i1 + 2], q0[i1 + 3] = y0, z0 - w1.z_ref, phi0
+
+    sensors = {}
+    for w in model.wheelsets:
+        sensors[w.name] = (
+            mbs.AddSensor(eii.SensorNode(nodeNumber=w.node, storeInternal=True, writeToFile=False,
+                                         outputVariableType=exu.OutputVariableType.Position)),
+            mbs.AddSensor(eii.SensorNode(nodeNumber=w.node, storeInternal=True, writeToFile=False,
+                                         outputVariableType=exu.OutputVariableType.RotationMatrix)))
+    mbs.Assemble()
+    model.set_state(q0, qt)
+    calls0 = model.params.calls
+    cpu = run_dynamic(mbs, model.case, V, t_end, step, output_period, spectral_radius=spectral_radius,
+                      newton_abs_tol=newton_abs_tol, modified_newton=modified_newton, verbose=verbose,
+                      progress=progress)
+    it = mbs.sys["dynamicSolver"].it
+    y, psi, t = {}, {}, None
+    for name, (s_pos, s_rot) in sensors.items():
+        pos = np.asarray(mbs.GetSensorStoredData(s_pos))
+        rot = np.asarray(mbs.GetSensorStoredData(s_rot))
+        t = pos[:, 0]
+        y[name] = pos[:, 2]
+        axle = rot[:, 1:].reshape(-1, 3, 3)[:, :, 2]  # the body's local z (axle) in vehicle axes
+        psi[name] = np.arctan2(-axle[:, 0], axle[:, 1])
+    stats = {
+        "solver": "Exudyn generalized-alpha (implicit, fixed step; spins held by velocity-level constraints)",
+        "step": float(step),
+        "steps": int(it.currentStepIndex),
+        "newton_iterations": int(it.newtonStepsCount),
+        "user_function_calls": model.params.calls - calls0,
+        "cpu_time_s": cpu,
+        "cpu_per_simulated_s": cpu / float(t_end),
+        "initial": {"w1.y": float(y0), "w1.z": z0, "w1.phi": phi0, "penetration": penetration},
+    }
+    return VehicleResponse(t=t, y=y, psi=psi, stats=stats)

@@ -1004,6 +1004,61 @@ def manifold_pose(case, contact: ContactSettings, y0: float, penetration, x0: fl
     return float(u[0]), float(u[1])
 
 
+def run_dynamic(mbs, case, V: float, t_end: float, step: float, output_period: float, *,
+                spectral_radius: float = 0.8, newton_abs_tol: float = 1e-5, modified_newton: bool = True,
+                verbose: int = 0, progress=None) -> float:
+    """Integrate the assembled ``mbs`` from its initial state with generalized-alpha (fixed step).
+
+    Options as in :func:`simulate`; ``case`` and ``V`` (m/s) only name the run in errors.
+    Returns the CPU time, s; the solver stays in ``mbs.sys["dynamicSolver"]``.
+
+    Raises
+    ------
+    SimulationError
+        If the solver fails (names the speed and the time reached).
+    """
+    sim = _settings()
+    ti = sim.timeIntegration
+    ti.endTime = float(t_end)
+    ti.numberOfSteps = max(1, int(round(t_end / step)))
+    ti.verboseMode = int(verbose)
+    ti.generalizedAlpha.spectralRadius = float(spectral_radius)
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    ti.newton.useModifiedNewton = bool(modified_newton)
+    ti.newton.absoluteTolerance = float(newton_abs_tol)
+    sim.solution.sensors.writePeriod = float(output_period)
+
+    reported = [0.0]
+
+    def pre_step(mbs_, t):
+        if progress is not None and t - reported[0] >= 0.01 * t_end:
+            reported[0] = t
+            progress(t / t_end)
+        return True
+
+    mbs.SetPreStepUserFunction(pre_step)
+    t0 = time.perf_counter()
+    # Exudyn writes its warnings (e.g. on memory allocations by user functions) to stdout, which
+    # must stay clean for `--json`: console output only when verbose
+    printing = exu.config.printToConsole
+    exu.config.printToConsole = bool(verbose)
+    try:
+        mbs.SolveDynamic(sim, solverType=exu.DynamicSolverType.GeneralizedAlpha, storeSolver=True)
+    except Exception as exc:  # exu.SolverError, or an error raised in the user function
+        solver = mbs.sys.get("dynamicSolver")
+        t_fail = solver.it.currentTime if solver is not None else float("nan")
+        # keep the reason, drop the Python stack Exudyn appends to a user-function error
+        reason = " ".join(line.strip() for line in str(exc).splitlines()
+                          if line.strip() and not line.strip().startswith(("/", "At:", ";")))
+        if "KeyboardInterrupt" in reason:  # Ctrl-C in a user function: Exudyn reports it as its error
+            raise KeyboardInterrupt from None
+        raise SimulationError(f"Exudyn generalized-alpha failed for case {case.name!r} at V = {V:g} m/s, "
+                              f"t = {t_fail:.6g} s (of {t_end:g} s): {reason}") from exc
+    finally:
+        exu.config.printToConsole = printing
+    return time.perf_counter() - t0
+
+
 def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,
              step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
              newton_abs_tol: float = 1e-5, modified_newton: bool = True,
@@ -1071,47 +1126,10 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     mbs.Assemble()
     model.set_state(q0, qt0)
 
-    sim = _settings()
-    ti = sim.timeIntegration
-    ti.endTime = float(t_end)
-    ti.numberOfSteps = max(1, int(round(t_end / step)))
-    ti.verboseMode = int(verbose)
-    ti.generalizedAlpha.spectralRadius = float(spectral_radius)
-    ti.generalizedAlpha.computeInitialAccelerations = True
-    ti.newton.useModifiedNewton = bool(modified_newton)
-    ti.newton.absoluteTolerance = float(newton_abs_tol)
-    sim.solution.sensors.writePeriod = float(output_period)
-
-    reported = [0.0]
-
-    def pre_step(mbs_, t):
-        if progress is not None and t - reported[0] >= 0.01 * t_end:
-            reported[0] = t
-            progress(t / t_end)
-        return True
-
-    mbs.SetPreStepUserFunction(pre_step)
     calls0 = model.params.calls
-    t0 = time.perf_counter()
-    # Exudyn writes its warnings (e.g. on memory allocations by user functions) to stdout, which
-    # must stay clean for `--json`: console output only when verbose
-    printing = exu.config.printToConsole
-    exu.config.printToConsole = bool(verbose)
-    try:
-        mbs.SolveDynamic(sim, solverType=exu.DynamicSolverType.GeneralizedAlpha, storeSolver=True)
-    except Exception as exc:  # exu.SolverError, or an error raised in the user function
-        solver = mbs.sys.get("dynamicSolver")
-        t_fail = solver.it.currentTime if solver is not None else float("nan")
-        # keep the reason, drop the Python stack Exudyn appends to a user-function error
-        reason = " ".join(line.strip() for line in str(exc).splitlines()
-                          if line.strip() and not line.strip().startswith(("/", "At:", ";")))
-        if "KeyboardInterrupt" in reason:  # Ctrl-C in a user function: Exudyn reports it as its error
-            raise KeyboardInterrupt from None
-        raise SimulationError(f"Exudyn generalized-alpha failed for case {case.name!r} at V = {V:g} m/s, "
-                              f"t = {t_fail:.6g} s (of {t_end:g} s): {reason}") from exc
-    finally:
-        exu.config.printToConsole = printing
-    cpu = time.perf_counter() - t0
+    cpu = run_dynamic(mbs, case, V, t_end, step, output_period, spectral_radius=spectral_radius,
+                      newton_abs_tol=newton_abs_tol, modified_newton=modified_newton, verbose=verbose,
+                      progress=progress)
     it = mbs.sys["dynamicSolver"].it
     pos = np.asarray(mbs.GetSensorStoredData(sensor["pos"]))
     rot = np.asarray(mbs.GetSensorStoredData(sensor["rot"]))
