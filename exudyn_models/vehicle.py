@@ -49,7 +49,6 @@ zero perturbations.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,7 +57,7 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 
 from railcore.contact_model import ContactForceModel
-from railcore.errors import ModelError, SimulationError
+from railcore.errors import ModelError
 from railcore.linear_system import LinearSystem
 from railcore.parameters import GRAVITY, Creep, SuspendedWheelsetCase, Wheelset, WheelRailProfiles
 from railcore.vehicle import VehicleCase, vehicle_of_suspended_wheelset
@@ -66,11 +65,11 @@ from railcore.vehicle_assembly import CARBODY, FRAME, WHEELSET, SpringDamper, Ve
 
 from exudyn_models.wheelset import (
     _SPIN,
+    CachedSpeedFamily,
     ContactSettings,
     WheelsetContactSetup,
     _Params,
     _nominal_penetration,
-    _settings,
     add_contact_object,
     add_spin_constraint,
     add_wheelset_body,
@@ -495,7 +494,7 @@ def linearize(case, V: float, contact: ContactSettings | None = None, **options)
     return model.reduce(M, C, K)
 
 
-class ExudynVehicleSpeedFamily:
+class ExudynVehicleSpeedFamily(CachedSpeedFamily):
     """:class:`railcore.linear_system.SpeedFamily` of the Exudyn vehicle.
 
     Built once; each speed changes the V read by the contact user functions and the spin rates,
@@ -519,24 +518,10 @@ class ExudynVehicleSpeedFamily:
     def model(self) -> VehicleModel:
         return self._model
 
-    def at(self, V: float) -> LinearSystem:
-        V = float(V)
-        hit = self._cache.get(V)
-        if hit is not None:
-            return hit
-        t0 = time.perf_counter()
+    def _linearize(self, V: float) -> LinearSystem:
         self._model.set_speed(V)
         q, M, K, C, err, it = _solve_equilibrium(self._model)
-        system = self._model.reduce(M, C, K)
-        self.linearization_time += time.perf_counter() - t0
-        self.n_linearizations += 1
-        if len(self._cache) > 4096:
-            self._cache.clear()
-        self._cache[V] = system
-        return system
-
-    def state_matrix(self, V: float) -> np.ndarray:
-        return self.at(V).state_matrix()
+        return self._model.reduce(M, C, K)
 
 
 # --------------------------------------------------------------------------------------------------

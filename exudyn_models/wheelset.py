@@ -905,7 +905,32 @@ def linearize(case, V: float, contact: ContactSettings | None = None,
     return _reduce(M, C, K, float(V))
 
 
-class ExudynSpeedFamily:
+class CachedSpeedFamily:
+    """The caching and timing of an Exudyn :class:`railcore.linear_system.SpeedFamily`.
+
+    Subclasses set ``self._cache = {}``, ``n_linearizations = 0``, ``linearization_time = 0.0``
+    and define ``_linearize(V)``; results are cached per speed (m/s), the time spent (s) summed.
+    """
+
+    def at(self, V: float) -> LinearSystem:
+        V = float(V)
+        hit = self._cache.get(V)
+        if hit is not None:
+            return hit
+        t0 = time.perf_counter()
+        system = self._linearize(V)
+        self.linearization_time += time.perf_counter() - t0
+        self.n_linearizations += 1
+        if len(self._cache) > 4096:
+            self._cache.clear()
+        self._cache[V] = system
+        return system
+
+    def state_matrix(self, V: float) -> np.ndarray:
+        return self.at(V).state_matrix()
+
+
+class ExudynSpeedFamily(CachedSpeedFamily):
     """:class:`railcore.linear_system.SpeedFamily` of the Exudyn wheelset.
 
     The model is built once; each speed only changes the V read by the contact user
@@ -930,27 +955,13 @@ class ExudynSpeedFamily:
         self.n_linearizations = 0
         self.linearization_time = 0.0
 
-    def at(self, V: float) -> LinearSystem:
-        V = float(V)
-        hit = self._cache.get(V)
-        if hit is not None:
-            return hit
-        t0 = time.perf_counter()
+    def _linearize(self, V: float) -> LinearSystem:
         self._model.set_speed(V)
         # Newton from the same nominal guess at every speed, not from the last solution: the
         # linearization then does not depend on the order in which speeds are visited (a warm
         # start moved the critical speed by 1.4e-5 relative through Exudyn's numerical Jacobians)
         q, M, K, C, err, it = _solve_equilibrium(self._model, None)
-        system = _reduce(M, C, K, V)
-        self.linearization_time += time.perf_counter() - t0
-        self.n_linearizations += 1
-        if len(self._cache) > 4096:
-            self._cache.clear()
-        self._cache[V] = system
-        return system
-
-    def state_matrix(self, V: float) -> np.ndarray:
-        return self.at(V).state_matrix()
+        return _reduce(M, C, K, V)
 
 
 # --------------------------------------------------------------------------------------

@@ -20,7 +20,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import time
 
 import numpy as np
 import pytest
@@ -279,3 +278,14 @@ def test_small_offset_response_follows_the_linear_system():
         expected = np.array([(scipy.linalg.expm(A * t) @ x0)[ix[f"{name}.y"]] for t in res.t])
         np.testing.assert_allclose(res.y[name], expected, rtol=0.0, atol=0.02 * y0)
     assert np.max(np.abs(res.y["w2"])) > 0.2 * y0  # the bogie couples w2 in: a non-trivial check
+
+
+def test_symbolic_contact_functions_give_the_python_linearization():
+    """user_functions="symbolic" (cones, linear creep): the same law recorded as Exudyn expressions.
+    1e-6 relative: both are differentiated numerically by Exudyn, from different round-off
+    (measured 4e-8 on C, 1e-12 on K)."""
+    case = cone_case("manchester_bogie")
+    python = ev.linearize(case, 50.0, forces=ContactForceModel())
+    symbolic = ev.linearize(case, 50.0, forces=ContactForceModel(), user_functions="symbolic")
+    for A, B in ((python.M, symbolic.M), (python.C, symbolic.C), (python.K, symbolic.K)):
+        np.testing.assert_allclose(B, A, rtol=0.0, atol=1e-6 * np.max(np.abs(A)))
