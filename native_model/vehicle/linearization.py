@@ -119,6 +119,15 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     n = model.n_dof
     C, K = np.zeros((n, n)), np.zeros((n, n))
     sl = model.slices()
+    # each complex-step column perturbs one body of the two: the other's state is the reference
+    # one, solved once per body (the linkage solve is most of an element's cost)
+    reference = {p.body.name: body_state(p, np.zeros(len(p.free)), np.zeros(len(p.free)), 1.0) for p in model.parts}
+
+    def state(part, x, xd):
+        if not (np.any(x) or np.any(xd)):
+            return reference[part.body.name]
+        return body_state(part, x, xd, 1.0)
+
     for e, element in enumerate(model.elements):
         lower = model.part(element.lower)
         upper = None if element.upper is None else model.part(element.upper)
@@ -130,8 +139,8 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
             index = np.concatenate([index, np.arange(s_u.start, s_u.stop)])
 
         def f(x, xd, lower=lower, upper=upper, e=e, n_l=n_l):
-            sides_l = (lower, body_state(lower, x[:n_l], xd[:n_l], 1.0))
-            sides_u = None if upper is None else (upper, body_state(upper, x[n_l:], xd[n_l:], 1.0))
+            sides_l = (lower, state(lower, x[:n_l], xd[:n_l]))
+            sides_u = None if upper is None else (upper, state(upper, x[n_l:], xd[n_l:]))
             r_l, r_u = element_residual(model, e, sides_l, sides_u)
             return r_l if r_u is None else np.concatenate([r_l, r_u])
 
