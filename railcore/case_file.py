@@ -19,8 +19,9 @@ Bogie and car cases (``model = "bogie"``, ``"car"``) are described by components
 defaults per component kind (:data:`VEHICLE_KEYS`), overridden per component and side
 (``[wheelset.w3]``, ``[primary.w2.left]``), resolved into a :class:`railcore.vehicle.Vehicle` with
 the static axle loads from the masses (:func:`railcore.vehicle.static_axle_loads`). Their
-parameter paths are those of :func:`vehicle_schema` (``"wheelset.w3.gamma"``). No model runs them
-yet: :func:`require_model_implementation` says so.
+parameter paths are those of :func:`vehicle_schema` (``"wheelset.w3.gamma"``). The linear analysis
+runs them in both models; a command that does not yet says so through
+:func:`require_model_implementation`.
 """
 
 from __future__ import annotations
@@ -1034,15 +1035,19 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
                          source=case["source"], origin=source, document=CaseDocument.from_mapping(data, base_dir))
 
 
-def require_model_implementation(case: Any) -> Any:
-    """``case`` if a model can run it, else :class:`railcore.errors.ModelError`: the bogie and car
-    cases are read and validated, but neither the native nor the Exudyn model implements them yet.
-    Commands that need a model call it on every case they load."""
+def require_model_implementation(case: Any, command: str | None = None) -> Any:
+    """``case`` if ``command`` can run it, else :class:`railcore.errors.ModelError`.
+
+    Bogie and car cases run in the linear analysis (``command`` None: critical speed, validation,
+    the Python API's linear functions); the commands named here (``"nonlinear-speed"``,
+    ``"bifurcation"``, ``"contact"``) run suspended wheelsets only so far, and call this on every
+    case they load with their name.
+    """
     from railcore.vehicle import VehicleCase
 
-    if isinstance(case, VehicleCase):
-        raise ModelError(f"{case.origin}: model {case.model!r} has no native/Exudyn implementation yet (the case "
-                         "is read and validated; only model 'suspended_wheelset' runs)")
+    if isinstance(case, VehicleCase) and command is not None:
+        raise ModelError(f"{case.origin}: model {case.model!r}: {command} runs suspended wheelsets only so far "
+                         "(bogies and cars run in critical-speed and validate)")
     return case
 
 

@@ -26,11 +26,26 @@ import numpy as np
 # scipy.optimize (about 1 s to import) is imported in track_modes: railcore.critical_speed imports
 # this module, and the CLI imports that at start-up, also for `railhunt cases` and `--help`
 
-__all__ = ["MOTIONS", "mac_matrix", "track_modes", "dominant_coordinates", "name_modes", "conjugate_partners"]
+__all__ = ["MOTIONS", "motion_name", "mac_matrix", "track_modes", "dominant_coordinates", "name_modes", "conjugate_partners"]
 
 #: The motion each coordinate name describes, for legends (track axes: x forward, y left, z up).
 MOTIONS = {"x": "longitudinal", "y": "lateral", "z": "bounce", "phi": "roll", "psi": "yaw",
            "theta": "pitch", "beta": "spin", "chi": "spin"}
+
+#: Vehicle coordinates ``"<body>.<coord>"`` (railcore.vehicle_assembly): chi is a body's pitch.
+_BODY_MOTIONS = {**MOTIONS, "chi": "pitch"}
+
+
+def motion_name(coordinate: str) -> str:
+    """The legend name of a coordinate: ``"y"`` -> ``"lateral"``, ``"b1.psi"`` -> ``"b1 yaw"``."""
+    body, dot, coord = coordinate.rpartition(".")
+    if not dot:
+        return MOTIONS.get(coordinate, coordinate)
+    return f"{body} {_BODY_MOTIONS.get(coord, coord)}"
+
+
+#: At most this many coordinates name a mode (a wheelset's three all fit).
+_NAMED_COORDINATES = 3
 
 # Damping by creep scales as 1/V: a mode that is (nearly) critically damped at the lowest speed
 # and whose |lambda| falls by a factor 2 over the scan is creep-damped; the suspension and
@@ -162,8 +177,13 @@ def name_modes(speeds: np.ndarray, eigenvalues: np.ndarray, shapes: np.ndarray |
         if names[j] is None:
             column = lam[:, j]
             if shapes is not None and len(coordinates):
-                motion = "-".join(MOTIONS.get(coordinates[k], coordinates[k])
-                                  for k in dominant_coordinates(shapes[0][:, j]))
+                dominant = dominant_coordinates(shapes[0][:, j])
+                size = np.abs(shapes[0][dominant, j])
+                # a vehicle mode may involve a dozen coordinates: name the two largest, count the rest
+                top = sorted(dominant[k] for k in np.argsort(-size)[:_NAMED_COORDINATES])
+                motion = "-".join(motion_name(coordinates[k]) for k in top)
+                if len(dominant) > _NAMED_COORDINATES:
+                    motion += f" +{len(dominant) - _NAMED_COORDINATES}"
             else:
                 motion = "real" if column[0].imag == 0.0 else "oscillatory"
             zeta = -column[0].real / max(abs(column[0]), 1e-300)

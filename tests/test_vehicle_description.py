@@ -320,10 +320,9 @@ def test_suspended_wheelset_contact_forces_table_is_optional():
 # built-in cases
 # --------------------------------------------------------------------------------------------------
 
-def test_builtin_bogie_and_car_load_and_are_not_runnable():
+def test_builtin_bogie_and_car_load_and_the_commands_say_what_runs_them():
     names = builtin_case_names(include_profile_cases=True, include_vehicle_cases=True)
-    assert {"manchester_bogie", "manchester_car"} <= set(names)
-    assert "manchester_car" not in builtin_case_names(include_profile_cases=True)  # what validate runs
+    assert {"manchester_bogie", "manchester_car", "high_speed_car"} <= set(names)
     c = load_case("manchester_car")
     v = c.vehicle
     assert c.model == "car" and len(v.wheelsets) == 4
@@ -333,27 +332,34 @@ def test_builtin_bogie_and_car_load_and_are_not_runnable():
     b = load_case("manchester_bogie")
     assert b.model == "bogie" and b.vehicle.axle_loads == pytest.approx(v.axle_loads[:2], rel=1e-12)
     for case in (c, b):
-        with pytest.raises(ModelError, match=rf"model '{case.model}' has no native/Exudyn implementation yet"):
-            require_model_implementation(case)
-    assert require_model_implementation(load_case("suspended_wheelset_textbook")) is not None
+        assert require_model_implementation(case) is case  # the linear analysis runs them
+        with pytest.raises(ModelError, match=rf"model '{case.model}': nonlinear-speed runs suspended wheelsets only"):
+            require_model_implementation(case, "nonlinear-speed")
+    assert require_model_implementation(load_case("suspended_wheelset_textbook"), "bifurcation") is not None
 
 
-def test_python_api_refuses_vehicle_cases():
+def test_python_api_runs_vehicles_linear_and_refuses_them_nonlinear():
     import railhunt as rh
 
-    car_case = rh.load_case("manchester_car")
-    for case in (car_case, "manchester_bogie"):
-        with pytest.raises(ModelError, match="has no native/Exudyn implementation yet"):
-            rh.critical_speed(case)
+    result = rh.critical_speed("manchester_bogie")
+    assert result.status == "crossings" and result.coordinates[:3] == ("w1.x", "w1.y", "w1.psi")
+    with pytest.raises(ModelError, match="nonlinear_critical_speed runs suspended wheelsets only"):
+        rh.nonlinear_critical_speed("manchester_car")
 
 
-def test_cli_refuses_vehicle_cases_in_one_line(capsys):
+def test_cli_runs_a_bogie_and_refuses_what_it_cannot_in_one_line(capsys):
+    import json
+
     from validation.cli import main
 
-    assert main(["critical-speed", "manchester_car"]) == 2
+    assert main(["critical-speed", "manchester_bogie", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["vehicle"] == "bogie" and out["labels"][0] == "bogie hunting"
+    assert out["crossings"][0]["classification"]["groups"]
+    assert main(["nonlinear-speed", "manchester_car"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("railhunt: error: <built-in manchester_car>: model 'car' has no native/Exudyn "
-                          "implementation yet") and "\n" not in err
+    assert err.startswith("railhunt: error: <built-in manchester_car>: model 'car': nonlinear-speed runs "
+                          "suspended wheelsets only") and "\n" not in err
     assert main(["cases"]) == 0
     out = capsys.readouterr().out
     assert "manchester_car" in out and "manchester_bogie" in out

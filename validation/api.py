@@ -52,6 +52,8 @@ _LAZY = {
     "NonlinearCriticalSpeed": "railcore.nonlinear_speed",
     "RampResult": "railcore.nonlinear_speed",
     "Provenance": "validation.provenance",
+    "vehicle_critical_speed": "validation.vehicle_analysis",
+    "vehicle_sensitivities": "validation.vehicle_analysis",
     "provenance": "validation.provenance",
     "__version__": "railcore.version",
 }
@@ -65,9 +67,11 @@ def __getattr__(name: str):
 
     return getattr(importlib.import_module(_LAZY[name]), name)
 
-def _as_case(case) -> SuspendedWheelsetCase:
-    """A case object as given, or the case of a built-in name or a case-file path."""
-    return require_model_implementation(case if isinstance(case, (SuspendedWheelsetCase, VehicleCase)) else load_case(case))
+def _as_case(case, command: str | None = None) -> SuspendedWheelsetCase | VehicleCase:
+    """A case object as given, or the case of a built-in name or a case-file path; ``command``:
+    see :func:`railcore.case_file.require_model_implementation`."""
+    case = case if isinstance(case, (SuspendedWheelsetCase, VehicleCase)) else load_case(case)
+    return require_model_implementation(case, command)
 
 
 def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
@@ -111,11 +115,13 @@ def critical_speed(case, model: str = "native", zeta_min: float = 0.0, *, contac
 
     Parameters
     ----------
-    case : SuspendedWheelsetCase, str or path
-        A case, or a built-in case name or case-file path (:func:`load_case`).
+    case : SuspendedWheelsetCase, VehicleCase, str or path
+        A case, or a built-in case name or case-file path (:func:`load_case`). A bogie or car
+        runs :func:`validation.vehicle_analysis.vehicle_critical_speed` (call that for the
+        classification of each crossing's mode, bogie or carbody hunting).
     model : {"native", "exudyn"}
         ``"native"``: the DeNOC linkage model in the case's kinematics
-        (:func:`native_critical_speed`). ``"exudyn"``: the Exudyn rigid body with elastic
+        (:func:`native_critical_speed`; a vehicle: the DeNOC forest of :mod:`native_model.vehicle`). ``"exudyn"``: the Exudyn rigid body with elastic
         contact (:class:`exudyn_models.ExudynSpeedFamily`; needs I_x_w = I_z_w and
         I_y_w > 0, so not the textbook case; the case's kinematics do not apply).
     zeta_min : float
@@ -139,6 +145,10 @@ def critical_speed(case, model: str = "native", zeta_min: float = 0.0, *, contac
         The model cannot represent the case (say, Exudyn and I_y_w = 0).
     """
     case = _as_case(case)
+    if isinstance(case, VehicleCase):
+        from validation.vehicle_analysis import vehicle_critical_speed
+
+        return vehicle_critical_speed(case, _choice("model", model, MODELS), zeta_min, contact=contact).result
     if _choice("model", model, MODELS) == "native":
         if contact is not None:
             raise ValueError("contact: the native model has rigid contact; contact applies to model='exudyn'")
@@ -241,7 +251,7 @@ def nonlinear_critical_speed(case, method: str = "bisection", model: str = "nati
     )
     from validation.nonlinear_cli import defaults_for, linear_critical_speed, make_simulator
 
-    case = _as_case(case)
+    case = _as_case(case, "nonlinear_critical_speed")
     _choice("method", method, NONLINEAR_METHODS)
     _choice("model", model, MODELS)
     if method == "ramp" and model == "exudyn":
@@ -335,7 +345,7 @@ def validation_report(cases: Sequence | None, report_dir: str | Path, full: bool
     """
     from validation.report import validate
 
-    if isinstance(cases, (str, Path, SuspendedWheelsetCase)):
+    if isinstance(cases, (str, Path, SuspendedWheelsetCase, VehicleCase)):
         cases = [cases]
     out = Path(report_dir)
     code = validate(None if cases is None else list(cases), out, progress=progress, full=full)
@@ -354,6 +364,7 @@ __all__ = [
     "RampResult",
     "SuspendedWheelsetCase",
     "ValidationReport",
+    "VehicleCase",
     "__version__",
     "critical_speed",
     "get_parameter",
@@ -363,5 +374,7 @@ __all__ = [
     "parameter_paths",
     "provenance",
     "validation_report",
+    "vehicle_critical_speed",
+    "vehicle_sensitivities",
     "with_parameters",
 ]

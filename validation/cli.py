@@ -72,12 +72,13 @@ def centred_run_summary(case) -> dict:
             "normal_loads_N": list(run.normal_loads), "spin_torque_N_m": run.spin_torque}
 
 
-def critical_speed_summary(case, result) -> dict:
-    """The JSON object of ``railhunt critical-speed --json``."""
+def critical_speed_summary(case, result, model: str = "native") -> dict:
+    """The JSON object of ``railhunt critical-speed --json`` (a suspended wheelset; the centred run
+    is the native model's rigid-contact one)."""
     crossings = result.crossings
     return {
         "case": case.name,
-        "model": "native",
+        "model": model,
         "kinematics": case.kinematics,
         "status": result.status,
         "zeta_min": result.zeta_min,
@@ -98,8 +99,8 @@ def critical_speed_summary(case, result) -> dict:
     }
 
 
-def _print_table(case, result) -> None:
-    print(f"case        {case.name}  (model native, kinematics {case.kinematics})")
+def _print_table(case, result, model: str = "native") -> None:
+    print(f"case        {case.name}  (model {model}, kinematics {case.kinematics if model == 'native' else 'of Exudyn'})")
     print(f"speed range {case.speed.V_min:g} .. {case.speed.V_max:g} m/s "
           f"({case.speed.V_min * KMH_PER_M_S:g} .. {case.speed.V_max * KMH_PER_M_S:g} km/h), "
           f"zeta_min {result.zeta_min:g}")
@@ -127,7 +128,19 @@ def _cmd_critical_speed(args) -> int:
         raise UsageError(f"--zeta-min: got {args.zeta_min!r}, expected 0 <= value < 1")
     out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the computation
     case = require_model_implementation(load_case(args.case))
-    result = native_critical_speed(case, zeta_min=args.zeta_min)
+    from railcore.vehicle import VehicleCase
+
+    if isinstance(case, VehicleCase):
+        return _vehicle_critical_speed(case, args, out)
+    if args.sensitivities or args.param:
+        raise UsageError("--sensitivities/--param: for bogie and car cases (a suspended wheelset: "
+                         "railcore.sensitivity.case_sensitivities from Python)")
+    if args.model == "native":
+        result = native_critical_speed(case, zeta_min=args.zeta_min)
+    else:
+        from validation.api import critical_speed
+
+        result = critical_speed(case, model="exudyn", zeta_min=args.zeta_min)
     if out is not None:
         from validation.plots import plot_real_parts, plot_root_locus
 
@@ -136,11 +149,48 @@ def _cmd_critical_speed(args) -> int:
         plot_root_locus(result, out / f"{case.name}_root_locus.png", f"{case.name}: root locus",
                         all_modes=args.all_modes)
     if args.json:
-        print(json.dumps(critical_speed_summary(case, result)))
+        print(json.dumps(critical_speed_summary(case, result, args.model)))
     else:
-        _print_table(case, result)
+        _print_table(case, result, args.model)
         if args.plot:
             print(f"plots written to {args.plot}")
+    return 0
+
+
+def _vehicle_critical_speed(case, args, out) -> int:
+    """``critical-speed`` of a bogie or car: every crossing classified; sensitivities on request."""
+    from validation.vehicle_analysis import (
+        format_vehicle_table,
+        plot_vehicle_analysis,
+        vehicle_critical_speed,
+        vehicle_sensitivities,
+        vehicle_summary,
+    )
+
+    analysis = vehicle_critical_speed(case, args.model, args.zeta_min)
+    summary = vehicle_summary(case, analysis)
+    table = skipped = None
+    if args.sensitivities or args.param:
+        from validation.cli_common import ProgressPrinter
+
+        printer = ProgressPrinter()
+        table, skipped = vehicle_sensitivities(case, args.model, args.param or None, analysis=analysis,
+                                               progress=printer.line)
+        summary["sensitivities"] = table.to_dict() | {"left_out": [{"path": p, "reason": r} for p, r in skipped]}
+    if out is not None:
+        plot_vehicle_analysis(case, analysis, out, all_modes=args.all_modes)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(format_vehicle_table(case, analysis))
+    if table is not None:
+        print(f"\nsensitivities of V_cr = {table.speed:.4f} m/s (eigenvalue derivatives), ranked by elasticity "
+              "(p / V_cr) dV_cr/dp:")
+        print(table.format())
+        for p, r in skipped:
+            print(f"  left out {p}: {r}")
+    if out is not None:
+        print(f"plots written to {args.plot}")
     return 0
 
 
@@ -243,8 +293,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("cases", help="list the built-in cases")
     p.set_defaults(func=_cmd_cases)
-    p = sub.add_parser("critical-speed", help="linear critical speed of a case (native DeNOC model)")
+    p = sub.add_parser("critical-speed", help="linear critical speed of a case: every crossing (bogies and cars: "
+                                              "each mode classified, bogie or carbody hunting)")
     p.add_argument("case", help="built-in case name or TOML file")
+    p.add_argument("--model", choices=("native", "exudyn"), default="native",
+                   help="native DeNOC model (default) or the Exudyn rigid-body model with elastic contact")
+    p.add_argument("--sensitivities", action="store_true",
+                   help="bogies and cars: dV_cr/dp of every component parameter, ranked (two linearized families "
+                        "per parameter: about 1 s each for a native car)")
+    p.add_argument("--param", metavar="PATH", nargs="+", action=ExtendAction,
+                   help="only these parameters' sensitivities (case-file paths, e.g. wheelset.w1.m_w "
+                        "primary.w2.k_x_p); implies --sensitivities")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="DIR", help="write Re(lambda)-vs-V and root-locus PNGs to DIR")
     p.add_argument("--all-modes", action="store_true",

@@ -208,7 +208,7 @@ def run(args) -> int:
     from validation.cli_common import check_output_dir
 
     out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the contact search
-    case = require_model_implementation(load_case(args.case))
+    case = require_model_implementation(load_case(args.case), "contact")
     summary = contact_summary(case)
     if out is not None:
         plot_summary(summary, out)

@@ -275,7 +275,7 @@ def cmd_nonlinear_speed(args) -> int:
         raise _usage(f"--collapse-fraction: got {args.collapse_fraction!r}, expected 0 < fraction < 1")
     if args.store:  # a bad path must not wait for the case and the model to be built
         check_output_file("--store", args.store)
-    case = require_model_implementation(load_case(args.case))
+    case = require_model_implementation(load_case(args.case), "nonlinear-speed")
     d = defaults_for(case)
     args.y0 = d.y0 if args.y0 is None else args.y0
     args.t_settle = d.t_settle if args.t_settle is None else args.t_settle
@@ -409,7 +409,7 @@ def cmd_bifurcation(args) -> int:
     out = check_output_dir("--report", args.report)  # a bad path must not wait for the model
     if args.store:
         check_output_file("--store", args.store)
-    case = require_model_implementation(load_case(args.case))
+    case = require_model_implementation(load_case(args.case), "bifurcation")
     defaults = defaults_for(case)
     args.y0 = list(defaults.bifurcation_y0s) if args.y0 is None else args.y0
     if getattr(args, "method", None) == "ramp" and args.model == "exudyn":

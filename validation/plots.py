@@ -18,6 +18,7 @@ Each ``plot_*`` function writes its PNG and returns the (closed) Figure for insp
 
 from __future__ import annotations
 
+import itertools
 import math
 import textwrap
 from dataclasses import dataclass
@@ -57,6 +58,10 @@ _FAILURE_STYLE = {  # verdict.failure_kind -> (marker, colour, legend text)
 
 
 # ----------------------------------------------------------------------------- shared helpers
+#: Legend entries of modes in one eigenvalue plot: the least damped are named, the rest counted.
+MAX_NAMED_MODES = 10
+
+
 def plain_ticks(*axes) -> None:
     """Plain tick labels on every linear axis: no offset ("+2.438e2"), no "1e-9" multiplier."""
     for ax in axes:
@@ -150,7 +155,7 @@ def mode_branches(result) -> list[ModeBranch]:
             branches.append((names[j], j, shown))
     # legend order: hunting first, then the least damped
     branches.sort(key=lambda b: (b[0] != "hunting", -np.nanmax(b[2].real)))
-    others = iter(_OTHER_COLOURS * 3)
+    others = itertools.cycle(_OTHER_COLOURS)  # a car has more modes than a palette has colours
     return [ModeBranch(name, j, shown, _HUNTING_COLOUR if name == "hunting" else next(others))
             for name, j, shown in branches]
 
@@ -195,7 +200,9 @@ def _off_scale_note(branches, lo: float) -> Line2D | None:
     if not out:
         return None
     deepest = min(float(np.nanmin(b.eigenvalues.real)) for b in branches)
-    names = ",\n  ".join(b.name for b in out)
+    names = ",\n  ".join(b.name for b in out[:MAX_NAMED_MODES])
+    if len(out) > MAX_NAMED_MODES:
+        names += f",\n  and {len(out) - MAX_NAMED_MODES} more"
     return Line2D([], [], ls="none", label=f"off-scale ({len(out)}), Re {_LAMBDA} down to {deepest:.0f} 1/s:\n"
                                            f"  {names}")
 
@@ -237,11 +244,20 @@ def plot_real_parts(result, path: str | Path, title: str = "", *, all_modes: boo
     lo, hi = None, None
     if branches and not all_modes:
         _, (lo, hi) = _zoom(branches, zoom)
-    handles = []
+    handles, unnamed = [], 0
     for b in branches:
-        line, = ax.plot(V, b.eigenvalues.real, color=b.colour, lw=2.0 if b.hunting else 1.2, label=b.name)
-        if lo is None or _visible(b, lo):
+        shown = lo is None or _visible(b, lo)
+        named = shown and (len(handles) < MAX_NAMED_MODES or b.hunting)
+        grey = shown and not named
+        line, = ax.plot(V, b.eigenvalues.real, color="0.7" if grey else b.colour,
+                        lw=2.0 if b.hunting else (0.8 if grey else 1.2), label=b.name,
+                        zorder=3 if b.hunting else 2)
+        if named:
             handles.append(line)
+        elif shown:
+            unnamed += 1
+    if unnamed:  # a car has dozens of modes: the least damped are named, the others drawn grey
+        handles.append(Line2D([], [], color="0.7", lw=0.8, label=f"{unnamed} more damped modes"))
     ax.axhline(0.0, color="0.3", lw=0.8)
     for c in result.crossings:
         handles.append(ax.axvline(c.speed_kmh, color="k", ls="--", lw=0.8, label=_crossing_label(c)))

@@ -1,0 +1,268 @@
+"""Linear hunting analysis of bogies and cars: the critical speed of every crossing, its mode's
+class (bogie or carbody hunting), mode-shape plots and parameter sensitivities.
+
+The commands (``railhunt critical-speed CASE`` for a bogie or car case) and the Python API call
+these functions; the models are :mod:`native_model.vehicle` (DeNOC forest) and
+:mod:`exudyn_models.vehicle` (Exudyn rigid bodies, elastic contact), the classification
+:mod:`railcore.modal_energy`, the sensitivities :mod:`railcore.sensitivity`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from railcore.critical_speed import CriticalSpeedResult
+from railcore.parameters import KMH_PER_M_S
+
+#: The mode-ratio pair of a vehicle's crossings: the leading wheelset's yaw per lateral.
+COORDINATE_PAIR = ("w1.y", "w1.psi")
+
+#: The component kinds whose parameters :func:`sensitivity_paths` differentiates, one path per
+#: component (both sides of a suspension together, as a worn or replaced part would change).
+_COMPONENT_KINDS = ("wheelset", "bogie", "carbody", "primary", "secondary", "yaw_damper")
+
+
+@dataclass(frozen=True)
+class VehicleCriticalSpeed:
+    """A vehicle's linear critical-speed search and the classification of its crossings.
+
+    Attributes
+    ----------
+    model : {"native", "exudyn"}
+    result : railcore.critical_speed.CriticalSpeedResult
+        Every crossing in the case's speed range (m/s).
+    family : SpeedFamily
+        The linear system against speed that was searched.
+    modes : tuple of railcore.modal_energy.ModalEnergy
+        One per crossing, in speed order: kinetic-energy shares per body, group and motion, and
+        the hunting label.
+    equilibrium_residual : float or None
+        Native model: the largest residual of the reference pose (N or N m), the check that it
+        is the vehicle's steady state; Exudyn: its Newton residual is part of the family.
+    """
+
+    model: str
+    result: CriticalSpeedResult
+    family: object
+    modes: tuple
+    equilibrium_residual: float | None = None
+
+
+def vehicle_family(case, model: str = "native", contact=None):
+    """The speed family of a bogie or car ``case`` in ``model`` ("native" or "exudyn").
+
+    ``contact`` (Exudyn only): :class:`exudyn_models.wheelset.ContactSettings`; default the
+    validation's stiffness :data:`validation.exudyn_comparison.CONTACT_STIFFNESS`.
+    """
+    if model == "native":
+        if contact is not None:
+            raise ValueError("contact: the native model has rigid contact; contact applies to model='exudyn'")
+        from native_model.vehicle.linearization import speed_family
+
+        return speed_family(case)
+    if model == "exudyn":
+        from exudyn_models.vehicle import ExudynVehicleSpeedFamily
+        from exudyn_models.wheelset import ContactSettings
+        from validation.exudyn_comparison import CONTACT_STIFFNESS
+
+        return ExudynVehicleSpeedFamily(case, ContactSettings(k_n=CONTACT_STIFFNESS) if contact is None else contact)
+    raise ValueError(f"model: got {model!r}, expected 'native' or 'exudyn'")
+
+
+def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *, contact=None,
+                           family=None) -> VehicleCriticalSpeed:
+    """Linear critical speed of a bogie or car case, every crossing classified.
+
+    Parameters
+    ----------
+    case : railcore.vehicle.VehicleCase
+    model : {"native", "exudyn"}
+    zeta_min : float
+        Damping-ratio limit in [0, 1).
+    contact : exudyn_models.wheelset.ContactSettings, optional
+        Exudyn only.
+    family : SpeedFamily, optional
+        An already built family of ``case`` in ``model``.
+
+    Returns
+    -------
+    VehicleCriticalSpeed
+    """
+    from railcore.critical_speed import find_critical_speeds
+    from railcore.modal_energy import classify_critical_modes
+
+    family = vehicle_family(case, model, contact) if family is None else family
+    residual = None
+    if model == "native":
+        from native_model.vehicle.linearization import check_reference_equilibrium
+        from native_model.vehicle.model import vehicle_model
+
+        residual = check_reference_equilibrium(vehicle_model(case), 0.5 * (case.speed.V_min + case.speed.V_max))
+    s = case.speed
+    result = find_critical_speeds(family, s.V_min, s.V_max, n_scan=s.n_scan, zeta_min=zeta_min,
+                                  coordinate_pair=COORDINATE_PAIR)
+    modes = classify_critical_modes(result, family, all_crossings=True)
+    return VehicleCriticalSpeed(model, result, family, modes, residual)
+
+
+def _top_motions(mode, n: int = 3) -> list[tuple[str, float]]:
+    """The ``n`` largest (body.motion, share) pairs of a mode's kinetic energy."""
+    pairs = [(f"{b.body}.{m}", s) for b in mode.bodies for m, s in b.motions]
+    return sorted(pairs, key=lambda p: -p[1])[:n]
+
+
+def vehicle_summary(case, analysis: VehicleCriticalSpeed) -> dict:
+    """The JSON object of ``railhunt critical-speed --json`` for a bogie or car."""
+    r = analysis.result
+    crossings = []
+    for c, mode in zip(r.crossings, analysis.modes):
+        crossings.append({
+            "speed_m_s": c.speed, "speed_kmh": c.speed_kmh, "frequency_hz": c.frequency_hz,
+            "wavelength_m": c.wavelength_m, "direction": c.direction,
+            "eigenvalue": [c.eigenvalue.real, c.eigenvalue.imag],
+            "amplitude_ratio_w1_psi_y_rad_per_m": c.amplitude_ratio, "phase_w1_psi_y_deg": c.phase_deg,
+            "classification": mode.to_dict()})
+    return {
+        "case": case.name, "model": analysis.model, "vehicle": case.model, "kinematics": case.kinematics,
+        "coordinates": list(r.coordinates), "status": r.status, "zeta_min": r.zeta_min,
+        "V_min_m_s": case.speed.V_min, "V_max_m_s": case.speed.V_max,
+        "critical_speed_m_s": None if r.critical_speed is None else r.critical_speed.speed,
+        "critical_speeds_m_s": [c.speed for c in r.crossings],
+        "critical_speeds_kmh": [c.speed_kmh for c in r.crossings],
+        "labels": [m.label for m in analysis.modes],
+        "crossings": crossings,
+        "linearized_about": "the centred reference pose" + (
+            f" (residual {analysis.equilibrium_residual:.3g})" if analysis.equilibrium_residual is not None
+            else " (Exudyn: its Newton steady state)"),
+        "excluded_modes": [{"eigenvalue_at_V_min": [e.eigenvalue.real, e.eigenvalue.imag], "reason": e.reason}
+                           for e in r.excluded_modes],
+        "n_evaluations": r.n_evaluations,
+    }
+
+
+def format_vehicle_table(case, analysis: VehicleCriticalSpeed) -> str:
+    """The text table of ``railhunt critical-speed`` for a bogie or car."""
+    r = analysis.result
+    s = case.speed
+    lines = [f"case        {case.name}  ({case.model}, model {analysis.model}, kinematics {case.kinematics}, "
+             f"{len(r.coordinates)} coordinates)",
+             f"speed range {s.V_min:g} .. {s.V_max:g} m/s ({s.V_min * KMH_PER_M_S:g} .. "
+             f"{s.V_max * KMH_PER_M_S:g} km/h), zeta_min {r.zeta_min:g}"]
+    if analysis.equilibrium_residual is not None:
+        lines.append(f"linearized about the centred reference pose; its residual {analysis.equilibrium_residual:.3g} "
+                     "N (N m) (the steady state of a symmetric vehicle)")
+    else:
+        lines.append("linearized about the Newton steady state of the Exudyn model at each speed")
+    lines.append(f"status      {r.status}")
+    if r.crossings:
+        lines.append(f"  {'V (m/s)':>11s} {'V (km/h)':>9s} {'f (Hz)':>7s} {'L (m)':>7s}  {'direction':13s} "
+                     f"{'mode':17s} {'carbody':>7s} {'frames':>7s} {'wsets':>7s}  largest motions (energy share)")
+        for c, m in zip(r.crossings, analysis.modes):
+            word = "destabilizing" if c.direction > 0 else "restabilizing"
+            top = ", ".join(f"{n} {v:.2f}" for n, v in _top_motions(m))
+            lines.append(f"  {c.speed:11.5f} {c.speed_kmh:9.2f} {c.frequency_hz:7.3f} {c.wavelength_m:7.2f}  "
+                         f"{word:13s} {m.label:17s} {m.group_share('carbody'):7.3f} {m.group_share('frames'):7.3f} "
+                         f"{m.group_share('wheelsets'):7.3f}  {top}")
+    for e in r.excluded_modes:
+        lines.append(f"excluded    lambda = {e.eigenvalue.real:.4g}{e.eigenvalue.imag:+.4g}j 1/s: {e.reason}")
+    lines.append(f"eigenvalue evaluations: {r.n_evaluations}")
+    return "\n".join(lines)
+
+
+def plot_vehicle_analysis(case, analysis: VehicleCriticalSpeed, out: Path, all_modes: bool = False) -> list[Path]:
+    """Re(lambda) against speed, the root locus and the mode shape of every crossing; the paths."""
+    from railcore.vehicle_assembly import assemble
+    from validation.mode_shape import plot_mode_shape
+    from validation.plots import plot_real_parts, plot_root_locus
+
+    stem = f"{case.name}_{analysis.model}"
+    paths = [out / f"{stem}_real_parts.png", out / f"{stem}_root_locus.png"]
+    plot_real_parts(analysis.result, paths[0], f"{case.name} ({analysis.model}): Re(lambda) vs V", all_modes=all_modes)
+    plot_root_locus(analysis.result, paths[1], f"{case.name} ({analysis.model}): root locus", all_modes=all_modes)
+    assembly = assemble(case.vehicle, "exact")
+    for i, (c, m) in enumerate(zip(analysis.result.crossings, analysis.modes), 1):
+        p = out / f"{stem}_mode_{i}.png"
+        plot_mode_shape(assembly, analysis.result.coordinates, c.mode, p,
+                        f"{case.name} ({analysis.model}): crossing {i} at {c.speed_kmh:.1f} km/h, {m.label}",
+                        eigenvalue=c.eigenvalue)
+        paths.append(p)
+    return paths
+
+
+# --------------------------------------------------------------------------------------------------
+# Sensitivities
+# --------------------------------------------------------------------------------------------------
+
+def sensitivity_paths(case) -> tuple[list[str], list[tuple[str, str]]]:
+    """The component parameters of ``case`` to differentiate, and those left out with the reason.
+
+    One path per component and key (``wheelset.w3.m_w``, ``primary.w2.k_x_p`` for both axleboxes
+    of w2, ``secondary.b1.c_y_s``, ``carbody.I_z_c``, ...). Left out: keys not written in the case
+    (derived values), zero values (a relative step is undefined: they would need a one-sided step
+    from the edge of their range), and non-numeric keys (profile names).
+    """
+    from railcore.case_file import get_parameter, parameter_paths
+
+    keep, skipped = [], []
+    for path in parameter_paths(case):
+        parts = path.split(".")
+        if parts[0] not in _COMPONENT_KINDS:
+            continue
+        per_component = (parts[0] == "carbody" and len(parts) == 2) or (
+            parts[0] != "carbody" and len(parts) == 3 and parts[1][0] in "wb" and parts[1][1:].isdigit())
+        if not per_component:
+            continue
+        value = get_parameter(case, path)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        if value == 0.0:
+            skipped.append((path, "zero: no relative step"))
+            continue
+        keep.append(path)
+    return keep, skipped
+
+
+def vehicle_sensitivities(case, model: str = "native", paths: Sequence[str] | None = None, *,
+                          analysis: VehicleCriticalSpeed | None = None,
+                          progress: Callable[[str], None] | None = None):
+    """d(V_cr)/dp of the first destabilising crossing for component parameters of ``case``.
+
+    Eigenvalue derivatives (:func:`railcore.sensitivity.critical_speed_sensitivities`), the state
+    matrix differentiated by central differences of the family of the changed case.
+
+    Returns
+    -------
+    (railcore.sensitivity.SensitivityTable, list of (path, reason) left out)
+    """
+    from railcore.sensitivity import case_family_of, case_parameters, critical_speed_sensitivities
+
+    analysis = vehicle_critical_speed(case, model) if analysis is None else analysis
+    crit = analysis.result.critical_speed
+    if crit is None:
+        raise ValueError(f"{case.origin}: no critical speed in [{case.speed.V_min:g}, {case.speed.V_max:g}] m/s: "
+                         "nothing to differentiate")
+    skipped: list[tuple[str, str]] = []
+    if paths is None:
+        paths, skipped = sensitivity_paths(case)
+    n = len(paths)
+    count = [0]
+
+    def model_family(c):
+        count[0] += 1
+        if progress is not None:
+            progress(f"  sensitivities: family {count[0]} of {2 * n} ({model})")
+        return vehicle_family(c, model)
+
+    table = critical_speed_sensitivities(case_family_of(case, model_family), case_parameters(case, paths),
+                                         crit.speed, frequency_hz=crit.frequency_hz,
+                                         zeta_min=analysis.result.zeta_min)
+    return table, skipped
+
+
+__all__ = ["COORDINATE_PAIR", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
+           "sensitivity_paths", "vehicle_critical_speed", "vehicle_family", "vehicle_sensitivities",
+           "vehicle_summary"]
