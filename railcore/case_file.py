@@ -564,9 +564,8 @@ def builtin_case_names(include_profile_cases: bool = False, include_vehicle_case
     Cases with real wheel/rail profiles (``wheelset.profile = "profiles"``) are
     listed only with ``include_profile_cases=True`` (as ``railhunt cases`` and
     ``railhunt validate`` ask for them); without it, the conical cases only.
-    Vehicle cases (``model = "bogie"`` or ``"car"``, which no model runs yet) are listed only
-    with ``include_vehicle_cases=True`` (``railhunt cases`` asks for them, ``railhunt validate``
-    does not). :func:`load_case` finds every built-in case by name.
+    Vehicle cases (``model = "bogie"`` or ``"car"``) are listed only with
+    ``include_vehicle_cases=True`` (``railhunt cases`` and ``railhunt validate`` ask for them). :func:`load_case` finds every built-in case by name.
     """
     folder = resources.files("railcore.cases")
     names = []

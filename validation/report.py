@@ -36,6 +36,7 @@ from validation.formulation_comparison import compare_kinematics
 RH_RTOL = 1e-6
 
 
+
 def _search(case, kinematics):
     from native_model.wheelset.linearization import speed_family
 
@@ -180,8 +181,48 @@ def _provenance_markdown(prov: dict) -> list[str]:
             f"{prov['versions'].get('exudyn', '-')}.", "", f"Command: `{command}`", ""]
 
 
+def _vehicle_markdown(vehicles: list[dict], out: Path) -> list[str]:
+    """The bogie and car section: both models' critical speeds, classes, convergence, plots."""
+    if not vehicles:
+        return []
+    from validation.exudyn_comparison import CONTACT_STIFFNESS
+
+    lines = ["## Bogies and cars: native DeNOC forest vs Exudyn", "",
+             "Linear critical speed of the first crossing in the case's speed range, its mode's class from the "
+             "modal kinetic energy (docs/mode_classification.md) and the energy shares of carbody / frames / "
+             "wheelsets; Exudyn with elastic contact k_n = "
+             f"{CONTACT_STIFFNESS:.3g} N/m (the native model is the rigid-contact limit).", "",
+             "| case | model | coordinates | status | V_cr (m/s) | V_cr (km/h) | f (Hz) | L (m) | mode | shares c / b / w | search (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for m in vehicles:
+        for model in ("native", "exudyn"):
+            d = m.get(model, {})
+            g = d.get("groups", {})
+            shares = " / ".join(_fmt(g.get(k), ".3f") for k in ("carbody", "frames", "wheelsets")) if g else "-"
+            lines.append(f"| {m['case']} | {model} | {m.get('n_coordinates', {}).get(model, '-')} | "
+                         f"{d.get('status', '-')} | {_fmt(d.get('speed_m_s'), '.5f')} | {_fmt(d.get('speed_kmh'), '.2f')} | "
+                         f"{_fmt(d.get('frequency_hz'))} | {_fmt(d.get('wavelength_m'), '.2f')} | {d.get('label', '-')} | "
+                         f"{shares} | {_fmt(d.get('wall_time_s'), '.2f')} |")
+    lines.append("")
+    for m in vehicles:
+        sc = m.get("stiffness_convergence", {})
+        if sc.get("k_n"):
+            pts = ", ".join(f"k_n = {k:.3g} N/m: {v:.4f} m/s" for k, v in zip(sc["k_n"], sc["critical_speed_m_s"]))
+            lines.append(f"- {m['case']}: Exudyn critical speed against contact stiffness: {pts}; native (rigid) "
+                         f"{sc['native_m_s']:.4f} m/s; 1/k_n extrapolation {_fmt(sc.get('extrapolated_m_s'))} m/s "
+                         f"({_fmt(100 * sc.get('extrapolated_vs_native', float('nan')), '+.4f')} % from native)")
+    lines += ["", "Plots:", ""]
+    for m in vehicles:
+        for name in sorted(p.name for p in out.glob(f"{m['case']}_*.png")):
+            lines.append(f"![{name}]({name})")
+    return lines + [""]
+
+
 def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
     versions = prov["versions"]
+    vehicles = [m for m in all_metrics if "vehicle" in m]
+    all_checks = all_metrics
+    all_metrics = [m for m in all_metrics if "vehicle" not in m]
     lines = ["# railhunt validation report", "", *_provenance_markdown(prov),
              "Native DeNOC linkage model of the suspended wheelset: exact vs textbook kinematics, "
              "and the textbook kinematics against the Routh-Hurwitz closed form.", "",
@@ -212,15 +253,17 @@ def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
     lines += ["", "## Checks", "", "Errors are relative (rel.) or absolute differences in the unit given (abs.).",
               "", "| case | check | native | reference | error | tolerance | result |",
               "|---|---|---|---|---|---|---|"]
-    n_pass = sum(c["pass"] for m in all_metrics for c in m["checks"])
-    n_all = sum(len(m["checks"]) for m in all_metrics)
-    for m in all_metrics:
+    n_pass = sum(c["pass"] for m in all_checks for c in m["checks"])
+    n_all = sum(len(m["checks"]) for m in all_checks)
+    for m in all_checks:
         for c in m["checks"]:
             name = c["name"] + (f" ({c['detail']})" if c.get("detail") else "")
             lines.append(f"| {m['case']} | {name} | {_fmt(c['native'], '.9g')} | {_fmt(c['reference'], '.9g')} | "
                          f"{_error_cell(c, c['error'])} | {_error_cell(c, c['tolerance'])} | "
                          f"{'PASS' if c['pass'] else 'FAIL'} |")
-    lines += ["", f"{n_pass} of {n_all} checks pass.", "", "## Native vs Exudyn", ""]
+    lines += ["", f"{n_pass} of {n_all} checks pass.", ""]
+    lines += _vehicle_markdown(vehicles, out)
+    lines += ["## Native vs Exudyn: suspended wheelsets", ""]
     for m in all_metrics:
         e = m.get("exudyn", {})
         if not e.get("applicable", False):
@@ -336,7 +379,7 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
 
         printer = ProgressPrinter()
         progress, run_progress = printer.line, run_progress or printer
-    names = cases_or_files or builtin_case_names(include_profile_cases=True)
+    names = cases_or_files or builtin_case_names(include_profile_cases=True, include_vehicle_cases=True)
     cases = [require_model_implementation(n if isinstance(n, (SuspendedWheelsetCase, VehicleCase)) else load_case(n))
              for n in names]
     out = Path(report_dir)
@@ -345,7 +388,12 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
     all_metrics = []
     for i, case in enumerate(cases, 1):
         progress(f"[{i}/{len(cases)}] {case.name}")
-        all_metrics.append(validate_case(case, out, progress, full=full, run_progress=run_progress))
+        if isinstance(case, VehicleCase):
+            from validation.vehicle_validation import validate_vehicle_case
+
+            all_metrics.append(validate_vehicle_case(case, out, progress, full=full))
+        else:
+            all_metrics.append(validate_case(case, out, progress, full=full, run_progress=run_progress))
     passed = all(c["pass"] for m in all_metrics for c in m["checks"])
     (out / "metrics.json").write_text(json.dumps({"pass": passed, "provenance": prov, "versions": prov["versions"],
                                                   "cases": all_metrics}, indent=1, default=float))
