@@ -483,13 +483,33 @@ def steady_state(case, V: float, contact: ContactSettings | None = None, **optio
     return VehicleSteadyState(q=q, displacement=model.named(q), residual=err, iterations=it)
 
 
+def _linear_creep(options: dict) -> dict:
+    """``options`` with ``forces`` defaulting to linear creep without flange (``ContactForceModel()``).
+
+    The linearization is about the centred run with Kalker's linear law and the case's creep
+    coefficients, as the native model's (:func:`native_model.vehicle.model.vehicle_model`) and
+    the wheelsets' (:func:`native_model.wheelset.linearization.linearize`); the case's
+    ``[contact_forces]`` (saturation, flange) are for the time simulation. They are not a
+    harmless extra: at the centred run every contact of a coned or profiled wheel carries the
+    spin creep force F_y = -f12 phi_sp (an opposite pair, e.g. +-4.8 kN on the cone bogie),
+    where the saturated law's tangent is eps(u) < 1 (longitudinal) and (1 - u/3)^2 (lateral),
+    u = |F| / (mu N): 0.905 and 0.81 there, 8 % off the critical speed (docs/vehicle_model.md).
+    """
+    options = dict(options)
+    if options.get("forces") is None:
+        options["forces"] = ContactForceModel()
+    return options
+
+
 def linearize(case, V: float, contact: ContactSettings | None = None, **options) -> LinearSystem:
     """Linear system about the centred steady run at ``V`` (m/s), in the named coordinates.
 
-    ``options``: see :func:`build_vehicle`. Coordinates: the assembly's, then ``"wJ.z"``,
-    ``"wJ.phi"`` per wheelset (module docstring).
+    ``options``: see :func:`build_vehicle`, except that ``forces`` defaults to linear creep
+    without flange (``ContactForceModel()``, the linear critical speed's law, as the native
+    model's; pass ``forces=case.contact_forces`` for the tangent of the saturated law).
+    Coordinates: the assembly's, then ``"wJ.z"``, ``"wJ.phi"`` per wheelset (module docstring).
     """
-    model = build_vehicle(case, V, contact, **options)
+    model = build_vehicle(case, V, contact, **_linear_creep(options))
     q, M, K, C, err, it = _solve_equilibrium(model)
     return model.reduce(M, C, K)
 
@@ -497,7 +517,9 @@ def linearize(case, V: float, contact: ContactSettings | None = None, **options)
 class ExudynVehicleSpeedFamily(CachedSpeedFamily):
     """:class:`railcore.linear_system.SpeedFamily` of the Exudyn vehicle.
 
-    Built once; each speed changes the V read by the contact user functions and the spin rates,
+    ``options``: see :func:`build_vehicle`; ``forces`` defaults to linear creep without flange,
+    as in :func:`linearize`. Built once; each speed changes the V read by the contact user
+    functions and the spin rates,
     solves the equilibrium from the same nominal guess (so that the result does not depend on
     the order of the speeds, as :class:`exudyn_models.wheelset.ExudynSpeedFamily`) and
     re-linearizes. Cached per speed. ``linearization_time`` (s) and ``n_linearizations`` count
@@ -508,7 +530,8 @@ class ExudynVehicleSpeedFamily(CachedSpeedFamily):
         case = as_vehicle_case(case)
         self.case = case
         self.contact = ContactSettings() if contact is None else contact
-        self._model = build_vehicle(case, 0.5 * (case.speed.V_min + case.speed.V_max), self.contact, **options)
+        self._model = build_vehicle(case, 0.5 * (case.speed.V_min + case.speed.V_max), self.contact,
+                                    **_linear_creep(options))
         self.coordinates = self._model.coordinates
         self._cache: dict[float, LinearSystem] = {}
         self.n_linearizations = 0

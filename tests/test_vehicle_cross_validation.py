@@ -1,0 +1,95 @@
+"""Native DeNOC vehicle vs Exudyn vehicle: linear critical speeds of bogies and cars
+(``docs/vehicle_model.md``, "Cross-validation").
+
+Both linearize about the centred run with Kalker's linear law and the case's creep coefficients.
+The case files' ``[contact_forces]`` (Shen-Hedrick-Elkins saturation, mu 0.3, flange) are for the
+time simulation: at the centred run every contact of a coned or profiled wheel carries the spin
+creep force F_y = -f12 phi_sp (an opposite pair), where the saturated law's tangent is below the
+linear one. The Exudyn vehicle used to linearize that law by default, 8.3 % (cone bogie, f12
+1.5e4 N m) and 2.1 % (Manchester bogie and car) below the native critical speed; with f12 = 0
+(no creep force at the centred run, saturation tangent 1) and for the suspended wheelset cases
+(no ``[contact_forces]``) the difference was invisible.
+
+Tolerance 0.1 % (the issue's): what remains is the elastic contact's 1/k_n offset from the
+native rigid contact (measured 1.7e-5 on the cone bogie at k_n = 4e11 N/m, 1.1e-4 on the
+Manchester bogie at 4e10 N/m, extrapolating to 2e-6 in the rigid limit) plus the search's
+tolerance (1e-4 m/s); the bug was 20-80 times the tolerance.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from railcore.case_file import case_from_mapping, load_case
+from railcore.contact_model import ContactForceModel
+from railcore.critical_speed import find_critical_speeds
+from railcore.vehicle_assembly import assemble
+
+import exudyn_models.vehicle as ev
+from exudyn_models.wheelset import ContactSettings
+import native_model.vehicle.linearization as nvl
+
+PAIR = ("w1.y", "w1.psi")
+CREEP = {"f11": 1.06e7, "f12": 1.5e4, "f22": 0.0, "f33": 1.28e7}
+
+
+def cone_bogie(creep=CREEP):
+    """manchester_bogie on cones (gamma 0.15, a 0.75 m) with the given linear creep coefficients;
+    it keeps the case's [contact_forces] (saturation), which the linearization must not use."""
+    case = load_case("manchester_bogie")
+    tables = copy.deepcopy(dict(case.document.tables))
+    tables.pop("profiles")
+    tables.pop("material")
+    tables["wheelset"] = {**tables["wheelset"], "profile": "conical", "gamma": 0.15, "a": 0.75}
+    tables["creep"] = dict(creep)
+    return case_from_mapping(tables, "cone manchester_bogie")
+
+
+def _critical(family, lo, hi, n_scan):
+    r = find_critical_speeds(family, lo, hi, n_scan=n_scan, tol=1e-4, coordinate_pair=PAIR)
+    assert r.critical_speed is not None
+    return r.critical_speed.speed
+
+
+def test_cone_bogie_with_spin_creep_native_equals_exudyn():
+    case = cone_bogie()
+    assert case.contact_forces.saturation != "linear"  # the trap: the case saturates
+    native = _critical(nvl.speed_family(case), 60.0, 130.0, 6)
+    exudyn = _critical(ev.ExudynVehicleSpeedFamily(case, ContactSettings(k_n=4e11)), 60.0, 130.0, 6)
+    assert exudyn == pytest.approx(native, rel=1e-3)
+    assert native == pytest.approx(97.05, abs=0.05)
+
+
+def test_saturated_tangent_is_the_hand_computed_factor():
+    """The independent check of the cause: with the case's saturated law, Exudyn's longitudinal
+    creep damping is the linear one times eps(u), u = f12 sin(gamma) / r_0 / (mu N),
+    N = W / (2 cos gamma), by hand; the default (linear) gives exactly 2 f33 / V."""
+    case = cone_bogie()
+    V = 60.0
+    w = case.vehicle.wheelsets[0]
+    contact = ContactSettings(k_n=4e11)
+    linear = ev.linearize(case, V, contact)
+    saturated = ev.linearize(case, V, contact, forces=case.contact_forces)
+    explicit = ev.linearize(case, V, contact, forces=ContactForceModel())
+    i = linear.coordinates.index("w1.x")
+    np.testing.assert_array_equal(linear.C, explicit.C)
+    c_x = sum(e.c[0] for e in assemble(case.vehicle, "exact").elements if e.lower == "w1")
+    creep_lin = linear.C[i, i] - c_x
+    assert creep_lin == pytest.approx(2 * CREEP["f33"] / V, rel=1e-5)
+    gamma, mu = 0.15, case.contact_forces.mu
+    u = CREEP["f12"] * math.sin(gamma) / w.r_0 / (mu * w.W / (2 * math.cos(gamma)))
+    eps = 1 - u / 3 + u * u / 27
+    assert (saturated.C[i, i] - c_x) / creep_lin == pytest.approx(eps, abs=2e-3)
+
+
+@pytest.mark.parametrize("name", ["manchester_bogie", "manchester_car"])
+def test_profile_vehicle_native_equals_exudyn(name):
+    case = load_case(name)
+    lo, hi = 85.0, 110.0
+    native = _critical(nvl.speed_family(case), lo, hi, 3)
+    exudyn = _critical(ev.ExudynVehicleSpeedFamily(case, ContactSettings(k_n=4e10)), lo, hi, 3)
+    assert exudyn == pytest.approx(native, rel=1e-3)
