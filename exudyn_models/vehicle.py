@@ -74,6 +74,7 @@ from exudyn_models.wheelset import (
     add_spin_constraint,
     add_wheelset_body,
     contact_sides,
+    linearization_forces,
     manifold_pose,
     run_dynamic,
     solver_matrices,
@@ -496,8 +497,7 @@ def _linear_creep(options: dict) -> dict:
     u = |F| / (mu N): 0.905 and 0.81 there, 8 % off the critical speed (docs/vehicle_model.md).
     """
     options = dict(options)
-    if options.get("forces") is None:
-        options["forces"] = ContactForceModel()
+    options["forces"] = linearization_forces(options.get("forces"))
     return options
 
 

@@ -884,6 +884,18 @@ def steady_state(case, V: float, contact: ContactSettings | None = None,
 # Linearization
 # --------------------------------------------------------------------------------------
 
+def linearization_forces(forces: ContactForceModel | None) -> ContactForceModel:
+    """The contact-force model of a linearization: ``forces``, else linear creep without flange.
+
+    The linear critical speed is defined with Kalker's linear law about the centred run, in both
+    models; a case's ``[contact_forces]`` (saturation, flange) are for the time simulations. They
+    are not a harmless extra: a coned or profiled wheel's contact carries the spin creep force
+    F_y = -f12 phi_sp at the centred run, where a saturated law's tangent is below 1
+    (docs/vehicle_model.md, "Exudyn model", "Steady state and linearization").
+    """
+    return ContactForceModel() if forces is None else forces
+
+
 def _reduce(M, C, K, V) -> LinearSystem:
     idx = np.ix_(_KEEP, _KEEP)
     T = np.diag(_SIGNS)
@@ -897,10 +909,11 @@ def linearize(case, V: float, contact: ContactSettings | None = None,
 
     phi is the roll about +x and psi the yaw about +z (track axes); the prescribed spin
     coordinate is dropped (see module docstring). ``user_functions``: see
-    :func:`build_wheelset`; ``forces`` (saturation, flange) and ``table`` (tabulated
-    contact) as there.
+    :func:`build_wheelset`; ``forces`` (saturation, flange; default linear creep, see
+    :func:`linearization_forces`) and ``table`` (tabulated contact) as there.
     """
-    model = build_wheelset(case, V, contact, user_functions=user_functions, forces=forces, table=table)
+    model = build_wheelset(case, V, contact, user_functions=user_functions, forces=linearization_forces(forces),
+                           table=table)
     q, M, K, C, err, it = _solve_equilibrium(model)
     return _reduce(M, C, K, float(V))
 
@@ -949,7 +962,8 @@ class ExudynSpeedFamily(CachedSpeedFamily):
         self.coordinates = COORDINATES
         self.user_functions = _check_user_functions(user_functions)
         self._model = build_wheelset(case, 0.5 * (case.speed.V_min + case.speed.V_max), self.contact,
-                                     user_functions=user_functions, forces=forces, table=table)
+                                     user_functions=user_functions, forces=linearization_forces(forces),
+                                     table=table)
         self.forces = self._model.forces
         self._cache: dict[float, LinearSystem] = {}
         self.n_linearizations = 0

@@ -93,3 +93,20 @@ def test_profile_vehicle_native_equals_exudyn(name):
     native = _critical(nvl.speed_family(case), lo, hi, 3)
     exudyn = _critical(ev.ExudynVehicleSpeedFamily(case, ContactSettings(k_n=4e10)), lo, hi, 3)
     assert exudyn == pytest.approx(native, rel=1e-3)
+
+
+def test_a_suspended_wheelset_with_contact_forces_has_the_linear_critical_speed_of_linear_creep():
+    """A case's [contact_forces] (here Shen-Hedrick-Elkins, mu 0.3) are for the time simulations:
+    both models linearize with Kalker's linear law, so the critical speed is the one of the case
+    without the table (native: identical matrices, so equal to rounding; Exudyn: the same
+    linearization, equal to the search tolerance 1e-6 m/s)."""
+    import railhunt as rh
+    from railcore.case_file import load_case, with_parameters
+
+    base = load_case("s1002_uic60_wheelset")
+    saturated = with_parameters(base, {"contact_forces.saturation": "shen_hedrick_elkins", "contact_forces.mu": 0.3})
+    assert saturated.contact_forces.needs_normal_loads
+    for model in ("native", "exudyn"):
+        v0 = rh.critical_speed(base, model=model).critical_speed.speed
+        v1 = rh.critical_speed(saturated, model=model).critical_speed.speed
+        assert abs(v1 - v0) < 2e-6, (model, v0, v1)

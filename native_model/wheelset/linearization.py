@@ -31,6 +31,7 @@ from native_model.wheelset.equations_of_motion import (
     residual,
     wheelset_model,
 )
+from railcore.contact_model import ContactForceModel
 from railcore.linear_system import LaurentSpeedFamily, LinearSystem
 from railcore.parameters import SuspendedWheelsetCase
 
@@ -66,7 +67,11 @@ def linearize(model: WheelsetModel, V: float) -> LinearSystem:
 
 def speed_family(case_or_model: SuspendedWheelsetCase | WheelsetModel) -> LaurentSpeedFamily:
     """The linearized wheelset as a function of speed, C0 + C_inv/V + C_lin V form."""
-    model = case_or_model if isinstance(case_or_model, WheelsetModel) else wheelset_model(case_or_model)
+    # A case's [contact_forces] (saturation, flange) are for the time simulations: the linear
+    # critical speed is defined with the linear law about the centred run (docs/vehicle_model.md, "Steady state and
+    # linearization": a saturated tangent at the centred spin-creep prestress is below 1).
+    model = (case_or_model if isinstance(case_or_model, WheelsetModel)
+             else wheelset_model(case_or_model, ContactForceModel()))
     s = model.case.speed
     V_ref = 0.5 * (s.V_min + s.V_max)
     speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
