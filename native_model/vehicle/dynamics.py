@@ -25,8 +25,9 @@ reactions of locked coordinates (the textbook twin's x: the columns of S not kep
 
 solved in least squares over the six joints (the norm of the remainder is the balance residual,
 rounding level when the chain is consistent). With a saturating law w^C depends on N_j, so
-(D1)-(D2) are iterated from N_j = W_j / 2 until N_j changes by less than ``tol`` relative (2-4
-passes at hunting amplitudes); a lifted wheel is clipped to zero load. Textbook kinematics keeps
+(D1)-(D2) are iterated from N_j = W_j / 2 until N_j changes by less than ``tol`` relative (about
+three passes warm-started along a run, up to ~10 from W_j / 2 at strongly saturated states); a
+lifted wheel is clipped to zero load. Textbook kinematics keeps
 W_j / 2 (its contact parameters are constant), as the suspended wheelset does.
 
 Frames and the carbody carry no contact: their accelerations are one solve of their block.
@@ -49,8 +50,11 @@ from native_model.wheelset.equations_of_motion import (
 )
 from native_model.wheelset.mechanism import ROTOR_LINK
 
-#: Default iteration budget and relative tolerance of the load fixed point (the wheelset's).
-MAX_ITER = 8
+#: Default iteration budget and relative tolerance of the load fixed point. The fixed point
+#: contracts by ~0.1 per pass at strongly saturated, yawed states (measured on the Manchester
+#: bogie at 3 mm / 8 mrad), so the suspended wheelset's 8 passes would stop at ~1e-8; 20 reach
+#: 1e-9 there, and a warm-started time step needs 2-3.
+MAX_ITER = 20
 TOL = 1e-9
 
 
