@@ -25,6 +25,7 @@ import numpy as np
 from native_model.denoc import convective_inertia, generalized_forces, generalized_inertia
 from native_model.vehicle.floating_chain import floating_state
 from native_model.vehicle.force_elements import element_wrenches, gravity_wrench
+from native_model.vehicle.maxwell import add_damper_wrenches, damper_wrenches
 from native_model.vehicle.model import BodyPart, VehicleModel
 from native_model.vehicle.wheelset_linkage import linkage_state
 from native_model.wheelset.equations_of_motion import contact_wrenches, convective_joint_acceleration
@@ -97,6 +98,28 @@ def element_residual(model: VehicleModel, e: int, lower, upper):
     return out[0], out[1]
 
 
+def damper_residual(model: VehicleModel, i: int, lower, upper, s):
+    """Part of (V2) of Maxwell damper ``i`` at dashpot elongation ``s`` (m): -S^T N^T w of its
+    wrenches (:func:`native_model.vehicle.maxwell.damper_wrenches`) on its lower and upper body.
+
+    Parameters
+    ----------
+    lower, upper : (BodyPart, BodyState) or None
+        ``upper`` None: the moving frame.
+
+    Returns
+    -------
+    r_lower : ndarray
+    r_upper : ndarray or None
+    """
+    w_l, w_u = damper_wrenches(model.dampers[i], (lower[0], lower[1].data),
+                               None if upper is None else (upper[0], upper[1].data), s)
+    out = []
+    for side, w in ((lower, w_l), (upper, w_u)):
+        out.append(None if side is None else -project(side[0], side[1], _on_link(side[0], w)))
+    return out[0], out[1]
+
+
 def states(model: VehicleModel, q, q_dot, V: float) -> list[BodyState]:
     """:func:`body_state` of every body at the vehicle coordinates (q, q_dot)."""
     sl = model.slices()
@@ -111,7 +134,7 @@ def element_sides(model: VehicleModel, element, sts):
     return lower, upper
 
 
-def residual(model: VehicleModel, q, q_dot, q_ddot, V: float, convective: bool = False) -> np.ndarray:
+def residual(model: VehicleModel, q, q_dot, q_ddot, V: float, convective: bool = False, s=None) -> np.ndarray:
     """Left-hand side of (V2) for every body, in the vehicle coordinate order; zero on a solution.
 
     Parameters
@@ -123,11 +146,14 @@ def residual(model: VehicleModel, q, q_dot, q_ddot, V: float, convective: bool =
     convective : bool
         Include the wheelsets' S_dot q_dot (quadratic in q_dot; a linearization about q_dot = 0
         may leave it out, as the suspended wheelset's does).
+    s : array_like (n_dampers,), optional
+        Dashpot elongations of the Maxwell yaw dampers (``model.dampers`` order), m. Default 0
+        (the reference pose's; their rates are :func:`native_model.vehicle.maxwell.damper_rates`).
     """
     sl = model.slices()
     q, q_dot, q_ddot = np.asarray(q), np.asarray(q_dot), np.asarray(q_ddot)
     sts = states(model, q, q_dot, V)
-    dtype = np.result_type(q, q_dot, q_ddot, float)
+    dtype = np.result_type(q, q_dot, q_ddot, float) if s is None else np.result_type(q, q_dot, q_ddot, s, float)
     # one wrench array per chain, all forces summed before the one projection per body
     wrenches = [gravity_wrench(p, model.g, dtype) for p in model.parts]
     for i, p in enumerate(model.parts):
@@ -142,6 +168,8 @@ def residual(model: VehicleModel, q, q_dot, q_ddot, V: float, convective: bool =
         if upper is not None:
             k = model.index(element.upper)
             wrenches[k] = wrenches[k] + _on_link(upper[0], w_u)
+    if model.dampers:
+        wrenches = add_damper_wrenches(model, sts, s, wrenches)
     r = np.zeros(model.n_dof, dtype=np.result_type(dtype, *(s.data.dtype for s in sts)))
     for i, p in enumerate(model.parts):
         name = p.body.name
@@ -168,9 +196,12 @@ def _sdot(part: BodyPart, q, q_dot, V: float) -> np.ndarray:
     return convective_joint_acceleration(part.wheelset, q3, qd3, V)
 
 
-def accelerations(model: VehicleModel, q, q_dot, V: float) -> np.ndarray:
+def accelerations(model: VehicleModel, q, q_dot, V: float, s=None) -> np.ndarray:
     """q_ddot of (V2) at (q, q_dot) and speed V (m/s): one solve per body, the mass matrix being
     block diagonal (M_b = S_b^T I_b S_b).
+
+    ``s``: the yaw dampers' dashpot elongations (m, ``model.dampers`` order; default 0). Their
+    rates, the rest of the state derivative, are :func:`native_model.vehicle.maxwell.damper_rates`.
 
     Linear creep only: a saturating law needs the wheelsets' normal loads (the contact
     reactions, as :func:`native_model.wheelset.equations_of_motion.dynamics` solves them), which
@@ -180,7 +211,8 @@ def accelerations(model: VehicleModel, q, q_dot, V: float) -> np.ndarray:
         raise ModelError(f"{model.name}: the vehicle's accelerations are for linear creep; {model.forces!r} needs "
                          "the wheelsets' normal loads, which the vehicle model does not solve yet")
     q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
-    r0 = residual(model, q, q_dot, np.zeros_like(q), V, convective=True)
+    r0 = residual(model, q, q_dot, np.zeros_like(q), V, convective=True,
+                  s=None if s is None else np.asarray(s, dtype=float))
     sl = model.slices()
     q_ddot = np.zeros_like(q)
     for p, st in zip(model.parts, states(model, q, q_dot, V)):
@@ -190,5 +222,5 @@ def accelerations(model: VehicleModel, q, q_dot, V: float) -> np.ndarray:
     return q_ddot
 
 
-__all__ = ["BodyState", "accelerations", "body_residual", "body_state", "contact_residual", "element_residual",
-           "project", "residual", "states"]
+__all__ = ["BodyState", "accelerations", "body_residual", "body_state", "contact_residual", "damper_residual",
+           "element_residual", "project", "residual", "states"]

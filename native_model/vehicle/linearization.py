@@ -14,6 +14,14 @@ costs 2 x (3 per wheelset + 6 or 5 per body + up to 12 per element) part evaluat
 instead of 2 x 29 evaluations of the whole vehicle. :func:`full_jacobians` is the
 unstructured reference the tests hold it to.
 
+A Maxwell yaw damper (:mod:`.maxwell`) adds its internal state s (the dashpot elongation) and
+
+    M q_ddot + C q_dot + K q + F s = 0,    s_dot = G q + H q_dot + E s,              (Y4)
+
+F = d(V2)/ds, G = d(s_dot)/dq, H = d(s_dot)/d(q_dot), E = d(s_dot)/ds, each damper's over its
+two bodies' coordinates and its own state (:func:`damper_jacobians`; its K and C add to (V7)),
+carried as the linear system's :class:`railcore.linear_system.FirstOrderStates`.
+
 The reference pose is the equilibrium of a laterally symmetric vehicle (the preloads balance the
 weights, the centred contact has no creepage); :func:`check_reference_equilibrium` verifies it.
 """
@@ -27,12 +35,14 @@ from native_model.vehicle.equations_of_motion import (
     body_residual,
     body_state,
     contact_residual,
+    damper_residual,
     element_residual,
     residual,
 )
+from native_model.vehicle.maxwell import damper_rate
 from native_model.vehicle.model import VehicleModel, vehicle_model
 from railcore.errors import ModelError
-from railcore.linear_system import LaurentSpeedFamily, LinearSystem
+from railcore.linear_system import FirstOrderStates, LaurentSpeedFamily, LinearSystem
 
 _H = 1e-30
 #: The centred pose counts as an equilibrium when every residual is below this fraction of the
@@ -148,6 +158,54 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     return C, K
 
 
+def damper_jacobians(model: VehicleModel):
+    """The Maxwell dampers' part of (Y4): (C, K, first_order).
+
+    C, K (n x n): d(V2)/d(q_dot), d(V2)/dq of the dampers' wrenches at s = 0 (C is zero: the
+    force depends on positions and s only; computed, not assumed). ``first_order``: the
+    :class:`railcore.linear_system.FirstOrderStates` (F, G, H, E) named after the dampers, or
+    None without dampers. Each damper is differentiated by complex step (exact to rounding) over
+    its two bodies' coordinates and its own state; like the spring-dampers' parts it does not
+    depend on V (the dampers act on frames and carbody, evaluated at V = 1 m/s).
+    """
+    n, m = model.n_dof, len(model.dampers)
+    C, K = np.zeros((n, n)), np.zeros((n, n))
+    if m == 0:
+        return C, K, None
+    F, G, H, E = np.zeros((n, m)), np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, m))
+    sl = model.slices()
+    for i, damper in enumerate(model.dampers):
+        lower = model.part(damper.lower)
+        upper = None if damper.upper is None else model.part(damper.upper)
+        s_l = sl[lower.body.name]
+        n_l = s_l.stop - s_l.start
+        index = np.arange(s_l.start, s_l.stop)
+        if upper is not None:
+            s_u = sl[upper.body.name]
+            index = np.concatenate([index, np.arange(s_u.start, s_u.stop)])
+        k = index.size
+
+        def sides(x, xd, lower=lower, upper=upper, n_l=n_l):
+            lo = (lower, body_state(lower, x[:n_l], xd[:n_l], 1.0))
+            return lo, None if upper is None else (upper, body_state(upper, x[n_l:], xd[n_l:], 1.0))
+
+        def force(x, xd, s, i=i):
+            r_l, r_u = damper_residual(model, i, *sides(x, xd), s)
+            return r_l if r_u is None else np.concatenate([r_l, r_u])
+
+        def rate(x, xd, s, i=i, damper=damper):
+            lo, up = sides(x, xd)
+            return np.atleast_1d(damper_rate(damper, (lo[0], lo[1].data), None if up is None else (up[0], up[1].data), s))
+
+        z = np.zeros(k)
+        _add(C, K, index, lambda x, xd: force(x, xd, 0.0), k)
+        F[index, i] = _jacobian(lambda y: force(z, z, y[0]), 1)[:, 0]
+        G[i, index] = _jacobian(lambda x: rate(x, z, 0.0), k)[0]
+        H[i, index] = _jacobian(lambda x: rate(z, x, 0.0), k)[0]
+        E[i, i] = _jacobian(lambda y: rate(z, z, y[0]), 1)[0, 0]
+    return C, K, FirstOrderStates(tuple(d.name for d in model.dampers), F, G, H, E)
+
+
 def part_jacobians(model: VehicleModel, V: float, elements=None) -> tuple[np.ndarray, np.ndarray]:
     """(C, K) of (V7) assembled part by part (module docstring), at speed V (m/s).
 
@@ -168,21 +226,26 @@ def full_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarra
     return C, K
 
 
-def linearize(model: VehicleModel, V: float, check: bool = True, elements=None) -> LinearSystem:
-    """M, C(V), K(V) of (V7) at speed V (m/s), about the centred reference pose.
+def linearize(model: VehicleModel, V: float, check: bool = True, elements=None, dampers=None) -> LinearSystem:
+    """M, C(V), K(V) of (V7) at speed V (m/s), about the centred reference pose, with the yaw
+    dampers' first-order states (Y4) if the vehicle has any.
 
     ``check``: verify first that the pose is an equilibrium (:func:`check_reference_equilibrium`).
-    ``elements``: precomputed :func:`element_jacobians`.
+    ``elements``: precomputed :func:`element_jacobians`; ``dampers``: precomputed
+    :func:`damper_jacobians`.
     """
     _require_linear(model)
     if check:
         check_reference_equilibrium(model, V)
     C, K = part_jacobians(model, V, elements)
-    return LinearSystem(M=mass_matrix(model), C=C, K=K, coordinates=model.coordinates, speed=float(V))
+    C_d, K_d, first_order = damper_jacobians(model) if dampers is None else dampers
+    return LinearSystem(M=mass_matrix(model), C=C + C_d, K=K + K_d, coordinates=model.coordinates, speed=float(V),
+                        first_order=first_order)
 
 
 def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
-    """The linearized vehicle as a function of speed, C0 + C_inv/V + C_lin V form.
+    """The linearized vehicle as a function of speed, C0 + C_inv/V + C_lin V form, with the yaw
+    dampers' speed-independent first-order states (Y4).
 
     Parameters
     ----------
@@ -199,10 +262,10 @@ def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
         V_ref = 0.5 * (model.speed.V_min + model.speed.V_max)
         speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
     check_reference_equilibrium(model, speeds[1])
-    elements = element_jacobians(model)
-    return LaurentSpeedFamily.from_samples(lambda V: linearize(model, V, check=False, elements=elements),
-                                           speeds=tuple(speeds))
+    elements, dampers = element_jacobians(model), damper_jacobians(model)
+    return LaurentSpeedFamily.from_samples(
+        lambda V: linearize(model, V, check=False, elements=elements, dampers=dampers), speeds=tuple(speeds))
 
 
-__all__ = ["EQUILIBRIUM_RTOL", "body_jacobians", "check_reference_equilibrium", "element_jacobians", "full_jacobians", "linearize", "mass_matrix",
-           "part_jacobians", "speed_family"]
+__all__ = ["EQUILIBRIUM_RTOL", "body_jacobians", "check_reference_equilibrium", "damper_jacobians", "element_jacobians",
+           "full_jacobians", "linearize", "mass_matrix", "part_jacobians", "speed_family"]

@@ -22,7 +22,7 @@ from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
 from railcore.parameters import GRAVITY, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
 from railcore.vehicle import Vehicle, VehicleCase, vehicle_of_suspended_wheelset
-from railcore.vehicle_assembly import WHEELSET, Body, SpringDamper, VehicleAssembly, assemble
+from railcore.vehicle_assembly import WHEELSET, Body, MaxwellDamper, SpringDamper, VehicleAssembly, assemble
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,7 +68,8 @@ class VehicleModel:
     parts : tuple of BodyPart
         In the assembly's body order.
     elements : tuple of railcore.vehicle_assembly.SpringDamper
-        The force elements (the assembly's).
+        The force elements (the assembly's). The Maxwell yaw dampers, which carry an internal
+        state each, are :attr:`dampers` (:mod:`.maxwell`).
     forces : railcore.contact_model.ContactForceModel
         The wheelsets' contact-force model (default: linear creep, no flange).
     speed : railcore.parameters.SpeedRange or None
@@ -93,6 +94,11 @@ class VehicleModel:
     @property
     def n_dof(self) -> int:
         return self.assembly.n_dof
+
+    @property
+    def dampers(self) -> tuple[MaxwellDamper, ...]:
+        """The Maxwell elements (the assembly's), one internal state s each, in this order."""
+        return self.assembly.dampers
 
     def slices(self) -> dict[str, slice]:
         """Each body's coordinates in the vehicle coordinate vector."""
