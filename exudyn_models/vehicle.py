@@ -36,6 +36,23 @@ Gravity: a ``LoadForceVector`` -m g e_z at each body's CG (no user function, so 
 Jacobians include it -- it is constant anyway). Each wheelset's rails carry W_j: its weight plus
 the preloads of its primary elements.
 
+Yaw dampers (Maxwell elements, law A2)
+--------------------------------------
+Each :class:`railcore.vehicle_assembly.MaxwellDamper` is two of Exudyn's own connectors in series
+through a *junction*, a ``NodePoint`` with no mass at the damper's reference point: a
+``CartesianSpringDamper`` spring (stiffness k along the damper's axis e only) from the junction
+(marker 0) to the lower body's point (marker 1), and a ``CartesianSpringDamper`` dashpot (damping
+c along e only) from the upper body's point (or ground) to the junction. With x_j the junction's
+displacement along e, the dashpot's elongation is s = x_j - e . u_u, the spring's x_l - x_j =
+d - s, the force on the lower body -k (d - s) e, and the junction's equation (no mass)
+0 = k (d - s) - c s_dot: law (A2) exactly, no small parameter and no user function. The junction's
+coordinates across e carry nothing (both connectors act along e only) and are left out. Its
+coordinate along e is an ODE2 coordinate with a zero row of M: :func:`condense_massless` turns it
+into the first-order state s of :class:`railcore.linear_system.FirstOrderStates` (Exudyn's
+``ComputeLinearizedSystem`` would invert M; this model takes M, K, C from the solver's Jacobians
+and condenses them itself). The time simulation of dampers is not built (a singular mass
+matrix; :func:`simulate` refuses them).
+
 Coordinates of the linear systems
 ---------------------------------
 The assembly's coordinates in its order (``"w1.x", "w1.y", "w1.psi", ..., "b1.x", ...``), then
@@ -58,7 +75,7 @@ import exudyn.itemInterface as eii
 
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
-from railcore.linear_system import LinearSystem
+from railcore.linear_system import FirstOrderStates, LinearSystem
 from railcore.parameters import GRAVITY, Creep, SuspendedWheelsetCase, Wheelset, WheelRailProfiles
 from railcore.vehicle import VehicleCase, vehicle_of_suspended_wheelset
 from railcore.vehicle_assembly import CARBODY, FRAME, WHEELSET, SpringDamper, VehicleAssembly, assemble
@@ -83,6 +100,7 @@ from exudyn_models.wheelset import (
 
 __all__ = [
     "ExudynVehicleSpeedFamily",
+    "condense_massless",
     "VehicleModel",
     "VehicleResponse",
     "VehicleSteadyState",
@@ -213,6 +231,11 @@ class VehicleModel:
         Global ODE2 index of each named coordinate.
     signs : numpy.ndarray
         Sign of each named coordinate relative to its ODE2 coordinate.
+    dampers : dict
+        Yaw damper name -> (junction node, spring connector, dashpot connector), in the
+        assembly's order.
+    junction_index : numpy.ndarray of int
+        Global ODE2 index of each damper junction's coordinate along the damper's axis.
     """
 
     case: VehicleCase
@@ -227,6 +250,8 @@ class VehicleModel:
     coordinates: tuple
     index: np.ndarray
     signs: np.ndarray
+    dampers: dict = field(default_factory=dict)
+    junction_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
     def V(self) -> float:
@@ -271,11 +296,26 @@ class VehicleModel:
         q = np.asarray(q, dtype=float)
         return dict(zip(self.coordinates, (self.signs * q[self.index]).tolist()))
 
+    @property
+    def solved(self) -> np.ndarray:
+        """Global ODE2 indices of the steady-state equations: the named coordinates, then the
+        damper junctions'."""
+        return np.concatenate([self.index, self.junction_index])
+
     def reduce(self, M, C, K) -> LinearSystem:
-        """The linear system in the named coordinates from full ODE2 matrices."""
-        idx = np.ix_(self.index, self.index)
+        """The linear system in the named coordinates from full ODE2 matrices, the yaw dampers'
+        junctions condensed into first-order states (:func:`condense_massless`)."""
         T = np.diag(self.signs)
-        return LinearSystem(T @ M[idx] @ T, T @ C[idx] @ T, T @ K[idx] @ T, self.coordinates, self.V)
+        if not self.dampers:
+            idx = np.ix_(self.index, self.index)
+            return LinearSystem(T @ M[idx] @ T, T @ C[idx] @ T, T @ K[idx] @ T, self.coordinates, self.V)
+        n = self.index.size
+        keep = self.solved
+        idx = np.ix_(keep, keep)
+        # named coordinates with their signs; the junction coordinates as they are (+ along e)
+        P = np.diag(np.concatenate([self.signs, np.ones(self.junction_index.size)]))
+        return condense_massless(P @ M[idx] @ P, P @ C[idx] @ P, P @ K[idx] @ P, n, self.coordinates,
+                                 tuple(self.dampers), self.V)
 
 
 def _wheelset_cases(case: VehicleCase) -> list[_WheelsetCase]:
@@ -330,9 +370,6 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     case = as_vehicle_case(case)
     contact = ContactSettings() if contact is None else contact
     assembly = assemble(case.vehicle, "exact")
-    if getattr(assembly, "dampers", ()):
-        raise ModelError(f"case {case.name!r}: the Exudyn vehicle does not build the Maxwell yaw dampers "
-                         f"({', '.join(d.name for d in assembly.dampers)}) yet")
     wcases = _wheelset_cases(case)
     V = float(V)
     if not (math.isfinite(V) and V > 0):
@@ -395,6 +432,32 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
             mbs.AddLoad(eii.LoadForceVector(markerNumber=m1, loadVector=rest.tolist()))
             if e.upper is not None:
                 mbs.AddLoad(eii.LoadForceVector(markerNumber=m0, loadVector=(-rest).tolist()))
+    dampers, junction_index = {}, []
+    for d in assembly.dampers:
+        axis = _damper_axis(d)
+        if d.upper is None:
+            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=np.asarray(d.arm_upper).tolist()))
+            p0 = np.asarray(d.arm_upper, dtype=float)
+        else:
+            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[d.upper],
+                                                      localPosition=_local_arm(kinds[d.upper], d.arm_upper, d.name)))
+            p0 = reference[d.upper] + d.arm_upper
+        m1 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[d.lower],
+                                                  localPosition=_local_arm(kinds[d.lower], d.arm_lower, d.name)))
+        p1 = reference[d.lower] + d.arm_lower
+        # the junction between spring and dashpot: a point with no mass and no object of its own
+        # (its equation is the two connectors' force balance, first order in its displacement)
+        junction = mbs.AddNode(eii.NodePoint(referenceCoordinates=p1.tolist()))
+        mj = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=junction))
+        e = np.abs(axis)
+        spring = mbs.AddObject(eii.CartesianSpringDamper(
+            markerNumbers=[mj, m1], stiffness=(d.k * e).tolist(), damping=[0.0, 0.0, 0.0], offset=[0.0, 0.0, 0.0]))
+        # offset p_j,ref - p_0,ref: the dashpot has no stiffness, so it only documents the geometry
+        dashpot = mbs.AddObject(eii.CartesianSpringDamper(
+            markerNumbers=[m0, mj], stiffness=[0.0, 0.0, 0.0], damping=(d.c * e).tolist(),
+            offset=(p1 - p0).tolist()))
+        dampers[d.name] = (junction, spring, dashpot)
+        junction_index.append((junction, int(np.argmax(e))))
     mbs.Assemble()
 
     names, index, signs = [], [], []
@@ -405,11 +468,72 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
         names.append(name)
         index.append(mbs.GetNodeODE2Index(nodes[body_name]) + local)
         signs.append(sign)
+    junction_index = np.array([mbs.GetNodeODE2Index(j) + a for j, a in junction_index], dtype=int)
     model = VehicleModel(case=case, assembly=assembly, contact=contact, SC=SC, mbs=mbs, params=params,
                          wheelsets=wheelsets, nodes=nodes, connectors=connectors, coordinates=tuple(names),
-                         index=np.array(index, dtype=int), signs=np.array(signs))
+                         index=np.array(index, dtype=int), signs=np.array(signs), dampers=dampers,
+                         junction_index=junction_index)
     model.set_state(np.zeros(model.n_ode2), model.spin_rates())
     return model
+
+
+def _damper_axis(damper) -> np.ndarray:
+    """The damper's axis e, which must be a vehicle axis (``CartesianSpringDamper`` acts per
+    global axis: along a coordinate axis it is law A2 exactly)."""
+    axis = np.asarray(damper.axis, dtype=float)
+    if np.count_nonzero(axis) != 1 or np.max(np.abs(axis)) != 1.0:
+        raise ModelError(f"{damper.name}: the Exudyn vehicle builds Maxwell elements along a vehicle axis, got "
+                         f"the axis {axis.tolist()}")
+    return axis
+
+
+def condense_massless(M, C, K, n: int, coordinates, names, V: float) -> LinearSystem:
+    """The linear system of n coordinates q and m massless junction coordinates z, exactly.
+
+    The junction rows have no mass (M[n:, :] = M[:, n:] = 0), so they are first order:
+
+        C_zz z' + C_zq q' + K_zq q + K_zz z = 0.
+
+    With T = -C_zz^-1 C_zq (the dashpots' upper-point displacements along e, since C_zq = -c
+    d(e . u_u)/dq) the state s = z - T q is each dashpot's elongation, and
+
+        s' = G q + E s,        G = -C_zz^-1 (K_zq + K_zz T),   E = -C_zz^-1 K_zz,   H = 0,
+        M q'' + (C_qq + C_qz T) q' + (K_qq + K_qz T + C_qz G) q + (K_qz + C_qz E) s = 0,
+
+    the (q, q', s) form of :class:`railcore.linear_system.FirstOrderStates` (substitute z = s +
+    T q, z' = s' + T q' in the q rows and s' from the z rows). No approximation: the junction's
+    equation is exactly first order.
+
+    Parameters
+    ----------
+    M, C, K : (n + m, n + m) array_like
+        kg, N s/m, N/m (and rotational), the named coordinates first.
+    n : int
+    coordinates : tuple of str
+        The n names.
+    names : tuple of str
+        The m states' names (the dampers').
+    V : float
+        Speed of the linearization, m/s.
+
+    Raises
+    ------
+    ModelError
+        If a junction row or column has mass (more than 1e-12 of the largest entry of M).
+    """
+    M, C, K = (np.asarray(X, dtype=float) for X in (M, C, K))
+    if np.max(np.abs(M[n:, :]), initial=0.0) > 1e-12 * np.max(np.abs(M)) or \
+            np.max(np.abs(M[:, n:]), initial=0.0) > 1e-12 * np.max(np.abs(M)):
+        raise ModelError("condense_massless: the junction coordinates have mass")
+    q, z = slice(0, n), slice(n, None)
+    T = -np.linalg.solve(C[z, z], C[z, q])
+    G = -np.linalg.solve(C[z, z], K[z, q] + K[z, z] @ T)
+    E = -np.linalg.solve(C[z, z], K[z, z])
+    C_q = C[q, q] + C[q, z] @ T
+    K_q = K[q, q] + K[q, z] @ T + C[q, z] @ G
+    F = K[q, z] + C[q, z] @ E
+    states = FirstOrderStates(tuple(names), F, G, np.zeros_like(G), E)
+    return LinearSystem(M[q, q], C_q, K_q, coordinates, V, states)
 
 
 def _inertia(body):
@@ -463,7 +587,7 @@ def _solve_equilibrium(model: VehicleModel, rtol: float = 1e-9, max_iter: int = 
     """
     q = _initial_guess(model)
     qt = model.spin_rates()
-    keep = model.index
+    keep = model.solved  # the damper junctions find their place too (no force at rest)
     scale = float(sum(w.W for w in model.case.vehicle.wheelsets))
     for it in range(max_iter + 1):
         M, K, C, rhs = model.jacobians(q, qt)
@@ -541,6 +665,11 @@ class ExudynVehicleSpeedFamily(CachedSpeedFamily):
     def model(self) -> VehicleModel:
         return self._model
 
+    @property
+    def n_states(self) -> int:
+        """Size of the state [q; q'; s]: 2n plus one first-order state per yaw damper."""
+        return 2 * len(self.coordinates) + len(self._model.dampers)
+
     def _linearize(self, V: float) -> LinearSystem:
         self._model.set_speed(V)
         q, M, K, C, err, it = _solve_equilibrium(self._model)
@@ -592,6 +721,10 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     if not (t_end > 0 and step > 0 and output_period > 0):
         raise ValueError(f"t_end, step and output_period must be positive, got {t_end!r}, {step!r}, {output_period!r}")
     model = build_vehicle(case, V, contact, forces=forces)
+    if model.dampers:
+        raise ModelError(f"case {model.case.name!r}: the Exudyn time simulation does not build the yaw dampers "
+                         f"({', '.join(model.dampers)}): their massless junctions make the mass matrix singular "
+                         "for the generalized-alpha start; the linear analysis condenses them exactly")
     q_eq, *_ = _solve_equilibrium(model)
     qt = model.spin_rates()
     mbs = model.mbs
