@@ -44,9 +44,6 @@ import numpy as np
 from railcore.parameters import GRAVITY
 from railcore.vehicle import Vehicle
 
-#: Until both models build the Maxwell element, a case with yaw dampers is refused.
-_MODELS_WITH_DAMPERS = False
-
 #: Body kinds.
 WHEELSET, FRAME, CARBODY = "wheelset", "frame", "carbody"
 
@@ -178,7 +175,8 @@ class VehicleAssembly:
         Vertical load of a fixed body on the secondary suspension (model ``"bogie"``), N; 0
         otherwise.
     dampers : tuple of MaxwellDamper
-        Yaw dampers, per bogie side (each with one internal state).
+        Yaw dampers, per bogie side (each with one internal state); one with c_yd = 0 transmits
+        no force and is left out.
     """
 
     vehicle: Vehicle
@@ -284,18 +282,16 @@ def assemble(vehicle: Vehicle, kinematics: str = "exact") -> VehicleAssembly:
                                      np.array([0.0, 0.0, -0.5 * R])))
     dampers = []
     for d in vehicle.yaw_dampers:
+        if d.c_yd == 0.0:
+            # a dashpot without resistance transmits no force (c s_dot = k (d - s) = 0): the
+            # element is absent, and (A2) would divide by c
+            continue
         frame = by_name[f"b{d.bogie}"]
         point = np.array([vehicle.bogie(d.bogie).x, d.y, d.h_yd])
         upper = "c" if vehicle.carbody is not None else None
         arm_u = point if upper is None else point - by_name["c"].position
         dampers.append(MaxwellDamper(d.path, upper, frame.name, arm_u, point - frame.position,
                                      np.array([1.0, 0.0, 0.0]), d.c_yd, d.k_yd))
-    if dampers and not _MODELS_WITH_DAMPERS:
-        from railcore.errors import ModelError
-
-        names = ", ".join(d.name for d in dampers)
-        raise ModelError(f"yaw dampers ({names}) are described but neither model builds the Maxwell element yet: "
-                         "remove the [yaw_damper] tables")
     return VehicleAssembly(vehicle, kinematics, tuple(bodies), tuple(elements), fixed_load, tuple(dampers))
 
 
