@@ -49,6 +49,7 @@ from native_model.wheelset.equations_of_motion import (
     reaction_matrix,
 )
 from native_model.wheelset.mechanism import ROTOR_LINK
+from railcore.errors import ModelError
 
 #: Default iteration budget and relative tolerance of the load fixed point. The fixed point
 #: contracts by ~0.1 per pass at strongly saturated, yawed states (measured on the Manchester
@@ -144,6 +145,10 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
     -------
     VehicleDynamics
     """
+    if getattr(model, "dampers", ()):
+        # the dashpot elongations are extra first-order states this time-domain path does not carry
+        raise ModelError(f"{model.name}: the vehicle's dynamics with normal loads has no Maxwell yaw-damper "
+                         "states yet; remove the [yaw_damper] tables")
     q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
     sl = model.slices()
     sts = states(model, q, q_dot, V)
