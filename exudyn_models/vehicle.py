@@ -412,17 +412,23 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
 
     kinds = {b.name: b.kind for b in assembly.bodies}
     connectors = {}
-    for e in assembly.elements:
+
+    def markers(e):
+        """Markers 0 (upper body or ground) and 1 (lower body) at the element's points, and their
+        reference positions (m)."""
         if e.upper is None:
-            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=np.asarray(e.arm_upper).tolist()))
             p0 = np.asarray(e.arm_upper, dtype=float)
+            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=p0.tolist()))
         else:
             m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[e.upper],
                                                       localPosition=_local_arm(kinds[e.upper], e.arm_upper, e.name)))
             p0 = reference[e.upper] + e.arm_upper
         m1 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[e.lower],
                                                   localPosition=_local_arm(kinds[e.lower], e.arm_lower, e.name)))
-        p1 = reference[e.lower] + e.arm_lower
+        return m0, p0, m1, reference[e.lower] + e.arm_lower
+
+    for e in assembly.elements:
+        m0, p0, m1, p1 = markers(e)
         offset, rest = cartesian_offset(e, p1, p0)
         connectors[e.name] = mbs.AddObject(eii.CartesianSpringDamper(
             markerNumbers=[m0, m1], stiffness=np.asarray(e.k, dtype=float).tolist(),
@@ -435,16 +441,7 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     dampers, junction_index = {}, []
     for d in assembly.dampers:
         axis = _damper_axis(d)
-        if d.upper is None:
-            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=ground, localPosition=np.asarray(d.arm_upper).tolist()))
-            p0 = np.asarray(d.arm_upper, dtype=float)
-        else:
-            m0 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[d.upper],
-                                                      localPosition=_local_arm(kinds[d.upper], d.arm_upper, d.name)))
-            p0 = reference[d.upper] + d.arm_upper
-        m1 = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=bodies[d.lower],
-                                                  localPosition=_local_arm(kinds[d.lower], d.arm_lower, d.name)))
-        p1 = reference[d.lower] + d.arm_lower
+        m0, p0, m1, p1 = markers(d)
         # the junction between spring and dashpot: a point with no mass and no object of its own
         # (its equation is the two connectors' force balance, first order in its displacement)
         junction = mbs.AddNode(eii.NodePoint(referenceCoordinates=p1.tolist()))

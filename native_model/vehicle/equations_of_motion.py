@@ -88,32 +88,21 @@ def element_residual(model: VehicleModel, e: int, lower, upper):
     element = model.elements[e]
     w_l, w_u = element_wrenches(element, (lower[0], lower[1].data),
                                 None if upper is None else (upper[0], upper[1].data))
-    out = []
-    for side, w in ((lower, w_l), (upper, w_u)):
-        if side is None:
-            out.append(None)
-            continue
-        part, state = side
-        out.append(-project(part, state, _on_link(part, w)))
-    return out[0], out[1]
+    return _pair_residual(lower, upper, w_l, w_u)
 
 
 def damper_residual(model: VehicleModel, i: int, lower, upper, s):
     """Part of (V2) of Maxwell damper ``i`` at dashpot elongation ``s`` (m): -S^T N^T w of its
-    wrenches (:func:`native_model.vehicle.maxwell.damper_wrenches`) on its lower and upper body.
-
-    Parameters
-    ----------
-    lower, upper : (BodyPart, BodyState) or None
-        ``upper`` None: the moving frame.
-
-    Returns
-    -------
-    r_lower : ndarray
-    r_upper : ndarray or None
-    """
+    wrenches (:func:`native_model.vehicle.maxwell.damper_wrenches`); ``lower``, ``upper`` and the
+    result as in :func:`element_residual`."""
     w_l, w_u = damper_wrenches(model.dampers[i], (lower[0], lower[1].data),
                                None if upper is None else (upper[0], upper[1].data), s)
+    return _pair_residual(lower, upper, w_l, w_u)
+
+
+def _pair_residual(lower, upper, w_l, w_u):
+    """-S^T N^T w of a two-body element's wrenches on each of its (part, state) sides (None: the
+    moving frame, no residual)."""
     out = []
     for side, w in ((lower, w_l), (upper, w_u)):
         out.append(None if side is None else -project(side[0], side[1], _on_link(side[0], w)))

@@ -120,6 +120,20 @@ def body_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarra
     return C, K
 
 
+def _element_coordinates(model: VehicleModel, element):
+    """(lower part, upper part or None, number of lower coordinates, vehicle indices of the lower
+    then the upper body's coordinates) of a two-body element (spring-damper or damper)."""
+    sl = model.slices()
+    lower = model.part(element.lower)
+    upper = None if element.upper is None else model.part(element.upper)
+    s_l = sl[lower.body.name]
+    index = np.arange(s_l.start, s_l.stop)
+    if upper is not None:
+        s_u = sl[upper.body.name]
+        index = np.concatenate([index, np.arange(s_u.start, s_u.stop)])
+    return lower, upper, s_l.stop - s_l.start, index
+
+
 def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     """(C, K) of the force-element parts of (V2): each element over its two bodies' coordinates.
 
@@ -128,7 +142,6 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     """
     n = model.n_dof
     C, K = np.zeros((n, n)), np.zeros((n, n))
-    sl = model.slices()
     # each complex-step column perturbs one body of the two: the other's state is the reference
     # one, solved once per body (the linkage solve is most of an element's cost)
     reference = {p.body.name: body_state(p, np.zeros(len(p.free)), np.zeros(len(p.free)), 1.0) for p in model.parts}
@@ -139,14 +152,7 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
         return body_state(part, x, xd, 1.0)
 
     for e, element in enumerate(model.elements):
-        lower = model.part(element.lower)
-        upper = None if element.upper is None else model.part(element.upper)
-        s_l = sl[lower.body.name]
-        n_l = s_l.stop - s_l.start
-        index = np.arange(s_l.start, s_l.stop)
-        if upper is not None:
-            s_u = sl[upper.body.name]
-            index = np.concatenate([index, np.arange(s_u.start, s_u.stop)])
+        lower, upper, n_l, index = _element_coordinates(model, element)
 
         def f(x, xd, lower=lower, upper=upper, e=e, n_l=n_l):
             sides_l = (lower, state(lower, x[:n_l], xd[:n_l]))
@@ -173,16 +179,8 @@ def damper_jacobians(model: VehicleModel):
     if m == 0:
         return C, K, None
     F, G, H, E = np.zeros((n, m)), np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, m))
-    sl = model.slices()
     for i, damper in enumerate(model.dampers):
-        lower = model.part(damper.lower)
-        upper = None if damper.upper is None else model.part(damper.upper)
-        s_l = sl[lower.body.name]
-        n_l = s_l.stop - s_l.start
-        index = np.arange(s_l.start, s_l.stop)
-        if upper is not None:
-            s_u = sl[upper.body.name]
-            index = np.concatenate([index, np.arange(s_u.start, s_u.stop)])
+        lower, upper, n_l, index = _element_coordinates(model, damper)
         k = index.size
 
         def sides(x, xd, lower=lower, upper=upper, n_l=n_l):
@@ -195,7 +193,8 @@ def damper_jacobians(model: VehicleModel):
 
         def rate(x, xd, s, i=i, damper=damper):
             lo, up = sides(x, xd)
-            return np.atleast_1d(damper_rate(damper, (lo[0], lo[1].data), None if up is None else (up[0], up[1].data), s))
+            up = None if up is None else (up[0], up[1].data)
+            return np.atleast_1d(damper_rate(damper, (lo[0], lo[1].data), up, s))
 
         z = np.zeros(k)
         _add(C, K, index, lambda x, xd: force(x, xd, 0.0), k)
