@@ -180,69 +180,36 @@ def _ramp(x, w, branch):
     return (x + 0.5 * w) ** 2 / (2.0 * w)
 
 
+# ---- the linkage's pieces, shared by the suspended wheelset (_dynamics) and every wheelset of a
+# vehicle (native_model/vehicle/compiled_kernels.py): kinematics of the two contact geometries,
+# the chain's motion, and the equations (C1-C3) with the load iteration for a given frame wrench
+
 @_jit
-def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, prm, guess, out):
-    """q'' (out[:3]), normal loads (out[3:5]) and balance residual (out[5]) at ``state``.
+def _table_linkage(y, yd, iv, origin, coef):
+    """Tabulated linkage at (y, y'): z (m), phi (rad), S (6 x 3), S' q' (6) and the table row g.
 
-    ``guess`` (2) starts the normal-load iteration (the reference starts from W/2).
-
-    ``region`` fixes the table interval and the flange branches (the region's polynomials are
-    used even slightly beyond its ends, which the integrator needs at a breakpoint)."""
-    x, y, psi, xd, yd, psid = state[0], state[1], state[2], state[3], state[4], state[5]
-    m, Ix, Iy, Iz, W = prm[0], prm[1], prm[2], prm[3], prm[4]
-    k = prm[5:8]
-    c = prm[8:11]
-    d_p, z_ref = prm[11], prm[12]
-    f11, f12, f22, f33, r_c = prm[13], prm[14], prm[15], prm[16], prm[17]
-    law, mu = int(prm[18]), prm[19]
-    Omega = V / r_c
-
-    iv = _interval(y, region, reg_interval, edges)
+    S has the two coupling entries z_y, phi_y of (P1); S' q' = (d z_y / dy, d phi_y / dy) y'^2
+    by a complex step in y through the interval's polynomial (exact to rounding)."""
     cz, cphi, cz_y, cphi_y = _coupling(y + 0j, iv, origin, coef)
     z, phi, z_y, phi_y = cz.real, cphi.real, cz_y.real, cphi_y.real
     _, _, dz_y, dphi_y = _coupling(y + 1j * _STEP * yd, iv, origin, coef)
-    zyy_yd2 = dz_y.imag / _STEP * yd  # (S' q')_z = d(z_y)/dy y'^2
-    phiyy_yd2 = dphi_y.imag / _STEP * yd
     g = _table(y + 0j, iv, origin, coef).real
-
-    cps, sps = np.cos(psi), np.sin(psi)
-    cph, sph = np.cos(phi), np.sin(phi)
-    e_x = np.array([1.0, 0.0, 0.0])
-    e_y = np.array([0.0, 1.0, 0.0])
-    e_z = np.array([0.0, 0.0, 1.0])
-    e_phi = np.array([cps, sps, 0.0])                     # roll axis R_z e_x
-    e_s = np.array([-sps * cph, cps * cph, sph])          # axle R_z R_x e_y
-    e_3 = np.array([sps * sph, -cps * sph, cph])          # R_f e_z
-    G = np.array([x, y, z])
-    phid = phi_y * yd
-    v_G = np.array([xd, yd, z_y * yd])
-    w_f = psid * e_z + phid * e_phi
-    w_r = w_f + Omega * e_s
-
-    # joint axes and S (6 x 3) of x, y, z, psi, phi, theta
-    axes = np.empty((6, 3))
-    axes[0], axes[1], axes[2], axes[3], axes[4], axes[5] = e_x, e_y, e_z, e_z, e_phi, e_s
     S = np.zeros((6, 3))
     S[0, 0] = 1.0
     S[1, 1] = 1.0
     S[3, 2] = 1.0
     S[2, 1] = z_y
     S[4, 1] = phi_y
+    sdot = np.zeros(6)
+    sdot[2] = dz_y.imag / _STEP * yd     # (S' q')_z = d(z_y)/dy y'^2
+    sdot[4] = dphi_y.imag / _STEP * yd
+    return z, phi, S, sdot, g
 
-    # ---- external wrenches (moments about G; forces) on the frame and on the rotor
-    M_f = np.zeros(3)
-    F_f = np.array([0.0, 0.0, -W])
-    for side in (1.0, -1.0):
-        arm = side * d_p * e_s
-        rest = np.array([0.0, side * d_p, z_ref])
-        f = -k * (G + arm - rest) - c * (v_G + _cross(w_f, arm))
-        M_f += _cross(arm, f)
-        F_f += f
-    if prm[20] != 0.0:
-        dlt, kf, wf = prm[21], prm[22], prm[23]
-        F_f[1] += -kf * (_ramp(y - dlt, wf, reg_flange[region, 0]) - _ramp(-y - dlt, wf, reg_flange[region, 1]))
 
-    # contact frames (track-aligned t_x; eq. P2 for the point's x)
+@_jit
+def _table_contacts(x, y, psi, g):
+    """Contact points, lateral tangents and normals (2 x 3 each; left, right) from the table row g:
+    track-aligned t_x = e_x, the point's x by the yaw (eq. P2)."""
     pts = np.empty((2, 3))
     t_y = np.empty((2, 3))
     nrm = np.empty((2, 3))
@@ -255,6 +222,166 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         sd, cd = np.sin(dlt_c), np.cos(dlt_c)
         t_y[j, 0], t_y[j, 1], t_y[j, 2] = 0.0, cd, side * sd
         nrm[j, 0], nrm[j, 1], nrm[j, 2] = 0.0, -side * sd, cd
+    return pts, t_y, nrm
+
+
+@_jit
+def _cone_contact(x, y, z, psi, phi, side, r_0, a, gamma):
+    """railcore.geometry.cone_knife_edge.cone_rail_contact for the pose (x, y, z, psi, phi) (real
+    or complex: numba compiles one twin per type): (gap (m), contact point (3), normal (3))."""
+    cps, sps, cph, sph = np.cos(psi), np.sin(psi), np.cos(phi), np.sin(phi)
+    # R = R_z(psi) R_x(phi), columns e_phi, e_s, e_3
+    R00, R01, R02 = cps, -sps * cph, sps * sph
+    R10, R11, R12 = sps, cps * cph, -cps * sph
+    R20, R21, R22 = 0.0 * cps, sph, cph
+    d0, d1, d2 = -x, side * a - y, -z
+    u0 = R00 * d0 + R10 * d1 + R20 * d2          # R^T (rail origin - G)
+    u1 = R01 * d0 + R11 * d1 + R21 * d2
+    u2 = R02 * d0 + R12 * d1 + R22 * d2
+    w0, w1, w2 = R00, R01, R02                   # R^T e_x
+    alpha = w0 * w0 + w2 * w2
+    beta = u0 * w0 + u2 * w2
+    c = u0 * u0 + u2 * u2
+    k = side * gamma * w1
+    D = c - beta * beta / alpha
+    tau = -k * np.sqrt(D / (alpha * (alpha - k * k)))
+    t = tau - beta / alpha
+    X0, X1, X2 = u0 + t * w0, u1 + t * w1, u2 + t * w2
+    rho = np.sqrt(X0 * X0 + X2 * X2)
+    root = np.sqrt(1.0 + gamma * gamma)
+    gap = (rho + side * gamma * X1 - r_0 - gamma * a) / root
+    o0, o1, o2 = X0 / rho / root, side * gamma / root + 0.0 * rho, X2 / rho / root
+    # 3-tuples of one scalar type (numba compiles the real and the complex twin)
+    n = (-(R00 * o0 + R01 * o1 + R02 * o2), -(R10 * o0 + R11 * o1 + R12 * o2), -(R20 * o0 + R21 * o1 + R22 * o2))
+    point = (t, side * a + 0.0 * t, 0.0 * t)
+    return gap, point, n
+
+
+@_jit
+def _cone_jacobian(like, x, y, z, psi, phi, pl, nl, pr, nr):
+    """Frame-link constraint Jacobian J_c (2 x 6) of the two contacts: row c is
+    [(p_c - G) x n_c; n_c] . the frame twist's columns [0; e_j] (slides), [e_z; 0], [e_phi; 0],
+    0 (spin), all joints at G. ``like``: an array of the scalar type (real or complex)."""
+    J = np.zeros((2, 6), dtype=like.dtype)
+    cps, sps = np.cos(psi), np.sin(psi)
+    for c in range(2):
+        p = pl if c == 0 else pr
+        n = nl if c == 0 else nr
+        r0, r1, r2 = p[0] - x, p[1] - y, p[2] - z
+        m0, m1, m2 = r1 * n[2] - r2 * n[1], r2 * n[0] - r0 * n[2], r0 * n[1] - r1 * n[0]
+        J[c, 0], J[c, 1], J[c, 2] = n[0], n[1], n[2]
+        J[c, 3] = m2
+        J[c, 4] = m0 * cps + m1 * sps
+    return J
+
+
+@_jit
+def _cone_pose(q, r_0, a, gamma, tol, max_iter, extra):
+    """(z, phi, S (6 x 3)) of the exact cone linkage at q = (x, y, psi), real or complex:
+    ExactConeKinematics.dependent (Newton from z = r_0, phi = y / l_eff, two extra steps for a
+    complex q: ``extra`` = 2) and .coupling (S's dependent rows from the velocity constraints
+    J_c S = 0).
+    A pose off the treads gives nan (the caller reports a non-finite right-hand side)."""
+    x, y, psi = q[0], q[1], q[2]
+    l_eff = (a - r_0 * gamma) / gamma
+    z = r_0 + 0.0 * y
+    phi = y / l_eff
+    ok = False
+    for _ in range(max_iter):
+        gl, pl, nl = _cone_contact(x, y, z, psi, phi, 1.0, r_0, a, gamma)
+        gr, pr, nr = _cone_contact(x, y, z, psi, phi, -1.0, r_0, a, gamma)
+        J = _cone_jacobian(q, x, y, z, psi, phi, pl, nl, pr, nr)
+        a00, a01, a10, a11 = J[0, 2], J[0, 4], J[1, 2], J[1, 4]
+        det = a00 * a11 - a01 * a10
+        s0 = (a11 * gl - a01 * gr) / det
+        s1 = (a00 * gr - a10 * gl) / det
+        z = z - s0
+        phi = phi - s1
+        if max(abs(gl), abs(gr)) < tol * a:
+            extra -= 1
+            if extra < 0:
+                ok = True
+                break
+    if not ok:
+        z = z * np.nan
+    gl, pl, nl = _cone_contact(x, y, z, psi, phi, 1.0, r_0, a, gamma)
+    gr, pr, nr = _cone_contact(x, y, z, psi, phi, -1.0, r_0, a, gamma)
+    J = _cone_jacobian(q, x, y, z, psi, phi, pl, nl, pr, nr)
+    S = np.zeros((6, 3), dtype=q.dtype)
+    S[0, 0] = 1.0
+    S[1, 1] = 1.0
+    S[3, 2] = 1.0
+    a00, a01, a10, a11 = J[0, 2], J[0, 4], J[1, 2], J[1, 4]
+    det = a00 * a11 - a01 * a10
+    for col, jnt in ((0, 0), (1, 1), (2, 3)):
+        b0, b1 = J[0, jnt], J[1, jnt]
+        S[2, col] = -(a11 * b0 - a01 * b1) / det
+        S[4, col] = -(a00 * b1 - a10 * b0) / det
+    return z, phi, S, pl, nl, pr, nr
+
+
+@_jit
+def _cone_linkage(q, qd, r_0, a, gamma, tol, max_iter):
+    """Exact cone linkage at (q, q'): z, phi, S, S' q' (complex step along q', exact to rounding,
+    as native_model.wheelset.equations_of_motion.convective_joint_acceleration), the contact
+    points, lateral tangents t_y = n x e_x and normals (2 x 3 each; left, right)."""
+    z, phi, S, pl, nl, pr, nr = _cone_pose(q, r_0, a, gamma, tol, max_iter, 0)
+    qc = q + 1j * _STEP * qd
+    _, _, Sc, _, _, _, _ = _cone_pose(qc, r_0, a, gamma, tol, max_iter, 2)
+    sdot = np.zeros(6)
+    for i in range(6):
+        acc = 0.0
+        for col in range(3):
+            acc += Sc[i, col].imag / _STEP * qd[col]
+        sdot[i] = acc
+    pts = np.empty((2, 3))
+    t_y = np.empty((2, 3))
+    nrm = np.empty((2, 3))
+    for j in range(2):
+        p = pl if j == 0 else pr
+        n = nl if j == 0 else nr
+        for i in range(3):
+            pts[j, i] = p[i]
+            nrm[j, i] = n[i]
+        t_y[j, 0], t_y[j, 1], t_y[j, 2] = 0.0, n[2], -n[1]  # n x e_x
+    return z, phi, S, sdot, pts, t_y, nrm
+
+
+@_jit
+def _linkage_motion(q, qd, S, z, phi, Omega):
+    """The chain's axes and twists at (q, q'): G, e_phi (roll axis R_z e_x), e_s (axle
+    R_z R_x e_y), e_3 (R_f e_z), the six joint axes (6 x 3), v_G, omega_f and omega_r."""
+    psi = q[2]
+    cps, sps = np.cos(psi), np.sin(psi)
+    cph, sph = np.cos(phi), np.sin(phi)
+    e_x = np.array([1.0, 0.0, 0.0])
+    e_y = np.array([0.0, 1.0, 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
+    e_phi = np.array([cps, sps, 0.0])
+    e_s = np.array([-sps * cph, cps * cph, sph])
+    e_3 = np.array([sps * sph, -cps * sph, cph])
+    G = np.array([q[0], q[1], z])
+    th = _matvec(S, qd)  # joint rates without the spin
+    v_G = np.array([th[0], th[1], th[2]])
+    w_f = th[3] * e_z + th[4] * e_phi
+    w_r = w_f + Omega * e_s
+    axes = np.empty((6, 3))
+    axes[0], axes[1], axes[2], axes[3], axes[4], axes[5] = e_x, e_y, e_z, e_z, e_phi, e_s
+    return G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, th[4], th[3]
+
+
+@_jit
+def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
+                   pts, t_y, nrm, cf, hertz, hz, N_ref, law, mu, M_f, F_f, guess, max_iter, solve, out):
+    """(C1-C3) of the linkage for the frame-link wrench (M_f about G, F_f) and the rails' creep:
+    out = [q'' (3), normal loads (2), balance residual, passes, converged (1/0)].
+
+    ``cf`` (2 x 4): frozen (f11, f12, f22, f33) per contact (left, right); with ``hertz`` they
+    follow the contact, ``hz`` (2 x 4) the table's coefficients at the reference load N_ref (H1).
+    ``solve``: solve the loads (in ``max_iter`` passes with a load-dependent law, one otherwise);
+    else they stay at ``guess`` and the balance residual is 0."""
+    e_x = np.array([1.0, 0.0, 0.0])
+    e_z = np.array([0.0, 0.0, 1.0])
     # creepages (they do not depend on the loads; the coefficients may): railcore.contact_law (L1)
     creepage = np.empty((2, 3))
     arms = np.empty((2, 3))
@@ -263,8 +390,6 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         slip = v_G + _cross(w_r, arms[j])
         slip[0] += V
         creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_r, e_x, t_y[j], nrm[j], V)
-    hertz = prm[24] != 0.0
-    N_ref = prm[25]
 
     # ---- inertia: I S (6 x 3) by (C1) on the q''-parts of (C2), and the velocity part of (C2)
     If = Ix * np.outer(e_phi, e_phi) + Iz * np.outer(e_3, e_3)   # R_f diag(I_x, 0, I_z) R_f^T
@@ -273,10 +398,9 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
     IS = np.zeros((6, 3))
     lin_acc = np.zeros((3, 3))   # a_G per unit q''
     ang_acc = np.zeros((3, 3))   # alpha_f = alpha_r per unit q''
-    lin_acc[0] = e_x
-    lin_acc[1] = np.array([0.0, 1.0, z_y])
-    ang_acc[1] = phi_y * e_phi
-    ang_acc[2] = e_z
+    for col in range(3):
+        lin_acc[col] = np.array([S[0, col], S[1, col], S[2, col]])
+        ang_acc[col] = S[3, col] * e_z + S[4, col] * e_phi
     for col in range(3):
         F = m * lin_acc[col]
         Mt = _matvec(Itot, ang_acc[col])
@@ -286,8 +410,8 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         IS[3, col] = _dot(axes[3], Mt)
         IS[4, col] = _dot(axes[4], Mt)
         IS[5, col] = _dot(axes[5], Mr)
-    a_b = np.array([0.0, 0.0, zyy_yd2])                                  # a_G at q'' = 0
-    al_f = phiyy_yd2 * e_phi + phid * psid * _cross(e_z, e_phi)           # alpha_f at q'' = 0
+    a_b = np.array([sdot[0], sdot[1], sdot[2]])                             # a_G at q'' = 0
+    al_f = sdot[3] * e_z + sdot[4] * e_phi + phid * psid * _cross(e_z, e_phi)   # alpha_f at q'' = 0
     al_r = al_f + Omega * _cross(w_f, e_s)
     Mb_f = _matvec(If, al_f) + _cross(w_f, _matvec(If, w_f))
     Mb_r = _matvec(Ir, al_r) + _cross(w_r, _matvec(Ir, w_r))
@@ -308,18 +432,21 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
     iterate = law != 0 or hertz
     qdd = np.zeros(3)
     res = 0.0
-    for _ in range(8 if iterate else 1):
+    passes = 0
+    converged = True
+    for _ in range(max_iter if (solve and iterate) else 1):
+        passes += 1
         M_r = np.zeros(3)
         F_r = np.zeros(3)
         for j in range(2):
-            f11_j, f12_j, f22_j, f33_j = f11, f12, f22, f33
+            f11_j, f12_j, f22_j, f33_j = cf[j, 0], cf[j, 1], cf[j, 2], cf[j, 3]
             if hertz:  # Hertz at this contact's curvatures and load, eq. (H1) of railcore
                 ratio = max(loads[j], 0.0) / N_ref
                 r23 = ratio ** (2.0 / 3.0)
-                f11_j = g[12 + 4 * j] * r23
-                f12_j = g[13 + 4 * j] * ratio
-                f22_j = g[14 + 4 * j] * ratio * ratio ** (1.0 / 3.0)
-                f33_j = g[15 + 4 * j] * r23
+                f11_j = hz[j, 0] * r23
+                f12_j = hz[j, 1] * ratio
+                f22_j = hz[j, 2] * ratio * ratio ** (1.0 / 3.0)
+                f33_j = hz[j, 3] * r23
             # railcore.contact_law: Kalker's linear law and the saturation (L2, L3), the wrench (L4)
             Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1],
                                        creepage[j, 2], loads[j], mu, law)
@@ -337,7 +464,7 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         bias[4] = _dot(axes[4], Msum)
         bias[5] = _dot(axes[5], Mrot)
         qdd = _solve(M_mat, -_tmatvec(S, bias))
-        if not iterate:
+        if not solve:
             break
         r = _matvec(IS, qdd) + bias
         sol = _solve(AtA, _tmatvec(A, r))
@@ -346,10 +473,66 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
         clipped = np.maximum(new, 0.0)  # a lifted wheel carries no load
         converged = np.max(np.abs(clipped - loads)) <= 1e-9 * np.max(np.abs(new))
         loads[0], loads[1] = clipped[0], clipped[1]
-        if converged:
+        if converged or not iterate:  # linear creep: the loads do not feed back, one pass is exact
             break
     out[0], out[1], out[2] = qdd[0], qdd[1], qdd[2]
     out[3], out[4], out[5] = loads[0], loads[1], res
+    out[6] = passes
+    out[7] = 1.0 if converged else 0.0
+
+
+@_jit
+def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, prm, guess, out):
+    """q'' (out[:3]), normal loads (out[3:5]) and balance residual (out[5]) of the suspended
+    wheelset at ``state``.
+
+    ``guess`` (2) starts the normal-load iteration (the reference starts from W/2).
+
+    ``region`` fixes the table interval and the flange branches (the region's polynomials are
+    used even slightly beyond its ends, which the integrator needs at a breakpoint)."""
+    x, y, psi, yd = state[0], state[1], state[2], state[4]
+    m, Ix, Iy, Iz, W = prm[0], prm[1], prm[2], prm[3], prm[4]
+    k = prm[5:8]
+    c = prm[8:11]
+    d_p, z_ref = prm[11], prm[12]
+    r_c = prm[17]
+    law, mu = int(prm[18]), prm[19]
+    Omega = V / r_c
+
+    iv = _interval(y, region, reg_interval, edges)
+    z, phi, S, sdot, g = _table_linkage(y, yd, iv, origin, coef)
+    q, qd = state[0:3], state[3:6]
+    G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
+
+    # ---- the suspended wheelset's own loads on the frame link (moments about G; forces): the
+    # axle load, the primary suspension from the moving frame, and the rails' dead-band flange
+    M_f = np.zeros(3)
+    F_f = np.array([0.0, 0.0, -W])
+    for side in (1.0, -1.0):
+        arm = side * d_p * e_s
+        rest = np.array([0.0, side * d_p, z_ref])
+        f = -k * (G + arm - rest) - c * (v_G + _cross(w_f, arm))
+        M_f += _cross(arm, f)
+        F_f += f
+    if prm[20] != 0.0:
+        dlt, kf, wf = prm[21], prm[22], prm[23]
+        F_f[1] += -kf * (_ramp(y - dlt, wf, reg_flange[region, 0]) - _ramp(-y - dlt, wf, reg_flange[region, 1]))
+
+    pts, t_y, nrm = _table_contacts(x, y, psi, g)
+    cf = np.empty((2, 4))
+    for j in range(2):
+        cf[j, 0], cf[j, 1], cf[j, 2], cf[j, 3] = prm[13], prm[14], prm[15], prm[16]
+    hz = np.empty((2, 4))
+    for j in range(2):
+        for i in range(4):
+            hz[j, i] = g[12 + 4 * j + i] if g.size > 12 else 0.0
+    hertz = prm[24] != 0.0
+    iterate = law != 0 or hertz
+    tmp = np.empty(8)
+    _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
+                   pts, t_y, nrm, cf, hertz, hz, prm[25], law, mu, M_f, F_f, guess, 8, iterate, tmp)
+    for i in range(6):
+        out[i] = tmp[i]
 
 
 @_jit
