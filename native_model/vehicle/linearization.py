@@ -107,16 +107,58 @@ def _add(C, K, index, f, k):
     C[ix] += _jacobian(lambda x: f(z, x), k)
 
 
-def body_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of the inertia, gravity and contact parts of (V2) at speed V (m/s), block diagonal."""
+def _part_jacobians(model: VehicleModel, part, k: int, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) over its own k coordinates of one body's inertia, gravity and (wheelsets) contact,
+    one linkage solve per complex-step column for both."""
+    C, K = np.zeros((k, k)), np.zeros((k, k))
+    index = np.arange(k)
+
+    def f(q, qd):
+        st = body_state(part, q, qd, V)
+        r = body_residual(model, part, st, np.zeros(k))
+        return r + contact_residual(part, st, V) if part.is_wheelset else r
+
+    _add(C, K, index, f, k)
+    return C, K
+
+
+def _wheelset_key(part):
+    """What a wheelset's own (C, K) depends on: equal keys, equal blocks (the contact geometry is
+    invariant along the track and gravity along x, so the axle's position does not enter)."""
+    w = part.wheelset
+    table = getattr(w.kinematics, "table", None)
+    return (repr(w.case.wheelset), repr(w.side_creep), repr(w.case.creep), repr(w.forces), w.rolling_radius,
+            w.z_ref, type(w.kinematics).__name__, id(table), part.free)
+
+
+def floating_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the frames' and carbody's inertia and gravity: independent of the speed (they do
+    not spin), so a speed family computes them once."""
     n = model.n_dof
     C, K = np.zeros((n, n)), np.zeros((n, n))
     for part, s in zip(model.parts, model.slices().values()):
-        k = s.stop - s.start
-        index = np.arange(s.start, s.stop)
-        _add(C, K, index, lambda q, qd: body_residual(model, part, body_state(part, q, qd, V), np.zeros(k)), k)
-        if part.is_wheelset:
-            _add(C, K, index, lambda q, qd: contact_residual(part, body_state(part, q, qd, V), V), k)
+        if not part.is_wheelset:
+            ix = np.ix_(np.arange(s.start, s.stop), np.arange(s.start, s.stop))
+            C[ix], K[ix] = _part_jacobians(model, part, s.stop - s.start, 1.0)
+    return C, K
+
+
+def body_jacobians(model: VehicleModel, V: float, floating=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the inertia, gravity and contact parts of (V2) at speed V (m/s), block diagonal.
+
+    Wheelsets with equal parameters (:func:`_wheelset_key`) share one evaluation; ``floating``:
+    :func:`floating_jacobians` of the model if already computed.
+    """
+    C, K = floating_jacobians(model) if floating is None else (floating[0].copy(), floating[1].copy())
+    done: dict = {}
+    for part, s in zip(model.parts, model.slices().values()):
+        if not part.is_wheelset:
+            continue
+        key = _wheelset_key(part)
+        if key not in done:
+            done[key] = _part_jacobians(model, part, s.stop - s.start, V)
+        ix = np.ix_(np.arange(s.start, s.stop), np.arange(s.start, s.stop))
+        C[ix], K[ix] = done[key]
     return C, K
 
 
@@ -146,10 +188,17 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
     # one, solved once per body (the linkage solve is most of an element's cost)
     reference = {p.body.name: body_state(p, np.zeros(len(p.free)), np.zeros(len(p.free)), 1.0) for p in model.parts}
 
+    perturbed: dict = {}
+
     def state(part, x, xd):
         if not (np.any(x) or np.any(xd)):
             return reference[part.body.name]
-        return body_state(part, x, xd, 1.0)
+        # a body carries several elements (a frame six): its perturbed states are solved once and
+        # shared by all of them, not once per element
+        key = (part.body.name, x.tobytes(), xd.tobytes())
+        if key not in perturbed:
+            perturbed[key] = body_state(part, x, xd, 1.0)
+        return perturbed[key]
 
     for e, element in enumerate(model.elements):
         lower, upper, n_l, index = _element_coordinates(model, element)
@@ -205,14 +254,14 @@ def damper_jacobians(model: VehicleModel):
     return C, K, FirstOrderStates(tuple(d.name for d in model.dampers), F, G, H, E)
 
 
-def part_jacobians(model: VehicleModel, V: float, elements=None) -> tuple[np.ndarray, np.ndarray]:
+def part_jacobians(model: VehicleModel, V: float, elements=None, floating=None) -> tuple[np.ndarray, np.ndarray]:
     """(C, K) of (V7) assembled part by part (module docstring), at speed V (m/s).
 
-    ``elements``: :func:`element_jacobians` of the model if already computed (they do not depend
-    on V, so a speed family computes them once).
+    ``elements``, ``floating``: :func:`element_jacobians` and :func:`floating_jacobians` of the
+    model if already computed (they do not depend on V, so a speed family computes them once).
     """
     C_e, K_e = element_jacobians(model) if elements is None else elements
-    C_b, K_b = body_jacobians(model, V)
+    C_b, K_b = body_jacobians(model, V, floating)
     return C_b + C_e, K_b + K_e
 
 
@@ -225,18 +274,19 @@ def full_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarra
     return C, K
 
 
-def linearize(model: VehicleModel, V: float, check: bool = True, elements=None, dampers=None) -> LinearSystem:
+def linearize(model: VehicleModel, V: float, check: bool = True, elements=None, dampers=None,
+              floating=None) -> LinearSystem:
     """M, C(V), K(V) of (V7) at speed V (m/s), about the centred reference pose, with the yaw
     dampers' first-order states (Y4) if the vehicle has any.
 
     ``check``: verify first that the pose is an equilibrium (:func:`check_reference_equilibrium`).
-    ``elements``: precomputed :func:`element_jacobians`; ``dampers``: precomputed
-    :func:`damper_jacobians`.
+    ``elements``, ``dampers``, ``floating``: precomputed :func:`element_jacobians`,
+    :func:`damper_jacobians`, :func:`floating_jacobians`.
     """
     _require_linear(model)
     if check:
         check_reference_equilibrium(model, V)
-    C, K = part_jacobians(model, V, elements)
+    C, K = part_jacobians(model, V, elements, floating)
     C_d, K_d, first_order = damper_jacobians(model) if dampers is None else dampers
     return LinearSystem(M=mass_matrix(model), C=C + C_d, K=K + K_d, coordinates=model.coordinates, speed=float(V),
                         first_order=first_order)
@@ -261,10 +311,11 @@ def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
         V_ref = 0.5 * (model.speed.V_min + model.speed.V_max)
         speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
     check_reference_equilibrium(model, speeds[1])
-    elements, dampers = element_jacobians(model), damper_jacobians(model)
+    elements, dampers, floating = element_jacobians(model), damper_jacobians(model), floating_jacobians(model)
     return LaurentSpeedFamily.from_samples(
-        lambda V: linearize(model, V, check=False, elements=elements, dampers=dampers), speeds=tuple(speeds))
+        lambda V: linearize(model, V, check=False, elements=elements, dampers=dampers, floating=floating),
+        speeds=tuple(speeds))
 
 
 __all__ = ["EQUILIBRIUM_RTOL", "body_jacobians", "check_reference_equilibrium", "damper_jacobians", "element_jacobians",
-           "full_jacobians", "linearize", "mass_matrix", "part_jacobians", "speed_family"]
+           "floating_jacobians", "full_jacobians", "linearize", "mass_matrix", "part_jacobians", "speed_family"]
