@@ -1,4 +1,4 @@
-"""The Exudyn wheelset as a :class:`railcore.nonlinear_speed.Simulator` (constant speed).
+"""The Exudyn wheelset and vehicle as :class:`railcore.nonlinear_speed.Simulator` (constant speed).
 
 Each run builds the model at the speed asked for and integrates it with Exudyn's
 generalized-alpha from the lateral disturbance y0 on the contact manifold. A speed ramp or a
@@ -117,6 +117,67 @@ def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSetting
         return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp,
                                max_disturbance=min(0.02, climb), climb_limit=climb)
     return ExudynSimulator(case, contact, forces, step, output_period, user_functions, fp)
+
+
+@dataclass(frozen=True, eq=False)
+class ExudynVehicleSimulator(ExudynSimulator):
+    """Constant-speed Exudyn runs of a bogie or car (:func:`exudyn_models.vehicle.simulate`) from
+    a lateral offset of the leading wheelset; the history is w1's lateral displacement. Flange
+    climb as for the wheelset, judged on w1's contact table (every wheelset of the built-in
+    vehicles runs on the same profiles; a wheelset that leaves its table raises the same error)."""
+
+    def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
+        from exudyn_models.vehicle import simulate as simulate_vehicle
+
+        if ramp is not None or isinstance(y0, History):
+            raise ModelError("the Exudyn simulator runs at constant speed from a lateral disturbance only; "
+                             "use the native model for the ramp-down method")
+        report = fraction_progress(progress, float(t_end), lambda t: float(V), y0)
+        try:
+            r = simulate_vehicle(self.case, float(V), float(y0), float(t_end), self.contact, step=self.step,
+                                 output_period=self.output_period, forces=self.forces, progress=report)
+        except SimulationError as exc:
+            raise self._failure(exc, float(V)) from None
+        y = np.asarray(r.y["w1"])
+        if not np.all(np.isfinite(y)):
+            raise SimulationFailure(f"Exudyn run at V = {V:g} m/s produced non-finite y", float(V), None)
+        if self.climb_limit is not None:
+            past = np.nonzero(np.abs(np.concatenate([np.asarray(v) for v in r.y.values()])) > self.climb_limit)[0]
+            if past.size:
+                t_climb = float(np.asarray(r.t)[past[0] % len(r.t)])
+                raise SimulationFailure(f"Exudyn run at V = {V:g} m/s, t = {t_climb:.4f} s: a wheelset passed "
+                                        f"{self.climb_limit * 1e3:.1f} mm, past the flange",
+                                        float(V), t_climb, kind="flange_climb")
+        return History(t=np.asarray(r.t), y=y, speed=np.full(np.shape(r.t), float(V)),
+                       final_state=None, stopped=False, stats=dict(r.stats))
+
+
+def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: ContactSettings | None = None,
+                             step: float | None = None, output_period: float = 2e-3) -> ExudynVehicleSimulator:
+    """An :class:`ExudynVehicleSimulator` for a bogie or car ``case`` with ``forces``; the steps
+    are the wheelset simulator's (:func:`exudyn_simulator`), from the leading wheelset's profile."""
+    w = case.vehicle.wheelset(1)
+    climb = None if forces.flange is None or not w.is_conical else flange_climb_limit(forces.flange)
+    if step is None:
+        step = 5e-4 if w.is_conical else 2.5e-4
+    contact = ContactSettings() if contact is None else contact
+    parts = [repr((case.name, case.vehicle, forces, contact, step, output_period))]
+    if climb is not None:
+        parts.append(f"flange_climb_at={climb!r}")
+    profiles = {repr(v.profile): v.profile for v in case.vehicle.wheelsets}.values()
+    for profile in profiles:
+        if isinstance(profile, WheelRailProfiles):
+            parts += [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in (profile.wheel_path, profile.rail_path)]
+    fp = "exudyn-vehicle:" + hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
+    if isinstance(w.profile, WheelRailProfiles):
+        y = np.asarray(w.profile.y_values)
+        return ExudynVehicleSimulator(case, contact, forces, step, output_period, "python", fp,
+                                      max_disturbance=float(min(-y[0], y[-1])),
+                                      flange_edges=table_flange_edges(w.profile.table()))
+    if climb is not None:
+        return ExudynVehicleSimulator(case, contact, forces, step, output_period, "python", fp,
+                                      max_disturbance=min(0.02, climb), climb_limit=climb)
+    return ExudynVehicleSimulator(case, contact, forces, step, output_period, "python", fp)
 
 
 #: The contact table's range error (railcore.errors.ContactTableRangeError) inside Exudyn's report

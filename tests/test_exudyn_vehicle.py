@@ -289,3 +289,20 @@ def test_symbolic_contact_functions_give_the_python_linearization():
     symbolic = ev.linearize(case, 50.0, forces=ContactForceModel(), user_functions="symbolic")
     for A, B in ((python.M, symbolic.M), (python.C, symbolic.C), (python.K, symbolic.K)):
         np.testing.assert_allclose(B, A, rtol=0.0, atol=1e-6 * np.max(np.abs(A)))
+
+
+def test_nonlinear_speed_command_runs_the_exudyn_bogie(tmp_path, capsys):
+    """railhunt nonlinear-speed on a bogie case with --model exudyn: two short constant-speed
+    runs from 5 mm on w1, well below the linear critical speed (98 m/s), both decay from the
+    disturbance, the search says it did not bracket (exit 1), and the JSON names the model. The
+    runs are 0.2 s long to keep the test to ~10 s: a verdict test, not a nonlinear speed."""
+    import json
+
+    from validation.cli import main
+
+    code = main(["nonlinear-speed", "manchester_bogie", "--model", "exudyn", "--v-min", "40", "--v-max", "60",
+                 "--t-end", "0.2", "--window", "0.1", "--max-speeds", "2", "--store", str(tmp_path / "s.json"),
+                 "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"] == "exudyn" and out["status"] == "stable_at_V_max" and code == 1
+    assert [v["verdict"] for v in out["verdicts"]] == ["decaying", "decaying"]

@@ -338,13 +338,11 @@ def test_builtin_bogie_and_car_load_and_the_commands_say_what_runs_them():
     assert require_model_implementation(load_case("suspended_wheelset_textbook"), "bifurcation") is not None
 
 
-def test_python_api_runs_vehicles_linear_and_refuses_them_nonlinear():
+def test_python_api_runs_vehicles():
     import railhunt as rh
 
     result = rh.critical_speed("manchester_bogie")
     assert result.status == "crossings" and result.coordinates[:3] == ("w1.x", "w1.y", "w1.psi")
-    with pytest.raises(ModelError, match="nonlinear_critical_speed runs suspended wheelsets only"):
-        rh.nonlinear_critical_speed("manchester_car")
 
 
 def test_cli_runs_a_bogie_and_refuses_what_it_cannot_in_one_line(capsys):
@@ -356,9 +354,9 @@ def test_cli_runs_a_bogie_and_refuses_what_it_cannot_in_one_line(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["vehicle"] == "bogie" and out["labels"][0] == "bogie hunting"
     assert out["crossings"][0]["classification"]["groups"]
-    assert main(["nonlinear-speed", "manchester_car"]) == 2
+    assert main(["contact", "manchester_car"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("railhunt: error: <built-in manchester_car>: model 'car': nonlinear-speed runs "
+    assert err.startswith("railhunt: error: <built-in manchester_car>: model 'car': contact runs "
                           "suspended wheelsets only") and "\n" not in err
     assert main(["cases"]) == 0
     out = capsys.readouterr().out

@@ -251,7 +251,7 @@ def nonlinear_critical_speed(case, method: str = "bisection", model: str = "nati
     )
     from validation.nonlinear_cli import defaults_for, linear_critical_speed, make_simulator
 
-    case = _as_case(case, "nonlinear_critical_speed")
+    case = _as_case(case)
     _choice("method", method, NONLINEAR_METHODS)
     _choice("model", model, MODELS)
     if method == "ramp" and model == "exudyn":

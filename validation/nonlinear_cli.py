@@ -81,11 +81,18 @@ PROFILE_DEFAULTS = SearchDefaults(5e-3, (0.3, 0.9), (0.6, 0.3), 0.1, 10.0,
                                   (0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 0.95, 1.0), (DEFAULT_Y0_SMALL, 5e-3))
 
 
+def lead_wheelset(case):
+    """The wheelset whose profile sets the defaults: the suspended wheelset, or a vehicle's w1."""
+    vehicle = getattr(case, "vehicle", None)
+    return case.wheelset if vehicle is None else vehicle.wheelset(1)
+
+
 def defaults_for(case) -> SearchDefaults:
-    """:data:`CONE_DEFAULTS` for conical treads, :data:`PROFILE_DEFAULTS` for real profiles."""
+    """:data:`CONE_DEFAULTS` for conical treads, :data:`PROFILE_DEFAULTS` for real profiles (a
+    vehicle: those of its leading wheelset)."""
     from railcore.parameters import ConicalProfile
 
-    return CONE_DEFAULTS if isinstance(case.wheelset.profile, ConicalProfile) else PROFILE_DEFAULTS
+    return CONE_DEFAULTS if isinstance(lead_wheelset(case).profile, ConicalProfile) else PROFILE_DEFAULTS
 
 
 def _usage(message):
@@ -165,13 +172,16 @@ def contact_forces_of(case, creep_coefficients: str = "frozen"):
     given = getattr(case, "contact_forces", None)
     if given is not None:
         return given if creep_coefficients == "frozen" else replace(given, creep_coefficients=creep_coefficients)
-    flange = FlangeContact() if isinstance(case.wheelset.profile, ConicalProfile) else None
+    flange = FlangeContact() if isinstance(lead_wheelset(case).profile, ConicalProfile) else None
     return ContactForceModel("shen_hedrick_elkins", 0.3, flange, creep_coefficients=creep_coefficients)
 
 
 def make_simulator(case, model_name: str, rtol: float, creep_coefficients: str = "frozen"):
-    """The Simulator of ``case``: the native model, or Exudyn (constant-speed runs only)."""
+    """The Simulator of ``case``: the native model, or Exudyn (constant-speed runs only); a bogie
+    or car: the native DeNOC forest or the Exudyn vehicle, from an offset of w1."""
     forces = contact_forces_of(case, creep_coefficients)
+    if getattr(case, "vehicle", None) is not None:
+        return _vehicle_simulator(case, model_name, rtol, forces, creep_coefficients)
     if model_name == "exudyn":
         from exudyn_models.nonlinear_simulator import exudyn_simulator
 
@@ -190,10 +200,32 @@ def make_simulator(case, model_name: str, rtol: float, creep_coefficients: str =
     return native_simulator(model, rtol=rtol, atol=rtol * 1e-3)
 
 
+def _vehicle_simulator(case, model_name: str, rtol: float, forces, creep_coefficients: str):
+    if creep_coefficients != "frozen":
+        raise _usage(f"--creep-coefficients {creep_coefficients}: bogies and cars run with frozen creep coefficients")
+    try:
+        if model_name == "exudyn":
+            from exudyn_models.nonlinear_simulator import exudyn_vehicle_simulator
+
+            return exudyn_vehicle_simulator(case, forces)
+        from native_model.vehicle.model import vehicle_model
+        from native_model.vehicle.simulation import vehicle_simulator
+
+        return vehicle_simulator(vehicle_model(case, forces=forces), rtol=rtol, atol=rtol * 1e-3)
+    except ModelError as exc:
+        raise _usage(f"--model {model_name}: {exc}") from None
+
+
 def linear_critical_speed(case) -> float | None:
     """First destabilising crossing of the native linearization, m/s (None if stable)."""
-    from native_model.wheelset.linearization import speed_family
     from railcore.critical_speed import find_critical_speeds
+
+    if getattr(case, "vehicle", None) is not None:
+        from validation.vehicle_analysis import vehicle_critical_speed
+
+        crit = vehicle_critical_speed(case, "native").result.critical_speed
+        return None if crit is None else crit.speed
+    from native_model.wheelset.linearization import speed_family
 
     res = find_critical_speeds(speed_family(case), case.speed.V_min, case.speed.V_max, n_scan=case.speed.n_scan)
     return None if res.critical_speed is None else res.critical_speed.speed
@@ -202,7 +234,7 @@ def linear_critical_speed(case) -> float | None:
 def contact_forces_summary(case, creep_coefficients: str = "frozen") -> tuple[str, dict]:
     """(readable line, JSON dict) of the contact forces of the runs."""
     forces = contact_forces_of(case, creep_coefficients)
-    return forces.describe(flange_in_table=not case.wheelset.is_conical), forces.to_dict()
+    return forces.describe(flange_in_table=not lead_wheelset(case).is_conical), forces.to_dict()
 
 
 def _check_positive(**values):
@@ -275,7 +307,7 @@ def cmd_nonlinear_speed(args) -> int:
         raise _usage(f"--collapse-fraction: got {args.collapse_fraction!r}, expected 0 < fraction < 1")
     if args.store:  # a bad path must not wait for the case and the model to be built
         check_output_file("--store", args.store)
-    case = require_model_implementation(load_case(args.case), "nonlinear-speed")
+    case = require_model_implementation(load_case(args.case))
     d = defaults_for(case)
     args.y0 = d.y0 if args.y0 is None else args.y0
     args.t_settle = d.t_settle if args.t_settle is None else args.t_settle
@@ -409,7 +441,7 @@ def cmd_bifurcation(args) -> int:
     out = check_output_dir("--report", args.report)  # a bad path must not wait for the model
     if args.store:
         check_output_file("--store", args.store)
-    case = require_model_implementation(load_case(args.case), "bifurcation")
+    case = require_model_implementation(load_case(args.case))
     defaults = defaults_for(case)
     args.y0 = list(defaults.bifurcation_y0s) if args.y0 is None else args.y0
     if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
