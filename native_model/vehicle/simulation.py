@@ -7,7 +7,9 @@ on the rails, so any initial q is on the contact manifold. The right-hand side i
 linkages' reactions, the flange spring or the contact table's flange), integrated by SciPy's
 ``solve_ivp`` (explicit DOP853 by default, as the suspended wheelset's reference engine: the creep
 damping, eigenvalues ~ -f/(m V), makes the system mildly stiff only at low speed). Pure Python:
-see the measured cost in the docs; a compiled path is a later task.
+see the measured cost in the docs. ``engine="compiled"`` runs the same equations and outputs on
+the compiled path (:mod:`native_model.vehicle.compiled_simulation`), which
+:func:`vehicle_simulator` takes by default when the model allows it.
 
 Outputs (:class:`VehicleResponse`, by name through :meth:`VehicleResponse.series`): every
 coordinate and rate, each wheelset's lateral displacement and normal loads, and the carbody floor
@@ -33,7 +35,7 @@ import numpy as np
 from native_model.vehicle.dynamics import VehicleDynamics, dynamics
 from native_model.vehicle.model import VehicleModel
 from native_model.wheelset.time_grid import output_grid
-from railcore.errors import ContactTableRangeError, SimulationError
+from railcore.errors import ContactTableRangeError, ModelError, SimulationError
 from railcore.parameters import WheelRailProfiles
 
 #: Default carbody floor height above the top of rail, m: a typical passenger coach floor (the
@@ -316,7 +318,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
              offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
              atol: float = 1e-11, y_stop: float | None = None, method: str = "DOP853",
              progress: Callable[[float], None] | None = None, derived: bool = True,
-             floor_height: float | None = None) -> VehicleResponse:
+             floor_height: float | None = None, engine: str = "reference") -> VehicleResponse:
     """Integrate the vehicle from ``state0`` (or a lateral offset ``y0``) at speed V.
 
     Parameters
@@ -351,12 +353,28 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         evaluation per output sample); False for a run that needs only the coordinates.
     floor_height : float, optional
         Floor height above the top of rail, m (default :data:`DEFAULT_FLOOR_HEIGHT`).
+    engine : {"reference", "compiled"}
+        ``"reference"``: :func:`~native_model.vehicle.dynamics.dynamics` under ``solve_ivp``
+        (``method``). ``"compiled"``: the same equations and outputs on the compiled path
+        (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`: numba kernels,
+        RK45 with restarts at every wheelset's contact jumps; ``method`` is not used).
 
     Raises
     ------
     VehicleSimulationError
         ``kind`` "flange_climb" (left a table on its flange) or "numerical".
+    railcore.errors.ModelError
+        ``engine="compiled"`` for a model the compiled path does not take (Maxwell yaw dampers,
+        textbook kinematics: :func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal`).
     """
+    if engine == "compiled":
+        from native_model.vehicle.compiled_simulation import simulate_compiled
+
+        return simulate_compiled(model, V, state0, t_end, y0=y0, offset=offset, rate=rate,
+                                 output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop,
+                                 progress=progress, derived=derived, floor_height=floor_height)
+    if engine != "reference":
+        raise ValueError(f"engine must be 'reference' or 'compiled', got {engine!r}")
     from scipy.integrate import solve_ivp
 
     n = model.n_dof
@@ -482,6 +500,8 @@ class VehicleSimulator:
     fingerprint: str
     #: largest initial lateral disturbance the contact model carries, m
     max_disturbance: float = 0.02
+    #: ``"reference"`` or ``"compiled"`` (:func:`simulate`'s engine)
+    engine: str = "reference"
 
     def _state0(self, y0):
         from railcore.nonlinear_speed import History
@@ -500,7 +520,7 @@ class VehicleSimulator:
             r = simulate(self.model, V_start, self._state0(y0), float(t_end), rate=rate,
                          output_period=self.output_period, rtol=self.rtol, atol=self.atol,
                          y_stop=self.y_stop if ramp is None else None, method=self.method, progress=report,
-                         derived=False)
+                         derived=False, engine=self.engine)
         except VehicleSimulationError as exc:
             raise SimulationFailure(str(exc), exc.speed, exc.time, kind=exc.kind) from None
         if r.event == "flange_climb":
@@ -515,7 +535,8 @@ class VehicleSimulator:
 
 def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, method: str = "DOP853",
-                      offset: str = "w1", fingerprint: str | None = None) -> VehicleSimulator:
+                      offset: str = "w1", fingerprint: str | None = None,
+                      engine: str | None = None) -> VehicleSimulator:
     """A :class:`railcore.nonlinear_speed.Simulator` for the native DeNOC vehicle.
 
     Parameters
@@ -534,8 +555,25 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         Which wheelset a float ``y0`` displaces (``"w1"``, ``"all"``).
     fingerprint : str, optional
         Default: :func:`vehicle_fingerprint` of the model and these settings.
+    engine : {"compiled", "reference"}, optional
+        Default: ``"compiled"`` when the model runs on it
+        (:func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal` is None: no Maxwell
+        yaw dampers, exact kinematics), else ``"reference"``. ``"compiled"`` for a model it does
+        not take raises the ModelError that says why.
     """
+    from native_model.vehicle.compiled_dynamics import compiled_path_refusal
+
+    refusal = compiled_path_refusal(model)
+    if engine is None:
+        engine = "compiled" if refusal is None else "reference"
+    if engine == "compiled" and refusal is not None:
+        raise ModelError(refusal)
+    if engine not in ("compiled", "reference"):
+        raise ValueError(f"engine must be 'reference' or 'compiled', got {engine!r}")
     settings = dict(output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop, method=method, offset=offset)
+    if engine == "compiled":
+        # the compiled integrator is RK45 with breakpoint restarts whatever ``method`` says
+        settings = {**settings, "method": "RK45-breakpoints", "engine": "compiled"}
     climb = _cone_climb_limit(model)
     keyed = settings if climb is None else {**settings, "flange_climb_at": climb}
     fp = fingerprint if fingerprint is not None else vehicle_fingerprint(model, **keyed)
@@ -544,7 +582,8 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         limit = min(min(-k.y_min, k.y_max) for k in kins)
     else:
         limit = 0.02 if climb is None else min(0.02, climb)
-    return VehicleSimulator(model=model, fingerprint=fp, max_disturbance=limit, **settings)
+    settings.pop("engine", None)
+    return VehicleSimulator(model=model, fingerprint=fp, max_disturbance=limit, engine=engine, **settings)
 
 
 __all__ = ["DEFAULT_FLOOR_HEIGHT", "FloorPoint", "VehicleResponse", "VehicleSimulationError", "VehicleSimulator",

@@ -601,14 +601,15 @@ _SAMPLES = 8
 
 
 @_jit
-def _y_dense(s_old, Q, x, h):
-    """y (the lateral coordinate, state 1) of the dense output at x."""
-    return s_old[1] + h * x * (Q[1, 0] + x * (Q[1, 1] + x * (Q[1, 2] + x * Q[1, 3])))
+def _y_dense_at(s_old, Q, x, h, i):
+    """State component i (a lateral coordinate) of the dense output at x."""
+    return s_old[i] + h * x * (Q[i, 0] + x * (Q[i, 1] + x * (Q[i, 2] + x * Q[i, 3])))
 
 
 @_jit
-def _first_exit(s_old, Q, h, lo, hi, y_stop):
-    """First x in (0, 1] where the dense output's y leaves [lo, hi] or |y| reaches y_stop (> 0).
+def _first_exit_at(s_old, Q, h, i, lo, hi, y_stop):
+    """First x in (0, 1] where the dense output's state component i leaves [lo, hi] or its
+    magnitude reaches y_stop (> 0; <= 0: no stop).
 
     Returns (x, kind): kind 0 none (x = 1), +1 / -1 through hi / lo, 2 |y| = y_stop. Sampled at
     _SAMPLES points, then bisected (60 halvings, to rounding) between the last sample inside and
@@ -617,7 +618,7 @@ def _first_exit(s_old, Q, h, lo, hi, y_stop):
     x_in = 0.0
     for k in range(1, _SAMPLES + 1):
         x = k / _SAMPLES
-        y = _y_dense(s_old, Q, x, h)
+        y = _y_dense_at(s_old, Q, x, h, i)
         kind = 0
         if y_stop > 0.0 and abs(y) >= y_stop:
             kind = 2
@@ -629,7 +630,7 @@ def _first_exit(s_old, Q, h, lo, hi, y_stop):
             a, b = x_in, x
             for _ in range(60):
                 m = 0.5 * (a + b)
-                ym = _y_dense(s_old, Q, m, h)
+                ym = _y_dense_at(s_old, Q, m, h, i)
                 if kind == 2:
                     out_m = abs(ym) >= y_stop
                 elif kind == 1:
@@ -643,6 +644,12 @@ def _first_exit(s_old, Q, h, lo, hi, y_stop):
             return b, kind
         x_in = x
     return 1.0, 0
+
+
+@_jit
+def _first_exit(s_old, Q, h, lo, hi, y_stop):
+    """:func:`_first_exit_at` on the wheelset's y (state 1)."""
+    return _first_exit_at(s_old, Q, h, 1, lo, hi, y_stop)
 
 
 @_jit

@@ -1,0 +1,495 @@
+"""The numba kernels of the compiled vehicle: its equations of motion and their integrator.
+
+:mod:`native_model.vehicle.compiled_dynamics` packs a :class:`~native_model.vehicle.model.VehicleModel`
+into arrays (bodies, wheelsets, force elements, contact tables) and explains the equations;
+:mod:`native_model.vehicle.compiled_simulation` drives the integrator. All of the vehicle's jitted
+code lives here, in one file, for numba's on-disk cache (``docs/compiled_dynamics.md``: a cached
+kernel keeps a stale copy of a jitted function it calls from another file).
+
+The wheelset linkage is not written again: every wheelset calls the suspended wheelset's own
+pieces in :mod:`native_model.wheelset.compiled_kernels` (tabulated and exact-cone kinematics, the
+chain's motion, the equations C1-C3 with the creep law and the load iteration). Those live in
+another file, so this file's cache is stamped with it, as that file's is with the contact law:
+:data:`WHEELSET_KERNELS_SHA256` is the SHA-256 of ``native_model/wheelset/compiled_kernels.py``
+(which carries the contact law's stamp in turn). The kernels here are cached only while the
+wheelset kernels match it and are themselves cached (the law matches its stamp); otherwise they
+are compiled in every process, with a warning, until the stamp is updated (which edits this file
+and so invalidates its cache; ``tests/test_vehicle_compiled.py`` fails on a stale stamp).
+
+Packed model ``M`` (a tuple; the layout is :func:`native_model.vehicle.compiled_dynamics.compile_vehicle`'s):
+
+- ``bi`` (n_b x 10, int): kind (0 wheelset, 1 floating body), offset of its coordinates in q,
+  their number, wheelset index (or -1), then the joint of each coordinate (a floating body's
+  x, y, z, psi, chi, phi = 0..5; a wheelset's x, y, psi = 0..2);
+- ``bf`` (n_b x 7): mass (kg), I_x, I_y, I_z (kg m^2), reference CG of the carrying link (m);
+- ``wi`` (n_w x 4, int): body, kinematics (0 tabulated, 1 exact cone), law code, per-contact
+  creep coefficients (1/0);
+- ``wf`` (n_w x 13): r_c, r_0, a, gamma (m, m, m, -), mu, N_ref (N), flange on, clearance (m),
+  stiffness (N/m), smoothing width (m), table y_min, y_max (m), axle load W (N);
+- ``wcf`` (n_w x 2 x 4): frozen (f11, f12, f22, f33) per contact (left, right);
+- ``wr`` (n_w x 3, int): first breakpoint, number of breakpoints, first region (rows of
+  ``reg_interval`` / ``reg_flange``);
+- ``ei`` (n_e x 2, int): lower, upper body (-1: the moving frame);
+- ``ef`` (n_e x 15): arm_lower, arm_upper (body axes, m), k (N/m), c (N s/m), f_0 (N);
+- ``brk``, ``reg_interval``, ``reg_flange``, ``edges``, ``origin``, ``coef``: every wheelset's
+  breakpoints and table polynomials, concatenated;
+- ``gv`` (1,): gravity, m/s^2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import warnings
+
+import numba
+import numpy as np
+
+from native_model.wheelset import compiled_kernels as _wk
+from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
+                                                     STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
+                                                     _cone_linkage, _cross, _dense, _first_exit_at, _interval,
+                                                     _linkage_motion, _linkage_solve, _matvec, _ramp, _solve, _table_contacts,
+                                                     _table_linkage)
+
+#: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
+WHEELSET_KERNELS_SHA256 = "13e8767646ae0872c4a4c24e527e8e2791a50723e70f96dca2f7367855f6355e"
+
+
+def wheelset_kernels_source_hash() -> str:
+    """SHA-256 of the source of :mod:`native_model.wheelset.compiled_kernels` as it is now."""
+    with open(_wk.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
+
+
+#: the on-disk cache is used only while the wheelset pieces (and the law in them) are the ones on disk
+CACHE = _wk.CACHE and wheelset_kernels_source_hash() == WHEELSET_KERNELS_SHA256
+if _wk.CACHE and not CACHE:
+    warnings.warn("native_model/wheelset/compiled_kernels.py does not match WHEELSET_KERNELS_SHA256 in "
+                  "native_model/vehicle/compiled_kernels.py: the vehicle kernels are not cached (compiled in "
+                  "every process) until the stamp is updated", RuntimeWarning, stacklevel=2)
+
+#: a run stopped at the flange-climb limit of a cone's dead-band flange spring
+CLIMBED = 3
+
+#: load fixed-point budget per wheelset (native_model.vehicle.dynamics.MAX_ITER)
+MAX_ITER = 20
+#: exact cone linkage: Newton tolerance (times a) and budget (ExactConeKinematics' defaults)
+CONE_TOL, CONE_MAX_ITER = 1e-14, 30
+
+_jit = numba.njit(cache=CACHE, nogil=True, error_model="numpy")
+
+
+@_jit
+def _spring_damper_force(f0, k, c, u_l, u_u, v_l, v_u):
+    """Law (A1), railcore.vehicle_assembly.spring_damper_force: the force on the lower body, N."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = f0[i] - k[i] * (u_l[i] - u_u[i]) - c[i] * (v_l[i] - v_u[i])
+    return out
+
+
+@_jit
+def _floating_pose(th, thd):
+    """R = R_z(psi) R_y(chi) R_x(phi) (eq. V1) and omega of a floating body from its six joint
+    values and rates (x, y, z, psi, chi, phi), with the rotation axes e_z, e_y' = R_z e_y and
+    e_x'' = R_z R_y e_x."""
+    psi, chi, phi = th[3], th[4], th[5]
+    cps, sps = np.cos(psi), np.sin(psi)
+    cch, sch = np.cos(chi), np.sin(chi)
+    cph, sph = np.cos(phi), np.sin(phi)
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = cps * cch, cps * sch * sph - sps * cph, cps * sch * cph + sps * sph
+    R[1, 0], R[1, 1], R[1, 2] = sps * cch, sps * sch * sph + cps * cph, sps * sch * cph - cps * sph
+    R[2, 0], R[2, 1], R[2, 2] = -sch, cch * sph, cch * cph
+    E = np.empty((3, 3))  # columns: the psi, chi, phi axes
+    E[0, 0], E[1, 0], E[2, 0] = 0.0, 0.0, 1.0
+    E[0, 1], E[1, 1], E[2, 1] = -sps, cps, 0.0
+    E[0, 2], E[1, 2], E[2, 2] = cps * cch, sps * cch, -sch
+    om = thd[3] * E[:, 0] + thd[4] * E[:, 1] + thd[5] * E[:, 2]
+    return R, E, om
+
+
+@_jit
+def _vkinematics(state, V, regions, M):
+    """Every body's carrying link at ``state`` = (q, q') and speed V (m/s).
+
+    Returns per body the CG displacement from its reference (m), R (3 x 3), omega (rad/s), CG
+    velocity (m/s), and per wheelset the linkage pieces its solve needs: S (6 x 3), S' q' (6),
+    joint axes (6 x 3), vectors [e_phi, e_s, e_3, G, v_G, omega_f, omega_r], scalars
+    [phi', psi', Omega, flange force (N)], contacts [points, t_y, normals] (2 x 3 each) and the
+    per-contact creep coefficients of the table (2 x 4; zero when frozen)."""
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+    n = state.size // 2
+    nb, nw = bi.shape[0], wi.shape[0]
+    dc = np.zeros((nb, 3))
+    R = np.zeros((nb, 3, 3))
+    om = np.zeros((nb, 3))
+    cd = np.zeros((nb, 3))
+    WS = np.zeros((nw, 6, 3))
+    Wsd = np.zeros((nw, 6))
+    Wax = np.zeros((nw, 6, 3))
+    Wvec = np.zeros((nw, 7, 3))
+    Wsc = np.zeros((nw, 4))
+    Wpts = np.zeros((nw, 3, 2, 3))
+    Whz = np.zeros((nw, 2, 4))
+    for j in range(nw):
+        b = wi[j, 0]
+        off = bi[b, 1]
+        q = state[off:off + 3].copy()  # x, y, psi: a wheelset carries all three (compile_vehicle checks)
+        qd = state[n + off:n + off + 3].copy()
+        Omega = V / wf[j, 0]
+        if wi[j, 1] == 0:
+            iv = _interval(q[1], wr[j, 2] + regions[j], reg_interval, edges)
+            z, phi, S, sdot, gt = _table_linkage(q[1], qd[1], iv, origin, coef)
+            pts, t_y, nrm = _table_contacts(q[0], q[1], q[2], gt)
+            if wi[j, 3] != 0:
+                for s in range(2):
+                    for i in range(4):
+                        Whz[j, s, i] = gt[12 + 4 * s + i]
+        else:
+            z, phi, S, sdot, pts, t_y, nrm = _cone_linkage(q, qd, wf[j, 1], wf[j, 2], wf[j, 3], CONE_TOL,
+                                                           CONE_MAX_ITER)
+        G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
+        WS[j] = S
+        Wsd[j] = sdot
+        Wax[j] = axes
+        Wvec[j, 0], Wvec[j, 1], Wvec[j, 2], Wvec[j, 3] = e_phi, e_s, e_3, G
+        Wvec[j, 4], Wvec[j, 5], Wvec[j, 6] = v_G, w_f, w_r
+        Wpts[j, 0], Wpts[j, 1], Wpts[j, 2] = pts, t_y, nrm
+        Wsc[j, 0], Wsc[j, 1], Wsc[j, 2] = phid, psid, Omega
+        if wf[j, 6] != 0.0:  # the dead-band flange spring of railcore.flange on the frame link
+            reg = wr[j, 2] + regions[j]
+            dlt, kf, wfl = wf[j, 7], wf[j, 8], wf[j, 9]
+            Wsc[j, 3] = -kf * (_ramp(q[1] - dlt, wfl, reg_flange[reg, 0]) - _ramp(-q[1] - dlt, wfl, reg_flange[reg, 1]))
+        for i in range(3):
+            dc[b, i] = G[i] - bf[b, 4 + i]
+            R[b, i, 0], R[b, i, 1], R[b, i, 2] = e_phi[i], e_s[i], e_3[i]  # R_z(psi) R_x(phi)
+        om[b] = w_f
+        cd[b] = v_G
+    for b in range(nb):
+        if bi[b, 0] != 1:
+            continue
+        th = np.zeros(6)
+        thd = np.zeros(6)
+        off = bi[b, 1]
+        for k in range(bi[b, 2]):  # locked joints stay at the reference (eq. V3)
+            th[bi[b, 4 + k]] = state[off + k]
+            thd[bi[b, 4 + k]] = state[n + off + k]
+        Rb, E, omb = _floating_pose(th, thd)
+        R[b] = Rb
+        om[b] = omb
+        for i in range(3):
+            # the displacement as the floating chain forms it, (c_ref + x) - c_ref: the same rounding
+            # as the reference (1e-15 m at a 9.5 m bogie position, which the 3e7 N/m longitudinal
+            # primary turns into 1e-11 m/s^2 of the wheelsets' x'' otherwise)
+            dc[b, i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
+            cd[b, i] = thd[i]
+    return dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz
+
+
+@_jit
+def _vloads(M, dc, R, om, cd):
+    """Moments about the CG (N m) and forces (N) on every body's carrying link of gravity (V6)
+    and the force elements (V4-V5, law A1): (n_b x 3, n_b x 3)."""
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+    nb = bi.shape[0]
+    Mw = np.zeros((nb, 3))
+    Fw = np.zeros((nb, 3))
+    for b in range(nb):
+        Fw[b, 2] = -bf[b, 0] * gv[0]
+    zero = np.zeros(3)
+    for e in range(ei.shape[0]):
+        lo, up = ei[e, 0], ei[e, 1]
+        a_l = ef[e, 0:3]
+        r_l = _matvec(R[lo], a_l)
+        u_l = dc[lo] + r_l - a_l
+        v_l = cd[lo] + _cross(om[lo], r_l)
+        if up >= 0:
+            a_u = ef[e, 3:6]
+            r_u = _matvec(R[up], a_u)
+            u_u = dc[up] + r_u - a_u
+            v_u = cd[up] + _cross(om[up], r_u)
+        else:  # the moving frame: a fixed point
+            r_u, u_u, v_u = zero, zero, zero
+        f = _spring_damper_force(ef[e, 12:15], ef[e, 6:9], ef[e, 9:12], u_l, u_u, v_l, v_u)
+        Mw[lo] += _cross(r_l, f)
+        Fw[lo] += f
+        if up >= 0:
+            Mw[up] -= _cross(r_u, f)
+            Fw[up] -= f
+    return Mw, Fw
+
+
+@_jit
+def _vdynamics(state, V, regions, M, guess, solve, qdd, wout):
+    """The vehicle's forward dynamics: q'' into ``qdd`` (n), and per wheelset into ``wout``
+    (n_w x 5) its normal loads (left, right; N), the balance residual of (D2) (N), the load
+    passes and whether they converged (1/0).
+
+    ``regions`` (n_w): each wheelset's region (its table interval and flange branches);
+    ``guess`` (n_w x 2) starts the load iteration; ``solve``: solve the loads (iterated with a
+    load-dependent law, once otherwise; else they stay at ``guess``)."""
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+    dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz = _vkinematics(state, V, regions, M)
+    Mw, Fw = _vloads(M, dc, R, om, cd)
+    tmp = np.empty(8)
+    for j in range(wi.shape[0]):
+        b = wi[j, 0]
+        off = bi[b, 1]
+        F_f = Fw[b].copy()
+        F_f[1] += Wsc[j, 3]
+        _linkage_solve(bf[b, 0], bf[b, 1], bf[b, 2], bf[b, 3], Wsc[j, 2], V, WS[j], Wsd[j], Wax[j],
+                       Wvec[j, 0], Wvec[j, 1], Wvec[j, 2], Wvec[j, 3], Wvec[j, 4], Wvec[j, 5], Wvec[j, 6],
+                       Wsc[j, 0], Wsc[j, 1], Wpts[j, 0], Wpts[j, 1], Wpts[j, 2], wcf[j], wi[j, 3] != 0, Whz[j],
+                       wf[j, 5], wi[j, 2], wf[j, 4], Mw[b], F_f, guess[j], MAX_ITER, solve, tmp)
+        qdd[off], qdd[off + 1], qdd[off + 2] = tmp[0], tmp[1], tmp[2]
+        for i in range(5):
+            wout[j, i] = tmp[3 + i]
+    n = state.size // 2
+    for b in range(bi.shape[0]):
+        if bi[b, 0] != 1:
+            continue
+        # rigid-body Newton-Euler in the Z-Y-X joints, all at the CG (the floating chain's DeNOC
+        # equations): blockdiag(m 1, E^T J E) theta'' = [F; E^T (M - J alpha_b - omega x J omega)]
+        th = np.zeros(6)
+        thd = np.zeros(6)
+        off, nc = bi[b, 1], bi[b, 2]
+        for k in range(nc):
+            th[bi[b, 4 + k]] = state[off + k]
+            thd[bi[b, 4 + k]] = state[n + off + k]
+        Rb, E, omb = _floating_pose(th, thd)
+        J = np.zeros((3, 3))
+        for i in range(3):
+            for k in range(3):
+                acc = 0.0
+                for l in range(3):
+                    acc += Rb[i, l] * bf[b, 1 + l] * Rb[k, l]
+                J[i, k] = acc
+        w_b = thd[3] * E[:, 0] + thd[4] * E[:, 1]   # the twist of the link before the roll joint
+        alpha_b = thd[4] * thd[3] * _cross(E[:, 0], E[:, 1]) + thd[5] * _cross(w_b, E[:, 2])
+        rest = Mw[b] - (_matvec(J, alpha_b) + _cross(omb, _matvec(J, omb)))
+        M6 = np.zeros((6, 6))
+        r6 = np.zeros(6)
+        for i in range(3):
+            M6[i, i] = bf[b, 0]
+            r6[i] = Fw[b, i]
+            JE = _matvec(J, E[:, i])
+            for k in range(3):
+                M6[3 + k, 3 + i] = E[0, k] * JE[0] + E[1, k] * JE[1] + E[2, k] * JE[2]
+            r6[3 + i] = E[0, i] * rest[0] + E[1, i] * rest[1] + E[2, i] * rest[2]
+        Mf = np.empty((nc, nc))
+        rf = np.empty(nc)
+        for k in range(nc):
+            rf[k] = r6[bi[b, 4 + k]]
+            for l in range(nc):
+                Mf[k, l] = M6[bi[b, 4 + k], bi[b, 4 + l]]
+        x = _solve(Mf, rf)
+        for k in range(nc):
+            qdd[off + k] = x[k]
+
+
+@_jit
+def _vrhs(state, V, regions, M, guess, solve, out):
+    """d/dt (q, q') into ``out`` (2 n); with ``solve`` the converged normal loads replace
+    ``guess`` (the next evaluation starts from them)."""
+    n = state.size // 2
+    nw = M[2].shape[0]
+    qdd = np.empty(n)
+    wout = np.empty((nw, 5))
+    _vdynamics(state, V, regions, M, guess, solve, qdd, wout)
+    if solve:
+        for j in range(nw):
+            guess[j, 0], guess[j, 1] = wout[j, 0], wout[j, 1]
+    for i in range(n):
+        out[i] = state[n + i]
+        out[n + i] = qdd[i]
+    return wout
+
+
+@_jit
+def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C):
+    """Stages 2..6 of one step from K[0] = f(t, s) (K[6] is left for f at the end)."""
+    n = s.size
+    tmp = np.empty(n)
+    for st in range(1, 6):
+        ys = s.copy()
+        for j in range(st):
+            a = A[st, j]
+            if a != 0.0:
+                for i in range(n):
+                    ys[i] += h * a * K[j, i]
+        _vrhs(ys, V0 + rate * (t + C[st] * h), regions, M, guess, solve, tmp)
+        K[st] = tmp
+
+
+@_jit
+def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
+                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where):
+    """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps:
+    the suspended wheelset's integrator (native_model.wheelset.compiled_kernels._integrate) with
+    one region per wheelset.
+
+    Every accepted step's dense output is searched for the first event over all wheelsets: a
+    wheelset's y leaving its region (the step is cut back to the crossing and redone; on its
+    acceptance that wheelset switches region), |w1.y| reaching ``y_stop`` (> 0), or any |y|
+    reaching ``climb`` (> 0, the cones' flange-climb limit). Writes the dense output at the times
+    ``t_out[n_done:]`` into ``out`` (n_out x 2n). Returns (code, t, h, n_done); ``where[0]`` is
+    the wheelset of a LEFT_TABLE or stop. ``counters`` accumulates [evaluations, accepted,
+    rejected, crossings, cut-backs, load passes]; ``carry`` = [error norm, last trial rejected, f0
+    valid], ``guess`` (n_w x 2), ``f0`` (2n) and ``regions`` go from one call to the next (the
+    results do not depend on the chunking)."""
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+    n = state.size
+    nw = wi.shape[0]
+    yi = np.empty(nw, np.int64)
+    for j in range(nw):
+        yi[j] = bi[wi[j, 0], 1] + 1
+    K = np.empty((7, n))
+    s_new = np.empty(n)
+    Q = np.empty((n, 4))
+    tmp = np.empty(n)
+    err_old = carry[0]
+    rejected = carry[1] != 0.0
+    if carry[2] == 0.0:
+        _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0)
+        counters[0] += 1
+    steps = 0
+    landing = False  # the current h was cut to reach a crossing of wheelset tj in direction tk
+    tj, tk = -1, 0
+    h_pre = h
+    code = DONE
+    while t < t_end:
+        if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
+            code = CHUNK_END
+            break
+        if not np.all(np.isfinite(f0)):
+            code = NOT_FINITE
+            break
+        h_min = 10.0 * (np.nextafter(t, np.inf) - t)
+        if h < h_min:
+            code = STEP_COLLAPSE
+            break
+        if t + h > t_end:
+            h = t_end - t
+        K[0] = f0
+        _vstages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C)
+        for i in range(n):
+            acc = 0.0
+            for j in range(6):
+                acc += B[j] * K[j, i]
+            s_new[i] = state[i] + h * acc
+        wo = _vrhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp)
+        K[6] = tmp
+        counters[0] += 6
+        for j in range(nw):
+            counters[5] += int(wo[j, 3])
+        norm = 0.0
+        for i in range(n):
+            acc = 0.0
+            for j in range(7):
+                acc += E[j] * K[j, i]
+            sc = atol + rtol * max(abs(state[i]), abs(s_new[i]))
+            norm += (h * acc / sc) ** 2
+        norm = math.sqrt(norm / n)
+        if not math.isfinite(norm) or norm > 1.0:
+            h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
+            counters[2] += 1
+            landing = False
+            rejected = True
+            continue
+        for i in range(n):
+            for k in range(4):
+                acc = 0.0
+                for j in range(7):
+                    acc += K[j, i] * P[j, k]
+                Q[i, k] = acc
+        # the first event along the step, over all wheelsets
+        x_ev, kind_ev, j_ev, climb_ev = 1.0, 0, -1, False
+        for j in range(nw):
+            r, b0, nbrk = regions[j], wr[j, 0], wr[j, 1]
+            lo = brk[b0 + r - 1] if r > 0 else -np.inf
+            hi = brk[b0 + r] if r < nbrk else np.inf
+            if landing and j == tj:
+                lo, hi = -np.inf, np.inf  # cut back to its crossing: it switches, whatever the rounding
+            else:
+                # a step may start a rounding beyond its region (a landing ends at the crossing
+                # only to rounding): the region extends to the start, so that moving back inside
+                # is no exit and moving further out is one at once
+                y0 = state[yi[j]]
+                lo, hi = min(lo, y0), max(hi, y0)
+            thr, is_climb = climb, climb > 0.0
+            if j == 0 and y_stop > 0.0 and (climb <= 0.0 or y_stop < climb):
+                thr, is_climb = y_stop, False
+            x, kind = _first_exit_at(state, Q, h, yi[j], lo, hi, thr)
+            if kind != 0 and x < x_ev:
+                x_ev, kind_ev, j_ev, climb_ev = x, kind, j, is_climb
+        if kind_ev == 1 or kind_ev == -1:
+            if x_ev * h < h_min:  # on its boundary already (to rounding): switch now, redo
+                regions[j_ev] += kind_ev
+                _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0)
+                counters[0] += 1
+                continue
+            if not landing:
+                h_pre = h  # the step the controller wanted before the cut
+            h = x_ev * h  # redo the step up to the crossing on this region's polynomials
+            landing, tj, tk = True, j_ev, kind_ev
+            counters[4] += 1
+            continue
+        x_end, stop = 1.0, False
+        if kind_ev == 2:
+            x_end, stop = x_ev, True
+        switched = landing
+        landing = False
+        t_new = t + x_end * h
+        while n_done < t_out.size and t_out[n_done] <= t_new:
+            _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
+            out[n_done] = tmp
+            n_done += 1
+        if stop:
+            _dense(state, Q, x_end, h, tmp)
+            state[:] = tmp
+            t = t_new
+            counters[1] += 1
+            code = CLIMBED if climb_ev else STOPPED
+            where[0] = j_ev
+            break
+        state[:] = s_new
+        t = t_new
+        steps += 1
+        counters[1] += 1
+        left = -1
+        for j in range(nw):
+            if s_new[yi[j]] < wf[j, 10] or s_new[yi[j]] > wf[j, 11]:
+                left = j
+                break
+        if left >= 0:
+            code = LEFT_TABLE
+            where[0] = left
+            break
+        if switched:
+            regions[tj] += tk
+            counters[3] += 1
+            _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0)  # the new polynomials
+            counters[0] += 1
+            h = h_pre
+        else:
+            f0[:] = K[6]  # first same as last
+            # PI control as the wheelset's integrator (Hairer & Wanner's DOPRI5, beta = 0.04)
+            if norm == 0.0:
+                factor = _MAX_FACTOR
+            else:
+                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO * err_old ** _BETA))
+            if rejected:
+                factor = min(1.0, factor)
+            h *= factor
+        err_old = max(norm, 1e-4)
+        rejected = False
+    carry[0] = err_old
+    carry[1] = 1.0 if rejected else 0.0
+    carry[2] = 1.0
+    return code, t, h, n_done
+
+
+__all__ = ["CHUNK_END", "CLIMBED", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED",
+           "WHEELSET_KERNELS_SHA256", "wheelset_kernels_source_hash"]

@@ -1,0 +1,188 @@
+"""Time simulation of the compiled vehicle: Dormand-Prince 5(4) that stops at every wheelset's breakpoints.
+
+:func:`simulate_compiled` is :func:`native_model.vehicle.simulation.simulate` on the compiled
+equations (:mod:`native_model.vehicle.compiled_dynamics`) and the compiled integrator
+(:func:`native_model.vehicle.compiled_kernels._vintegrate`): the suspended wheelset's integrator
+(``docs/compiled_dynamics.md``, "Integrating across contact jumps") with one region per wheelset.
+On S1002/UIC60 each wheelset's right-hand side is discontinuous at its contact jumps (+-0.209,
++-4.85, +-6.25 mm) and kinked at the flange corners of a dead-band spring; a step that would carry
+any wheelset across one is cut back to the crossing (located on the step's dense output) and the
+run goes on with that wheelset's next polynomials, instead of SciPy's integrators rejecting steps
+down to every jump (``docs/vehicle_model.md``, "Cost"). Same inputs and outputs as the reference
+(:class:`~native_model.vehicle.simulation.VehicleResponse`: named coordinates and rates, normal
+loads, carbody floor accelerations; failure kinds flange climb / numerical); ``engine="compiled"``
+of ``simulate`` and of ``vehicle_simulator`` lands here.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+
+import numpy as np
+from scipy.integrate import RK45
+
+from native_model.vehicle.compiled_dynamics import CompiledVehicle, compile_vehicle
+from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE, STOPPED,
+                                                   _vintegrate)
+from native_model.vehicle.model import VehicleModel
+from native_model.wheelset.time_grid import output_grid
+from railcore.errors import ContactTableRangeError
+
+_C = np.ascontiguousarray(RK45.C, dtype=float)
+_A = np.ascontiguousarray(RK45.A, dtype=float)
+_B = np.ascontiguousarray(RK45.B, dtype=float)
+_E = np.ascontiguousarray(RK45.E, dtype=float)
+_P = np.ascontiguousarray(RK45.P, dtype=float)
+
+#: a model is packed once (the packing copies its contact tables); keyed by the model object
+_PACKED: "weakref.WeakKeyDictionary[VehicleModel, CompiledVehicle]" = weakref.WeakKeyDictionary()
+
+
+def compiled(model: VehicleModel) -> CompiledVehicle:
+    """The packed model of ``model`` (built on first use, then kept with the model)."""
+    cv = _PACKED.get(model)
+    if cv is None:
+        cv = _PACKED[model] = compile_vehicle(model)
+    return cv
+
+
+def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,
+                      offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
+                      atol: float = 1e-11, y_stop: float | None = None, progress=None, derived: bool = True,
+                      floor_height: float | None = None, chunk_steps: int = 500):
+    """:func:`native_model.vehicle.simulation.simulate` on the compiled path.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        With the run's contact forces; :func:`~native_model.vehicle.compiled_dynamics.compiled_path_refusal`
+        must be None (a ModelError says why otherwise, e.g. Maxwell yaw dampers).
+    V : float
+        Speed at t = 0, m/s.
+    state0 : array_like (2 n_dof,), optional
+        (q, q_dot). Default: :func:`~native_model.vehicle.simulation.initial_state` with ``y0``, ``offset``.
+    t_end : float
+        End time, s.
+    rate : float
+        Speed ramp, m/s^2 (V(t) = V + rate t at every stage, as the reference).
+    output_period : float
+        Output grid, s.
+    rtol, atol : float
+        Tolerances of the 5(4) pair (SciPy's RMS norm; atol in m, rad, m/s, rad/s).
+    y_stop : float, optional
+        End the run when |w1.y| reaches it, m (located on the dense output; event ``"y_stop"``).
+    progress : callable, optional
+        Called with the fraction of t_end done, at most every 1 % of t_end (between chunks of
+        ``chunk_steps`` accepted steps); may raise to stop the run.
+    derived : bool
+        Normal loads and floor accelerations at the output times (one compiled evaluation each).
+    floor_height : float, optional
+        Floor height above the top of rail, m.
+    chunk_steps : int
+        Accepted steps per call of the compiled integrator (the result does not depend on it).
+
+    Returns
+    -------
+    VehicleResponse
+        ``stats["engine"] == "compiled"``, with evaluations, steps, crossings and wall times.
+
+    Raises
+    ------
+    VehicleSimulationError
+        ``kind`` "flange_climb" (a wheelset left its table on its flange) or "numerical"
+        (non-finite right-hand side, step collapse, left the table on the tread).
+    railcore.errors.ModelError
+        The model does not run on the compiled path.
+    """
+    from native_model.vehicle.simulation import (VehicleResponse, VehicleSimulationError, _cone_climb_limit,
+                                                 _left_table, _wheelset_y_indices, floor_motion, floor_points,
+                                                 initial_state)
+
+    cv = compiled(model)
+    n = model.n_dof
+    s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else np.array(state0, float)
+    if s0.shape != (2 * n,) or not np.all(np.isfinite(s0)):
+        raise ValueError(f"state0: expected {2 * n} finite values (q, q_dot), got shape {s0.shape}")
+    if not (t_end > 0.0 and output_period > 0.0 and chunk_steps >= 1):
+        raise ValueError(f"t_end, output_period and chunk_steps must be positive, got {t_end!r}, {output_period!r}, "
+                         f"{chunk_steps!r}")
+    V0 = float(V)
+
+    def speed(t):
+        return V0 + rate * t
+
+    try:
+        cv.check_range(s0[:n])
+    except ContactTableRangeError:
+        raise _left_table(model, s0, V0, 0.0) from None
+    climb = _cone_climb_limit(model)
+    state = s0.copy()
+    regions = cv.regions(state[:n])
+    guess = np.ascontiguousarray(np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2))  # W_j / 2, as the reference
+    f0 = np.empty(2 * n)
+    carry = np.array([1e-4, 0.0, 0.0])  # error norm, last trial rejected, f0 valid
+    counters = np.zeros(6, dtype=np.int64)
+    where = np.zeros(1, dtype=np.int64)
+    t_out = output_grid(t_end, output_period)
+    out = np.empty((t_out.size, 2 * n))
+    t, h, n_done = 0.0, min(1e-4, float(t_end)), 0
+    reported = 0.0
+    wall = time.perf_counter()
+    while True:
+        code, t, h, n_done = _vintegrate(
+            state, t, float(t_end), h, regions, V0, float(rate), float(rtol), float(atol), t_out, out, n_done,
+            -1.0 if y_stop is None else float(y_stop), -1.0 if climb is None else float(climb), int(chunk_steps),
+            cv.arrays, cv.loads_iterate, _A, _B, _C, _E, _P, counters, carry, guess, f0, where)
+        if code != CHUNK_END:
+            break
+        if progress is not None and t - reported >= 0.01 * t_end:
+            reported = t
+            progress(min(t / t_end, 1.0))
+    wall = time.perf_counter() - wall
+    if code == LEFT_TABLE:
+        raise _left_table(model, state, speed(t), t)
+    if code in (NOT_FINITE, STEP_COLLAPSE):
+        what = "non-finite right-hand side" if code == NOT_FINITE else "step size collapsed"
+        raise VehicleSimulationError(f"compiled vehicle simulation failed at V = {speed(t):g} m/s, t = {t:.4f} s: "
+                                     f"{what}", speed=speed(t), time=t,
+                                     reason="step_collapse" if code == STEP_COLLAPSE else "not_finite")
+    event = {STOPPED: "y_stop", CLIMBED: "flange_climb"}.get(code)
+    tt = t_out[:n_done]
+    qs = out[:n_done].T
+    # as the reference's solve_ivp, the output grid ends at the last grid time before an event
+    speeds = speed(tt)
+    loads = acc = None
+    points = floor_points(model, floor_height)
+    wall_derived = time.perf_counter()
+    if derived:
+        n_w = len(_wheelset_y_indices(model))
+        loads = np.empty((tt.size, n_w, 2))
+        acc = np.empty((tt.size, len(points), 3))
+        warm = None
+        for k in range(tt.size):
+            q, qd = qs[:n, k], qs[n:, k]
+            d = cv.dynamics(q, qd, speeds[k], normal_loads=warm, solve_loads=True)
+            warm = d.normal_loads
+            loads[k] = d.normal_loads
+            if points:
+                acc[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
+    wall_derived = time.perf_counter() - wall_derived
+    if progress is not None:
+        progress(1.0)
+    simulated = float(tt[-1]) if tt.size else 0.0
+    stats = {"method": "RK45 with breakpoint restarts (compiled)", "engine": "compiled", "rtol": rtol, "atol": atol,
+             "nfev": int(counters[0]), "accepted_steps": int(counters[1]), "rejected_steps": int(counters[2]),
+             "breakpoint_crossings": int(counters[3]), "cut_backs": int(counters[4]),
+             # counted at the last stage of every trial step, per wheelset
+             "load_passes_per_evaluation": int(counters[5]) / max(cv.n_wheelsets * int(counters[1] + counters[2]
+                                                                                        + counters[4]), 1),
+             "wall_time_s": wall, "derived_wall_time_s": wall_derived if derived else 0.0,
+             "s_per_simulated_s": wall / simulated if simulated > 0 else float("nan")}
+    return VehicleResponse(t=tt, coordinates=model.coordinates, q=qs[:n], q_dot=qs[n:], speed=speeds,
+                           wheelsets=tuple(p.body.name for p in model.parts if p.is_wheelset),
+                           normal_loads=loads, floor=points, floor_acceleration=acc if points else None,
+                           event=event, stats=stats)
+
+
+__all__ = ["compiled", "simulate_compiled"]
