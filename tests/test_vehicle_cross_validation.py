@@ -110,3 +110,40 @@ def test_a_suspended_wheelset_with_contact_forces_has_the_linear_critical_speed_
         v0 = rh.critical_speed(base, model=model).critical_speed.speed
         v1 = rh.critical_speed(saturated, model=model).critical_speed.speed
         assert abs(v1 - v0) < 2e-6, (model, v0, v1)
+
+
+def test_time_responses_of_a_cone_bogie_native_vs_exudyn():
+    """The issue's time-response check on a bogie: the cone bogie (linear creep, f12 = f22 = 0) at
+    0.9 of its critical speed from 0.5 mm on w1, 1 s, both models; NRMS of w1.y and w2.y on a
+    common 2 ms grid within 3 % (the suspended wheelset's tolerance: what remains is the elastic
+    contact, the Exudyn model's fixed-step generalized-alpha at 1 ms, and the native rtol 1e-8)."""
+    import copy
+
+    import exudyn_models.vehicle as ev
+    from exudyn_models.wheelset import ContactSettings
+    from native_model.vehicle.model import vehicle_model
+    from native_model.vehicle.simulation import simulate
+    from railcore.case_file import case_from_mapping, load_case
+    from railcore.contact_model import ContactForceModel
+    from validation.compare import nrms
+
+    base = load_case("manchester_bogie")
+    tables = copy.deepcopy(dict(base.document.tables))
+    tables.pop("profiles")
+    tables.pop("material")
+    tables.pop("contact_forces")
+    tables["wheelset"] = {**tables["wheelset"], "profile": "conical", "gamma": 0.15, "a": 0.75}
+    tables["creep"] = {"f11": 1.06e7, "f12": 0.0, "f22": 0.0, "f33": 1.28e7}
+    case = case_from_mapping(tables, "cone bogie")
+    V, y0 = 0.9 * 96.99, 5e-4
+    # the compiled engine: the same equations as the reference path (tests/test_vehicle_compiled.py)
+    rn = simulate(vehicle_model(case, forces=ContactForceModel()), V, y0=y0, t_end=1.0, rtol=1e-8, atol=1e-12,
+                  engine="compiled")
+    # k_n of the validation (4e10 N/m): 1e-4 of the bogie's critical speed from the rigid limit; at
+    # 4e11 the implicit solver's Newton needs ~500 times longer per step
+    re = ev.simulate(case, V, y0, 1.0, ContactSettings(k_n=4e10), step=1e-3, output_period=2e-3,
+                     forces=ContactForceModel())
+    for w in ("w1", "w2"):
+        yn = rn.q[rn.coordinates.index(f"{w}.y")]
+        err = nrms(rn.t, yn, re.t, re.y[w])
+        assert err < 0.03, (w, err)
