@@ -102,7 +102,8 @@ def _usage(message):
 #: What the runs cost, for --help (the measured figures of the module docstring).
 COST_NOTE = ("Cost of one 10 s run, measured: about 1 s for a profile case on the native model (compiled "
              "engine), ~5 min for a cone case (the reference DeNOC path; 311 s at 1.1 V_lin, rtol 1e-8), "
-             "~2 min on the Exudyn model with tabulated contact (117 s at the 0.25 ms step). A run that "
+             "~2 min on the Exudyn model with tabulated contact (117 s at the 0.25 ms step); bogies and cars "
+             "on S1002: 0.5-1 s native (compiled), 4-9 min Exudyn per 20 s run. A run that "
              "lasts more than 3 s reports its progress on stderr; every finished run is kept in the "
              "resume store, and re-running the same command resumes. Exit code 0: a result; 1: a run "
              "failed or the search did not converge; 2: bad input; 130: interrupted.")
