@@ -23,10 +23,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
-import time
 
 import numpy as np
+
+from bench_native_vs_exudyn import median_wall  # the benchmarks' one timing helper (run from benchmarks/)
 
 TARGET_CAR_S = 20e-3
 TARGET_FLOOR_RATIO = 3.0
@@ -35,12 +35,7 @@ TARGET_FLOOR_RATIO = 3.0
 def median_time(fn, repeats: int) -> float:
     """Median wall time (s) of ``fn()`` over ``repeats`` calls, after one warm-up call."""
     fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+    return median_wall(fn, repeats)
 
 
 def pf(ok: bool) -> str:

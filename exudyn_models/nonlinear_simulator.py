@@ -62,28 +62,34 @@ class ExudynSimulator:
                 message += f" with the {'left' if high else 'right'} wheel on its flange"
         return SimulationFailure(message, V, _failure_time(exc), kind=kind)
 
+    def _run(self, V: float, y0: float, t_end: float, report):
+        """(t, lateral history of the search, every lateral history for the climb test, stats)."""
+        r = simulate(self.case, V, y0, t_end, self.contact, step=self.step, output_period=self.output_period,
+                     user_functions=self.user_functions, forces=self.forces, progress=report)
+        y = np.asarray(r.y)
+        return np.asarray(r.t), y, (y,), r.stats
+
     def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
         if ramp is not None or isinstance(y0, History):
             raise ModelError("the Exudyn simulator runs at constant speed from a lateral disturbance only; "
                              "use the native model for the ramp-down method")
         report = fraction_progress(progress, float(t_end), lambda t: float(V), y0)
         try:
-            r = simulate(self.case, float(V), float(y0), float(t_end), self.contact, step=self.step,
-                         output_period=self.output_period, user_functions=self.user_functions,
-                         forces=self.forces, progress=report)
+            t, y, every, stats = self._run(float(V), float(y0), float(t_end), report)
         except SimulationError as exc:
             raise self._failure(exc, float(V)) from None
-        if not np.all(np.isfinite(r.y)):
+        if not np.all(np.isfinite(y)):
             raise SimulationFailure(f"Exudyn run at V = {V:g} m/s produced non-finite y", float(V), None)
         if self.climb_limit is not None:
-            past = np.nonzero(np.abs(np.asarray(r.y)) > self.climb_limit)[0]
-            if past.size:
-                t_climb = float(np.asarray(r.t)[past[0]])
+            past = [np.nonzero(np.abs(h) > self.climb_limit)[0] for h in every]
+            first = min((int(p[0]) for p in past if p.size), default=None)
+            if first is not None:
+                t_climb = float(t[first])
                 raise SimulationFailure(f"Exudyn run at V = {V:g} m/s, t = {t_climb:.4f} s: |y| passed "
                                         f"{self.climb_limit * 1e3:.1f} mm, past the flange",
                                         float(V), t_climb, kind="flange_climb")
-        return History(t=np.asarray(r.t), y=np.asarray(r.y), speed=np.full(np.shape(r.t), float(V)),
-                       final_state=None, stopped=False, stats=dict(r.stats))
+        return History(t=t, y=y, speed=np.full(np.shape(t), float(V)), final_state=None, stopped=False,
+                       stats=dict(stats))
 
 
 def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSettings | None = None,
@@ -126,30 +132,12 @@ class ExudynVehicleSimulator(ExudynSimulator):
     climb as for the wheelset, judged on w1's contact table (every wheelset of the built-in
     vehicles runs on the same profiles; a wheelset that leaves its table raises the same error)."""
 
-    def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
+    def _run(self, V: float, y0: float, t_end: float, report):
         from exudyn_models.vehicle import simulate as simulate_vehicle
 
-        if ramp is not None or isinstance(y0, History):
-            raise ModelError("the Exudyn simulator runs at constant speed from a lateral disturbance only; "
-                             "use the native model for the ramp-down method")
-        report = fraction_progress(progress, float(t_end), lambda t: float(V), y0)
-        try:
-            r = simulate_vehicle(self.case, float(V), float(y0), float(t_end), self.contact, step=self.step,
-                                 output_period=self.output_period, forces=self.forces, progress=report)
-        except SimulationError as exc:
-            raise self._failure(exc, float(V)) from None
-        y = np.asarray(r.y["w1"])
-        if not np.all(np.isfinite(y)):
-            raise SimulationFailure(f"Exudyn run at V = {V:g} m/s produced non-finite y", float(V), None)
-        if self.climb_limit is not None:
-            past = np.nonzero(np.abs(np.concatenate([np.asarray(v) for v in r.y.values()])) > self.climb_limit)[0]
-            if past.size:
-                t_climb = float(np.asarray(r.t)[past[0] % len(r.t)])
-                raise SimulationFailure(f"Exudyn run at V = {V:g} m/s, t = {t_climb:.4f} s: a wheelset passed "
-                                        f"{self.climb_limit * 1e3:.1f} mm, past the flange",
-                                        float(V), t_climb, kind="flange_climb")
-        return History(t=np.asarray(r.t), y=y, speed=np.full(np.shape(r.t), float(V)),
-                       final_state=None, stopped=False, stats=dict(r.stats))
+        r = simulate_vehicle(self.case, V, y0, t_end, self.contact, step=self.step,
+                             output_period=self.output_period, forces=self.forces, progress=report)
+        return np.asarray(r.t), np.asarray(r.y["w1"]), tuple(np.asarray(v) for v in r.y.values()), r.stats
 
 
 def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: ContactSettings | None = None,

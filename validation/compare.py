@@ -163,3 +163,28 @@ def check(name: str, native, reference, error, tolerance: float, unit: str = "",
     return {"name": name, "native": native, "reference": reference, "error": error, "error_kind": kind,
             "tolerance": tolerance, "unit": unit, "detail": detail,
             "pass": bool(error is not None and error <= tolerance)}
+
+
+def eigenvalue_checks(family_native, family_other, V_cr: float, eig_rtol: float, zeta_atol: float,
+                      fractions=(0.5, 0.8, 0.95)) -> tuple[list[dict], dict]:
+    """Every native eigenvalue paired with the other model's at ``fractions`` of ``V_cr`` (m/s).
+
+    Returns the checks (worst relative eigenvalue error <= ``eig_rtol``, worst damping-ratio
+    difference <= ``zeta_atol`` per speed) and the pairs per fraction for metrics.json.
+    """
+    checks, record = [], {}
+    for frac in fractions:
+        lam_n = np.linalg.eigvals(family_native.state_matrix(frac * V_cr))
+        lam_o = np.linalg.eigvals(family_other.state_matrix(frac * V_cr))
+        pairs, unpaired = pair_eigenvalues(lam_n, lam_o)
+        record[f"{frac:g}"] = {
+            "pairs": [[p.native.real, p.native.imag, p.other.real, p.other.imag, p.relative_error,
+                       p.damping_ratio_difference] for p in pairs],
+            "unpaired_exudyn": [[z.real, z.imag] for z in unpaired]}
+        worst = max(pairs, key=lambda p: p.relative_error)
+        checks.append(check(f"eigenvalues at {frac:g} V_cr, worst relative error ({len(pairs)} modes)", None, None,
+                            worst.relative_error, eig_rtol, detail=f"{worst.native:.5g} vs {worst.other:.5g} 1/s"))
+        dz = max(abs(p.damping_ratio_difference) for p in pairs)
+        checks.append(check(f"damping ratios at {frac:g} V_cr, worst difference", None, None, dz, zeta_atol,
+                            kind="absolute"))
+    return checks, record

@@ -33,7 +33,8 @@ import numpy as np
 from railcore.critical_speed import find_critical_speeds
 from railcore.errors import ModelError
 from railcore.parameters import ConicalProfile
-from validation.compare import check, dominant_frequency, extrapolate_inverse_stiffness, nrms, pair_eigenvalues
+from validation.compare import (check, dominant_frequency, eigenvalue_checks, extrapolate_inverse_stiffness, nrms,
+                                pair_eigenvalues)
 
 EIG_RTOL = 0.01
 ZETA_ATOL = 0.002
@@ -99,23 +100,8 @@ def compare_with_exudyn(case, out: Path, progress=print, full: bool = False, nat
         checks.extend(_pose_contact_checks(case, contact, cn, ce, result, progress))
 
     # eigenvalues, mode by mode
-    result["eigen_pairs"] = {}
-    for frac in (0.5, 0.8, 0.95):
-        V = frac * Vc
-        lam_n = np.linalg.eigvals(family_n.state_matrix(V))
-        lam_e = np.linalg.eigvals(family_e.state_matrix(V))
-        pairs, unpaired = pair_eigenvalues(lam_n, lam_e)
-        result["eigen_pairs"][f"{frac:g}"] = {
-            "pairs": [[p.native.real, p.native.imag, p.other.real, p.other.imag, p.relative_error,
-                       p.damping_ratio_difference] for p in pairs],
-            "unpaired_exudyn": [[z.real, z.imag] for z in unpaired]}
-        worst = max(pairs, key=lambda p: p.relative_error)
-        checks.append(check(f"eigenvalues at {frac:g} V_cr, worst relative error", None, None,
-                             worst.relative_error, EIG_RTOL,
-                             detail=f"{worst.native:.5g} vs {worst.other:.5g} 1/s"))
-        dz = max(abs(p.damping_ratio_difference) for p in pairs)
-        checks.append(check(f"damping ratios at {frac:g} V_cr, worst difference", None, None, dz, ZETA_ATOL,
-                            kind="absolute"))
+    eig_checks, result["eigen_pairs"] = eigenvalue_checks(family_n, family_e, Vc, EIG_RTOL, ZETA_ATOL)
+    checks.extend(eig_checks)
     plot_eigen_comparison(crit_n, crit_e, out / f"{case.name}_eigen_native_vs_exudyn.png", case.name)
 
     # time responses below and above the critical speed

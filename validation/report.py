@@ -181,6 +181,14 @@ def _provenance_markdown(prov: dict) -> list[str]:
             f"{prov['versions'].get('exudyn', '-')}.", "", f"Command: `{command}`", ""]
 
 
+def _stiffness_line(case: str, sc: dict) -> str:
+    """The report's line on the Exudyn critical speed against the contact stiffness."""
+    pts = ", ".join(f"k_n = {k:.3g} N/m: {v:.4f} m/s" for k, v in zip(sc["k_n"], sc["critical_speed_m_s"]))
+    return (f"- {case}: Exudyn critical speed against contact stiffness: {pts}; native (rigid) "
+            f"{sc['native_m_s']:.4f} m/s; 1/k_n extrapolation {_fmt(sc.get('extrapolated_m_s'))} m/s "
+            f"({_fmt(100 * sc.get('extrapolated_vs_native', float('nan')), '+.4f')} % from native)")
+
+
 def _vehicle_markdown(vehicles: list[dict], out: Path) -> list[str]:
     """The bogie and car section: both models' critical speeds, classes, convergence, plots."""
     if not vehicles:
@@ -207,10 +215,7 @@ def _vehicle_markdown(vehicles: list[dict], out: Path) -> list[str]:
     for m in vehicles:
         sc = m.get("stiffness_convergence", {})
         if sc.get("k_n"):
-            pts = ", ".join(f"k_n = {k:.3g} N/m: {v:.4f} m/s" for k, v in zip(sc["k_n"], sc["critical_speed_m_s"]))
-            lines.append(f"- {m['case']}: Exudyn critical speed against contact stiffness: {pts}; native (rigid) "
-                         f"{sc['native_m_s']:.4f} m/s; 1/k_n extrapolation {_fmt(sc.get('extrapolated_m_s'))} m/s "
-                         f"({_fmt(100 * sc.get('extrapolated_vs_native', float('nan')), '+.4f')} % from native)")
+            lines.append(_stiffness_line(m["case"], sc))
     lines += ["", "Plots:", ""]
     for m in vehicles:
         for name in sorted(p.name for p in out.glob(f"{m['case']}_*.png")):
@@ -271,10 +276,7 @@ def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
             continue
         sc = e.get("stiffness_convergence", {})
         if sc.get("k_n"):
-            pts = ", ".join(f"k_n = {k:.3g} N/m: {v:.4f} m/s" for k, v in zip(sc["k_n"], sc["critical_speed_m_s"]))
-            lines.append(f"- {m['case']}: Exudyn critical speed against contact stiffness: {pts}; native (rigid) "
-                         f"{sc['native_m_s']:.4f} m/s; 1/k_n extrapolation "
-                         f"{_fmt(sc.get('extrapolated_m_s'))} m/s ({_fmt(100 * sc.get('extrapolated_vs_native', float('nan')), '+.4f')} % from native)")
+            lines.append(_stiffness_line(m["case"], sc))
             errs = ", ".join(f"{100 * e:.3f} % at k_n = {k:.3g}" for k, e in
                              zip(sc["k_n"], sc["worst_eigenvalue_error_at_0.8_V_cr"]))
             lines.append(f"- {m['case']}: worst eigenvalue difference at 0.8 V_cr against contact stiffness: {errs} "

@@ -18,9 +18,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
-
-from validation.compare import check, extrapolate_inverse_stiffness, pair_eigenvalues
+from validation.compare import check, eigenvalue_checks, extrapolate_inverse_stiffness
 from validation.exudyn_comparison import CONTACT_STIFFNESS, EIG_RTOL, FREQ_RTOL, SPEED_RTOL, ZETA_ATOL
 
 #: Largest difference of a body group's kinetic-energy share between the models' critical modes.
@@ -80,21 +78,8 @@ def validate_vehicle_case(case, out: Path, progress=print, full: bool = False) -
                                f"{me.group_share('frames'):.3f}"))
 
     Vc = cn.speed
-    metrics["eigen_pairs"] = {}
-    for frac in (0.5, 0.8, 0.95):
-        lam_n = np.linalg.eigvals(an.family.state_matrix(frac * Vc))
-        lam_e = np.linalg.eigvals(ae.family.state_matrix(frac * Vc))
-        pairs, unpaired = pair_eigenvalues(lam_n, lam_e)
-        metrics["eigen_pairs"][f"{frac:g}"] = {
-            "pairs": [[p.native.real, p.native.imag, p.other.real, p.other.imag, p.relative_error,
-                       p.damping_ratio_difference] for p in pairs],
-            "unpaired_exudyn": [[z.real, z.imag] for z in unpaired]}
-        worst = max(pairs, key=lambda p: p.relative_error)
-        checks.append(check(f"eigenvalues at {frac:g} V_cr, worst relative error ({len(pairs)} modes)", None, None,
-                            worst.relative_error, EIG_RTOL, detail=f"{worst.native:.5g} vs {worst.other:.5g} 1/s"))
-        dz = max(abs(p.damping_ratio_difference) for p in pairs)
-        checks.append(check(f"damping ratios at {frac:g} V_cr, worst difference", None, None, dz, ZETA_ATOL,
-                            kind="absolute"))
+    eig_checks, metrics["eigen_pairs"] = eigenvalue_checks(an.family, ae.family, Vc, EIG_RTOL, ZETA_ATOL)
+    checks.extend(eig_checks)
     plot_eigen_comparison(an.result, ae.result, out / f"{case.name}_eigen_native_vs_exudyn.png", case.name)
 
     # the native model is the rigid-contact limit of the Exudyn one: show the approach

@@ -26,6 +26,8 @@ from native_model.vehicle.compiled_dynamics import CompiledVehicle, compile_vehi
 from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE, STOPPED,
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
+from native_model.vehicle.response import (VehicleResponse, VehicleSimulationError, _cone_climb_limit, _left_table,
+                                           _wheelset_y_indices, floor_motion, floor_points, initial_state)
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError
 
@@ -95,10 +97,6 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     railcore.errors.ModelError
         The model does not run on the compiled path.
     """
-    from native_model.vehicle.simulation import (VehicleResponse, VehicleSimulationError, _cone_climb_limit,
-                                                 _left_table, _wheelset_y_indices, floor_motion, floor_points,
-                                                 initial_state)
-
     cv = compiled(model)
     n = model.n_dof
     s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else np.array(state0, float)

@@ -1,0 +1,295 @@
+"""What a native vehicle run gives back: its response, its failure, the carbody floor points.
+
+Shared by the reference engine (:mod:`native_model.vehicle.simulation`) and the compiled one
+(:mod:`native_model.vehicle.compiled_simulation`), which both build a :class:`VehicleResponse`
+and raise :class:`VehicleSimulationError` (``docs/vehicle_model.md``, "Native time simulation and
+nonlinear critical speed").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from native_model.vehicle.model import VehicleModel
+from railcore.errors import SimulationError
+
+
+#: Default carbody floor height above the top of rail, m: a typical passenger coach floor (the
+#: Manchester car's CG is at 1.8 m, so 0.6 m below it). Ride comfort (EN 12299) is measured at
+#: floor level on the centreline above the bogie centres and at mid-car.
+DEFAULT_FLOOR_HEIGHT = 1.2
+
+_EX, _EY, _EZ = np.eye(3)
+
+
+# --------------------------------------------------------------------------------------------------
+# carbody floor points
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FloorPoint:
+    """A point of the carbody floor, fixed in the carbody.
+
+    Attributes
+    ----------
+    name : str
+        ``"b1"`` (above the front bogie centre), ``"mid"`` (mid-car), ``"b2"``.
+    point : ndarray (3,)
+        Its reference position in the vehicle frame, m (x along the car, y = 0, z the floor height
+        above the top of rail).
+    arm : ndarray (3,)
+        From the carbody's reference CG, carbody axes, m.
+    """
+
+    name: str
+    point: np.ndarray
+    arm: np.ndarray
+
+
+def floor_points(model: VehicleModel, floor_height: float | None = None) -> tuple[FloorPoint, ...]:
+    """The floor points of the carbody (none for a bogie or a suspended wheelset: no carbody).
+
+    Parameters
+    ----------
+    floor_height : float, optional
+        Floor height above the top of rail, m (default :data:`DEFAULT_FLOOR_HEIGHT`).
+    """
+    names = [p.body.name for p in model.parts]
+    if "c" not in names:
+        return ()
+    z = DEFAULT_FLOOR_HEIGHT if floor_height is None else float(floor_height)
+    c_ref = np.asarray(model.part("c").body.position, dtype=float)
+    bogies = model.assembly.vehicle.bogies
+    xs = [("b1", bogies[0].x), ("mid", 0.0)] + ([("b2", bogies[1].x)] if len(bogies) > 1 else [])
+    return tuple(FloorPoint(n, np.array([x, 0.0, z]), np.array([x, 0.0, z]) - c_ref) for n, x in xs)
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _carbody_joints(model: VehicleModel, v) -> np.ndarray:
+    """The carbody's six floating-chain joints (x, y, z, psi, chi, phi) from a vehicle vector."""
+    part = model.part("c")
+    out = np.zeros(6)
+    out[list(part.free)] = np.asarray(v)[model.slices()["c"]]
+    return out
+
+
+def floor_motion(model: VehicleModel, points, q, q_dot, q_ddot) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (m) and accelerations (m/s^2) of carbody points, vehicle axes, by rigid-body
+    kinematics.
+
+    With the carbody's CG c, R = R_z(psi) R_y(chi) R_x(phi) (eq. V1), r = R a and the axes of the
+    three rotations e_z, e_y' = R_z e_y, e_x'' = R_z R_y e_x:
+
+        omega = psi' e_z + chi' e_y' + phi' e_x''
+        alpha = psi'' e_z + chi'' e_y' + phi'' e_x'' + chi' (psi' e_z x e_y')
+                + phi' ((psi' e_z + chi' e_y') x e_x'')
+        p = c + r,   p'' = c'' + alpha x r + omega x (omega x r)
+
+    The accelerations are kinematic (no gravity): an accelerometer fixed on the floor would also
+    read g through the floor's roll and pitch, and measure in carbody axes (they differ from the
+    vehicle axes at second order in the angles).
+
+    Parameters
+    ----------
+    points : sequence of FloorPoint
+    q, q_dot, q_ddot : array_like (n_dof,)
+        Vehicle coordinates, rates and accelerations.
+
+    Returns
+    -------
+    positions, accelerations : ndarray (n_points, 3)
+    """
+    x, y, z, psi, chi, phi = _carbody_joints(model, q)
+    _, vy, vz, dpsi, dchi, dphi = _carbody_joints(model, q_dot)
+    ax, ay, az, ddpsi, ddchi, ddphi = _carbody_joints(model, q_ddot)
+    c = np.asarray(model.part("c").body.position, dtype=float) + np.array([x, y, z])
+    Rz, Rzy = _rz(psi), _rz(psi) @ _ry(chi)
+    R = Rzy @ _rx(phi)
+    e_y1, e_x2 = Rz @ _EY, Rzy @ _EX
+    omega = dpsi * _EZ + dchi * e_y1 + dphi * e_x2
+    alpha = (ddpsi * _EZ + ddchi * e_y1 + ddphi * e_x2 + dchi * np.cross(dpsi * _EZ, e_y1)
+             + dphi * np.cross(dpsi * _EZ + dchi * e_y1, e_x2))
+    c_ddot = np.array([ax, ay, az])
+    pos, acc = [], []
+    for p in points:
+        r = R @ p.arm
+        pos.append(c + r)
+        acc.append(c_ddot + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r)))
+    return np.array(pos).reshape(-1, 3), np.array(acc).reshape(-1, 3)
+
+
+# --------------------------------------------------------------------------------------------------
+# the run
+# --------------------------------------------------------------------------------------------------
+
+class VehicleSimulationError(SimulationError):
+    """A vehicle run failed: ``kind`` "flange_climb" or "numerical" (module docstring), with the
+    ``speed`` (m/s), ``time`` (s), the ``wheelset`` concerned (``"w2"``, or "" if unknown) and its
+    lateral displacement ``y`` (m)."""
+
+    def __init__(self, message: str, *, kind: str = "numerical", speed: float | None = None,
+                 time: float | None = None, wheelset: str = "", reason: str = "", y: float | None = None):
+        super().__init__(message, reason=reason, y=y)
+        self.kind, self.speed, self.time, self.wheelset = kind, speed, time, wheelset
+
+
+@dataclass(frozen=True)
+class VehicleResponse:
+    """Time history of the native vehicle.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Output times, s.
+    coordinates : tuple of str
+        ``model.coordinates`` (``"w1.y"``, ``"c.phi"``, ...).
+    q, q_dot : ndarray (n_dof, n)
+        Coordinates (m, rad) and rates (m/s, rad/s).
+    speed : ndarray (n,)
+        V(t), m/s (constant unless ramped).
+    wheelsets : tuple of str
+        ``"w1"`` .. front first.
+    normal_loads : ndarray (n, n_wheelsets, 2) or None
+        (left, right) normal loads, N (None when the run was made without derived outputs).
+    floor : tuple of FloorPoint
+        The carbody floor points (empty without a carbody).
+    floor_acceleration : ndarray (n, n_points, 3) or None
+        Their accelerations (x, y, z; vehicle axes, no gravity), m/s^2.
+    event : str or None
+        Why the run ended early: ``"y_stop"`` (|w1.y| reached ``y_stop``), ``"flange_climb"``
+        (a wheelset reached the flange-climb limit of a cone's flange spring), or None.
+    stats : dict
+        Method, tolerances, right-hand-side evaluations, wall times.
+    """
+
+    t: np.ndarray
+    coordinates: tuple[str, ...]
+    q: np.ndarray
+    q_dot: np.ndarray
+    speed: np.ndarray
+    wheelsets: tuple[str, ...]
+    normal_loads: np.ndarray | None = None
+    floor: tuple[FloorPoint, ...] = ()
+    floor_acceleration: np.ndarray | None = None
+    event: str | None = None
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def stopped_by_event(self) -> bool:
+        return self.event is not None
+
+    def coordinate(self, name: str) -> np.ndarray:
+        """Time history of coordinate ``name`` (``"b1.phi"``), m or rad."""
+        return self.q[self._index(name)]
+
+    def rate(self, name: str) -> np.ndarray:
+        """Time history of the rate of coordinate ``name``, m/s or rad/s."""
+        return self.q_dot[self._index(name)]
+
+    def lateral(self, wheelset: str) -> np.ndarray:
+        """Lateral displacement of ``wheelset`` (``"w1"``), m."""
+        return self.coordinate(f"{wheelset}.y")
+
+    def _index(self, name: str) -> int:
+        try:
+            return self.coordinates.index(name)
+        except ValueError:
+            raise KeyError(f"no coordinate {name!r}; the coordinates are {list(self.coordinates)}") from None
+
+    def series(self, name: str) -> np.ndarray:
+        """Any output by name (:meth:`names`): ``"w1.y"`` (coordinate), ``"w1.y_dot"`` (rate),
+        ``"w1.N_left"``, ``"w1.N_right"`` (normal loads, N), ``"floor.mid.ay"`` (floor
+        acceleration along y, m/s^2), ``"speed"``."""
+        if name == "speed":
+            return self.speed
+        if name in self.coordinates:
+            return self.coordinate(name)
+        if name.endswith("_dot") and name[:-4] in self.coordinates:
+            return self.rate(name[:-4])
+        parts = name.split(".")
+        if len(parts) == 2 and parts[0] in self.wheelsets and parts[1] in ("N_left", "N_right"):
+            self._require(self.normal_loads, name)
+            return self.normal_loads[:, self.wheelsets.index(parts[0]), 0 if parts[1] == "N_left" else 1]
+        floor = [p.name for p in self.floor]
+        if len(parts) == 3 and parts[0] == "floor" and parts[1] in floor and parts[2] in ("ax", "ay", "az"):
+            self._require(self.floor_acceleration, name)
+            return self.floor_acceleration[:, floor.index(parts[1]), "xyz".index(parts[2][1])]
+        raise KeyError(f"no output {name!r}; the outputs are {self.names()}")
+
+    def names(self) -> list[str]:
+        """Every name :meth:`series` takes."""
+        out = ["speed", *self.coordinates, *(f"{c}_dot" for c in self.coordinates)]
+        if self.normal_loads is not None:
+            out += [f"{w}.{s}" for w in self.wheelsets for s in ("N_left", "N_right")]
+        if self.floor_acceleration is not None:
+            out += [f"floor.{p.name}.a{a}" for p in self.floor for a in "xyz"]
+        return out
+
+    def _require(self, value, name):
+        if value is None:
+            raise KeyError(f"{name!r}: the run was made with derived=False (no loads or floor accelerations)")
+
+
+def initial_state(model: VehicleModel, y0: float = 0.0, offset: str = "w1") -> np.ndarray:
+    """(q, q_dot) at rest with a lateral offset y0 (m) of ``offset``: ``"w1"`` (or any wheelset
+    name) or ``"all"`` (every wheelset); frames and carbody at their reference."""
+    s = np.zeros(2 * model.n_dof)
+    names = [p.body.name for p in model.parts if p.is_wheelset] if offset == "all" else [offset]
+    for w in names:
+        s[model.coordinates.index(f"{w}.y")] = float(y0)
+    return s
+
+
+def _wheelset_y_indices(model: VehicleModel) -> list[int]:
+    return [model.coordinates.index(f"{p.body.name}.y") for p in model.parts if p.is_wheelset]
+
+
+def _cone_climb_limit(model: VehicleModel) -> float | None:
+    """|y| at which a wheel on the cones' flange spring has climbed (None: no spring, or tables)."""
+    from railcore.nonlinear_speed import flange_climb_limit
+
+    tabulated = any(hasattr(p.wheelset.kinematics, "y_min") for p in model.parts if p.is_wheelset)
+    if tabulated or model.forces.flange is None:
+        return None
+    return flange_climb_limit(model.forces.flange)
+
+
+def _left_table(model: VehicleModel, state, V, t) -> VehicleSimulationError:
+    """The failure of a run that left a contact table: which wheelset, and whether on its flange."""
+    from railcore.nonlinear_speed import table_flange_edges
+
+    candidates = []
+    for p in model.parts:
+        kin = getattr(p.wheelset, "kinematics", None)
+        if not hasattr(kin, "y_min"):
+            continue
+        y = float(state[model.coordinates.index(f"{p.body.name}.y")])
+        outside = max(kin.y_min - y, y - kin.y_max)
+        candidates.append((outside, p.body.name, y, kin))
+    outside, name, y, kin = max(candidates)
+    high = y > 0.0
+    climb = table_flange_edges(kin.table)[int(high)]
+    side = f" with the {'left' if high else 'right'} wheel on its flange" if climb else " (on the tread)"
+    return VehicleSimulationError(
+        f"native vehicle simulation failed at V = {V:g} m/s, t = {t:.4f} s: {name} left its contact table "
+        f"at y = {y * 1e3:.3f} mm{side}", kind="flange_climb" if climb else "numerical", speed=V, time=t,
+        wheelset=name, reason="left_table", y=y)
+
+
+__all__ = ['DEFAULT_FLOOR_HEIGHT', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']
