@@ -49,11 +49,11 @@ from native_model.wheelset import compiled_kernels as _wk
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
                                                      _cone_linkage, _cross, _dense, _first_exit_at, _interval,
-                                                     _linkage_motion, _linkage_solve, _matvec, _ramp, _solve, _table_contacts,
-                                                     _table_linkage)
+                                                     _linkage_motion, _linkage_solve, _matvec, _ramp, _rk_dense_coefficients,
+                                                     _rk_error_norm, _solve, _table_contacts, _table_linkage)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "13e8767646ae0872c4a4c24e527e8e2791a50723e70f96dca2f7367855f6355e"
+WHEELSET_KERNELS_SHA256 = "28972bf6f28a749bfff20141b42d8a42b258e66cfd119d906e1a8466f8774653"
 
 
 def wheelset_kernels_source_hash() -> str:
@@ -384,26 +384,14 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         counters[0] += 6
         for j in range(nw):
             counters[5] += int(wo[j, 3])
-        norm = 0.0
-        for i in range(n):
-            acc = 0.0
-            for j in range(7):
-                acc += E[j] * K[j, i]
-            sc = atol + rtol * max(abs(state[i]), abs(s_new[i]))
-            norm += (h * acc / sc) ** 2
-        norm = math.sqrt(norm / n)
+        norm = _rk_error_norm(E, K, state, s_new, h, atol, rtol)
         if not math.isfinite(norm) or norm > 1.0:
             h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
             counters[2] += 1
             landing = False
             rejected = True
             continue
-        for i in range(n):
-            for k in range(4):
-                acc = 0.0
-                for j in range(7):
-                    acc += K[j, i] * P[j, k]
-                Q[i, k] = acc
+        _rk_dense_coefficients(K, P, Q)
         # the first event along the step, over all wheelsets
         x_ev, kind_ev, j_ev, climb_ev = 1.0, 0, -1, False
         for j in range(nw):

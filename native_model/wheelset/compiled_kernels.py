@@ -588,6 +588,32 @@ def _stages(t, s, h, V0, rate, region, ri, rf, edges, origin, coef, prm, guess, 
 
 
 @_jit
+def _rk_error_norm(E, K, state, s_new, h, atol, rtol):
+    """RMS of the Dormand-Prince error estimate h sum_j E_j K_j, scaled per component by
+    atol + rtol max(|state|, |s_new|) (SciPy's RK45 norm); shared with the vehicle integrator."""
+    n = state.shape[0]
+    norm = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(7):
+            acc += E[j] * K[j, i]
+        sc = atol + rtol * max(abs(state[i]), abs(s_new[i]))
+        norm += (h * acc / sc) ** 2
+    return math.sqrt(norm / n)
+
+
+@_jit
+def _rk_dense_coefficients(K, P, Q):
+    """Q = K^T P: the step's dense-output polynomial coefficients (SciPy's RK45 interpolant)."""
+    for i in range(Q.shape[0]):
+        for k in range(4):
+            acc = 0.0
+            for j in range(7):
+                acc += K[j, i] * P[j, k]
+            Q[i, k] = acc
+
+
+@_jit
 def _dense(s_old, Q, x, h, out):
     """Dense output y(t + x h) = s_old + h Q [x, x^2, x^3, x^4]."""
     p1, p2, p3, p4 = x, x * x, x * x * x, x * x * x * x
@@ -707,26 +733,14 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
         _rhs(s_new, V0 + rate * (t + h), region, ri, rf, edges, origin, coef, prm, guess, tmp)
         K[6] = tmp
         counters[0] += 6
-        norm = 0.0
-        for i in range(n):
-            acc = 0.0
-            for j in range(7):
-                acc += E[j] * K[j, i]
-            sc = atol + rtol * max(abs(state[i]), abs(s_new[i]))
-            norm += (h * acc / sc) ** 2
-        norm = math.sqrt(norm / n)
+        norm = _rk_error_norm(E, K, state, s_new, h, atol, rtol)
         if not math.isfinite(norm) or norm > 1.0:
             h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
             counters[2] += 1
             landing = False
             rejected = True
             continue
-        for i in range(n):
-            for k in range(4):
-                acc = 0.0
-                for j in range(7):
-                    acc += K[j, i] * P[j, k]
-                Q[i, k] = acc
+        _rk_dense_coefficients(K, P, Q)
         lo = brk[region - 1] if region > 0 else -np.inf
         hi = brk[region] if region < n_brk else np.inf
         switch = 0
