@@ -1,7 +1,7 @@
 """Regression: the validation of the built-in cases passes every stated tolerance.
 
-This runs the README's main job (``railhunt validate``) on all built-in cases
-(~20 s) and checks the report it writes.
+This runs the README's main job (``railhunt validate``) on all built-in cases, the bogies and
+cars included (~1.5 min), and checks the report it writes.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ DOC_ROWS = {
     "DeNOC chain vs Exudyn ObjectKinematicTree": ("DeNOC chain vs Exudyn `ObjectKinematicTree`", 0),
     "critical speed, native exact vs Exudyn": ("critical speed, native exact vs Exudyn", 0),
     "hunting frequency at V_cr, native vs Exudyn": ("hunting frequency at V_cr, native vs Exudyn", 0),
+    "critical speed, native vs Exudyn": ("bogies and cars: critical speed, native forest vs Exudyn", 0),
+    "critical mode: class and body-group energy shares": ("bogies and cars: critical mode's class", 0),
     "eigenvalues at 0.": ("eigenvalues at 0.5, 0.8, 0.95 V_cr", 0),
     "damping ratios at 0.": ("eigenvalues at 0.5, 0.8, 0.95 V_cr", 1),
     "time response at 0.9 V_cr": ("time response at 0.9 V_cr", 0),
@@ -73,9 +75,10 @@ def test_builtin_cases_validate(tmp_path):
             assert abs(c["tolerance"] - stated) <= 1e-12 * stated, \
                 f"{where}: tolerance {c['tolerance']} is not the documented {stated}"
             assert c["pass"] == (c["error"] is not None and c["error"] <= c["tolerance"]), where
-            # differences of damping ratios (dimensionless) and of contact lengths and angles are
-            # absolute, everything else relative; the report says which
-            absolute = c["name"].startswith(("damping ratios", "contact table vs a fresh contact search"))
+            # differences of damping ratios and energy shares (dimensionless) and of contact lengths
+            # and angles are absolute, everything else relative; the report says which
+            absolute = c["name"].startswith(("damping ratios", "contact table vs a fresh contact search",
+                                             "critical mode: class and body-group energy shares"))
             assert c["error_kind"] == ("absolute" if absolute else "relative"), where
             if isinstance(c.get("native"), float) and isinstance(c.get("reference"), float):
                 recomputed = abs(c["reference"] - c["native"]) / abs(c["native"])
@@ -91,6 +94,10 @@ def test_builtin_cases_validate(tmp_path):
     text = (tmp_path / "REPORT.md").read_text()
     n = sum(len(m["checks"]) for m in metrics["cases"])
     assert n >= 20 and f"{n} of {n} checks pass." in text
+    by_case = {m["case"]: m for m in metrics["cases"]}
+    for name in ("manchester_bogie", "manchester_car", "high_speed_car"):  # the vehicles' comparison ran
+        assert by_case[name]["native"]["label"] == by_case[name]["exudyn"]["label"] == "bogie hunting"
+        assert {c["name"].split(",")[0] for c in by_case[name]["checks"]} >= {"critical speed", "eigenvalues at 0.95 V_cr"}
     s1002 = {m["case"]: m for m in metrics["cases"]}["s1002_uic60_wheelset"]
     assert s1002["exudyn"]["applicable"]  # the Exudyn model on the same contact tables
     for png in ("suspended_wheelset_exact_eigen_native_vs_exudyn.png",
