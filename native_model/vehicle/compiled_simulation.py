@@ -27,7 +27,7 @@ from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABL
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.response import (VehicleResponse, VehicleSimulationError, _cone_climb_limit, _left_table,
-                                           _wheelset_y_indices, floor_motion, floor_points, initial_state)
+                                           derived_outputs, floor_points, initial_state)
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError
 
@@ -154,17 +154,8 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     points = floor_points(model, floor_height)
     wall_derived = time.perf_counter()
     if derived:
-        n_w = len(_wheelset_y_indices(model))
-        loads = np.empty((tt.size, n_w, 2))
-        acc = np.empty((tt.size, len(points), 3))
-        warm = None
-        for k in range(tt.size):
-            q, qd = qs[:n, k], qs[n:, k]
-            d = cv.dynamics(q, qd, speeds[k], normal_loads=warm, solve_loads=True)
-            warm = d.normal_loads
-            loads[k] = d.normal_loads
-            if points:
-                acc[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
+        loads, acc = derived_outputs(model, points, qs, speeds, lambda q, qd, V, warm: cv.dynamics(
+            q, qd, V, normal_loads=warm, solve_loads=True))
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)

@@ -292,4 +292,27 @@ def _left_table(model: VehicleModel, state, V, t) -> VehicleSimulationError:
         wheelset=name, reason="left_table", y=y)
 
 
-__all__ = ['DEFAULT_FLOOR_HEIGHT', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']
+def derived_outputs(model: VehicleModel, points, states, speeds, dynamics_of):
+    """Normal loads (n, n_wheelsets, 2) and floor accelerations (n, n_points, 3) along a run.
+
+    ``states`` (2 n_dof, n) and ``speeds`` (n,) are the output samples; ``dynamics_of(q, q_dot, V,
+    normal_loads)`` is the engine's forward dynamics with the loads solved (the reference
+    :func:`native_model.vehicle.dynamics.dynamics` or the compiled one), warm-started from the
+    previous sample's loads.
+    """
+    n = model.n_dof
+    n_t = states.shape[1]
+    loads = np.empty((n_t, len(_wheelset_y_indices(model)), 2))
+    acc = np.empty((n_t, len(points), 3))
+    warm = None
+    for k in range(n_t):
+        q, qd = states[:n, k], states[n:, k]
+        d = dynamics_of(q, qd, speeds[k], warm)
+        warm = d.normal_loads
+        loads[k] = d.normal_loads
+        if points:
+            acc[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
+    return loads, acc
+
+
+__all__ = ['DEFAULT_FLOOR_HEIGHT', 'derived_outputs', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']

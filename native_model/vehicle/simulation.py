@@ -32,10 +32,11 @@ from typing import Callable
 
 import numpy as np
 
-from native_model.vehicle.dynamics import VehicleDynamics, dynamics
+from native_model.vehicle.dynamics import dynamics
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run's results live there
     DEFAULT_FLOOR_HEIGHT,
+    derived_outputs,
     FloorPoint,
     floor_points,
     floor_motion,
@@ -177,16 +178,8 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     points = floor_points(model, floor_height)
     wall_derived = time.perf_counter()
     if derived:
-        loads = np.empty((t.size, len(y_idx), 2))
-        acc = np.empty((t.size, len(points), 3))
-        warm = None
-        for k in range(t.size):
-            q, qd = sol.y[:n, k], sol.y[n:, k]
-            d: VehicleDynamics = dynamics(model, q, qd, speeds[k], normal_loads=warm, solve_loads=True)
-            warm = d.normal_loads
-            loads[k] = d.normal_loads
-            if points:
-                acc[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
+        loads, acc = derived_outputs(model, points, sol.y, speeds, lambda q, qd, V, warm: dynamics(
+            model, q, qd, V, normal_loads=warm, solve_loads=True))
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
