@@ -211,6 +211,27 @@ def _visible(b: ModeBranch, lo: float) -> bool:
     return bool(np.nanmax(b.eigenvalues.real) >= lo)
 
 
+def _legend_roles(branches: list[ModeBranch], visible: list[bool]) -> list[str]:
+    """Per branch: "named" (in the legend: the hunting branch and the least damped visible ones, at
+    most :data:`MAX_NAMED_MODES`), "grey" (visible beyond that cap: drawn grey, counted in one
+    entry; a car has dozens of modes) or "off" (outside the frame, named by the off-scale note).
+    ``branches`` are in :func:`mode_branches`' order, hunting first, then the least damped."""
+    roles, n_named = [], 0
+    for b, shown in zip(branches, visible):
+        if shown and (n_named < MAX_NAMED_MODES or b.hunting):
+            roles.append("named")
+            n_named += 1
+        else:
+            roles.append("grey" if shown else "off")
+    return roles
+
+
+def _unnamed_entry(roles: list[str]) -> list[Line2D]:
+    """The legend entry counting the grey branches (none when there are none)."""
+    n = roles.count("grey")
+    return [Line2D([], [], color="0.7", lw=0.8, label=f"{n} more damped modes")] if n else []
+
+
 def _crossing_label(c) -> str:
     word = "" if c.direction > 0 else ", restabilising"
     return f"V_cr {_speed_label(c.speed)}, {c.frequency_hz:.2f} Hz{word}"
@@ -244,20 +265,15 @@ def plot_real_parts(result, path: str | Path, title: str = "", *, all_modes: boo
     lo, hi = None, None
     if branches and not all_modes:
         _, (lo, hi) = _zoom(branches, zoom)
-    handles, unnamed = [], 0
-    for b in branches:
-        shown = lo is None or _visible(b, lo)
-        named = shown and (len(handles) < MAX_NAMED_MODES or b.hunting)
-        grey = shown and not named
-        line, = ax.plot(V, b.eigenvalues.real, color="0.7" if grey else b.colour,
-                        lw=2.0 if b.hunting else (0.8 if grey else 1.2), label=b.name,
+    roles = _legend_roles(branches, [lo is None or _visible(b, lo) for b in branches])
+    handles = []
+    for b, role in zip(branches, roles):
+        line, = ax.plot(V, b.eigenvalues.real, color="0.7" if role == "grey" else b.colour,
+                        lw=2.0 if b.hunting else (0.8 if role == "grey" else 1.2), label=b.name,
                         zorder=3 if b.hunting else 2)
-        if named:
+        if role == "named":
             handles.append(line)
-        elif shown:
-            unnamed += 1
-    if unnamed:  # a car has dozens of modes: the least damped are named, the others drawn grey
-        handles.append(Line2D([], [], color="0.7", lw=0.8, label=f"{unnamed} more damped modes"))
+    handles += _unnamed_entry(roles)
     ax.axhline(0.0, color="0.3", lw=0.8)
     for c in result.crossings:
         handles.append(ax.axvline(c.speed_kmh, color="k", ls="--", lw=0.8, label=_crossing_label(c)))
@@ -314,12 +330,14 @@ def plot_root_locus(result, path: str | Path, title: str = "", *, all_modes: boo
     else:
         inside, (x0, x1) = _zoom(branches, zoom)
     y1 = 1.1 * max(max(float(np.nanmax(b.eigenvalues.imag)) for b in inside), 1e-9)
+    roles = _legend_roles(branches, [all_modes or _visible(b, x0) for b in branches])
     handles = []
-    for b in branches:
-        line, = ax.plot(b.eigenvalues.real, b.eigenvalues.imag, ".-", color=b.colour, ms=3,
-                        lw=2.0 if b.hunting else 1.0, label=b.name)
-        if all_modes or _visible(b, x0):
+    for b, role in zip(branches, roles):
+        line, = ax.plot(b.eigenvalues.real, b.eigenvalues.imag, ".-", color="0.7" if role == "grey" else b.colour,
+                        ms=3, lw=2.0 if b.hunting else (0.8 if role == "grey" else 1.0), label=b.name)
+        if role == "named":
             handles.append(line)
+    handles += _unnamed_entry(roles)
     _mark_speeds(ax, _reference(branches), V)
     for c in result.crossings:
         handles.append(ax.plot([c.eigenvalue.real], [abs(c.eigenvalue.imag)], "kx", ms=9, mew=1.5,
