@@ -243,64 +243,35 @@ def nonlinear_critical_speed(case, method: str = "bisection", model: str = "nati
     CaseError, ModelError, ValueError
         A bad case, a model that cannot run it, or a bad setting.
     """
-    from railcore.nonlinear_speed import (
-        Criterion,
-        ResultStore,
-        nonlinear_critical_speed_bisection,
-        nonlinear_critical_speed_ramp,
-    )
-    from validation.nonlinear_cli import defaults_for, linear_critical_speed, make_simulator
+    from railcore.nonlinear_speed import ResultStore
+    from validation.nonlinear_cli import check_search_settings, linear_critical_speed, make_simulator, run_search
 
     case = _as_case(case)
     _choice("method", method, NONLINEAR_METHODS)
     _choice("model", model, MODELS)
-    if method == "ramp" and model == "exudyn":
-        raise ModelError("method 'ramp': the Exudyn simulator runs at constant speed only; use model='native'")
-    d = defaults_for(case)
-    y0 = d.y0 if y0 is None else y0
-    t_end = _cli_default("t_end") if t_end is None else t_end
-    window = _cli_default("window") if window is None else window
+    settings = dict(y0=y0, t_end=_cli_default("t_end") if t_end is None else t_end,
+                    window=_cli_default("window") if window is None else window,
+                    tol_rel=_cli_default("tol_rel") if tol_rel is None else tol_rel,
+                    max_speeds=_cli_default("max_speeds") if max_speeds is None else max_speeds,
+                    rate0=_cli_default("rate0") if rate0 is None else rate0, t_settle=t_settle,
+                    collapse_fraction=collapse_fraction, V_min=V_min, V_max=V_max, V_start=V_start, V_end=V_end)
     rtol = _cli_default("rtol") if rtol is None else rtol
+    check_search_settings(method=method, model=model, rtol=rtol, **settings)
     creep_coefficients = _cli_default("creep_coefficients") if creep_coefficients is None else creep_coefficients
-    for name, value in (("y0", y0), ("t_end", t_end), ("window", window)):
-        if not value > 0.0:
-            raise ValueError(f"{name}: got {value!r}, expected > 0")
-    if not 2.0 * window <= t_end:
-        raise ValueError(f"window {window:g} s: two windows must fit in t_end {t_end:g} s")
     if model == "exudyn":
         from exudyn_models import check_case
 
         check_case(case, allow_profiles=True)  # a ModelError naming the case, before the simulator
     sim = make_simulator(case, model, rtol, creep_coefficients)
-    limit = getattr(sim, "max_disturbance", None)
-    if limit is not None and not y0 <= limit:
-        raise ValueError(f"y0: got {y0!r} m, expected 0 < value <= {limit:g} m for this model")
     V_lin: list[float | None] = []
 
-    def of_linear(fraction: float, what: str) -> float:
+    def linear_speed() -> float | None:  # computed once, and only if a default speed needs it
         if not V_lin:
             V_lin.append(linear_critical_speed(case))
-        if V_lin[0] is None:
-            raise ModelError(f"{case.name}: no linear critical speed in {case.speed.V_min:g} .. "
-                             f"{case.speed.V_max:g} m/s to place the default {what}; give {what} explicitly")
-        return fraction * V_lin[0]
+        return V_lin[0]
 
-    results = None if store is None else ResultStore(store)
-    if method == "bisection":
-        lo = of_linear(d.bisection[0], "V_min") if V_min is None else V_min
-        hi = of_linear(d.bisection[1], "V_max") if V_max is None else V_max
-        return nonlinear_critical_speed_bisection(
-            sim, lo, hi, y0, t_end, window=window,
-            tol_rel=_cli_default("tol_rel") if tol_rel is None else tol_rel,
-            max_speeds=_cli_default("max_speeds") if max_speeds is None else max_speeds,
-            criterion=Criterion(), store=results, progress=progress)
-    Vs = of_linear(d.ramp[0], "V_start") if V_start is None else V_start
-    Ve = of_linear(d.ramp[1], "V_end") if V_end is None else V_end
-    return nonlinear_critical_speed_ramp(
-        sim, Vs, y0, _cli_default("rate0") if rate0 is None else rate0, V_end=Ve,
-        t_settle=d.t_settle if t_settle is None else t_settle, window=window,
-        fraction=d.collapse_fraction if collapse_fraction is None else collapse_fraction,
-        criterion=Criterion(), store=results, progress=progress)
+    return run_search(case, sim, method, linear_speed=linear_speed, store=None if store is None else ResultStore(store),
+                      progress=progress, **settings)
 
 
 # ------------------------------------------------------------------------------------------- report

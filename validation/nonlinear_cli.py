@@ -238,21 +238,98 @@ def contact_forces_summary(case, creep_coefficients: str = "frozen") -> tuple[st
     return forces.describe(flange_in_table=not lead_wheelset(case).is_conical), forces.to_dict()
 
 
-def _check_positive(**values):
-    for name, v in values.items():
-        if v is not None and not (v > 0.0):
-            raise _usage(f"--{name.replace('_', '-')}: got {v!r}, expected > 0")
+def flag(name: str) -> str:
+    """The command-line spelling of a search setting: ``V_min`` -> ``--v-min``."""
+    return "--" + name.lower().replace("_", "-")
 
 
-def _check_ranges(sim, rtol=None, y0s=()):
-    """Integrator tolerance below 1, and disturbances the simulator's contact model can carry
-    (its ``max_disturbance``, m: beyond it a cone has left its tread, a contact table its range)."""
-    if rtol is not None and not (0.0 < rtol < 1.0):
-        raise _usage(f"--rtol: got {rtol!r}, expected 0 < value < 1")
+#: The settings of a search that are lengths, times, speeds or tolerances: all must be > 0.
+POSITIVE_SETTINGS = ("y0", "t_end", "window", "tol_rel", "rate0", "t_settle", "rtol",
+                     "V_min", "V_max", "V_start", "V_end")
+
+
+def check_search_settings(spell=str, **settings) -> None:
+    """Check the settings of a nonlinear search before any model is built.
+
+    One check for ``railhunt nonlinear-speed`` and :func:`validation.api.nonlinear_critical_speed`:
+    the message names the setting as ``spell(name)`` (:func:`flag` for the command line, the
+    keyword for Python). A setting left at None takes its default later and is not checked here.
+
+    Raises
+    ------
+    ValueError
+        A setting out of its range (the message gives the range).
+    ModelError
+        The ramp method asked of the Exudyn simulator, which runs at constant speed only.
+    """
+    for name in POSITIVE_SETTINGS:
+        v = settings.get(name)
+        if v is not None and not v > 0.0:
+            raise ValueError(f"{spell(name)}: got {v!r}, expected > 0")
+    rtol = settings.get("rtol")
+    if rtol is not None and not rtol < 1.0:
+        raise ValueError(f"{spell('rtol')}: got {rtol!r}, expected 0 < value < 1")
+    fraction = settings.get("collapse_fraction")
+    if fraction is not None and not 0.0 < fraction < 1.0:
+        raise ValueError(f"{spell('collapse_fraction')}: got {fraction!r}, expected 0 < fraction < 1")
+    max_speeds = settings.get("max_speeds")
+    if max_speeds is not None and max_speeds < 2:
+        raise ValueError(f"{spell('max_speeds')}: got {max_speeds}, expected >= 2")
+    window, t_end = settings.get("window"), settings.get("t_end")
+    if settings.get("method", "bisection") == "bisection" and window is not None and t_end is not None \
+            and 2.0 * window > t_end:
+        raise ValueError(f"{spell('window')} {window:g} s: two windows must fit in {spell('t_end')} {t_end:g} s")
+    if settings.get("method") == "ramp" and settings.get("model") == "exudyn":
+        raise ModelError(f"{spell('method')} ramp: the Exudyn simulator runs at constant speed only; use "
+                         f"{spell('model')} native")
+
+
+def check_disturbances(sim, y0s, spell=str) -> None:
+    """Disturbances the simulator's contact model can carry (its ``max_disturbance``, m: beyond
+    it a cone has left its tread, a contact table its range); ValueError naming ``spell("y0")``."""
     limit = getattr(sim, "max_disturbance", None)
     for y0 in y0s:
         if limit is not None and not (0.0 < y0 <= limit):
-            raise _usage(f"--y0: got {y0!r} m, expected 0 < value <= {limit:g} m for this model")
+            raise ValueError(f"{spell('y0')}: got {y0!r} m, expected 0 < value <= {limit:g} m for this model")
+
+
+def run_search(case, sim, method: str, *, linear_speed, y0=None, t_end, window, tol_rel, max_speeds, rate0,
+               t_settle=None, collapse_fraction=None, V_min=None, V_max=None, V_start=None, V_end=None,
+               store=None, progress=None, run_progress=None, spell=str):
+    """The nonlinear critical speed of ``case`` on ``sim``: settings checked by
+    :func:`check_search_settings`, those left at None from :func:`defaults_for`.
+
+    ``linear_speed`` is a callable returning the native linear critical speed (m/s, or None),
+    called only when a default speed needs it. One sequence for the command and the Python API.
+    """
+    from railcore.nonlinear_speed import Criterion, nonlinear_critical_speed_bisection, nonlinear_critical_speed_ramp
+
+    d = defaults_for(case)
+    y0 = d.y0 if y0 is None else y0
+    check_disturbances(sim, [y0], spell)
+
+    def of_linear(fraction: float, name: str) -> float:
+        V_lin = linear_speed()
+        if V_lin is None:
+            raise ModelError(f"{case.name}: no linear critical speed in {case.speed.V_min:g} .. "
+                             f"{case.speed.V_max:g} m/s to place the default {spell(name)}; give it explicitly")
+        return fraction * V_lin
+
+    if method == "bisection":
+        lo = of_linear(d.bisection[0], "V_min") if V_min is None else V_min
+        hi = of_linear(d.bisection[1], "V_max") if V_max is None else V_max
+        return nonlinear_critical_speed_bisection(sim, lo, hi, y0, t_end, window=window, tol_rel=tol_rel,
+                                                  max_speeds=max_speeds, criterion=Criterion(), store=store,
+                                                  progress=progress, run_progress=run_progress)
+    Vs = of_linear(d.ramp[0], "V_start") if V_start is None else V_start
+    Ve = of_linear(d.ramp[1], "V_end") if V_end is None else V_end
+    if not Ve < Vs:
+        raise ValueError(f"{spell('V_end')} {Ve:g} m/s must be below {spell('V_start')} {Vs:g} m/s")
+    return nonlinear_critical_speed_ramp(sim, Vs, y0, rate0, V_end=Ve, window=window,
+                                         t_settle=d.t_settle if t_settle is None else t_settle,
+                                         fraction=d.collapse_fraction if collapse_fraction is None else collapse_fraction,
+                                         criterion=Criterion(), store=store, progress=progress,
+                                         run_progress=run_progress)
 
 
 def default_store_path(case_arg: str, case) -> Path:
@@ -293,55 +370,34 @@ def _need_linear(case, V_lin, what):
 
 
 # ----------------------------------------------------------------- commands
+def _search_settings(args) -> dict:
+    """The search settings of ``nonlinear-speed``'s options, by the API's keyword names."""
+    return dict(method=args.method, model=args.model, y0=args.y0, t_end=args.t_end, window=args.window,
+                tol_rel=args.tol_rel, max_speeds=args.max_speeds, rate0=args.rate0, t_settle=args.t_settle,
+                collapse_fraction=args.collapse_fraction, rtol=args.rtol, V_min=args.v_min, V_max=args.v_max,
+                V_start=args.v_start, V_end=args.v_end)
+
+
 def cmd_nonlinear_speed(args) -> int:
     """``railhunt nonlinear-speed``: bisection or ramp-down; text table or ``--json``."""
-    from railcore.nonlinear_speed import (
-        Criterion,
-        nonlinear_critical_speed_bisection,
-        nonlinear_critical_speed_ramp,
-    )
-
-    _check_positive(y0=args.y0, t_end=args.t_end, window=args.window, tol_rel=args.tol_rel, rate0=args.rate0,
-                    t_settle=args.t_settle, rtol=args.rtol, v_min=args.v_min, v_max=args.v_max,
-                    v_start=args.v_start, v_end=args.v_end)
-    if args.collapse_fraction is not None and not 0.0 < args.collapse_fraction < 1.0:
-        raise _usage(f"--collapse-fraction: got {args.collapse_fraction!r}, expected 0 < fraction < 1")
+    settings = _search_settings(args)
+    try:  # the options are checked before the case and the model are built, as by the Python API
+        check_search_settings(flag, **settings)
+    except ValueError as exc:
+        raise _usage(str(exc)) from None
     if args.store:  # a bad path must not wait for the case and the model to be built
         check_output_file("--store", args.store)
     case = require_model_implementation(load_case(args.case))
-    d = defaults_for(case)
-    args.y0 = d.y0 if args.y0 is None else args.y0
-    args.t_settle = d.t_settle if args.t_settle is None else args.t_settle
-    args.collapse_fraction = d.collapse_fraction if args.collapse_fraction is None else args.collapse_fraction
-    if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
-        raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
     sim = make_simulator(case, args.model, args.rtol, args.creep_coefficients)
-    _check_ranges(sim, args.rtol, [args.y0] if isinstance(args.y0, float) else list(args.y0))
     store_path = Path(args.store) if args.store else default_store_path(args.case, case)
     store = _open_store(store_path, "--store" if args.store else "--store (default)")
     V_lin = linear_critical_speed(case)
     printer = ProgressPrinter()
     wall = time.perf_counter()
+    search = {k: v for k, v in settings.items() if k not in ("method", "model", "rtol")}
     try:
-        if args.method == "bisection":
-            lo = args.v_min if args.v_min is not None else d.bisection[0] * _need_linear(case, V_lin, "--v-min")
-            hi = args.v_max if args.v_max is not None else d.bisection[1] * _need_linear(case, V_lin, "--v-max")
-            if args.max_speeds < 2:
-                raise _usage(f"--max-speeds: got {args.max_speeds}, expected >= 2")
-            if 2.0 * args.window > args.t_end:
-                raise _usage(f"--window {args.window:g} s: two windows must fit in --t-end {args.t_end:g} s")
-            result = nonlinear_critical_speed_bisection(sim, lo, hi, args.y0, args.t_end, window=args.window,
-                                                        tol_rel=args.tol_rel, max_speeds=args.max_speeds,
-                                                        criterion=Criterion(), store=store, progress=printer.line,
-                                                        run_progress=printer)
-        else:
-            Vs = args.v_start if args.v_start is not None else d.ramp[0] * _need_linear(case, V_lin, "--v-start")
-            Ve = args.v_end if args.v_end is not None else d.ramp[1] * _need_linear(case, V_lin, "--v-end")
-            if not Ve < Vs:
-                raise _usage(f"--v-end {Ve:g} m/s must be below --v-start {Vs:g} m/s")
-            result = nonlinear_critical_speed_ramp(sim, Vs, args.y0, args.rate0, V_end=Ve, t_settle=args.t_settle,
-                                                   window=args.window, fraction=args.collapse_fraction,
-                                                   store=store, progress=printer.line, run_progress=printer)
+        result = run_search(case, sim, args.method, linear_speed=lambda: V_lin, store=store, progress=printer.line,
+                            run_progress=printer, spell=flag, **search)
     except ValueError as exc:
         raise _usage(str(exc)) from None
     except KeyboardInterrupt:
@@ -433,22 +489,24 @@ def cmd_bifurcation(args) -> int:
     """``railhunt bifurcation``: runs on a speed grid from each disturbance; PNG + JSON in --report."""
     from railcore.nonlinear_speed import bifurcation_diagram, hopf_character
 
-    _check_positive(t_end=args.t_end, window=args.window, rtol=args.rtol)
     for v in list(args.y0 or []) + list(args.speeds or []):
         if not v > 0.0:
             raise _usage(f"--y0 and --speeds must be > 0, got {v!r}")
-    if 2.0 * args.window > args.t_end:
-        raise _usage(f"--window {args.window:g} s: two windows must fit in --t-end {args.t_end:g} s")
+    try:
+        check_search_settings(flag, model=args.model, t_end=args.t_end, window=args.window, rtol=args.rtol)
+    except ValueError as exc:
+        raise _usage(str(exc)) from None
     out = check_output_dir("--report", args.report)  # a bad path must not wait for the model
     if args.store:
         check_output_file("--store", args.store)
     case = require_model_implementation(load_case(args.case))
     defaults = defaults_for(case)
     args.y0 = list(defaults.bifurcation_y0s) if args.y0 is None else args.y0
-    if getattr(args, "method", None) == "ramp" and args.model == "exudyn":
-        raise _usage("--method ramp: the Exudyn simulator runs at constant speed only; use --model native")
     sim = make_simulator(case, args.model, args.rtol, args.creep_coefficients)
-    _check_ranges(sim, args.rtol, list(args.y0))
+    try:
+        check_disturbances(sim, list(args.y0), flag)
+    except ValueError as exc:
+        raise _usage(str(exc)) from None
     store_path = Path(args.store) if args.store else out / f"{case.name}_bifurcation_store.json"
     store = _open_store(store_path, "--store" if args.store else "--store (default)")
     V_lin = linear_critical_speed(case)
