@@ -10,6 +10,7 @@ critical speeds, bifurcation diagrams, contact geometry and equivalent conicity,
     railhunt contact CASE_OR_FILE [--json] [--plot DIR]
     railhunt nonlinear-speed CASE_OR_FILE [--method bisection|ramp] [--model native] [--json] [--store FILE]
     railhunt bifurcation CASE_OR_FILE --report DIR
+    railhunt study STUDY_OR_FILE [--report DIR] [--scheduler ADDRESS] [--workers N] [--new]
 
 Exit codes (:mod:`validation.cli_common`): 0 success; 1 the command ran but its answer is missing
 or partial (a failed run, a search that did not converge, a failed check); 2 bad input (an
@@ -281,6 +282,12 @@ def _cmd_bifurcation(args) -> int:
     return cmd_bifurcation(args)
 
 
+def _cmd_study(args) -> int:
+    from validation.study.cli import cmd_study
+
+    return cmd_study(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from validation.nonlinear_cli import COST_NOTE
 
@@ -350,6 +357,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="DIR", help="write Delta r, contact-angle, roll and conicity PNGs to DIR")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=_cmd_contact)
+    from validation.study.cli import DESCRIPTION as STUDY_DESCRIPTION, HELP as STUDY_HELP, add_study_arguments
+
+    p = sub.add_parser("study", help=STUDY_HELP, description=STUDY_DESCRIPTION)
+    add_study_arguments(p)
+    p.set_defaults(func=_cmd_study)
     return parser
 
 

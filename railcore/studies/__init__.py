@@ -1,0 +1,1 @@
+"""Built-in study files (``railhunt study NAME``): see docs/studies.md."""

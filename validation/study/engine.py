@@ -1,0 +1,468 @@
+"""Running a study on Dask distributed, into a resumable Parquet dataset (docs/studies.md).
+
+The study folder holds::
+
+    study.toml       the study file as given (its text)
+    study.json       its digest, the base case, the design, the software versions, every run
+    design.parquet   the design: one row per sample (sample id, parameter values)
+    results/         the dataset: one Parquet file per finished batch, one row per sample
+    lock             while a run is on (host and process id)
+
+Batches of samples are Dask tasks (:func:`validation.study.evaluate.run_batch`). The client
+writes each finished batch as one file, atomically (a temporary name, then a rename), so an
+interruption at any moment (Ctrl-C, a killed client, a killed worker) leaves only whole batches;
+the same command then runs only the samples without a row. A worker killed mid-batch costs that
+batch only: the scheduler runs it again elsewhere; a batch that kills its worker
+``distributed.scheduler.allowed-failures`` times is written as failed rows that say so.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import socket
+import sys
+import time
+import uuid
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from validation.cli_common import Interrupted, UsageError, format_duration
+from validation.study.designs import design_samples
+from validation.study.evaluate import BaseRecipe, failed_row, run_batch
+from validation.study.spec import Study
+
+#: Result columns after the sample id and the parameters, with their Arrow types (one schema for
+#: every batch file, so that an all-None column of one batch does not clash with another's).
+def _result_fields():
+    import pyarrow as pa
+
+    return [("status", pa.string()), ("V_cr_m_s", pa.float64()), ("frequency_hz", pa.float64()),
+            ("wavelength_m", pa.float64()), ("mode_class", pa.string()), ("n_crossings", pa.int64()),
+            ("crossing_speeds_m_s", pa.list_(pa.float64())), ("crossing_frequencies_hz", pa.list_(pa.float64())),
+            ("crossing_wavelengths_m", pa.list_(pa.float64())), ("crossing_directions", pa.list_(pa.int64())),
+            ("crossing_classes", pa.list_(pa.string())), ("error", pa.string()), ("elapsed_s", pa.float64()),
+            ("worker", pa.string()), ("run", pa.int64()), ("batch", pa.int64())]
+
+
+#: Columns that say where and how fast a row ran (they differ between runs of equal results).
+RUN_COLUMNS = ("elapsed_s", "worker", "run", "batch")
+#: Largest automatic batch (samples per task): small enough for progress and for what a killed
+#: worker costs, large enough that the scheduling (a few ms per task) stays small.
+MAX_AUTO_BATCH = 32
+
+
+def default_folder(study: Study) -> Path:
+    """``./<name>.study`` in the current directory."""
+    return Path.cwd() / f"{study.name}.study"
+
+
+def auto_batch_size(n_missing: int, n_workers: int) -> int:
+    """About eight tasks per worker, at most :data:`MAX_AUTO_BATCH` samples each."""
+    return max(1, min(MAX_AUTO_BATCH, math.ceil(n_missing / (8 * max(n_workers, 1)))))
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".tmp-{uuid.uuid4().hex}-{path.name}")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).replace(microsecond=0).isoformat()
+
+
+class StudyFolder:
+    """The files of one study (see the module docstring)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.results = self.path / "results"
+        self.meta_path = self.path / "study.json"
+        self.design_path = self.path / "design.parquet"
+        self.lock_path = self.path / "lock"
+
+    # -- binding the folder to its study ------------------------------------------------------
+    def meta(self) -> dict | None:
+        try:
+            return json.loads(self.meta_path.read_text())
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"{self.meta_path}: unreadable ({exc}); remove the folder or run with --new") from None
+
+    def prepare(self, study: Study, new: bool = False) -> dict:
+        """Create the folder for ``study`` or check that it holds ``study``'s results.
+
+        Raises
+        ------
+        UsageError
+            The folder holds another study's results (a changed study or base-case file) and
+            ``new`` is false; or it is not a study folder and not empty.
+        """
+        meta = self.meta()
+        if meta is not None and new:
+            self.discard()
+            meta = None
+        if meta is None and self.path.exists() and any(self.path.iterdir()) and not new:
+            raise UsageError(f"{self.path}: not a study folder (no study.json) and not empty; choose another folder")
+        if meta is not None:
+            if meta.get("digest") != study.digest:
+                raise UsageError(
+                    f"{self.path} holds the results of a different study (digest {str(meta.get('digest'))[:12]} of "
+                    f"{meta.get('source')}; {study.source} is now {study.digest[:12]}: the study file or its base "
+                    "case changed); run with --new to discard those results and start again, or use another "
+                    "--folder")
+            return meta
+        from validation.provenance import provenance
+
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.results.mkdir(exist_ok=True)
+        x = design_samples(study)
+        self._write_design(study, x)
+        (self.path / "study.toml").write_text(study.text, encoding="utf-8")
+        meta = {"name": study.name, "source": study.source, "digest": study.digest, "case": study.case,
+                "design": study.design, "n_samples": int(x.shape[0]), "parameters": study.paths,
+                "created_utc": _now(), "provenance": provenance().to_dict(), "runs": []}
+        self.write_meta(meta)
+        return meta
+
+    def discard(self) -> None:
+        """Remove this folder's study files (only those this module writes)."""
+        shutil.rmtree(self.results, ignore_errors=True)
+        for p in (self.meta_path, self.design_path, self.path / "study.toml"):
+            p.unlink(missing_ok=True)
+
+    def write_meta(self, meta: dict) -> None:
+        _write_atomic(self.meta_path, (json.dumps(meta, indent=1) + "\n").encode())
+
+    def _write_design(self, study: Study, x: np.ndarray) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table({"sample": np.arange(x.shape[0], dtype=np.int64),
+                          **{p: x[:, i] for i, p in enumerate(study.paths)}})
+        tmp = self.design_path.with_name(f".tmp-{uuid.uuid4().hex}-design.parquet")
+        pq.write_table(table, tmp)
+        os.replace(tmp, self.design_path)
+
+    def design(self):
+        """The design as a DataFrame (``sample`` and one column per parameter)."""
+        import pandas as pd
+
+        return pd.read_parquet(self.design_path)
+
+    # -- the dataset -----------------------------------------------------------------------------
+    def part_files(self) -> list[Path]:
+        return sorted(p for p in self.results.glob("part-*.parquet")) if self.results.exists() else []
+
+    def schema(self, paths: list[str]):
+        import pyarrow as pa
+
+        return pa.schema([("sample", pa.int64()), *[(p, pa.float64()) for p in paths], *_result_fields()])
+
+    def write_part(self, rows: list[dict], paths: list[str], run: int, batch: int) -> Path:
+        """Write one finished batch (atomically): ``results/part-<run>-<batch>-<first sample>.parquet``."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        for r in rows:
+            r["run"], r["batch"] = run, batch
+        table = pa.Table.from_pylist(rows, schema=self.schema(paths))
+        path = self.results / f"part-{run:04d}-{batch:06d}-{rows[0]['sample']:08d}.parquet"
+        tmp = self.results / f".tmp-{uuid.uuid4().hex}.parquet"
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+        return path
+
+    def read_results(self, paths: list[str]):
+        """Every row written so far, one per sample, sorted by sample.
+
+        A sample written twice (two clients on one folder despite the lock) keeps its first row;
+        the count dropped is in ``frame.attrs["duplicates"]``.
+        """
+        import pandas as pd
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        schema = self.schema(paths)
+        parts = [pq.read_table(p, schema=schema) for p in self.part_files()]
+        table = pa.concat_tables(parts) if parts else schema.empty_table()
+        frame = table.to_pandas()
+        n = len(frame)
+        frame = frame.sort_values(["sample", "run", "batch"], kind="stable").drop_duplicates("sample", keep="first")
+        frame = frame.reset_index(drop=True)
+        frame.attrs["duplicates"] = n - len(frame)
+        return frame
+
+    def clean_temporaries(self) -> None:
+        """Remove half-written files of an interrupted run (never renamed into the dataset)."""
+        for folder in (self.path, self.results):
+            for p in folder.glob(".tmp-*") if folder.exists() else ():
+                p.unlink(missing_ok=True)
+
+    # -- one run at a time -----------------------------------------------------------------------
+    def acquire(self) -> None:
+        """Take the folder's lock, or say who holds it (a stale lock of a dead process is taken over)."""
+        me = f"{socket.gethostname()} {os.getpid()}"
+        for _ in range(2):
+            try:
+                fd = os.open(self.lock_path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                try:
+                    host, pid = self.lock_path.read_text().split()
+                except (OSError, ValueError):
+                    host, pid = "", "0"
+                if host == socket.gethostname() and not _alive(int(pid)):
+                    self.lock_path.unlink(missing_ok=True)  # its process is gone: an interrupted run
+                    continue
+                raise UsageError(f"{self.path}: another run holds it ({self.lock_path}: {host} process {pid}); "
+                                 "wait for it, or remove the lock file if that process is gone")
+            with os.fdopen(fd, "w") as f:
+                f.write(me)
+            return
+        raise UsageError(f"{self.path}: cannot take the lock {self.lock_path}")
+
+    def release(self) -> None:
+        self.lock_path.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return pid > 0
+
+
+# ----------------------------------------------------------------------------------------------
+class StudyProgress:
+    """done / total, rate, estimated remaining time and failures so far, on a stream (stderr).
+
+    On a terminal one line rewritten in place (every ``tty_period`` s); on a file or pipe a line
+    every ``period`` s; always a last line from :meth:`finish`.
+    """
+
+    def __init__(self, name: str, total: int, done: int, failed: int, stream: TextIO | None = None,
+                 period: float = 5.0, tty_period: float = 0.5, clock=time.monotonic):
+        self.name, self.total, self.done, self.failed = name, total, done, failed
+        self.start_done = done
+        self._stream, self.period, self.tty_period, self.clock = stream, period, tty_period, clock
+        self.t0 = clock()
+        self._last = -math.inf
+
+    @property
+    def stream(self) -> TextIO:
+        return sys.stderr if self._stream is None else self._stream
+
+    def text(self) -> str:
+        elapsed = self.clock() - self.t0
+        new = self.done - self.start_done
+        rate = new / elapsed if elapsed > 0 else math.nan
+        left = (self.total - self.done) / rate if new > 0 and rate > 0 else math.inf
+        pct = 100.0 * self.done / self.total if self.total else 100.0
+        return (f"study {self.name}: {self.done} of {self.total} samples ({pct:.1f} %), "
+                f"{rate:.3g} samples/s, about {format_duration(left)} left, {self.failed} failed")
+
+    def update(self, n_new: int, n_failed: int) -> None:
+        self.done += n_new
+        self.failed += n_failed
+        now = self.clock()
+        tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        if now - self._last < (self.tty_period if tty else self.period):
+            return
+        self._last = now
+        self.stream.write(("\r\033[K" if tty else "") + self.text() + ("" if tty else "\n"))
+        self.stream.flush()
+
+    def finish(self, what: str = "") -> None:
+        tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.stream.write(("\r\033[K" if tty else "") + self.text() + (f"; {what}" if what else "") + "\n")
+        self.stream.flush()
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """What :func:`run_study` did.
+
+    Attributes
+    ----------
+    folder : Path
+    frame : pandas.DataFrame
+        Every row of the dataset, one per sample, sorted by sample.
+    n_samples : int
+        The design's size.
+    n_run : int
+        Samples computed by this call (the others were in the folder already).
+    n_failed : int
+        Failed rows in the whole dataset.
+    """
+
+    folder: Path
+    frame: object
+    n_samples: int
+    n_run: int
+    n_failed: int
+
+    @property
+    def complete(self) -> bool:
+        return len(self.frame) == self.n_samples
+
+
+def _connect(scheduler: str | None, workers: int | None):
+    """(client, cluster or None): an existing scheduler, or a LocalCluster of ``workers`` processes
+    (default: one per core) with one thread each (the eigenvalue solver is not thread-safe to share)."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (OSError, TimeoutError) as exc:
+            raise UsageError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        if workers:
+            client.wait_for_workers(workers, timeout=120)
+        return client, None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _n_threads(client) -> int:
+    return sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values()) or 1
+
+
+def run_study(study: Study, folder: str | Path | None = None, *, scheduler: str | None = None,
+              workers: int | None = None, new: bool = False, stream: TextIO | None = None) -> StudyRun:
+    """Run the samples of ``study`` that its folder does not hold yet, on Dask distributed.
+
+    Parameters
+    ----------
+    study : Study
+        From :func:`validation.study.spec.read_study`.
+    folder : path, optional
+        The study folder (default ``./<name>.study``).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); default a LocalCluster.
+    workers : int, optional
+        LocalCluster: its worker processes (default one per core); with ``scheduler``: wait
+        for this many workers before starting.
+    new : bool
+        Discard the folder's results first (also those of a different study).
+    stream : text stream, optional
+        Progress (default stderr).
+
+    Returns
+    -------
+    StudyRun
+
+    Raises
+    ------
+    UsageError
+        The folder holds another study's results (without ``new``), or is locked by a run.
+    validation.cli_common.Interrupted
+        Ctrl-C: the finished batches are kept; the message says how many samples and how to resume.
+    """
+    sf = StudyFolder(default_folder(study) if folder is None else folder)
+    meta = sf.prepare(study, new)
+    sf.acquire()
+    try:
+        return _run(study, sf, meta, scheduler, workers, stream)
+    finally:
+        sf.release()
+
+
+def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) -> StudyRun:
+    from validation.provenance import provenance
+
+    sf.clean_temporaries()
+    paths = study.paths
+    design = sf.design()
+    frame = sf.read_results(paths)
+    done = set(frame["sample"].tolist())
+    missing = design[~design["sample"].isin(done)]
+    n_total = len(design)
+    n_failed = int((frame["status"] == "failed").sum())
+    out = sys.stderr if stream is None else stream
+    if missing.empty:
+        return StudyRun(sf.path, frame, n_total, 0, n_failed)
+    prov = provenance().to_dict()
+    first = meta.get("provenance", {})
+    if (prov.get("railhunt"), prov.get("git_commit")) != (first.get("railhunt"), first.get("git_commit")):
+        out.write(f"study {study.name}: resuming with railhunt {prov.get('railhunt')} ({prov.get('git_commit')}); "
+                  f"the folder was started with {first.get('railhunt')} ({first.get('git_commit')})\n")
+    run = len(meta.get("runs", [])) + 1
+    client, cluster = _connect(scheduler, workers)
+    progress = StudyProgress(study.name, n_total, len(done), n_failed, stream)
+    futures = {}
+    try:
+        n_workers = _n_threads(client)
+        size = study.batch_size or auto_batch_size(len(missing), n_workers)
+        meta.setdefault("runs", []).append({"run": run, "started_utc": _now(), "command": prov.get("command"),
+                                            "railhunt": prov.get("railhunt"), "git_commit": prov.get("git_commit"),
+                                            "scheduler": scheduler or "LocalCluster", "threads": n_workers,
+                                            "batch_size": size, "to_run": int(len(missing))})
+        sf.write_meta(meta)
+        out.write(f"study {study.name}: {len(missing)} of {n_total} samples to run in batches of {size} on "
+                  f"{n_workers} worker thread{'s' if n_workers != 1 else ''} "
+                  f"({'scheduler ' + scheduler if scheduler else 'local cluster'}); results in {sf.path}\n")
+        out.flush()
+        recipe = BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest, study.model, study.zeta_min)
+        ids = missing["sample"].to_numpy()
+        values = missing[paths].to_numpy()
+        from distributed import as_completed
+
+        for b, start in enumerate(range(0, len(ids), size)):
+            s_ids = [int(i) for i in ids[start:start + size]]
+            s_vals = [[float(v) for v in row] for row in values[start:start + size]]
+            f = client.submit(run_batch, recipe, paths, s_ids, s_vals, pure=False,
+                              key=f"railhunt-study-{study.digest[:12]}-r{run}-b{b}")
+            futures[f] = (b, s_ids, s_vals)
+        n_run = 0
+        for f in as_completed(list(futures)):
+            b, s_ids, s_vals = futures.pop(f)
+            try:
+                rows = f.result()
+            except Exception as exc:  # the task itself failed: a worker died on it, or it could not run
+                reason = (f"worker died on this batch {_allowed_failures()} times (KilledWorker): {exc}"
+                          if type(exc).__name__ == "KilledWorker" else f"task failed: {type(exc).__name__}: {exc}")
+                rows = [{"sample": s, **dict(zip(paths, v)), **failed_row(reason), "elapsed_s": math.nan,
+                         "worker": None} for s, v in zip(s_ids, s_vals)]
+            sf.write_part(rows, paths, run, b)
+            n_run += len(rows)
+            progress.update(len(rows), sum(r["status"] == "failed" for r in rows))
+        progress.finish("done")
+    except KeyboardInterrupt:
+        kept = progress.done
+        raise Interrupted(f"study {study.name} interrupted; {kept} of {n_total} samples kept in {sf.path} "
+                          "(run the same command to resume)") from None
+    finally:
+        for f in futures:
+            f.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    frame = sf.read_results(paths)
+    meta["runs"][-1]["finished_utc"] = _now()
+    sf.write_meta(meta)
+    return StudyRun(sf.path, frame, n_total, n_run, int((frame["status"] == "failed").sum()))
+
+
+def _allowed_failures() -> int:
+    import dask
+
+    return int(dask.config.get("distributed.scheduler.allowed-failures", 3))
+
+
+__all__ = ["MAX_AUTO_BATCH", "RUN_COLUMNS", "StudyFolder", "StudyProgress", "StudyRun", "auto_batch_size",
+           "default_folder", "run_study"]
