@@ -69,6 +69,26 @@ class SidedWheelProfiles:
         """Not defined: raises :class:`railcore.errors.ModelError`."""
         return self.left.gamma
 
+    @property
+    def y_values(self) -> np.ndarray:
+        """The table's lateral displacements (both sides' pairs share them: one [profiles] table), m."""
+        return self.left.y_values
+
+    def table(self):
+        """The refined contact table of the asymmetric wheelset: the left wheel on the left rail and
+        the right wheel on the right rail, coupled through the axle's roll and height
+        (:func:`railcore.geometry.sided_contact.sided_contact_table`, cached; ``docs/profile_contact.md``,
+        "Different profiles per side")."""
+        from railcore.geometry.sided_contact import sided_contact_table
+
+        L, R = self.left, self.right
+        if L.layout != R.layout or L.n_table != R.n_table or L.y_max != R.y_max:
+            from railcore.errors import ModelError
+
+            raise ModelError(f"wheel profiles {L.wheel_name!r} (left) and {R.wheel_name!r} (right): the two sides "
+                             "need one track layout and one table grid ([profiles] gauge, ..., y_max, n_table)")
+        return sided_contact_table(L.wheel, L.rail, R.wheel, R.rail, L.layout, L.y_values)
+
 
 @dataclass(frozen=True)
 class BogieFrame:

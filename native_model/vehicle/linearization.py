@@ -39,7 +39,7 @@ from native_model.vehicle.equations_of_motion import (
     element_residual,
     residual,
 )
-from native_model.vehicle.maxwell import damper_rate
+from native_model.vehicle.maxwell import damper_elongation, damper_rate
 from native_model.vehicle.model import VehicleModel, vehicle_model
 from railcore.errors import ModelError
 from railcore.linear_system import FirstOrderStates, LaurentSpeedFamily, LinearSystem
@@ -50,14 +50,26 @@ _H = 1e-30
 EQUILIBRIUM_RTOL = 1e-9
 
 
-def _jacobian(f, n: int) -> np.ndarray:
-    """Complex-step Jacobian of f (vector function of an n-vector) at 0."""
+def _jacobian(f, n: int, x0=None) -> np.ndarray:
+    """Complex-step Jacobian of f (vector function of an n-vector) at x0 (default 0)."""
     cols = []
     for k in range(n):
-        x = np.zeros(n, dtype=complex)
-        x[k] = 1j * _H
+        x = np.zeros(n, dtype=complex) if x0 is None else np.array(x0, dtype=complex)
+        x[k] += 1j * _H
         cols.append(np.imag(f(x)) / _H)
     return np.column_stack(cols) if cols else np.zeros((0, 0))
+
+
+def _base(model: VehicleModel, q0) -> np.ndarray:
+    """The pose of the linearization (m, rad; ``model.coordinates`` order): ``q0`` or the centred 0."""
+    n = model.n_dof
+    if q0 is None:
+        return np.zeros(n)
+    q0 = np.asarray(q0, dtype=float)
+    if q0.shape != (n,):
+        raise ValueError(f"{model.name}: the pose has shape {q0.shape}, expected ({n},) in the order "
+                         f"{model.coordinates}")
+    return q0
 
 
 def _require_linear(model: VehicleModel) -> None:
@@ -81,35 +93,37 @@ def check_reference_equilibrium(model: VehicleModel, V: float) -> float:
     scale = float(np.max(model.assembly.vehicle.axle_loads))
     if abs(r[k]) > EQUILIBRIUM_RTOL * scale:
         raise ModelError(f"{model.name}: the centred reference pose is not an equilibrium at V = {V:g} m/s: the "
-                         f"largest residual is {r[k]:.6g} (N or N m) in {model.coordinates[k]}. The linearization "
-                         "needs the non-centred steady state of this uneven vehicle, found by a Newton search, "
-                         "which is not implemented yet")
+                         f"largest residual is {r[k]:.6g} (N or N m) in {model.coordinates[k]}. Linearize about "
+                         "this uneven vehicle's steady state instead (linearize(model, V): a Newton search, "
+                         "native_model.vehicle.steady_state)")
     return float(abs(r[k]))
 
 
-def mass_matrix(model: VehicleModel) -> np.ndarray:
-    """M = blockdiag(S_b^T I_b S_b) at the reference pose (kg, kg m^2)."""
+def mass_matrix(model: VehicleModel, q0=None) -> np.ndarray:
+    """M = blockdiag(S_b^T I_b S_b) at the pose ``q0`` (default: the centred reference) (kg, kg m^2)."""
     n = model.n_dof
+    q0 = _base(model, q0)
     M = np.zeros((n, n))
     for part, s in zip(model.parts, model.slices().values()):
         k = s.stop - s.start
-        st = body_state(part, np.zeros(k), np.zeros(k), 1.0)
+        st = body_state(part, q0[s], np.zeros(k), 1.0)
         M[s, s] = st.S.T @ generalized_inertia(part.chain, st.data) @ st.S
     return M
 
 
-def _add(C, K, index, f, k):
-    """Scatter the complex-step (C, K) of a part f(q, q_dot) of its own k coordinates into rows and
-    columns ``index``."""
+def _add(C, K, index, f, k, x0=None):
+    """Scatter the complex-step (C, K) of a part f(q, q_dot) of its own k coordinates, at the pose x0
+    (default 0) and rest, into rows and columns ``index``."""
     ix = np.ix_(index, index)
     z = np.zeros(k)
-    K[ix] += _jacobian(lambda x: f(x, z), k)
-    C[ix] += _jacobian(lambda x: f(z, x), k)
+    q = z if x0 is None else x0
+    K[ix] += _jacobian(lambda x: f(x, z), k, x0)
+    C[ix] += _jacobian(lambda x: f(q, x), k)
 
 
-def _part_jacobians(model: VehicleModel, part, k: int, V: float) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) over its own k coordinates of one body's inertia, gravity and (wheelsets) contact,
-    one linkage solve per complex-step column for both."""
+def _part_jacobians(model: VehicleModel, part, k: int, V: float, x0=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) over its own k coordinates, at the body's pose x0 (default 0), of one body's inertia,
+    gravity and (wheelsets) contact, one linkage solve per complex-step column for both."""
     C, K = np.zeros((k, k)), np.zeros((k, k))
     index = np.arange(k)
 
@@ -118,45 +132,57 @@ def _part_jacobians(model: VehicleModel, part, k: int, V: float) -> tuple[np.nda
         r = body_residual(model, part, st, np.zeros(k))
         return r + contact_residual(part, st, V) if part.is_wheelset else r
 
-    _add(C, K, index, f, k)
+    _add(C, K, index, f, k, x0)
     return C, K
 
 
-def _wheelset_key(part):
+def _wheelset_key(part, x0):
     """What a wheelset's own (C, K) depends on: equal keys, equal blocks (the contact geometry is
-    invariant along the track and gravity along x, so the axle's position does not enter)."""
+    invariant along the track and gravity along x, so the axle's position does not enter; the
+    pose does)."""
     w = part.wheelset
     table = getattr(w.kinematics, "table", None)
     return (repr(w.case.wheelset), repr(w.side_creep), repr(w.case.creep), repr(w.forces), w.rolling_radius,
-            w.z_ref, type(w.kinematics).__name__, id(table), part.free)
+            w.z_ref, type(w.kinematics).__name__, id(table), part.free, x0.tobytes())
 
 
-def floating_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of the frames' and carbody's inertia and gravity: independent of the speed (they do
-    not spin), so a speed family computes them once."""
+def floating_jacobians(model: VehicleModel, q0=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the frames' and carbody's inertia and gravity at the pose ``q0`` (default the
+    centred reference): independent of the speed (they do not spin), so a speed family computes
+    them once."""
     n = model.n_dof
+    q0 = _base(model, q0)
     C, K = np.zeros((n, n)), np.zeros((n, n))
     for part, s in zip(model.parts, model.slices().values()):
         if not part.is_wheelset:
             ix = np.ix_(np.arange(s.start, s.stop), np.arange(s.start, s.stop))
-            C[ix], K[ix] = _part_jacobians(model, part, s.stop - s.start, 1.0)
+            C[ix], K[ix] = _part_jacobians(model, part, s.stop - s.start, 1.0, _pose(q0, s))
     return C, K
 
 
-def body_jacobians(model: VehicleModel, V: float, floating=None) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of the inertia, gravity and contact parts of (V2) at speed V (m/s), block diagonal.
+def _pose(q0, s):
+    """The body's slice of the pose, or None at the centred reference (the unshifted evaluation, so
+    that a symmetric vehicle's matrices stay bit for bit those about 0)."""
+    x0 = q0[s]
+    return x0 if np.any(x0) else None
 
-    Wheelsets with equal parameters (:func:`_wheelset_key`) share one evaluation; ``floating``:
-    :func:`floating_jacobians` of the model if already computed.
+
+def body_jacobians(model: VehicleModel, V: float, floating=None, q0=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the inertia, gravity and contact parts of (V2) at speed V (m/s) and pose ``q0``
+    (default the centred reference), block diagonal.
+
+    Wheelsets with equal parameters and pose (:func:`_wheelset_key`) share one evaluation;
+    ``floating``: :func:`floating_jacobians` of the model at ``q0`` if already computed.
     """
-    C, K = floating_jacobians(model) if floating is None else (floating[0].copy(), floating[1].copy())
+    q0 = _base(model, q0)
+    C, K = floating_jacobians(model, q0) if floating is None else (floating[0].copy(), floating[1].copy())
     done: dict = {}
     for part, s in zip(model.parts, model.slices().values()):
         if not part.is_wheelset:
             continue
-        key = _wheelset_key(part)
+        key = _wheelset_key(part, q0[s])
         if key not in done:
-            done[key] = _part_jacobians(model, part, s.stop - s.start, V)
+            done[key] = _part_jacobians(model, part, s.stop - s.start, V, _pose(q0, s))
         ix = np.ix_(np.arange(s.start, s.stop), np.arange(s.start, s.stop))
         C[ix], K[ix] = done[key]
     return C, K
@@ -176,22 +202,27 @@ def _element_coordinates(model: VehicleModel, element):
     return lower, upper, s_l.stop - s_l.start, index
 
 
-def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of the force-element parts of (V2): each element over its two bodies' coordinates.
+def element_jacobians(model: VehicleModel, q0=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of the force-element parts of (V2) at the pose ``q0`` (default the centred
+    reference): each element over its two bodies' coordinates.
 
     Independent of the speed: the elements act on the wheelsets' non-spinning frame links, whose
     motion does not involve the spin (the linkage is evaluated at an arbitrary V = 1 m/s).
     """
     n = model.n_dof
+    q0 = _base(model, q0)
+    sl = model.slices()
     C, K = np.zeros((n, n)), np.zeros((n, n))
     # each complex-step column perturbs one body of the two: the other's state is the reference
     # one, solved once per body (the linkage solve is most of an element's cost)
-    reference = {p.body.name: body_state(p, np.zeros(len(p.free)), np.zeros(len(p.free)), 1.0) for p in model.parts}
+    zero = {p.body.name: np.zeros(len(p.free)) for p in model.parts}
+    pose = {p.body.name: q0[sl[p.body.name]] for p in model.parts}
+    reference = {p.body.name: body_state(p, pose[p.body.name], zero[p.body.name], 1.0) for p in model.parts}
 
     perturbed: dict = {}
 
     def state(part, x, xd):
-        if not (np.any(x) or np.any(xd)):
+        if not (np.any(x != pose[part.body.name]) or np.any(xd)):
             return reference[part.body.name]
         # a body carries several elements (a frame six): its perturbed states are solved once and
         # shared by all of them, not once per element
@@ -209,11 +240,11 @@ def element_jacobians(model: VehicleModel) -> tuple[np.ndarray, np.ndarray]:
             r_l, r_u = element_residual(model, e, sides_l, sides_u)
             return r_l if r_u is None else np.concatenate([r_l, r_u])
 
-        _add(C, K, index, f, index.size)
+        _add(C, K, index, f, index.size, q0[index] if np.any(q0[index]) else None)
     return C, K
 
 
-def damper_jacobians(model: VehicleModel):
+def damper_jacobians(model: VehicleModel, q0=None):
     """The Maxwell dampers' part of (Y4): (C, K, first_order).
 
     C, K (n x n): d(V2)/d(q_dot), d(V2)/dq of the dampers' wrenches at s = 0 (C is zero: the
@@ -222,8 +253,12 @@ def damper_jacobians(model: VehicleModel):
     None without dampers. Each damper is differentiated by complex step (exact to rounding) over
     its two bodies' coordinates and its own state; like the spring-dampers' parts it does not
     depend on V (the dampers act on frames and carbody, evaluated at V = 1 m/s).
+
+    ``q0``: the pose (default the centred reference); each dashpot is at its steady elongation
+    there, s_0 = d(q0) (no force, s_dot = 0: ``docs/vehicle_model.md``, U5).
     """
     n, m = model.n_dof, len(model.dampers)
+    q0 = _base(model, q0)
     C, K = np.zeros((n, n)), np.zeros((n, n))
     if m == 0:
         return C, K, None
@@ -246,55 +281,76 @@ def damper_jacobians(model: VehicleModel):
             return np.atleast_1d(damper_rate(damper, (lo[0], lo[1].data), up, s))
 
         z = np.zeros(k)
-        _add(C, K, index, lambda x, xd: force(x, xd, 0.0), k)
-        F[index, i] = _jacobian(lambda y: force(z, z, y[0]), 1)[:, 0]
-        G[i, index] = _jacobian(lambda x: rate(x, z, 0.0), k)[0]
-        H[i, index] = _jacobian(lambda x: rate(z, x, 0.0), k)[0]
-        E[i, i] = _jacobian(lambda y: rate(z, z, y[0]), 1)[0, 0]
+        x0 = q0[index] if np.any(q0[index]) else None
+        p = z if x0 is None else x0
+        s0 = 0.0 if x0 is None else float(np.real(damper_elongation(damper, *(
+            (side[0], side[1].data) if side is not None else None for side in sides(p, z)))[0]))
+        _add(C, K, index, lambda x, xd: force(x, xd, s0), k, x0)
+        F[index, i] = _jacobian(lambda y: force(p, z, y[0]), 1, None if x0 is None else [s0])[:, 0]
+        G[i, index] = _jacobian(lambda x: rate(x, z, s0), k, x0)[0]
+        H[i, index] = _jacobian(lambda x: rate(p, x, s0), k)[0]
+        E[i, i] = _jacobian(lambda y: rate(p, z, y[0]), 1, None if x0 is None else [s0])[0, 0]
     return C, K, FirstOrderStates(tuple(d.name for d in model.dampers), F, G, H, E)
 
 
-def part_jacobians(model: VehicleModel, V: float, elements=None, floating=None) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of (V7) assembled part by part (module docstring), at speed V (m/s).
+def part_jacobians(model: VehicleModel, V: float, elements=None, floating=None, q0=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of (V7) assembled part by part (module docstring), at speed V (m/s) and pose ``q0``
+    (default the centred reference).
 
     ``elements``, ``floating``: :func:`element_jacobians` and :func:`floating_jacobians` of the
-    model if already computed (they do not depend on V, so a speed family computes them once).
+    model at ``q0`` if already computed (they do not depend on V, so a speed family computes them once).
     """
-    C_e, K_e = element_jacobians(model) if elements is None else elements
-    C_b, K_b = body_jacobians(model, V, floating)
+    C_e, K_e = element_jacobians(model, q0) if elements is None else elements
+    C_b, K_b = body_jacobians(model, V, floating, q0)
     return C_b + C_e, K_b + K_e
 
 
-def full_jacobians(model: VehicleModel, V: float) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of (V7) by complex step on the whole residual (V2): the unstructured reference."""
+def full_jacobians(model: VehicleModel, V: float, q0=None, s0=None) -> tuple[np.ndarray, np.ndarray]:
+    """(C, K) of (V7) by complex step on the whole residual (V2) at the pose ``q0`` (default the
+    centred reference) and dashpot elongations ``s0`` (default 0): the unstructured reference."""
     n = model.n_dof
     z = np.zeros(n)
-    K = _jacobian(lambda q: residual(model, q, z, z, V), n)
-    C = _jacobian(lambda qd: residual(model, z, qd, z, V), n)
+    q0 = _base(model, q0)
+    K = _jacobian(lambda q: residual(model, q, z, z, V, s=s0), n, q0 if np.any(q0) else None)
+    C = _jacobian(lambda qd: residual(model, q0, qd, z, V, s=s0), n)
     return C, K
 
 
 def linearize(model: VehicleModel, V: float, check: bool = True, elements=None, dampers=None,
-              floating=None) -> LinearSystem:
-    """M, C(V), K(V) of (V7) at speed V (m/s), about the centred reference pose, with the yaw
-    dampers' first-order states (Y4) if the vehicle has any.
+              floating=None, steady=None) -> LinearSystem:
+    """M, C(V), K(V) of (V7) at speed V (m/s) about the vehicle's steady run, with the yaw dampers'
+    first-order states (Y4) if the vehicle has any.
 
-    ``check``: verify first that the pose is an equilibrium (:func:`check_reference_equilibrium`).
-    ``elements``, ``dampers``, ``floating``: precomputed :func:`element_jacobians`,
-    :func:`damper_jacobians`, :func:`floating_jacobians`.
+    ``steady``: the :class:`native_model.vehicle.steady_state.SteadyState` to linearize about;
+    default: found by Newton from the centred pose (:func:`~native_model.vehicle.steady_state.steady_state`;
+    a symmetric vehicle's is the centred pose, recognized before the first step, and the matrices
+    are those about 0 bit for bit). ``steady="centred"``: about the centred pose, which must then
+    be an equilibrium (``check``: :func:`check_reference_equilibrium`). ``elements``, ``dampers``,
+    ``floating``: precomputed :func:`element_jacobians`, :func:`damper_jacobians`,
+    :func:`floating_jacobians` at the same pose.
     """
     _require_linear(model)
-    if check:
-        check_reference_equilibrium(model, V)
-    C, K = part_jacobians(model, V, elements, floating)
-    C_d, K_d, first_order = damper_jacobians(model) if dampers is None else dampers
-    return LinearSystem(M=mass_matrix(model), C=C + C_d, K=K + K_d, coordinates=model.coordinates, speed=float(V),
-                        first_order=first_order)
+    if isinstance(steady, str):
+        if steady != "centred":
+            raise ValueError(f"steady: got {steady!r}; expected a SteadyState, None or 'centred'")
+        if check:
+            check_reference_equilibrium(model, V)
+        q0 = None
+    else:
+        if steady is None:
+            from native_model.vehicle.steady_state import steady_state
+
+            steady = steady_state(model, V)
+        q0 = steady.q if np.any(steady.q) else None
+    C, K = part_jacobians(model, V, elements, floating, q0)
+    C_d, K_d, first_order = damper_jacobians(model, q0) if dampers is None else dampers
+    return LinearSystem(M=mass_matrix(model, q0), C=C + C_d, K=K + K_d, coordinates=model.coordinates,
+                        speed=float(V), first_order=first_order)
 
 
-def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
-    """The linearized vehicle as a function of speed, C0 + C_inv/V + C_lin V form, with the yaw
-    dampers' speed-independent first-order states (Y4).
+def speed_family(case_or_model, speeds=None, steady=None) -> LaurentSpeedFamily:
+    """The linearized vehicle as a function of speed, C0 + C_inv/V + C_lin V form, about its steady
+    run, with the yaw dampers' speed-independent first-order states (Y4).
 
     Parameters
     ----------
@@ -302,7 +358,14 @@ def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
     speeds : three speeds (m/s), optional
         Where to sample; default 0.5, 1 and 2 times the middle of the case's speed range (as
         :func:`native_model.wheelset.linearization.speed_family`).
+    steady : SteadyState or "centred", optional
+        The pose of the family; default: the Newton steady state at the middle sample speed
+        (:func:`native_model.vehicle.steady_state.steady_state`), checked to be the steady state at
+        the other two as well (eq. U4: with linear creep it does not depend on V, so the family
+        about it keeps its Laurent form, which ``from_samples`` checks at a fourth speed).
     """
+    from native_model.vehicle.steady_state import speed_independent, steady_state
+
     model = case_or_model if isinstance(case_or_model, VehicleModel) else vehicle_model(case_or_model)
     _require_linear(model)
     if speeds is None:
@@ -310,11 +373,24 @@ def speed_family(case_or_model, speeds=None) -> LaurentSpeedFamily:
             raise ValueError(f"{model.name}: a bare vehicle has no speed range; pass speeds")
         V_ref = 0.5 * (model.speed.V_min + model.speed.V_max)
         speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
-    check_reference_equilibrium(model, speeds[1])
-    elements, dampers, floating = element_jacobians(model), damper_jacobians(model), floating_jacobians(model)
-    return LaurentSpeedFamily.from_samples(
-        lambda V: linearize(model, V, check=False, elements=elements, dampers=dampers, floating=floating),
-        speeds=tuple(speeds))
+    if isinstance(steady, str):
+        if steady != "centred":
+            raise ValueError(f"steady: got {steady!r}; expected a SteadyState, None or 'centred'")
+        check_reference_equilibrium(model, speeds[1])
+        q0 = None
+    else:
+        steady = steady_state(model, speeds[1]) if steady is None else steady
+        speed_independent(model, steady, (speeds[0], speeds[2]))
+        q0 = steady.q if np.any(steady.q) else None
+    elements, dampers, floating = element_jacobians(model, q0), damper_jacobians(model, q0), floating_jacobians(model, q0)
+    M = mass_matrix(model, q0)
+
+    def at(V):
+        C, K = part_jacobians(model, V, elements, floating, q0)
+        return LinearSystem(M=M, C=C + dampers[0], K=K + dampers[1], coordinates=model.coordinates, speed=float(V),
+                            first_order=dampers[2])
+
+    return LaurentSpeedFamily.from_samples(at, speeds=tuple(speeds))
 
 
 __all__ = ["EQUILIBRIUM_RTOL", "body_jacobians", "check_reference_equilibrium", "damper_jacobians", "element_jacobians",

@@ -21,7 +21,7 @@ from native_model.wheelset.mechanism import FRAME_LINK
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
 from railcore.parameters import GRAVITY, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
-from railcore.vehicle import Vehicle, VehicleCase, vehicle_of_suspended_wheelset
+from railcore.vehicle import SidedWheelProfiles, Vehicle, VehicleCase, vehicle_of_suspended_wheelset
 from railcore.vehicle_assembly import WHEELSET, Body, MaxwellDamper, SpringDamper, VehicleAssembly, assemble
 
 
@@ -135,10 +135,16 @@ def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle
         coefficients and no flange, the model the linearization is about (the case's
         ``[contact_forces]`` saturation is for the time simulation, a later task).
 
+    A wheelset with a different wheel profile per side (:class:`railcore.vehicle.SidedWheelProfiles`)
+    gets the asymmetric pair's own contact table (:mod:`railcore.geometry.sided_contact`) and its
+    two sides' creep coefficients; its steady state is not the centred pose
+    (:mod:`.steady_state`).
+
     Raises
     ------
     railcore.errors.ModelError
-        Textbook kinematics on real profiles; wheels with different profiles per side.
+        Textbook kinematics on real profiles; creep coefficients that follow the contact on a
+        wheelset with different profiles per side.
     """
     if isinstance(case_or_vehicle, Vehicle):
         vehicle, name, speed, default_kin = case_or_vehicle, case_or_vehicle.model, None, "exact"
@@ -153,9 +159,8 @@ def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle
     kinematics = kinematics or default_kin
     forces = forces or ContactForceModel()
     for j, w in enumerate(vehicle.wheelsets, start=1):
-        if not (w.is_conical or isinstance(w.profile, WheelRailProfiles)):
-            raise ModelError(f"{name}: wheelset w{j} has a different wheel profile per side; the native vehicle "
-                             "model takes one contact table per wheelset")
+        if not (w.is_conical or isinstance(w.profile, (WheelRailProfiles, SidedWheelProfiles))):
+            raise ModelError(f"{name}: wheelset w{j}: unknown wheel/rail profile {type(w.profile).__name__}")
     assembly = assemble(vehicle, kinematics)
     parts = []
     for b in assembly.bodies:

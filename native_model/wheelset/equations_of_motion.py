@@ -55,6 +55,7 @@ from railcore.contact_model import ContactForceModel, law_of
 from railcore.errors import ModelError
 from railcore.contact_law import contact_wrench, creep_forces, creepages
 from railcore.parameters import SuspendedWheelsetCase, WheelRailProfiles, Wheelset
+from railcore.vehicle import SidedWheelProfiles
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,12 @@ def make_kinematics(wheelset: Wheelset, kinematics: str):
     instantaneous linkage on the tabulated 2-D contact (:mod:`native_model.wheelset.profile_kinematics`);
     textbook kinematics has no meaning there.
     """
+    if isinstance(wheelset.profile, SidedWheelProfiles):
+        if kinematics != "exact":
+            raise ModelError(f"kinematics {kinematics!r} needs conical treads; a wheelset with a different "
+                             "profile per side has only the tabulated (exact 2-D) contact kinematics")
+        # the asymmetric pair's own table (left wheel on the left rail, right on the right)
+        return TabulatedProfileKinematics(wheelset.profile.table())
     if isinstance(wheelset.profile, WheelRailProfiles):
         if kinematics != "exact":
             raise ModelError(f"kinematics {kinematics!r} needs conical treads; a profile case has only the "
@@ -119,10 +126,28 @@ def wheelset_model(case: SuspendedWheelsetCase, forces: ContactForceModel | None
         if not isinstance(kin, TabulatedProfileKinematics):
             raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact need real "
                              "profiles (a contact table); cones keep the case's coefficients")
+        if isinstance(case.wheelset.profile, SidedWheelProfiles):
+            raise ModelError(f"case {case.name!r}: creep coefficients that follow the contact (creep_coefficients "
+                             "= 'hertz') are not built for a wheelset with a different profile per side; use the "
+                             "frozen coefficients of each side (creep_coefficients = 'frozen')")
         creep_table = case_creep_coefficients(case, kin.table)
+    if isinstance(case.wheelset.profile, SidedWheelProfiles):
+        # the mean perpendicular radius of the two centred contacts (as the Exudyn model's): the
+        # axle is rolled at y = 0, where z_ref - Z_s is not the radius (docs/vehicle_model.md, U3)
+        r_c = 0.5 * float(kin.table.r_l[_centre(kin.table)] +
+                          kin.table.r_r[_centre(kin.table)])
+    else:
+        r_c = centred_rolling_radius(kin, float(z_ref))
     return WheelsetModel(case=case, chain=wheelset_chain(case.wheelset), kinematics=kin, z_ref=float(z_ref),
-                         forces=forces, rolling_radius=centred_rolling_radius(kin, float(z_ref)),
-                         creep_table=creep_table)
+                         forces=forces, rolling_radius=r_c, creep_table=creep_table)
+
+
+def _centre(table) -> int:
+    """Index of the table entry at y = 0 (every case grid holds it exactly)."""
+    k = int(np.argmin(np.abs(np.asarray(table.y))))
+    if table.y[k] != 0.0:
+        raise ModelError("the contact table has no entry at y = 0; its centred rolling radius is undefined")
+    return k
 
 
 def centred_rolling_radius(kinematics, z_ref: float) -> float:

@@ -1,0 +1,224 @@
+"""The steady run of a vehicle: the pose q_ss of every body at rest in the moving frame (q_dot = 0,
+the wheelsets spinning at V / r_c) where the equations of motion (V2) balance, found by Newton on
+the whole vehicle (``docs/vehicle_model.md``, "Uneven vehicles: the steady state").
+
+A laterally symmetric vehicle runs centred: the preloads balance the weights and the centred
+contacts carry no net creep force, so q_ss = 0 and Newton stops before its first step. An uneven
+one (different wheel profiles or creep per side, a lateral preload) does not: with r(q) the
+residual (V2) at (q, q_dot = 0, q_ddot = 0) and the dashpots of the yaw dampers at rest (s = d(q):
+no force, eq. U5),
+
+    K(q_k) dq = -r(q_k),   q_{k+1} = q_k + dq,   K = dr/dq                                 (U1)
+
+with K assembled part by part by complex step (:func:`native_model.vehicle.linearization.part_jacobians`
+at q_k: exact), until max |r| <= rtol W_max (W_max the largest axle load).
+
+Speed. With linear creep r(q) does not depend on V: at rest every creepage is a slip velocity
+over V, and the slip of a point of the spinning wheel is V times a pose-dependent vector
+(the rails' -V e_x and the spin V / r_c about the axle); the spin moment reads omega . n / V,
+again V / r_c over V; gravity and the springs have no V; the gyroscopic and centripetal terms
+vanish at rest (the rotor spins about its own axis of symmetry). So q_ss is one pose for every
+speed (eq. U4), which :func:`speed_independent` checks at other speeds and the speed family
+relies on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from native_model.vehicle.equations_of_motion import residual, states
+from native_model.vehicle.maxwell import steady_states
+from native_model.vehicle.model import VehicleModel
+from railcore.errors import ContactTableRangeError, ModelError
+
+#: Convergence: max |r| below this fraction of the largest axle load (N, or N m per m). The
+#: centred pose of a symmetric vehicle meets it with its rounding (~1e-16 of the load).
+STEADY_RTOL = 1e-9
+#: Newton iterations before giving up (the residual is smooth away from contact jumps, and
+#: nearly linear at the mm offsets of an uneven vehicle: 2-4 iterations).
+MAX_ITERATIONS = 25
+#: A pose whose every coordinate is below this (m, rad) counts as centred in the output.
+CENTRED_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """The steady run of a vehicle at one speed.
+
+    Attributes
+    ----------
+    q : numpy.ndarray
+        The pose q_ss in ``coordinates`` order, m and rad (displacements from the reference pose).
+    s : numpy.ndarray
+        The yaw dampers' dashpot elongations at rest there, s = d(q_ss), m (``model.dampers``
+        order; empty without dampers).
+    coordinates : tuple of str
+    speed : float
+        m/s.
+    residual : float
+        max |r(q_ss)|, N or N m.
+    iterations : int
+        Newton steps taken (0: the start was already the steady state).
+    tolerance : float
+        The convergence threshold on max |r|, N.
+    """
+
+    q: np.ndarray
+    s: np.ndarray
+    coordinates: tuple[str, ...]
+    speed: float
+    residual: float
+    iterations: int
+    tolerance: float
+
+    @property
+    def centred(self) -> bool:
+        """Every coordinate within :data:`CENTRED_TOL` of the reference pose."""
+        return bool(np.all(np.abs(self.q) <= CENTRED_TOL))
+
+    @property
+    def pose(self) -> dict[str, float]:
+        """q_ss by coordinate name (m, rad)."""
+        return dict(zip(self.coordinates, self.q.tolist()))
+
+    def of(self, body: str) -> dict[str, float]:
+        """The coordinates of one body (``"w1"``) by coordinate (``"y"``), m and rad."""
+        return {c.split(".", 1)[1]: v for c, v in self.pose.items() if c.split(".", 1)[0] == body}
+
+    def wheelset_offsets(self) -> dict[str, dict[str, float]]:
+        """Per wheelset (``"w1"`` ..): lateral offset ``"y"`` (m), yaw ``"psi"`` (rad) and its roll
+        ``"phi"`` (rad) from the contact geometry."""
+        return dict(self.wheelsets)
+
+    #: ((name, {"y", "psi", "phi"}), ...) per wheelset
+    wheelsets: tuple = ()
+
+
+def _residual(model: VehicleModel, q, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """(r, s): (V2) at rest at pose q with every dashpot at rest (s = d(q))."""
+    n = model.n_dof
+    z = np.zeros(n)
+    s = steady_states(model, states(model, q, z, V)) if model.dampers else None
+    return residual(model, q, z, z, V, s=s), (np.zeros(0) if s is None else s)
+
+
+def _scale(model: VehicleModel) -> float:
+    return float(np.max(model.assembly.vehicle.axle_loads))
+
+
+def _wheelset_offsets(model: VehicleModel, q) -> tuple:
+    out = []
+    sl = model.slices()
+    for p in model.parts:
+        if not p.is_wheelset:
+            continue
+        qb = q[sl[p.body.name]]
+        named = dict(zip(p.body.coordinates, qb.tolist()))
+        q3 = np.zeros(3)
+        q3[list(p.free)] = qb
+        _, phi = p.wheelset.kinematics.dependent(q3)
+        out.append((p.body.name, {"y": named.get("y", 0.0), "psi": named.get("psi", 0.0), "phi": float(phi)}))
+    return tuple(out)
+
+
+def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY_RTOL,
+                 max_iter: int = MAX_ITERATIONS) -> SteadyState:
+    """The steady run q_ss at speed ``V`` (m/s) by Newton (U1) on the whole vehicle.
+
+    Parameters
+    ----------
+    model : VehicleModel
+        With linear creep (the linearization's law; ``vehicle_model(case)``).
+    V : float
+        m/s.
+    start : array_like (n_dof,) or dict, optional
+        Initial pose (m, rad), an array in ``model.coordinates`` order or a dict by coordinate
+        name (the others 0). Default: the centred reference pose.
+    rtol : float
+        Convergence: max |r| <= rtol times the largest axle load.
+    max_iter : int
+
+    Returns
+    -------
+    SteadyState
+
+    Raises
+    ------
+    railcore.errors.ModelError
+        Newton did not converge in ``max_iter`` steps (naming the iterations, the residual and
+        its coordinate), or left a wheelset's contact table (naming the wheelset's y).
+    """
+    from native_model.vehicle.linearization import part_jacobians
+
+    if model.forces.needs_normal_loads:
+        raise ModelError(f"{model.name}: the steady state is found with linear creep (the linearization's law); "
+                         f"this model has {model.forces!r} (build it with forces=None)")
+    V = float(V)
+    if not (np.isfinite(V) and V > 0.0):
+        raise ValueError(f"{model.name}: speed must be finite and positive (m/s), got {V!r}")
+    n = model.n_dof
+    q = _start(model, start)
+    tol = rtol * _scale(model)
+    k = 0
+    try:
+        r, s = _residual(model, q, V)
+        while True:
+            worst = int(np.argmax(np.abs(r)))
+            if abs(r[worst]) <= tol:
+                return SteadyState(q=q, s=s, coordinates=model.coordinates, speed=V, residual=float(abs(r[worst])),
+                                   iterations=k, tolerance=tol, wheelsets=_wheelset_offsets(model, q))
+            if k == max_iter:
+                break
+            _, K = part_jacobians(model, V, q0=q)
+            q = q - np.linalg.solve(K, r)
+            k += 1
+            r, s = _residual(model, q, V)
+    except ContactTableRangeError as exc:
+        raise ModelError(f"{model.name}: the steady-state Newton search at V = {V:g} m/s left a contact table after "
+                         f"{k} iterations ({exc}): the vehicle has no steady run on its treads, or the start "
+                         "is too far from it") from None
+    except np.linalg.LinAlgError:
+        raise ModelError(f"{model.name}: the steady-state Newton search at V = {V:g} m/s met a singular stiffness "
+                         f"after {k} iterations (a body without static support?)") from None
+    raise ModelError(f"{model.name}: the steady-state Newton search did not converge at V = {V:g} m/s: after "
+                     f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
+                     f"{model.coordinates[worst]} (tolerance {tol:.3g}); pose {dict(zip(model.coordinates, q))}")
+
+
+def _start(model: VehicleModel, start) -> np.ndarray:
+    n = model.n_dof
+    if start is None:
+        return np.zeros(n)
+    if isinstance(start, dict):
+        q = np.zeros(n)
+        for name, v in start.items():
+            if name not in model.coordinates:
+                raise ModelError(f"{model.name}: start: unknown coordinate {name!r}; the coordinates are "
+                                 f"{', '.join(model.coordinates)}")
+            q[model.coordinates.index(name)] = float(v)
+        return q
+    q = np.array(start, dtype=float)
+    if q.shape != (n,):
+        raise ModelError(f"{model.name}: start has shape {q.shape}, expected ({n},) in the order {model.coordinates}")
+    return q
+
+
+def speed_independent(model: VehicleModel, steady: SteadyState, speeds) -> float:
+    """The largest |r(q_ss)| (N or N m) at the other ``speeds`` (m/s), or ModelError if it exceeds
+    the steady state's tolerance: q_ss must be one pose for all of them (eq. U4) for a speed family
+    in C0 + C_inv / V + C_lin V form to hold about it."""
+    worst = 0.0
+    for V in speeds:
+        r, _ = _residual(model, steady.q, float(V))
+        k = int(np.argmax(np.abs(r)))
+        if abs(r[k]) > steady.tolerance:
+            raise ModelError(f"{model.name}: the steady state found at V = {steady.speed:g} m/s is not one at "
+                             f"V = {V:g} m/s (residual {r[k]:.6g} in {model.coordinates[k]}): it depends on the "
+                             "speed, so the linearized family is not C0 + C_inv/V + C_lin V about one pose")
+        worst = max(worst, float(abs(r[k])))
+    return worst
+
+
+__all__ = ["CENTRED_TOL", "MAX_ITERATIONS", "STEADY_RTOL", "SteadyState", "speed_independent", "steady_state"]
