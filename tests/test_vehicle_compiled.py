@@ -81,7 +81,7 @@ def test_force_element_law_entry_by_entry():
         q, qd = _random_state(model, cv, np.random.default_rng(seed))
         ref = _non_contact_wrenches(model, states(model, q, qd, 40.0))
         kin = _vkinematics(np.concatenate([q, qd]), 40.0, cv.regions(q), cv.arrays)
-        Mw, Fw = _vloads(cv.arrays, *kin[:4])
+        Mw, Fw = _vloads(cv.arrays, *kin[:4], np.zeros(0), np.empty(0), np.empty(0))  # no yaw dampers
         for b, p in enumerate(model.parts):
             w = ref[b][p.link]
             scale = np.max(np.abs(w))
@@ -221,18 +221,21 @@ def test_failures_are_flange_climbs_or_numerical():
     assert info.value.kind == "numerical" and info.value.reason == "not_finite" and info.value.speed == 0.0
 
 
-def test_yaw_dampers_and_textbook_are_refused_with_the_reason():
+def test_textbook_is_refused_with_the_reason_and_yaw_dampers_run_compiled():
+    # yaw dampers are states of the compiled path (tests/test_yaw_damper_simulation.py holds it to
+    # the reference); what it still refuses is the textbook twin, which runs on the reference path
     hs = vehicle_model(load_case("high_speed_car"))
-    assert "yaw-damper" in compiled_path_refusal(hs)
-    with pytest.raises(ModelError, match="yaw-damper"):
-        simulate(hs, 50.0, y0=1e-3, t_end=0.01, engine="compiled")
-    with pytest.raises(ModelError, match="yaw-damper"):
-        vehicle_simulator(hs, engine="compiled")
-    assert vehicle_simulator(hs).engine == "reference"  # the default falls back
+    assert compiled_path_refusal(hs) is None
+    assert vehicle_simulator(hs).engine == "compiled"
     tb = vehicle_model(_case("cone_bogie"), kinematics="textbook")
+    assert "textbook" in compiled_path_refusal(tb)
     with pytest.raises(ModelError, match="textbook"):
         compile_vehicle(tb)
-    assert vehicle_simulator(tb).engine == "reference"
+    with pytest.raises(ModelError, match="textbook"):
+        simulate(tb, 50.0, y0=1e-3, t_end=0.01, engine="compiled")
+    with pytest.raises(ModelError, match="textbook"):
+        vehicle_simulator(tb, engine="compiled")
+    assert vehicle_simulator(tb).engine == "reference"  # the default falls back
     m = vehicle_model(load_case("manchester_bogie"))
     sims = vehicle_simulator(m), vehicle_simulator(m, engine="reference")
     assert sims[0].engine == "compiled" and sims[0].fingerprint != sims[1].fingerprint

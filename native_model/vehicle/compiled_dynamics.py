@@ -14,7 +14,8 @@ multiplied out per topology. Per evaluation:
    by Newton; S, S' q' by complex step, the contact frames), a floating body's last link from its
    Z-Y-X joints (R = R_z(psi) R_y(chi) R_x(phi), eq. V1), locked joints at the reference (V3);
 2. gravity (V6) and every force element (V4-V5, law A1) as wrenches about the carrying links' CGs,
-   and the wheelsets' dead-band flange springs;
+   the wheelsets' dead-band flange springs, and every Maxwell yaw damper (Y1-Y2, law A2) at the
+   state's dashpot elongations s, whose rates (Y3) are the last part of the state derivative;
 3. each wheelset: the linkage equations (C1-C3 of ``docs/compiled_dynamics.md``) with those
    wrenches on its frame link in place of the suspended wheelset's axle load and primary, its
    normal loads as the contact reactions iterated with the saturating law (D2; the vehicle's budget
@@ -28,10 +29,11 @@ The mass matrix being block diagonal, each body is one small solve. ``tests/test
 holds the kernel to the reference at random states (cone and S1002 bogie and car, linear and
 saturating creep) to 1e-12 relative.
 
+The state is [q; q'; s] as the reference path's (s: the yaw dampers' dashpot elongations, m).
+
 What the compiled path takes: exact kinematics (the textbook twin runs on the reference path),
 wheelsets on tabulated profiles or exact cones, every wheelset carrying (x, y, psi), a spin
-coefficient f22, and no Maxwell yaw dampers (their dashpot states are not in the compiled state:
-:func:`compiled_path_refusal`).
+coefficient f22 (:func:`compiled_path_refusal`).
 """
 
 from __future__ import annotations
@@ -57,9 +59,6 @@ TABULATED, CONE = 0, 1
 
 def compiled_path_refusal(model: VehicleModel) -> str | None:
     """Why ``model`` cannot run on the compiled path (None: it can)."""
-    if model.dampers:
-        return (f"{model.name}: the compiled vehicle has no Maxwell yaw-damper states (dashpot elongations); "
-                "the vehicle's time simulation does not carry them yet: remove the [yaw_damper] tables")
     if model.assembly.kinematics != "exact":
         return f"{model.name}: the compiled vehicle takes exact kinematics; the textbook twin runs on the reference path"
     for p in model.parts:
@@ -101,6 +100,10 @@ class CompiledVehicle:
     def n_wheelsets(self) -> int:
         return len(self.breakpoints)
 
+    @property
+    def n_dampers(self) -> int:
+        return len(self.model.dampers)
+
     def regions(self, q) -> np.ndarray:
         """Each wheelset's region at the coordinates q (a y on a breakpoint belongs to the region below)."""
         q = np.asarray(q, dtype=float)
@@ -114,7 +117,8 @@ class CompiledVehicle:
                 raise ContactTableRangeError(f"lateral displacement y = {q[i]:.6g} m is outside the contact table "
                                              f"[{lo:.6g}, {hi:.6g}] m")
 
-    def dynamics(self, q, q_dot, V: float, normal_loads=None, solve_loads: bool | None = None) -> VehicleDynamics:
+    def dynamics(self, q, q_dot, V: float, normal_loads=None, solve_loads: bool | None = None,
+                 s=None) -> VehicleDynamics:
         """:func:`native_model.vehicle.dynamics.dynamics` on the compiled kernel (same arguments
         and result; the load budget and tolerance are the reference's defaults, 20 and 1e-9).
 
@@ -128,17 +132,22 @@ class CompiledVehicle:
             Start of the load iteration, N (default W_j / 2).
         solve_loads : bool, optional
             Default: when the contact law needs them.
+        s : array_like (n_dampers,), optional
+            The yaw dampers' dashpot elongations, m (default 0).
         """
         q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
+        s = np.zeros(self.n_dampers) if s is None else np.asarray(s, dtype=float).reshape(self.n_dampers)
         self.check_range(q)
         guess = static_normal_loads(self.model) if normal_loads is None else np.array(normal_loads, dtype=float)
         solve = self.loads_iterate if solve_loads is None else bool(solve_loads)
         qdd = np.empty(self.n_dof)
         wout = np.empty((self.n_wheelsets, 5))
-        _vdynamics(np.concatenate([q, q_dot]), float(V), self.regions(q), self.arrays,
-                   np.ascontiguousarray(guess), solve, qdd, wout)
+        sdot, force = np.empty(self.n_dampers), np.empty(self.n_dampers)
+        _vdynamics(np.concatenate([q, q_dot, s]), float(V), self.regions(q), self.arrays,
+                   np.ascontiguousarray(guess), solve, qdd, wout, sdot, force)
         return VehicleDynamics(q_ddot=qdd, normal_loads=wout[:, :2].copy(), balance=wout[:, 2].copy(),
-                               iterations=wout[:, 3].astype(int), converged=bool(np.all(wout[:, 4] != 0.0)))
+                               iterations=wout[:, 3].astype(int), converged=bool(np.all(wout[:, 4] != 0.0)),
+                               s_dot=sdot, damper_force=force)
 
 
 def _cone_regions(flange):
@@ -161,8 +170,8 @@ def compile_vehicle(model: VehicleModel) -> CompiledVehicle:
     Raises
     ------
     ModelError
-        What :func:`compiled_path_refusal` names: Maxwell yaw dampers, textbook kinematics, other
-        wheelset kinematics, a wheelset without x, y or psi, no f22.
+        What :func:`compiled_path_refusal` names: textbook kinematics, other wheelset kinematics,
+        a wheelset without x, y or psi, no f22.
     """
     why = compiled_path_refusal(model)
     if why is not None:
@@ -234,6 +243,9 @@ def compile_vehicle(model: VehicleModel) -> CompiledVehicle:
         np.concatenate(origin) if origin else np.zeros(1),
         np.ascontiguousarray(np.concatenate(coef) if coef else np.zeros((1, 4, n_q))),
         np.array([model.g], float),
+        np.array([[model.index(d.lower), -1 if d.upper is None else model.index(d.upper)] for d in model.dampers],
+                 np.int64).reshape(-1, 2),
+        np.array([[*d.arm_lower, *d.arm_upper, *d.axis, d.c, d.k] for d in model.dampers], float).reshape(-1, 11),
     )
     return CompiledVehicle(model=model, arrays=arrays, breakpoints=tuple(breakpoints),
                            y_index=np.array(y_index, np.int64), y_range=np.array(y_range, float),

@@ -33,7 +33,14 @@ Packed model ``M`` (a tuple; the layout is :func:`native_model.vehicle.compiled_
 - ``ef`` (n_e x 15): arm_lower, arm_upper (body axes, m), k (N/m), c (N s/m), f_0 (N);
 - ``brk``, ``reg_interval``, ``reg_flange``, ``edges``, ``origin``, ``coef``: every wheelset's
   breakpoints and table polynomials, concatenated;
-- ``gv`` (1,): gravity, m/s^2.
+- ``gv`` (1,): gravity, m/s^2;
+- ``di`` (n_d x 2, int): each Maxwell yaw damper's lower, upper body (-1: the moving frame);
+- ``df`` (n_d x 11): arm_lower, arm_upper (body axes, m), axis e (vehicle axes), c (N s/m), k (N/m).
+
+The state is [q; q'; s] (n_dof + n_dof + n_d): s, the dampers' dashpot elongations (m), follows
+law A2 (``docs/vehicle_model.md``, Y1-Y3) in :func:`_maxwell_force` and :func:`_maxwell_rate`,
+scalar twins of :func:`railcore.vehicle_assembly.maxwell_force` and
+:func:`~railcore.vehicle_assembly.maxwell_rate` held to them entry by entry by the tests.
 """
 
 from __future__ import annotations
@@ -90,6 +97,35 @@ def _spring_damper_force(f0, k, c, u_l, u_u, v_l, v_u):
 
 
 @_jit
+def _maxwell_force(k, d, s):
+    """Law (A2), railcore.vehicle_assembly.maxwell_force along the axis: -k (d - s), N."""
+    return -k * (d - s)
+
+
+@_jit
+def _maxwell_rate(c, k, d, s):
+    """Law (A2), railcore.vehicle_assembly.maxwell_rate: s' = k (d - s) / c, m/s."""
+    return k * (d - s) / c
+
+
+@_jit
+def _n_dof(bi):
+    """Number of vehicle coordinates (the state is [q; q'; s])."""
+    n = 0
+    for b in range(bi.shape[0]):
+        n += bi[b, 2]
+    return n
+
+
+@_jit
+def _point_motion(dc, R, om, cd, b, a):
+    """Arm r = R a (m), displacement u = dc + r - a (m) and velocity (m/s) of body b's point at
+    body-axes arm ``a`` (eq. V4)."""
+    r = _matvec(R[b], a)
+    return r, dc[b] + r - a, cd[b] + _cross(om[b], r)
+
+
+@_jit
 def _floating_pose(th, thd):
     """R = R_z(psi) R_y(chi) R_x(phi) (eq. V1) and omega of a floating body from its six joint
     values and rates (x, y, z, psi, chi, phi), with the rotation axes e_z, e_y' = R_z e_y and
@@ -119,8 +155,8 @@ def _vkinematics(state, V, regions, M):
     joint axes (6 x 3), vectors [e_phi, e_s, e_3, G, v_G, omega_f, omega_r], scalars
     [phi', psi', Omega, flange force (N)], contacts [points, t_y, normals] (2 x 3 each) and the
     per-contact creep coefficients of the table (2 x 4; zero when frozen)."""
-    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
-    n = state.size // 2
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
+    n = _n_dof(bi)
     nb, nw = bi.shape[0], wi.shape[0]
     dc = np.zeros((nb, 3))
     R = np.zeros((nb, 3, 3))
@@ -189,10 +225,12 @@ def _vkinematics(state, V, regions, M):
 
 
 @_jit
-def _vloads(M, dc, R, om, cd):
-    """Moments about the CG (N m) and forces (N) on every body's carrying link of gravity (V6)
-    and the force elements (V4-V5, law A1): (n_b x 3, n_b x 3)."""
-    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+def _vloads(M, dc, R, om, cd, sd, sdot, dforce):
+    """Moments about the CG (N m) and forces (N) on every body's carrying link of gravity (V6),
+    the force elements (V4-V5, law A1) and the Maxwell yaw dampers at dashpot elongations ``sd``
+    (Y1-Y2, law A2): (n_b x 3, n_b x 3). Each damper's s' (Y3, m/s) goes into ``sdot`` and its
+    axial force on the lower body (N) into ``dforce``."""
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     nb = bi.shape[0]
     Mw = np.zeros((nb, 3))
     Fw = np.zeros((nb, 3))
@@ -201,18 +239,30 @@ def _vloads(M, dc, R, om, cd):
     zero = np.zeros(3)
     for e in range(ei.shape[0]):
         lo, up = ei[e, 0], ei[e, 1]
-        a_l = ef[e, 0:3]
-        r_l = _matvec(R[lo], a_l)
-        u_l = dc[lo] + r_l - a_l
-        v_l = cd[lo] + _cross(om[lo], r_l)
+        r_l, u_l, v_l = _point_motion(dc, R, om, cd, lo, ef[e, 0:3])
         if up >= 0:
-            a_u = ef[e, 3:6]
-            r_u = _matvec(R[up], a_u)
-            u_u = dc[up] + r_u - a_u
-            v_u = cd[up] + _cross(om[up], r_u)
+            r_u, u_u, v_u = _point_motion(dc, R, om, cd, up, ef[e, 3:6])
         else:  # the moving frame: a fixed point
             r_u, u_u, v_u = zero, zero, zero
         f = _spring_damper_force(ef[e, 12:15], ef[e, 6:9], ef[e, 9:12], u_l, u_u, v_l, v_u)
+        Mw[lo] += _cross(r_l, f)
+        Fw[lo] += f
+        if up >= 0:
+            Mw[up] -= _cross(r_u, f)
+            Fw[up] -= f
+    for e in range(di.shape[0]):
+        lo, up = di[e, 0], di[e, 1]
+        r_l, u_l, v_l = _point_motion(dc, R, om, cd, lo, df[e, 0:3])
+        if up >= 0:
+            r_u, u_u, v_u = _point_motion(dc, R, om, cd, up, df[e, 3:6])
+        else:
+            r_u, u_u, v_u = zero, zero, zero
+        ax = df[e, 6:9]
+        d = ax[0] * (u_l[0] - u_u[0]) + ax[1] * (u_l[1] - u_u[1]) + ax[2] * (u_l[2] - u_u[2])  # (Y1)
+        fa = _maxwell_force(df[e, 10], d, sd[e])
+        sdot[e] = _maxwell_rate(df[e, 9], df[e, 10], d, sd[e])
+        dforce[e] = fa
+        f = fa * ax
         Mw[lo] += _cross(r_l, f)
         Fw[lo] += f
         if up >= 0:
@@ -222,17 +272,18 @@ def _vloads(M, dc, R, om, cd):
 
 
 @_jit
-def _vdynamics(state, V, regions, M, guess, solve, qdd, wout):
-    """The vehicle's forward dynamics: q'' into ``qdd`` (n), and per wheelset into ``wout``
-    (n_w x 5) its normal loads (left, right; N), the balance residual of (D2) (N), the load
-    passes and whether they converged (1/0).
+def _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce):
+    """The vehicle's forward dynamics at ``state`` = [q; q'; s]: q'' into ``qdd`` (n), and per
+    wheelset into ``wout`` (n_w x 5) its normal loads (left, right; N), the balance residual of
+    (D2) (N), the load passes and whether they converged (1/0); per yaw damper s' (m/s) into
+    ``sdot`` and its axial force (N) into ``dforce``.
 
     ``regions`` (n_w): each wheelset's region (its table interval and flange branches);
     ``guess`` (n_w x 2) starts the load iteration; ``solve``: solve the loads (iterated with a
     load-dependent law, once otherwise; else they stay at ``guess``)."""
-    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz = _vkinematics(state, V, regions, M)
-    Mw, Fw = _vloads(M, dc, R, om, cd)
+    Mw, Fw = _vloads(M, dc, R, om, cd, state[2 * _n_dof(bi):], sdot, dforce)
     tmp = np.empty(8)
     for j in range(wi.shape[0]):
         b = wi[j, 0]
@@ -246,7 +297,7 @@ def _vdynamics(state, V, regions, M, guess, solve, qdd, wout):
         qdd[off], qdd[off + 1], qdd[off + 2] = tmp[0], tmp[1], tmp[2]
         for i in range(5):
             wout[j, i] = tmp[3 + i]
-    n = state.size // 2
+    n = _n_dof(bi)
     for b in range(bi.shape[0]):
         if bi[b, 0] != 1:
             continue
@@ -291,19 +342,24 @@ def _vdynamics(state, V, regions, M, guess, solve, qdd, wout):
 
 @_jit
 def _vrhs(state, V, regions, M, guess, solve, out):
-    """d/dt (q, q') into ``out`` (2 n); with ``solve`` the converged normal loads replace
+    """d/dt [q; q'; s] into ``out`` (2 n + n_d); with ``solve`` the converged normal loads replace
     ``guess`` (the next evaluation starts from them)."""
-    n = state.size // 2
+    n = _n_dof(M[0])
     nw = M[2].shape[0]
+    nd = M[15].shape[0]
     qdd = np.empty(n)
     wout = np.empty((nw, 5))
-    _vdynamics(state, V, regions, M, guess, solve, qdd, wout)
+    sdot = np.empty(nd)
+    dforce = np.empty(nd)
+    _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce)
     if solve:
         for j in range(nw):
             guess[j, 0], guess[j, 1] = wout[j, 0], wout[j, 1]
     for i in range(n):
         out[i] = state[n + i]
         out[n + i] = qdd[i]
+    for i in range(nd):
+        out[2 * n + i] = sdot[i]
     return wout
 
 
@@ -339,7 +395,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     rejected, crossings, cut-backs, load passes]; ``carry`` = [error norm, last trial rejected, f0
     valid], ``guess`` (n_w x 2), ``f0`` (2n) and ``regions`` go from one call to the next (the
     results do not depend on the chunking)."""
-    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv = M
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = state.size
     nw = wi.shape[0]
     yi = np.empty(nw, np.int64)

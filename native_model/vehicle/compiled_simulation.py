@@ -27,7 +27,7 @@ from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABL
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.response import (VehicleResponse, VehicleSimulationError, _cone_climb_limit, _left_table,
-                                           derived_outputs, floor_points, initial_state)
+                                           derived_outputs, floor_points, full_state, initial_state)
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError
 
@@ -59,11 +59,13 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     ----------
     model : VehicleModel
         With the run's contact forces; :func:`~native_model.vehicle.compiled_dynamics.compiled_path_refusal`
-        must be None (a ModelError says why otherwise, e.g. Maxwell yaw dampers).
+        must be None (a ModelError says why otherwise, e.g. textbook kinematics).
     V : float
         Speed at t = 0, m/s.
-    state0 : array_like (2 n_dof,), optional
-        (q, q_dot). Default: :func:`~native_model.vehicle.simulation.initial_state` with ``y0``, ``offset``.
+    state0 : array_like (2 n_dof,) or (2 n_dof + n_dampers,), optional
+        (q, q_dot) or [q; q_dot; s] (s: the yaw dampers' dashpot elongations, m; a (q, q_dot)
+        start gets their steady values). Default:
+        :func:`~native_model.vehicle.simulation.initial_state` with ``y0``, ``offset``.
     t_end : float
         End time, s.
     rate : float
@@ -99,9 +101,8 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     """
     cv = compiled(model)
     n = model.n_dof
-    s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else np.array(state0, float)
-    if s0.shape != (2 * n,) or not np.all(np.isfinite(s0)):
-        raise ValueError(f"state0: expected {2 * n} finite values (q, q_dot), got shape {s0.shape}")
+    s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else full_state(model, state0)
+    n_s = s0.size  # 2 n + n_dampers
     if not (t_end > 0.0 and output_period > 0.0 and chunk_steps >= 1):
         raise ValueError(f"t_end, output_period and chunk_steps must be positive, got {t_end!r}, {output_period!r}, "
                          f"{chunk_steps!r}")
@@ -118,12 +119,12 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     state = s0.copy()
     regions = cv.regions(state[:n])
     guess = np.ascontiguousarray(np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2))  # W_j / 2, as the reference
-    f0 = np.empty(2 * n)
+    f0 = np.empty(n_s)
     carry = np.array([1e-4, 0.0, 0.0])  # error norm, last trial rejected, f0 valid
     counters = np.zeros(6, dtype=np.int64)
     where = np.zeros(1, dtype=np.int64)
     t_out = output_grid(t_end, output_period)
-    out = np.empty((t_out.size, 2 * n))
+    out = np.empty((t_out.size, n_s))
     t, h, n_done = 0.0, min(1e-4, float(t_end)), 0
     reported = 0.0
     wall = time.perf_counter()
@@ -150,12 +151,12 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     qs = out[:n_done].T
     # as the reference's solve_ivp, the output grid ends at the last grid time before an event
     speeds = speed(tt)
-    loads = acc = None
+    loads = acc = forces = None
     points = floor_points(model, floor_height)
     wall_derived = time.perf_counter()
     if derived:
-        loads, acc = derived_outputs(model, points, qs, speeds, lambda q, qd, V, warm: cv.dynamics(
-            q, qd, V, normal_loads=warm, solve_loads=True))
+        loads, acc, forces = derived_outputs(model, points, qs, speeds, lambda q, qd, s, V, warm: cv.dynamics(
+            q, qd, V, normal_loads=warm, solve_loads=True, s=s))
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
@@ -168,10 +169,11 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
                                                                                         + counters[4]), 1),
              "wall_time_s": wall, "derived_wall_time_s": wall_derived if derived else 0.0,
              "s_per_simulated_s": wall / simulated if simulated > 0 else float("nan")}
-    return VehicleResponse(t=tt, coordinates=model.coordinates, q=qs[:n], q_dot=qs[n:], speed=speeds,
+    return VehicleResponse(t=tt, coordinates=model.coordinates, q=qs[:n], q_dot=qs[n:2 * n], speed=speeds,
                            wheelsets=tuple(p.body.name for p in model.parts if p.is_wheelset),
                            normal_loads=loads, floor=points, floor_acceleration=acc if points else None,
-                           event=event, stats=stats)
+                           event=event, stats=stats, dampers=tuple(d.name for d in model.dampers), s=qs[2 * n:],
+                           damper_force=forces)
 
 
 __all__ = ["compiled", "simulate_compiled"]

@@ -31,17 +31,25 @@ lifted wheel is clipped to zero load. Textbook kinematics keeps
 W_j / 2 (its contact parameters are constant), as the suspended wheelset does.
 
 Frames and the carbody carry no contact: their accelerations are one solve of their block.
+
+Maxwell yaw dampers (``docs/vehicle_model.md``, "Yaw dampers", Y1-Y3) add their dashpot
+elongations s to the state, [q; q_dot; s]: at the given s their wrenches join the force elements'
+on the two bodies (:func:`native_model.vehicle.maxwell.add_damper_wrenches`, the function the
+linearization differentiates), and :attr:`VehicleDynamics.s_dot` is (Y3)
+(:func:`~native_model.vehicle.maxwell.damper_rates`). The dampers act on frames and carbody only,
+so a wheelset's load iteration sees them through nothing but its own element wrenches.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from native_model.denoc import convective_inertia, generalized_forces, generalized_inertia
 from native_model.vehicle.equations_of_motion import body_state, element_sides, states
 from native_model.vehicle.force_elements import element_wrenches, gravity_wrench
+from native_model.vehicle.maxwell import add_damper_wrenches, damper_forces, damper_rates
 from native_model.vehicle.model import VehicleModel
 from native_model.wheelset.equations_of_motion import (
     contact_wrenches,
@@ -49,7 +57,6 @@ from native_model.wheelset.equations_of_motion import (
     reaction_matrix,
 )
 from native_model.wheelset.mechanism import ROTOR_LINK
-from railcore.errors import ModelError
 
 #: Default iteration budget and relative tolerance of the load fixed point. The fixed point
 #: contracts by ~0.1 per pass at strongly saturated, yawed states (measured on the Manchester
@@ -75,6 +82,11 @@ class VehicleDynamics:
         Passes of the load fixed point per wheelset (1 where the loads are not iterated).
     converged : bool
         Every wheelset's loads changed by less than the tolerance on the last pass.
+    s_dot : ndarray (n_dampers,)
+        Rates of the yaw dampers' dashpot elongations (Y3), m/s, ``model.dampers`` order (empty
+        without dampers).
+    damper_force : ndarray (n_dampers,)
+        Their axial forces on the frames, -k (d - s), N (:func:`~native_model.vehicle.maxwell.damper_forces`).
     """
 
     q_ddot: np.ndarray
@@ -82,6 +94,8 @@ class VehicleDynamics:
     balance: np.ndarray
     iterations: np.ndarray
     converged: bool
+    s_dot: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    damper_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def static_normal_loads(model: VehicleModel) -> np.ndarray:
@@ -104,8 +118,9 @@ def _padded(part, q, q_dot):
     return q3, qd3
 
 
-def _non_contact_wrenches(model: VehicleModel, sts) -> list[np.ndarray]:
-    """Link wrenches (n_links x 6) of gravity and every force element on each body."""
+def _non_contact_wrenches(model: VehicleModel, sts, s=None) -> list[np.ndarray]:
+    """Link wrenches (n_links x 6) of gravity, every force element and every yaw damper (at its
+    dashpot elongation ``s``, m) on each body."""
     wrenches = [gravity_wrench(p, model.g) for p in model.parts]
     for element in model.elements:
         (pl, stl), upper = element_sides(model, element, sts)
@@ -113,11 +128,13 @@ def _non_contact_wrenches(model: VehicleModel, sts) -> list[np.ndarray]:
         wrenches[model.index(element.lower)][pl.link] += w_l
         if upper is not None:
             wrenches[model.index(element.upper)][upper[0].link] += w_u
+    if model.dampers:
+        wrenches = add_damper_wrenches(model, sts, s, wrenches)
     return wrenches
 
 
 def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_iter: int = MAX_ITER,
-             tol: float = TOL, solve_loads: bool | None = None) -> VehicleDynamics:
+             tol: float = TOL, solve_loads: bool | None = None, s=None) -> VehicleDynamics:
     """Forward dynamics of (V2) with the wheelsets' normal loads (module docstring, D1-D2).
 
     Parameters
@@ -140,19 +157,20 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
         Solve (D2) for the loads. Default: when the creep law needs them (:func:`loads_iterate`).
         True with linear creep solves them once, for output (the accelerations do not use them);
         textbook kinematics always reports W_j / 2.
+    s : array_like (n_dampers,), optional
+        Dashpot elongations of the Maxwell yaw dampers, m, ``model.dampers`` order (default 0,
+        the reference's).
 
     Returns
     -------
     VehicleDynamics
+        With the dampers' rates ``s_dot`` and forces.
     """
-    if getattr(model, "dampers", ()):
-        # the dashpot elongations are extra first-order states this time-domain path does not carry
-        raise ModelError(f"{model.name}: the vehicle's dynamics with normal loads has no Maxwell yaw-damper "
-                         "states yet; remove the [yaw_damper] tables")
     q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
+    s_d = None if s is None else np.asarray(s, dtype=float)  # (``s`` names each body's slice below)
     sl = model.slices()
     sts = states(model, q, q_dot, V)
-    wrenches = _non_contact_wrenches(model, sts)
+    wrenches = _non_contact_wrenches(model, sts, s_d)
     loads0 = static_normal_loads(model) if normal_loads is None else np.asarray(normal_loads, dtype=float)
     needs = model.forces.needs_normal_loads
     textbook = model.assembly.kinematics == "textbook"
@@ -199,7 +217,10 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
         q_ddot[s] = qdd
         loads_out[j], passes[j] = loads, n
         j += 1
-    return VehicleDynamics(q_ddot, loads_out, balance, passes, converged)
+    if not model.dampers:
+        return VehicleDynamics(q_ddot, loads_out, balance, passes, converged)
+    return VehicleDynamics(q_ddot, loads_out, balance, passes, converged, damper_rates(model, sts, s_d),
+                           damper_forces(model, sts, s_d))
 
 
 def rail_forces(model: VehicleModel, q, q_dot, V: float, normal_loads) -> np.ndarray:

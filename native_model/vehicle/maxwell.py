@@ -18,9 +18,12 @@ s, the dashpot's elongation (m), is one internal state per damper, ordered as
 this module only supplies the kinematics and the wrenches. The element carries no preload: in
 the reference pose d = s = 0.
 
-Hooks for the time-domain code (state [q; q_dot; s]): :func:`add_damper_wrenches` adds every
-damper's wrenches to the per-body link wrenches before the projection (as the spring-dampers'
-are added), :func:`damper_rates` gives s_dot.
+The time-domain code (state [q; q_dot; s], :func:`native_model.vehicle.dynamics.dynamics`)
+calls :func:`add_damper_wrenches` to add every damper's wrenches to the per-body link wrenches
+before the projection (as the spring-dampers' are added), :func:`damper_rates` for s_dot and
+:func:`damper_forces` for the output (the axial force on the lower body, N); the linearization
+calls the same element functions. :func:`steady_states` is the s at which every dashpot is at
+rest (s = d, no force): the initial dashpot state of a run.
 """
 
 from __future__ import annotations
@@ -135,5 +138,25 @@ def damper_rates(model, states, s) -> np.ndarray:
     return np.array(rates, dtype=np.result_type(s, float, *rates))
 
 
-__all__ = ["add_damper_wrenches", "damper_elongation", "damper_rate", "damper_rates", "damper_sides",
-           "damper_wrenches"]
+def damper_elongations(model, states) -> np.ndarray:
+    """d (m) of every damper (Y1), ``model.dampers`` order, at the per-body states ``states``."""
+    return np.array([damper_elongation(d, *damper_sides(model, d, states))[0] for d in model.dampers], dtype=float)
+
+
+def damper_forces(model, states, s) -> np.ndarray:
+    """Axial force e . f_l = -k (d - s) of every damper on its lower body (the frame), N (A2);
+    positive pushes the frame's point along +e (vehicle x). Arguments as :func:`add_damper_wrenches`."""
+    s = _check_states(model, s)
+    d = damper_elongations(model, states)
+    return np.array([damper.axis @ maxwell_force(damper, d[i], s[i]) for i, damper in enumerate(model.dampers)],
+                    dtype=float)
+
+
+def steady_states(model, states) -> np.ndarray:
+    """The dashpot elongations s = d (m) at which every damper carries no force and its dashpot is
+    at rest (s_dot = 0 in Y3): the initial state of a run started at rest."""
+    return damper_elongations(model, states)
+
+
+__all__ = ["add_damper_wrenches", "damper_elongation", "damper_elongations", "damper_forces", "damper_rate",
+           "damper_rates", "damper_sides", "damper_wrenches", "steady_states"]

@@ -171,6 +171,12 @@ class VehicleResponse:
         The carbody floor points (empty without a carbody).
     floor_acceleration : ndarray (n, n_points, 3) or None
         Their accelerations (x, y, z; vehicle axes, no gravity), m/s^2.
+    dampers : tuple of str
+        The Maxwell yaw dampers (``"yaw_damper.b1.left"``, ``model.dampers`` order; empty without).
+    s : ndarray (n_dampers, n)
+        Their dashpot elongations (the state's last part), m.
+    damper_force : ndarray (n, n_dampers) or None
+        Their axial forces on the frames, -k (d - s), N (None without derived outputs).
     event : str or None
         Why the run ended early: ``"y_stop"`` (|w1.y| reached ``y_stop``), ``"flange_climb"``
         (a wheelset reached the flange-climb limit of a cone's flange spring), or None.
@@ -189,6 +195,15 @@ class VehicleResponse:
     floor_acceleration: np.ndarray | None = None
     event: str | None = None
     stats: dict = field(default_factory=dict)
+    dampers: tuple[str, ...] = ()
+    s: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    damper_force: np.ndarray | None = None
+
+    @property
+    def state(self) -> np.ndarray:
+        """The full state [q; q_dot; s] along the run, (2 n_dof + n_dampers, n)."""
+        s = self.s if self.s.size else np.zeros((0, self.t.size))
+        return np.concatenate([self.q, self.q_dot, s])
 
     @property
     def stopped_by_event(self) -> bool:
@@ -215,9 +230,15 @@ class VehicleResponse:
     def series(self, name: str) -> np.ndarray:
         """Any output by name (:meth:`names`): ``"w1.y"`` (coordinate), ``"w1.y_dot"`` (rate),
         ``"w1.N_left"``, ``"w1.N_right"`` (normal loads, N), ``"floor.mid.ay"`` (floor
-        acceleration along y, m/s^2), ``"speed"``."""
+        acceleration along y, m/s^2), ``"yaw_damper.b1.left"`` (a yaw damper's axial force on
+        its frame, N), ``"yaw_damper.b1.left.s"`` (its dashpot elongation, m), ``"speed"``."""
         if name == "speed":
             return self.speed
+        if name in self.dampers:
+            self._require(self.damper_force, name)
+            return self.damper_force[:, self.dampers.index(name)]
+        if name.endswith(".s") and name[:-2] in self.dampers:
+            return self.s[self.dampers.index(name[:-2])]
         if name in self.coordinates:
             return self.coordinate(name)
         if name.endswith("_dot") and name[:-4] in self.coordinates:
@@ -239,21 +260,50 @@ class VehicleResponse:
             out += [f"{w}.{s}" for w in self.wheelsets for s in ("N_left", "N_right")]
         if self.floor_acceleration is not None:
             out += [f"floor.{p.name}.a{a}" for p in self.floor for a in "xyz"]
+        out += [f"{d}.s" for d in self.dampers]
+        if self.damper_force is not None:
+            out += list(self.dampers)
         return out
 
     def _require(self, value, name):
         if value is None:
-            raise KeyError(f"{name!r}: the run was made with derived=False (no loads or floor accelerations)")
+            raise KeyError(f"{name!r}: the run was made with derived=False (no loads, floor accelerations or "
+                           "damper forces)")
 
 
 def initial_state(model: VehicleModel, y0: float = 0.0, offset: str = "w1") -> np.ndarray:
-    """(q, q_dot) at rest with a lateral offset y0 (m) of ``offset``: ``"w1"`` (or any wheelset
-    name) or ``"all"`` (every wheelset); frames and carbody at their reference."""
+    """[q; q_dot; s] at rest with a lateral offset y0 (m) of ``offset``: ``"w1"`` (or any wheelset
+    name) or ``"all"`` (every wheelset); frames and carbody at their reference, every yaw damper's
+    dashpot at its steady elongation (:func:`full_state`)."""
     s = np.zeros(2 * model.n_dof)
     names = [p.body.name for p in model.parts if p.is_wheelset] if offset == "all" else [offset]
     for w in names:
         s[model.coordinates.index(f"{w}.y")] = float(y0)
-    return s
+    return full_state(model, s)
+
+
+def full_state(model: VehicleModel, state) -> np.ndarray:
+    """The run's state [q; q_dot; s] (2 n_dof + n_dampers) from ``state``: as it is if it has the
+    dashpot elongations s, else (q, q_dot) completed with the steady s = d(q) of every yaw damper
+    (:func:`native_model.vehicle.maxwell.steady_states`: no damper force, dashpots at rest).
+
+    Raises
+    ------
+    ValueError
+        If ``state`` has neither 2 n_dof nor 2 n_dof + n_dampers finite values.
+    """
+    from native_model.vehicle.equations_of_motion import states
+    from native_model.vehicle.maxwell import steady_states
+
+    state = np.array(state, dtype=float)
+    n, m = model.n_dof, len(model.dampers)
+    if state.ndim != 1 or state.size not in (2 * n, 2 * n + m) or not np.all(np.isfinite(state)):
+        raise ValueError(f"{model.name}: the state must be {2 * n} finite values (q, q_dot)"
+                         + (f" or {2 * n + m} ([q; q_dot; s], s the {m} yaw dampers' dashpot elongations in m)" if m else "")
+                         + f", got shape {state.shape}")
+    if state.size == 2 * n + m:
+        return state
+    return np.concatenate([state, steady_states(model, states(model, state[:n], state[n:], 1.0))])
 
 
 def _wheelset_y_indices(model: VehicleModel) -> list[int]:
@@ -293,26 +343,30 @@ def _left_table(model: VehicleModel, state, V, t) -> VehicleSimulationError:
 
 
 def derived_outputs(model: VehicleModel, points, states, speeds, dynamics_of):
-    """Normal loads (n, n_wheelsets, 2) and floor accelerations (n, n_points, 3) along a run.
+    """Normal loads (n, n_wheelsets, 2), floor accelerations (n, n_points, 3) and yaw-damper
+    forces (n, n_dampers; N) along a run.
 
-    ``states`` (2 n_dof, n) and ``speeds`` (n,) are the output samples; ``dynamics_of(q, q_dot, V,
-    normal_loads)`` is the engine's forward dynamics with the loads solved (the reference
-    :func:`native_model.vehicle.dynamics.dynamics` or the compiled one), warm-started from the
-    previous sample's loads.
+    ``states`` ([q; q_dot; s], n) and ``speeds`` (n,) are the output samples; ``dynamics_of(q,
+    q_dot, s, V, normal_loads)`` is the engine's forward dynamics with the loads solved (the
+    reference :func:`native_model.vehicle.dynamics.dynamics` or the compiled one), warm-started
+    from the previous sample's loads.
     """
     n = model.n_dof
     n_t = states.shape[1]
     loads = np.empty((n_t, len(_wheelset_y_indices(model)), 2))
     acc = np.empty((n_t, len(points), 3))
+    forces = np.empty((n_t, len(model.dampers)))
     warm = None
     for k in range(n_t):
-        q, qd = states[:n, k], states[n:, k]
-        d = dynamics_of(q, qd, speeds[k], warm)
+        q, qd, s = states[:n, k], states[n:2 * n, k], states[2 * n:, k]
+        d = dynamics_of(q, qd, s, speeds[k], warm)
         warm = d.normal_loads
         loads[k] = d.normal_loads
+        if model.dampers:
+            forces[k] = d.damper_force
         if points:
             acc[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
-    return loads, acc
+    return loads, acc, forces
 
 
-__all__ = ['DEFAULT_FLOOR_HEIGHT', 'derived_outputs', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']
+__all__ = ['DEFAULT_FLOOR_HEIGHT', 'derived_outputs', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'full_state', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']

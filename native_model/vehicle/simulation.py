@@ -1,8 +1,11 @@
 """Time simulation of the native vehicle and its nonlinear-critical-speed simulator
 (``docs/vehicle_model.md``, "Native time simulation and nonlinear critical speed").
 
-The state is (q, q_dot) in ``model.coordinates`` order; each wheelset's linkage keeps both wheels
-on the rails, so any initial q is on the contact manifold. The right-hand side is
+The state is [q; q_dot; s]: (q, q_dot) in ``model.coordinates`` order, then the Maxwell yaw
+dampers' dashpot elongations s (m, ``model.dampers`` order; none without dampers), whose rates
+are (Y3) of ``docs/vehicle_model.md``. Each wheelset's linkage keeps both wheels on the rails, so
+any initial q is on the contact manifold; a start given as (q, q_dot) gets every dashpot at its
+steady elongation (:func:`~native_model.vehicle.response.full_state`). The right-hand side is
 :func:`native_model.vehicle.dynamics.dynamics` (saturating creep with the normal loads as the
 linkages' reactions, the flange spring or the contact table's flange), integrated by SciPy's
 ``solve_ivp`` (explicit DOP853 by default, as the suspended wheelset's reference engine: the creep
@@ -12,8 +15,9 @@ the compiled path (:mod:`native_model.vehicle.compiled_simulation`), which
 :func:`vehicle_simulator` takes by default when the model allows it.
 
 Outputs (:class:`VehicleResponse`, by name through :meth:`VehicleResponse.series`): every
-coordinate and rate, each wheelset's lateral displacement and normal loads, and the carbody floor
-accelerations (:func:`floor_points`, :func:`floor_motion`) above each bogie centre and at mid-car.
+coordinate and rate, each wheelset's lateral displacement and normal loads, the carbody floor
+accelerations (:func:`floor_points`, :func:`floor_motion`) above each bogie centre and at mid-car,
+and each yaw damper's force (N) and dashpot elongation (m).
 
 Failures (:class:`VehicleSimulationError`, ``kind`` as ``railcore.nonlinear_speed``'s verdicts):
 ``"flange_climb"`` when a wheelset leaves its contact table at an end where the leading wheel is
@@ -42,6 +46,7 @@ from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run
     floor_motion,
     VehicleSimulationError,
     VehicleResponse,
+    full_state,
     initial_state,
     _wheelset_y_indices,
     _cone_climb_limit,
@@ -65,8 +70,9 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         forces=case.contact_forces)`` for the case's saturation).
     V : float
         Speed at t = 0, m/s.
-    state0 : array_like (2 n_dof,), optional
-        (q, q_dot). Default: :func:`initial_state` with ``y0`` and ``offset``.
+    state0 : array_like (2 n_dof,) or (2 n_dof + n_dampers,), optional
+        (q, q_dot), or [q; q_dot; s] with the yaw dampers' dashpot elongations (m). Default:
+        :func:`initial_state` with ``y0`` and ``offset``; a (q, q_dot) start gets the steady s.
     t_end : float
         End time, s.
     y0 : float, optional
@@ -87,7 +93,8 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         Called with the fraction of t_end done, at most every 1 % of t_end; may raise to stop.
     derived : bool
         Compute the normal loads and floor accelerations at the output times (one more dynamics
-        evaluation per output sample); False for a run that needs only the coordinates.
+        evaluation per output sample) and the yaw dampers' forces; False for a run that needs only
+        the state.
     floor_height : float, optional
         Floor height above the top of rail, m (default :data:`DEFAULT_FLOOR_HEIGHT`).
     engine : {"reference", "compiled"}
@@ -101,8 +108,10 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     VehicleSimulationError
         ``kind`` "flange_climb" (left a table on its flange) or "numerical".
     railcore.errors.ModelError
-        ``engine="compiled"`` for a model the compiled path does not take (Maxwell yaw dampers,
-        textbook kinematics: :func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal`).
+        ``engine="compiled"`` for a model the compiled path does not take (textbook kinematics:
+        :func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal`).
+    ValueError
+        ``state0`` of the wrong size.
     """
     if engine == "compiled":
         from native_model.vehicle.compiled_simulation import simulate_compiled
@@ -115,9 +124,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     from scipy.integrate import solve_ivp
 
     n = model.n_dof
-    s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else np.asarray(state0, float)
-    if s0.shape != (2 * n,):
-        raise ValueError(f"state0: expected {2 * n} values (q, q_dot), got shape {s0.shape}")
+    s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else full_state(model, state0)
     V0 = float(V)
     last = {"t": 0.0, "s": s0.copy(), "loads": None, "nfev": 0, "passes": 0}
     reported = [0.0]
@@ -131,11 +138,11 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
             reported[0] = t
             progress(t / t_end)
         # warm start: the last evaluation's loads, within tol of this one's after one or two passes
-        d = dynamics(model, s[:n], s[n:], speed(t), normal_loads=last["loads"])
+        d = dynamics(model, s[:n], s[n:2 * n], speed(t), normal_loads=last["loads"], s=s[2 * n:])
         last["loads"] = d.normal_loads
         last["nfev"] += 1
         last["passes"] += int(d.iterations.max())
-        return np.concatenate([s[n:], d.q_ddot])
+        return np.concatenate([s[n:2 * n], d.q_ddot, d.s_dot])
 
     events = []
     y_idx = _wheelset_y_indices(model)
@@ -174,12 +181,12 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         event = "y_stop" if (y_stop is not None and hit and hit[0] == 0) else "flange_climb"
     t = sol.t
     speeds = speed(t)
-    loads = acc = None
+    loads = acc = forces = None
     points = floor_points(model, floor_height)
     wall_derived = time.perf_counter()
     if derived:
-        loads, acc = derived_outputs(model, points, sol.y, speeds, lambda q, qd, V, warm: dynamics(
-            model, q, qd, V, normal_loads=warm, solve_loads=True))
+        loads, acc, forces = derived_outputs(model, points, sol.y, speeds, lambda q, qd, s, V, warm: dynamics(
+            model, q, qd, V, normal_loads=warm, solve_loads=True, s=s))
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
@@ -188,10 +195,11 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
              "load_passes_per_evaluation": last["passes"] / max(last["nfev"], 1), "wall_time_s": wall,
              "derived_wall_time_s": wall_derived if derived else 0.0,
              "s_per_simulated_s": wall / simulated if simulated > 0 else float("nan")}
-    return VehicleResponse(t=t, coordinates=model.coordinates, q=sol.y[:n], q_dot=sol.y[n:], speed=speeds,
+    return VehicleResponse(t=t, coordinates=model.coordinates, q=sol.y[:n], q_dot=sol.y[n:2 * n], speed=speeds,
                            wheelsets=tuple(p.body.name for p in model.parts if p.is_wheelset),
                            normal_loads=loads, floor=points, floor_acceleration=acc if points else None,
-                           event=event, stats=stats)
+                           event=event, stats=stats, dampers=tuple(d.name for d in model.dampers),
+                           s=sol.y[2 * n:], damper_force=forces)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -199,10 +207,14 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
 # --------------------------------------------------------------------------------------------------
 
 def vehicle_fingerprint(model: VehicleModel, **settings) -> str:
-    """sha256 (16 hex digits) of the vehicle, contact-force model, kinematics, integrator settings
-    and the bytes of every profile file (an edited profile never reuses stored verdicts)."""
+    """sha256 (16 hex digits) of the vehicle, contact-force model, kinematics, the state's layout
+    (the yaw dampers carried as states), integrator settings and the bytes of every profile file
+    (an edited profile never reuses stored verdicts)."""
     vehicle = model.assembly.vehicle
+    layout = ("q", "q_dot", tuple(d.name for d in model.dampers))
     parts = [repr((model.name, vehicle, model.forces, model.assembly.kinematics, sorted(settings.items())))]
+    if model.dampers:  # verdicts stored before the dampers ran in the time domain are not reused
+        parts.append(repr(layout))
     paths = sorted({str(p) for w in vehicle.wheelsets if isinstance(w.profile, WheelRailProfiles)
                     for p in (w.profile.wheel_path, w.profile.rail_path)})
     parts += [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths]
@@ -214,7 +226,8 @@ class VehicleSimulator:
     """A :class:`railcore.nonlinear_speed.Simulator` for the native vehicle.
 
     A float ``y0`` offsets ``offset`` (default the leading wheelset w1) laterally from rest; a
-    :class:`~railcore.nonlinear_speed.History` continues from its final state. The history's
+    :class:`~railcore.nonlinear_speed.History` continues from its final state ([q; q_dot; s],
+    the yaw dampers' dashpot states included). The history's
     ``y`` is the leading wheelset's lateral displacement (the hunting coordinate). Build it with
     :func:`vehicle_simulator`.
     """
@@ -236,7 +249,7 @@ class VehicleSimulator:
         from railcore.nonlinear_speed import History
 
         if isinstance(y0, History):
-            return np.asarray(y0.final_state, float)
+            return full_state(self.model, y0.final_state)
         return initial_state(self.model, float(y0), self.offset)
 
     def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
@@ -258,7 +271,7 @@ class VehicleSimulator:
                                     "a wheelset's |y| reached the flange-climb limit", float(r.speed[-1]), t_f,
                                     kind="flange_climb")
         return History(t=r.t, y=r.lateral("w1"), speed=r.speed,
-                       final_state=np.concatenate([r.q[:, -1], r.q_dot[:, -1]]),
+                       final_state=r.state[:, -1],
                        stopped=r.event == "y_stop", stats=r.stats)
 
 
@@ -286,8 +299,8 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         Default: :func:`vehicle_fingerprint` of the model and these settings.
     engine : {"compiled", "reference"}, optional
         Default: ``"compiled"`` when the model runs on it
-        (:func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal` is None: no Maxwell
-        yaw dampers, exact kinematics), else ``"reference"``. ``"compiled"`` for a model it does
+        (:func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal` is None: exact
+        kinematics), else ``"reference"``. ``"compiled"`` for a model it does
         not take raises the ModelError that says why.
     """
     from native_model.vehicle.compiled_dynamics import compiled_path_refusal
