@@ -50,8 +50,12 @@ coordinates across e carry nothing (both connectors act along e only) and are le
 coordinate along e is an ODE2 coordinate with a zero row of M: :func:`condense_massless` turns it
 into the first-order state s of :class:`railcore.linear_system.FirstOrderStates` (Exudyn's
 ``ComputeLinearizedSystem`` would invert M; this model takes M, K, C from the solver's Jacobians
-and condenses them itself). The time simulation of dampers is not built (a singular mass
-matrix; :func:`simulate` refuses them).
+and condenses them itself). In a time run (:func:`simulate`) the same junction is integrated as
+it is: generalized-alpha's Newton matrix M/(beta h^2) + C gamma/(beta h) + K is regular on its
+row (c gamma/(beta h) + k), with its two coordinates across e held by ``CoordinateConstraint``s
+(they carry nothing), and the start's accelerations, which Exudyn cannot solve from the singular
+M, are solved on the other coordinates (:func:`consistent_accelerations`; equal to Exudyn's own
+to 2e-12 NRMS without dampers, ``tests/test_yaw_damper_simulation.py``).
 
 Coordinates of the linear systems
 ---------------------------------
@@ -66,7 +70,7 @@ zero perturbations.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -77,7 +81,7 @@ from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
 from railcore.linear_system import FirstOrderStates, LinearSystem
 from railcore.parameters import GRAVITY, Creep, SuspendedWheelsetCase, Wheelset, WheelRailProfiles
-from railcore.vehicle import VehicleCase, vehicle_of_suspended_wheelset
+from railcore.vehicle import SidedWheelProfiles, VehicleCase, vehicle_of_suspended_wheelset
 from railcore.vehicle_assembly import CARBODY, FRAME, WHEELSET, SpringDamper, VehicleAssembly, assemble
 
 from exudyn_models.wheelset import (
@@ -107,6 +111,7 @@ __all__ = [
     "as_vehicle_case",
     "build_vehicle",
     "cartesian_offset",
+    "consistent_accelerations",
     "linearize",
     "simulate",
     "steady_state",
@@ -318,17 +323,54 @@ class VehicleModel:
                                  tuple(self.dampers), self.V)
 
 
-def _wheelset_cases(case: VehicleCase) -> list[_WheelsetCase]:
+class _SideCoefficients:
+    """Frozen linear creep coefficients per contact (left, right) in the interface of the contact
+    table's ``creep`` (:class:`exudyn_models.profile_contact.TableContact`: ``at(y, s, N)``), so
+    that each wheel reads its own (``Vehicle.creep[j]``: different profiles, different Hertz
+    contacts) and nothing else changes in the tabulated contact law."""
+
+    def __init__(self, left, right):
+        self._sides = {1: left.coefficients, -1: right.coefficients}
+
+    def at(self, y, s, N):
+        return self._sides[s]
+
+
+def _wheelset_cases(case: VehicleCase) -> list[tuple[_WheelsetCase, object]]:
+    """Per wheelset: its case for the contact functions and its contact table (None: the case's own
+    table or the cone model).
+
+    A wheelset with a different profile per side (:class:`railcore.vehicle.SidedWheelProfiles`)
+    gets the asymmetric pair's table (:mod:`railcore.geometry.sided_contact`, the native model's
+    too); one whose two contacts have different creep coefficients gets them per contact
+    (:class:`_SideCoefficients`). Its case carries the left pair as its profile: the contact
+    functions read the geometry from the table only (and the profile's kind for the checks).
+    """
+    from exudyn_models.profile_contact import TableContact, table_for_case
+
     v = case.vehicle
     out = []
     for j, (w, creep) in enumerate(zip(v.wheelsets, v.creep), start=1):
-        if creep.left != creep.right:
-            raise ModelError(f"case {case.name!r}: wheelset w{j} has different creep coefficients on its two "
-                             "contacts; the Exudyn contact user function takes one set per wheelset")
-        if not isinstance(w.profile, WheelRailProfiles) and not w.is_conical:
-            raise ModelError(f"case {case.name!r}: wheelset w{j}: the Exudyn vehicle has cones and symmetric "
-                             f"profile pairs only, got {type(w.profile).__name__}")
-        out.append(_WheelsetCase(f"{case.name}.w{j}", case.origin, w, creep.left, case.contact_forces))
+        sided = isinstance(w.profile, SidedWheelProfiles)
+        if not (sided or isinstance(w.profile, WheelRailProfiles) or w.is_conical):
+            raise ModelError(f"case {case.name!r}: wheelset w{j}: unknown wheel/rail profile {type(w.profile).__name__}")
+        uneven_creep = creep.left != creep.right
+        hertz = case.contact_forces is not None and case.contact_forces.creep_coefficients == "hertz"
+        if (sided or uneven_creep) and hertz:
+            raise ModelError(f"case {case.name!r}: wheelset w{j}: creep coefficients that follow the contact "
+                             "(creep_coefficients = 'hertz') are not built for a wheelset whose two wheels differ; "
+                             "use each side's frozen coefficients (creep_coefficients = 'frozen')")
+        if uneven_creep and w.is_conical:
+            raise ModelError(f"case {case.name!r}: wheelset w{j} has cones and different creep coefficients on its "
+                             "two contacts; the Exudyn cone contact takes one set (give the cones as a tabulated "
+                             "profile pair)")
+        wheelset = replace(w, profile=w.profile.left) if sided else w
+        wc = _WheelsetCase(f"{case.name}.w{j}", case.origin, wheelset, creep.left, case.contact_forces)
+        table = None
+        if sided or uneven_creep:
+            geometry = w.profile.table() if sided else table_for_case(wc)
+            table = TableContact(geometry, _SideCoefficients(creep.left, creep.right) if uneven_creep else None)
+        out.append((wc, table))
     return out
 
 
@@ -383,9 +425,9 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     nodes, bodies, reference, wheelsets = {}, {}, {}, []
     for b in assembly.bodies:
         if b.kind == WHEELSET:
-            wc = wcases[b.index - 1]
-            key = wc.wheelset.profile if isinstance(wc.wheelset.profile, WheelRailProfiles) else None
-            table = tables.get(key) if key is not None else None
+            wc, own = wcases[b.index - 1]
+            key = wc.wheelset.profile if own is None and isinstance(wc.wheelset.profile, WheelRailProfiles) else None
+            table = own if own is not None else (tables.get(key) if key is not None else None)
             setup = wheelset_contact_setup(wc, contact, user_functions, forces, table)
             if key is not None:
                 tables[key] = setup.table
@@ -568,11 +610,16 @@ class VehicleSteadyState:
 def _initial_guess(model: VehicleModel) -> np.ndarray:
     # Every wheelset lowered by its nominal penetration (as the wheelset's own Newton starts);
     # the bodies above at the reference: the springs are linear, Newton takes them in one step.
+    # A wheelset whose two wheels differ rests rolled at y = 0 (the table's rigid roll phi_t(0),
+    # zero for a symmetric pair): start there, or the larger wheel starts a fraction of a mm deep
+    # in its rail.
     q = np.zeros(model.n_ode2)
     for w in model.wheelsets:
         angle = w.table.contact_angle if w.table is not None else w.case.wheelset.profile.contact_angle
-        q[model.mbs.GetNodeODE2Index(w.node) + 2] = -_nominal_penetration(w.case, model.contact, w.setup.k_h,
-                                                                          angle) / math.cos(angle)
+        i = model.mbs.GetNodeODE2Index(w.node)
+        q[i + 2] = -_nominal_penetration(w.case, model.contact, w.setup.k_h, angle) / math.cos(angle)
+        if w.table is not None:
+            q[i + 3] = w.table.rigid_pose(0.0)[1]
     return q
 
 
@@ -689,12 +736,77 @@ class VehicleResponse:
         Per wheelset (``"w1"`` ..): lateral displacement of the centre (m) and yaw (rad).
     stats : dict
         Steps, Newton iterations, user-function calls, CPU time, the initial pose of w1.
+    damper_force : dict of str to numpy.ndarray
+        Per yaw damper (``"yaw_damper.b1.left"``): its axial force on the frame, N (the series
+        spring's, -k (d - s); the native ``VehicleResponse.series`` name and sign).
     """
 
     t: np.ndarray
     y: dict
     psi: dict
     stats: dict
+    damper_force: dict = field(default_factory=dict)
+
+
+def _held_coordinates(mbs) -> np.ndarray:
+    """Global ODE2 indices that a ``CoordinateConstraint`` to ground holds (at a constant value or
+    rate: zero acceleration): the spins, the carbody's x, the damper junctions' cross coordinates.
+
+    Raises
+    ------
+    ModelError
+        For any other kind of constraint (its reactions would couple the accelerations).
+    """
+    held = []
+    for i in range(mbs.systemData.NumberOfObjects()):
+        o = mbs.GetObject(i)
+        kind = o["objectType"]
+        if kind == "ConnectorCoordinate":
+            for k in o["markerNumbers"]:
+                marker = mbs.GetMarker(k)
+                node = marker["nodeNumber"]
+                if mbs.GetNode(node)["nodeType"] != "PointGround":
+                    held.append(mbs.GetNodeODE2Index(node) + marker["coordinate"])
+        elif "Joint" in kind or ("Constraint" in kind and kind != "ConnectorCoordinate"):
+            raise ModelError(f"consistent_accelerations: constraint object {i} ({kind}) is not a coordinate held "
+                             "against ground")
+    return np.array(sorted(set(held)), dtype=int)
+
+
+def consistent_accelerations(model: VehicleModel, q, q_t) -> np.ndarray:
+    """ODE2 accelerations at (q, q_t) (no reference values) for the start of a time run.
+
+    M a = RHS (Exudyn's own M and RHS, :func:`exudyn_models.wheelset.solver_matrices`) on every
+    coordinate neither held (:func:`_held_coordinates`: zero acceleration) nor a yaw damper's
+    junction; a junction has no mass, its equation is first order and fixes its rate, not an
+    acceleration (0 here: started with its dashpot at rest and the bodies at rest, its rate's
+    derivative k (x_l' - z') / c is 0). Without dampers this is what Exudyn's
+    ``computeInitialAccelerations`` solves.
+    """
+    M, _, _, rhs = model.jacobians(q, q_t)
+    skip = set(_held_coordinates(model.mbs).tolist())
+    for junction, _, _ in model.dampers.values():
+        i0 = model.mbs.GetNodeODE2Index(junction)
+        skip.update(range(i0, i0 + 3))
+    free = np.array([i for i in range(model.n_ode2) if i not in skip], dtype=int)
+    a = np.zeros(model.n_ode2)
+    a[free] = np.linalg.solve(M[np.ix_(free, free)], rhs[free])
+    return a
+
+
+def _hold_junctions(model: VehicleModel) -> None:
+    """Hold each damper junction's two coordinates across its axis at their reference (both
+    connectors act along the axis only: these rows are empty, and a time integrator's Newton
+    matrix would be singular there)."""
+    mbs = model.mbs
+    ground = mbs.AddNode(eii.NodePointGround())
+    g = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
+    for (junction, _, _), damper in zip(model.dampers.values(), model.assembly.dampers):  # the assembly's order
+        along = int(np.argmax(np.abs(_damper_axis(damper))))
+        for a in range(3):
+            if a != along:
+                mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[
+                    g, mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=junction, coordinate=a))]))
 
 
 def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,
@@ -706,9 +818,11 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     Starts from the centred steady run at ``V`` (m/s) with w1 moved to y0 on its contact manifold
     (the height and roll at which both its gaps keep their static penetration, as
     :func:`exudyn_models.wheelset.simulate`); every other body at its steady pose, all rates
-    zero except the spins. Integration: :func:`exudyn_models.wheelset.run_dynamic`
-    (generalized-alpha, fixed ``step`` s; the options are documented there and in
-    :func:`exudyn_models.wheelset.simulate`).
+    zero except the spins, every yaw damper's dashpot at rest (the steady state's junction).
+    Integration: :func:`exudyn_models.wheelset.run_dynamic` (generalized-alpha, fixed ``step`` s;
+    the options are documented there and in :func:`exudyn_models.wheelset.simulate`); with yaw
+    dampers the massless junctions are integrated as they are (module docstring) from
+    :func:`consistent_accelerations`.
 
     Raises
     ------
@@ -718,11 +832,7 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     if not (t_end > 0 and step > 0 and output_period > 0):
         raise ValueError(f"t_end, step and output_period must be positive, got {t_end!r}, {step!r}, {output_period!r}")
     model = build_vehicle(case, V, contact, forces=forces)
-    if model.dampers:
-        raise ModelError(f"case {model.case.name!r}: the Exudyn time simulation does not build the yaw dampers "
-                         f"({', '.join(model.dampers)}): their massless junctions make the mass matrix singular "
-                         "for the generalized-alpha start; the linear analysis condenses them exactly")
-    q_eq, *_ = _solve_equilibrium(model)
+    q_eq, *_ = _solve_equilibrium(model)  # the junctions too: each dashpot at rest
     qt = model.spin_rates()
     mbs = model.mbs
     w1 = model.wheelsets[0]
@@ -741,12 +851,23 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
                                          outputVariableType=exu.OutputVariableType.Position)),
             mbs.AddSensor(eii.SensorNode(nodeNumber=w.node, storeInternal=True, writeToFile=False,
                                          outputVariableType=exu.OutputVariableType.RotationMatrix)))
+    # the series spring's Force output, k (p_1 - p_0 - offset), acts on its marker 0 (the junction);
+    # the frame's point (marker 1) gets minus it, whose e-component is the native damper force
+    damper_sensors = {name: mbs.AddSensor(eii.SensorObject(objectNumber=spring, storeInternal=True, writeToFile=False,
+                                                           outputVariableType=exu.OutputVariableType.Force))
+                      for name, (_, spring, _) in model.dampers.items()}
+    if model.dampers:
+        _hold_junctions(model)
     mbs.Assemble()
     model.set_state(q0, qt)
+    if model.dampers:
+        a0 = consistent_accelerations(model, q0, qt)
+        for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+            mbs.systemData.SetODE2Coordinates_tt(a0, cfg)
     calls0 = model.params.calls
     cpu = run_dynamic(mbs, model.case, V, t_end, step, output_period, spectral_radius=spectral_radius,
                       newton_abs_tol=newton_abs_tol, modified_newton=modified_newton, verbose=verbose,
-                      progress=progress)
+                      progress=progress, initial_accelerations=not model.dampers)
     it = mbs.sys["dynamicSolver"].it
     y, psi, t = {}, {}, None
     for name, (s_pos, s_rot) in sensors.items():
@@ -766,4 +887,8 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         "cpu_per_simulated_s": cpu / float(t_end),
         "initial": {"w1.y": float(y0), "w1.z": z0, "w1.phi": phi0, "penetration": penetration},
     }
-    return VehicleResponse(t=t, y=y, psi=psi, stats=stats)
+    forces_out = {}
+    for d, (name, sensor) in zip(model.assembly.dampers, damper_sensors.items()):
+        data = np.asarray(mbs.GetSensorStoredData(sensor))
+        forces_out[name] = -(data[:, 1:4] @ _damper_axis(d))
+    return VehicleResponse(t=t, y=y, psi=psi, stats=stats, damper_force=forces_out)
