@@ -277,8 +277,8 @@ class StudyProgress:
         self.failed += n_failed
         now = self.clock()
         tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        if now - self._last < (self.tty_period if tty else self.period):
-            return
+        if now - self._last < (self.tty_period if tty else self.period) or self.done >= self.total:
+            return  # the last line is finish()'s
         self._last = now
         self.stream.write(("\r\033[K" if tty else "") + self.text() + ("" if tty else "\n"))
         self.stream.flush()
@@ -458,6 +458,23 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
     return StudyRun(sf.path, frame, n_total, n_run, int((frame["status"] == "failed").sum()))
 
 
+def run_plain(study: Study, samples=None):
+    """The study's samples in this process, one after the other, no Dask and no folder: the
+    reference an executed study is checked against, and the benchmark's plain loop.
+
+    Returns a DataFrame with the dataset's columns (``run`` 0, ``batch`` 0), sorted by sample.
+    """
+    import pandas as pd
+
+    x = design_samples(study)
+    ids = list(range(len(x))) if samples is None else [int(i) for i in samples]
+    recipe = BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest, study.model, study.zeta_min)
+    rows = run_batch(recipe, study.paths, ids, [[float(v) for v in x[i]] for i in ids])
+    for r in rows:
+        r["run"], r["batch"] = 0, 0
+    return pd.DataFrame(rows)
+
+
 def _allowed_failures() -> int:
     import dask
 
@@ -465,4 +482,4 @@ def _allowed_failures() -> int:
 
 
 __all__ = ["MAX_AUTO_BATCH", "RUN_COLUMNS", "StudyFolder", "StudyProgress", "StudyRun", "auto_batch_size",
-           "default_folder", "run_study"]
+           "default_folder", "run_plain", "run_study"]

@@ -199,6 +199,8 @@ def _number(source: str, key: str, value: Any, base: float | None, what: str = "
         if base is None:
             raise StudyError(source, key, f"got {value!r}: relative to what? the base case gives no value for it "
                              "(a derived value): give absolute numbers")
+        if base == 0.0:
+            raise StudyError(source, key, f"got {value!r}, relative to a base value of 0: give absolute numbers")
         return base * (1.0 + float(m.group(1)) / 100.0)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise StudyError(source, key, f"got {value!r}, expected {what}")
@@ -428,7 +430,7 @@ def read_study(name_or_path: str | Path) -> Study:
     try:
         case = with_parameters(case, {f"speed.{k}": v for k, v in speed.items()}) if speed else case
     except CaseError as exc:
-        raise StudyError(source, "speed", exc.detail if exc.key else str(exc)) from None
+        raise StudyError(source, exc.key or "speed", exc.detail) from None
     if design_speed is not None and not case.speed.V_min <= design_speed <= case.speed.V_max:
         raise StudyError(source, "study.design_speed", f"got {design_speed:g} m/s, expected within the speed range "
                          f"[{case.speed.V_min:g}, {case.speed.V_max:g}] m/s (beyond it V_cr is not resolved)")
@@ -447,7 +449,12 @@ def read_study(name_or_path: str | Path) -> Study:
             if path in seen:
                 raise StudyError(source, key, f"{path} is already varied by parameters.{seen[path]!r}")
             seen[path] = pattern
-            parameters.append(_parameter(source, path, spec, case, key))
+            try:
+                parameters.append(_parameter(source, path, spec, case, key))
+            except StudyError as exc:
+                if path == pattern:
+                    raise
+                raise StudyError(source, exc.key, f"{path}: {exc.detail}") from None  # which of the matches
     n_total = len(parameters)
     if design == "grid" and levels ** n_total > MAX_GRID_SAMPLES:
         raise StudyError(source, "study.levels", f"a full-factorial grid of {n_total} parameters at {levels} levels "
