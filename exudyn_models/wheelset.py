@@ -1031,10 +1031,12 @@ def manifold_pose(case, contact: ContactSettings, y0: float, penetration, x0: fl
 
 def run_dynamic(mbs, case, V: float, t_end: float, step: float, output_period: float, *,
                 spectral_radius: float = 0.8, newton_abs_tol: float = 1e-5, modified_newton: bool = True,
-                verbose: int = 0, progress=None) -> float:
+                verbose: int = 0, progress=None, initial_accelerations: bool = True) -> float:
     """Integrate the assembled ``mbs`` from its initial state with generalized-alpha (fixed step).
 
     Options as in :func:`simulate`; ``case`` and ``V`` (m/s) only name the run in errors.
+    ``initial_accelerations`` False: start from the accelerations stored in the initial state
+    (a system with massless coordinates, whose M Exudyn cannot invert).
     Returns the CPU time, s; the solver stays in ``mbs.sys["dynamicSolver"]``.
 
     Raises
@@ -1048,7 +1050,7 @@ def run_dynamic(mbs, case, V: float, t_end: float, step: float, output_period: f
     ti.numberOfSteps = max(1, int(round(t_end / step)))
     ti.verboseMode = int(verbose)
     ti.generalizedAlpha.spectralRadius = float(spectral_radius)
-    ti.generalizedAlpha.computeInitialAccelerations = True
+    ti.generalizedAlpha.computeInitialAccelerations = bool(initial_accelerations)
     ti.newton.useModifiedNewton = bool(modified_newton)
     ti.newton.absoluteTolerance = float(newton_abs_tol)
     sim.solution.sensors.writePeriod = float(output_period)

@@ -248,7 +248,3 @@ def test_high_speed_car_native_equals_exudyn():
     exudyn = _critical(ev.ExudynVehicleSpeedFamily(case, ContactSettings(k_n=1.6e11)), 360.0, 390.0, 3)
     assert exudyn == pytest.approx(native, rel=1e-3)
 
-
-def test_exudyn_simulation_refuses_dampers():
-    with pytest.raises(ModelError, match="does not build the yaw dampers"):
-        ev.simulate(cone_case("manchester_bogie"), 30.0, 1e-4, 0.01)
