@@ -126,7 +126,7 @@ def test_non_equilibrium_reference_is_refused_naming_the_coordinate():
     wrong = dataclasses.replace(e, preload=e.preload + np.array([0.0, 500.0, 0.0]))
     model = dataclasses.replace(model, elements=model.elements[:-1] + (wrong,))
     with pytest.raises(ModelError, match=r"not an equilibrium .* in b1\.y\. .*Newton search"):
-        linearize(model, 30.0)
+        linearize(model, 30.0, steady="centred")
 
 
 def test_accelerations_solve_the_residual():

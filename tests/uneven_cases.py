@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from railcore.case_file import case_from_mapping, load_case
+from railcore.case_file import case_from_mapping
 from railcore.parameters import WheelRailProfiles
 from railcore.profiles import Profile, TrackLayout, knife_edge_rail
 from railcore.vehicle import SideCreep, SidedWheelProfiles
@@ -32,23 +32,37 @@ def cone(gamma: float, e: float = 0.0, name: str = "") -> Profile:
     return Profile("wheel", u, gamma * u - e, name=name or f"cone {gamma:g} {e * 1e3:+g} mm", source="uneven_cases")
 
 
-def knife_pair(wheel: Profile, y_max: float = 0.012, n_table: int = 121) -> WheelRailProfiles:
+def knife_pair(wheel: Profile, y_max: float = 0.012, n_table: int = 61) -> WheelRailProfiles:
     """``wheel`` on knife edges at the tape circles (the symmetric pair of that wheel)."""
     return WheelRailProfiles(wheel_name=wheel.name, rail_name="knife edge", wheel_path="", rail_path="",
                              layout=LAYOUT, y_max=y_max, n_table=n_table, wheel=wheel, rail=knife_edge_rail())
 
 
+#: The Manchester bogie (railcore/cases/manchester_bogie.toml: benchmark vehicle 1 under a fixed
+#: body) on cones, as a mapping: no S1002 table to build.
+MANCHESTER_CONE_BOGIE = {
+    "case": {"name": "uneven_cone_bogie", "model": "bogie", "kinematics": "exact"},
+    "wheelset": {"m_w": 1813.0, "I_x_w": 1120.0, "I_y_w": 112.0, "I_z_w": 1120.0, "r_0": R_0,
+                 "profile": "conical", "gamma": GAMMA, "a": A},
+    "bogie": {"m_b": 2615.0, "I_x_b": 1722.0, "I_y_b": 1476.0, "I_z_b": 3067.0, "l_x_b": 1.28, "l_y_b": 1.0,
+              "h_b": 0.6},
+    "carbody": {"l_y_c": 1.0, "W_c": 156960.0},
+    "primary": {"k_x_p": 31.391e6, "k_y_p": 3.884e6, "k_z_p": 1.22e6, "c_x_p": 15e3, "c_y_p": 2e3, "c_z_p": 4e3},
+    "secondary": {"k_x_s": 160e3, "k_y_s": 160e3, "k_z_s": 430e3, "c_x_s": 0.0, "c_y_s": 32e3, "c_z_s": 20e3,
+                  "h_s": 0.9},
+    "contact_forces": {"saturation": "shen_hedrick_elkins", "mu": 0.3},
+    "speed": {"V_min": 5.0, "V_max": 150.0},
+}
+
+
 def cone_bogie_case(creep=CREEP, h_p=None):
-    """manchester_bogie on exact cones (gamma 0.15, a 0.75 m) with linear creep ``creep``."""
-    case = load_case("manchester_bogie")
-    tables = copy.deepcopy(dict(case.document.tables))
-    tables.pop("profiles")
-    tables.pop("material")
-    tables["wheelset"] = {**tables["wheelset"], "profile": "conical", "gamma": GAMMA, "a": A}
+    """The Manchester bogie on exact cones (gamma 0.15, a 0.75 m) with linear creep ``creep``; it
+    keeps the Manchester case's saturating [contact_forces], which the linearization must not use."""
+    tables = copy.deepcopy(MANCHESTER_CONE_BOGIE)
     tables["creep"] = dict(creep)
     if h_p is not None:
-        tables["primary"] = {**tables["primary"], "h_p": h_p}
-    return case_from_mapping(tables, "cone manchester_bogie")
+        tables["primary"]["h_p"] = h_p
+    return case_from_mapping(tables, "uneven_cone_bogie")
 
 
 def with_sided_wheelset(case, j: int, left: Profile, right: Profile, right_creep_factor: float = 1.0):

@@ -184,7 +184,8 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY
                          f"after {k} iterations (a body without static support?)") from None
     raise ModelError(f"{model.name}: the steady-state Newton search did not converge at V = {V:g} m/s: after "
                      f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
-                     f"{model.coordinates[worst]} (tolerance {tol:.3g}); pose {dict(zip(model.coordinates, q))}")
+                     f"{model.coordinates[worst]} (tolerance {tol:.3g} N); last pose "
+                     + ", ".join(f"{c} {v:.6g}" for c, v in zip(model.coordinates, q)))
 
 
 def _start(model: VehicleModel, start) -> np.ndarray:
