@@ -606,6 +606,23 @@ class VehicleSteadyState:
     residual: float
     iterations: int
 
+    def wheelset_offsets(self) -> dict[str, dict[str, float]]:
+        """Per wheelset (``"w1"`` ..): lateral offset ``"y"`` (m), yaw ``"psi"`` and roll ``"phi"``
+        (rad), as the native :meth:`native_model.vehicle.steady_state.SteadyState.wheelset_offsets`."""
+        names = sorted({c.split(".")[0] for c in self.displacement if c.startswith("w")}, key=lambda w: int(w[1:]))
+        return {w: {k: float(self.displacement[f"{w}.{k}"]) for k in ("y", "psi", "phi")} for w in names}
+
+    @property
+    def centred(self) -> bool:
+        """Every body's lateral coordinates (y, roll phi, yaw psi) within ``CENTRED_TOL`` (1e-9 m or
+        rad) of the reference: a laterally centred run. (The elastic contact always moves x and z: the
+        wheels sink by the penetration and their longitudinal creep pulls the vehicle back.)"""
+        return all(abs(v) <= CENTRED_TOL for c, v in self.displacement.items() if c.split(".")[1] in ("y", "phi", "psi"))
+
+
+#: A run counts as laterally centred when every y, phi, psi is below this (m, rad).
+CENTRED_TOL = 1e-9
+
 
 def _initial_guess(model: VehicleModel) -> np.ndarray:
     # Every wheelset lowered by its nominal penetration (as the wheelset's own Newton starts);
@@ -718,6 +735,14 @@ class ExudynVehicleSpeedFamily(CachedSpeedFamily):
         self._model.set_speed(V)
         q, M, K, C, err, it = _solve_equilibrium(self._model)
         return self._model.reduce(M, C, K)
+
+    def steady_state(self, V: float) -> VehicleSteadyState:
+        """The Newton steady state the family linearizes about at ``V`` (m/s), with its contact law
+        (linear creep by default): centred for a symmetric vehicle (laterally; the elastic contact
+        moves x and z), off centre for an uneven one."""
+        self._model.set_speed(V)
+        q, M, K, C, err, it = _solve_equilibrium(self._model)
+        return VehicleSteadyState(q=q, displacement=self._model.named(q), residual=err, iterations=it)
 
 
 # --------------------------------------------------------------------------------------------------
