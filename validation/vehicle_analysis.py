@@ -39,8 +39,10 @@ class VehicleCriticalSpeed:
         One per crossing, in speed order: kinetic-energy shares per body, group and motion, and
         the hunting label.
     equilibrium_residual : float or None
-        Native model: the largest residual of the reference pose (N or N m), the check that it
-        is the vehicle's steady state; Exudyn: its Newton residual is part of the family.
+        The largest residual of the steady state the family is linearized about (N or N m).
+    steady : SteadyRun or None
+        That steady state (at the middle of the case's speed range): centred or not, and the
+        offsets of every wheelset.
     """
 
     model: str
@@ -48,6 +50,49 @@ class VehicleCriticalSpeed:
     family: object
     modes: tuple
     equilibrium_residual: float | None = None
+    steady: "SteadyRun | None" = None
+
+
+@dataclass(frozen=True)
+class SteadyRun:
+    """The steady run a vehicle's linear analysis is about (``docs/vehicle_model.md``, "Uneven
+    vehicles: the steady state").
+
+    Attributes
+    ----------
+    centred : bool
+        The centred pose (native: every coordinate; Exudyn: every y, roll, yaw, its elastic contact
+        moving x and z) within 1e-9 m or rad.
+    speed : float
+        Where it was solved, m/s (with linear creep it is the same at every speed, eq. U4).
+    iterations : int
+        Newton steps (0: the centred start was already the steady state).
+    residual : float
+        N or N m.
+    wheelsets : dict
+        Per wheelset: ``{"y": m, "psi": rad, "phi": rad}``.
+    """
+
+    centred: bool
+    speed: float
+    iterations: int
+    residual: float
+    wheelsets: dict
+
+
+def steady_run(case, model: str, family) -> SteadyRun:
+    """The steady state of ``case`` that ``family`` (of ``model``) is linearized about, at the
+    middle of the case's speed range: Newton on the whole vehicle (native
+    :func:`native_model.vehicle.steady_state.steady_state`, Exudyn the family's own)."""
+    V = 0.5 * (case.speed.V_min + case.speed.V_max)
+    if model == "native":
+        from native_model.vehicle.model import vehicle_model
+        from native_model.vehicle.steady_state import steady_state
+
+        ss = steady_state(vehicle_model(case), V)
+        return SteadyRun(ss.centred, V, ss.iterations, ss.residual, ss.wheelset_offsets())
+    ss = family.steady_state(V)
+    return SteadyRun(ss.centred, V, ss.iterations, ss.residual, ss.wheelset_offsets())
 
 
 def vehicle_family(case, model: str = "native", contact=None):
@@ -94,17 +139,12 @@ def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *
     from railcore.modal_energy import classify_critical_modes
 
     family = vehicle_family(case, model, contact) if family is None else family
-    residual = None
-    if model == "native":
-        from native_model.vehicle.linearization import check_reference_equilibrium
-        from native_model.vehicle.model import vehicle_model
-
-        residual = check_reference_equilibrium(vehicle_model(case), 0.5 * (case.speed.V_min + case.speed.V_max))
+    steady = steady_run(case, model, family)
     s = case.speed
     result = find_critical_speeds(family, s.V_min, s.V_max, n_scan=s.n_scan, zeta_min=zeta_min,
                                   coordinate_pair=COORDINATE_PAIR)
     modes = classify_critical_modes(result, family, all_crossings=True)
-    return VehicleCriticalSpeed(model, result, family, modes, residual)
+    return VehicleCriticalSpeed(model, result, family, modes, steady.residual, steady)
 
 
 def _top_motions(mode, n: int = 3) -> list[tuple[str, float]]:
@@ -133,13 +173,42 @@ def vehicle_summary(case, analysis: VehicleCriticalSpeed) -> dict:
         "critical_speeds_kmh": [c.speed_kmh for c in r.crossings],
         "labels": [m.label for m in analysis.modes],
         "crossings": crossings,
-        "linearized_about": "the centred reference pose" + (
-            f" (residual {analysis.equilibrium_residual:.3g})" if analysis.equilibrium_residual is not None
-            else " (Exudyn: its Newton steady state)"),
+        "linearized_about": _linearized_about(analysis),
+        "steady_state": None if analysis.steady is None else {
+            "centred": analysis.steady.centred, "speed_m_s": analysis.steady.speed,
+            "newton_iterations": analysis.steady.iterations, "residual": analysis.steady.residual,
+            "wheelsets": {w: {"y_m": o["y"], "psi_rad": o["psi"], "phi_rad": o["phi"]}
+                          for w, o in analysis.steady.wheelsets.items()}},
         "excluded_modes": [{"eigenvalue_at_V_min": [e.eigenvalue.real, e.eigenvalue.imag], "reason": e.reason}
                            for e in r.excluded_modes],
         "n_evaluations": r.n_evaluations,
     }
+
+
+def _linearized_about(analysis: VehicleCriticalSpeed) -> str:
+    st = analysis.steady
+    if st is None:
+        return "the centred reference pose" if analysis.model == "native" else "the Newton steady state"
+    where = "the centred steady state" if st.centred else "the non-centred steady state (the vehicle is uneven)"
+    return f"{where}, found by Newton on the whole vehicle (residual {st.residual:.3g} N or N m)"
+
+
+def _steady_lines(analysis: VehicleCriticalSpeed) -> list[str]:
+    """The steady-state lines of the text table: centred, or the offsets of every wheelset."""
+    st = analysis.steady
+    if st is None:
+        return [f"linearized about {_linearized_about(analysis)}"]
+    exudyn = " at each speed" if analysis.model == "exudyn" else ""
+    if st.centred:
+        # Exudyn's elastic contact always moves x and z (the wheels sink, their creep pulls back)
+        what = "centred laterally" if analysis.model == "exudyn" else "centred"
+        return [f"steady state {what} (Newton on the whole vehicle: {st.iterations} iterations, residual "
+                f"{st.residual:.3g} N at {st.speed:g} m/s); linearized about it{exudyn}"]
+    lines = [f"steady state NOT centred: the vehicle is uneven; linearized about its Newton steady state{exudyn} "
+             f"({st.iterations} iterations, residual {st.residual:.3g} N at {st.speed:g} m/s), offsets:"]
+    for w, o in st.wheelsets.items():
+        lines.append(f"  {w}: y {o['y'] * 1e3:+.4f} mm, yaw {o['psi'] * 1e3:+.4f} mrad, roll {o['phi'] * 1e3:+.4f} mrad")
+    return lines
 
 
 def format_vehicle_table(case, analysis: VehicleCriticalSpeed) -> str:
@@ -150,11 +219,7 @@ def format_vehicle_table(case, analysis: VehicleCriticalSpeed) -> str:
              f"{len(r.coordinates)} coordinates)",
              f"speed range {s.V_min:g} .. {s.V_max:g} m/s ({s.V_min * KMH_PER_M_S:g} .. "
              f"{s.V_max * KMH_PER_M_S:g} km/h), zeta_min {r.zeta_min:g}"]
-    if analysis.equilibrium_residual is not None:
-        lines.append(f"linearized about the centred reference pose; its residual {analysis.equilibrium_residual:.3g} "
-                     "N (N m) (the steady state of a symmetric vehicle)")
-    else:
-        lines.append("linearized about the Newton steady state of the Exudyn model at each speed")
+    lines.extend(_steady_lines(analysis))
     lines.append(f"status      {r.status}")
     if r.crossings:
         lines.append(f"  {'V (m/s)':>11s} {'V (km/h)':>9s} {'f (Hz)':>7s} {'L (m)':>7s}  {'direction':13s} "
@@ -263,6 +328,6 @@ def vehicle_sensitivities(case, model: str = "native", paths: Sequence[str] | No
     return table, skipped
 
 
-__all__ = ["COORDINATE_PAIR", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
-           "sensitivity_paths", "vehicle_critical_speed", "vehicle_family", "vehicle_sensitivities",
+__all__ = ["COORDINATE_PAIR", "SteadyRun", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
+           "sensitivity_paths", "steady_run", "vehicle_critical_speed", "vehicle_family", "vehicle_sensitivities",
            "vehicle_summary"]
