@@ -62,7 +62,7 @@ def design_samples(study: Study) -> np.ndarray:
 
 
 def morris_indices(study: Study, x: np.ndarray, y: np.ndarray) -> dict:
-    """Morris elementary effects of ``y`` (V_cr, m/s) over the design's samples ``x``.
+    """Morris elementary effects (docs/studies.md, eq. P1) of ``y`` (V_cr, m/s) over the samples ``x``.
 
     Returns
     -------
@@ -77,7 +77,8 @@ def morris_indices(study: Study, x: np.ndarray, y: np.ndarray) -> dict:
 
 
 def sobol_indices(study: Study, y: np.ndarray) -> dict:
-    """First-order and total Sobol indices of ``y`` (V_cr) over the Saltelli samples, by SALib.
+    """First-order and total Sobol indices (docs/studies.md, eq. P2) of ``y`` (V_cr) over the Saltelli
+    samples, by SALib.
 
     Returns
     -------
