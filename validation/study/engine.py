@@ -402,10 +402,10 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
         out.write(f"study {study.name}: resuming with railhunt {prov.get('railhunt')} ({prov.get('git_commit')}); "
                   f"the folder was started with {first.get('railhunt')} ({first.get('git_commit')})\n")
     run = len(meta.get("runs", [])) + 1
-    client, cluster = _connect(scheduler, workers)
     progress = StudyProgress(study.name, n_total, len(done), n_failed, stream)
-    futures = {}
+    futures, client, cluster = {}, None, None
     try:
+        client, cluster = _connect(scheduler, workers)
         n_workers = _n_threads(client)
         size = study.batch_size or auto_batch_size(len(missing), n_workers)
         meta.setdefault("runs", []).append({"run": run, "started_utc": _now(), "command": prov.get("command"),
@@ -449,7 +449,8 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
     finally:
         for f in futures:
             f.cancel()
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     frame = sf.read_results(paths)
