@@ -40,6 +40,10 @@ __all__ = [
     "find_critical_speeds",
     "RIGID_BODY_RTOL",
     "UNDAMPED_ATOL",
+    "ADAPTIVE_DAMPED",
+    "ADAPTIVE_INITIAL",
+    "ADAPTIVE_MAX_FACTOR",
+    "ADAPTIVE_MIN_DIVISIONS",
 ]
 
 #: A mode with ``|lambda| < RIGID_BODY_RTOL * max|lambda|`` at every scanned speed is a rigid-body mode.
@@ -312,6 +316,7 @@ def find_critical_speeds(
     zeta_min: float = 0.0,
     tol: float = 1e-6,
     coordinate_pair: tuple[str, str] = ("y", "psi"),
+    scan: str = "grid",
 ) -> CriticalSpeedResult:
     """Find every speed in ``[V_min, V_max]`` where the least damping ratio crosses ``zeta_min``.
 
@@ -331,6 +336,13 @@ def find_critical_speeds(
     coordinate_pair : (str, str), optional
         Coordinates for the mode ratio, default ``("y", "psi")``: ``mode`` is normalised so
         that the first is 1 and ``amplitude_ratio``/``phase_deg`` describe the second.
+    scan : {"grid", "adaptive"}, optional
+        ``"grid"`` (default): the even grid of ``n_scan`` speeds and Brent's method.
+        ``"adaptive"``: an even grid of ``min(n_scan, ADAPTIVE_INITIAL)`` speeds, each with the
+        eigenvalues' speed derivatives, bisected where a mode's cubic Hermite interpolant could
+        reach the boundary (eqs. S1-S4 of the module docstring), each crossing refined by a
+        safeguarded secant from the interpolant's root; the scan arrays then hold the uneven
+        speeds it evaluated.
 
     Returns
     -------
@@ -357,6 +369,10 @@ def find_critical_speeds(
     V_min, V_max, n_scan, zeta_min, tol, pair = _check_inputs(
         family, V_min, V_max, n_scan, zeta_min, tol, coordinate_pair
     )
+    if scan == "adaptive":
+        return _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair)
+    if scan != "grid":
+        raise ValueError(f"scan: got {scan!r}, expected 'grid' or 'adaptive'")
     coordinates = tuple(family.coordinates)
     n = len(coordinates)
     n_evaluations = 0
@@ -484,3 +500,245 @@ def _describe(family, V, targets, zeta_min, coordinates, pair, direction) -> Cri
         phase_deg=phase,
         direction=direction,
     )
+
+
+# --------------------------------------------------------------------------------------------------
+# The adaptive scan (scan="adaptive")
+# --------------------------------------------------------------------------------------------------
+
+#: The adaptive scan starts from an even grid of this many speeds (at most n_scan).
+ADAPTIVE_INITIAL = 8
+#: It evaluates at most this many times n_scan speeds; intervals still unresolved then are judged
+#: by the signs of g at their ends, as the grid scan judges all of them (with a RuntimeWarning).
+ADAPTIVE_MAX_FACTOR = 4
+#: An interval narrower than (V_max - V_min) / ADAPTIVE_MIN_DIVISIONS is not bisected further.
+ADAPTIVE_MIN_DIVISIONS = 1024
+#: A mode with a damping ratio above zeta_min + ADAPTIVE_DAMPED at both ends of an interval is taken
+#: as stable inside it (no Hermite test): where a complex pair splits into two real eigenvalues (a
+#: heavily damped mode at low speed) the derivatives are infinite and the test would bisect to the
+#: floor for nothing.
+ADAPTIVE_DAMPED = 0.3
+_CBRT_EPS = float(np.finfo(float).eps ** (1.0 / 3.0))
+
+
+@dataclass(frozen=True)
+class _Point:
+    """One speed of the adaptive scan: every eigenvalue (1/s), its mode shape and d(lambda)/dV."""
+
+    V: float
+    lam: np.ndarray
+    shapes: np.ndarray
+    dlam: np.ndarray
+
+
+def _eigen_point(family, V: float, n: int) -> _Point:
+    """Eigenvalues, unit displacement shapes and speed derivatives at V (eq. S1).
+
+    d(lambda_k)/dV = (Y dA/dV X)_kk with Y = X^-1, whose rows are the left eigenvectors scaled so
+    that Y X = 1 (the w^H v normalization of :func:`railcore.sensitivity.eigenvalue_derivative`,
+    all eigenvalues at once); dA/dV by a central difference of the state matrix with the step
+    V eps^(1/3) (as :func:`railcore.sensitivity.state_matrix_speed_derivative`, for any family,
+    with or without first-order states).
+    """
+    lam, X = np.linalg.eig(family.state_matrix(V))
+    h = V * _CBRT_EPS
+    dA = (family.state_matrix(V + h) - family.state_matrix(V - h)) / (2.0 * h)
+    try:
+        Y = np.linalg.inv(X)
+    except np.linalg.LinAlgError:  # a defective eigenvalue: no derivative, the interval is bisected
+        Y = np.linalg.pinv(X)
+    dlam = np.sum((Y @ dA) * X.T, axis=1)
+    shapes = X[:n]
+    return _Point(V, lam, shapes / np.maximum(np.linalg.norm(shapes, axis=0), 1e-300), dlam)
+
+
+def _g_and_slope(lam: np.ndarray, dlam: np.ndarray, zeta_min: float) -> tuple[np.ndarray, np.ndarray]:
+    """g = Re lambda + zeta_min |lambda| per eigenvalue and dg/dV (railcore.sensitivity's g_x)."""
+    mag = np.maximum(np.abs(lam), 1e-300)
+    return lam.real + zeta_min * mag, dlam.real + zeta_min * (np.conj(lam) * dlam).real / mag
+
+
+def _hermite(ga, gb, ma, mb):
+    """Coefficients (c0..c3) of the cubic Hermite H(t) on t in [0, 1] (eq. S2), elementwise."""
+    return ga, ma, 3.0 * (gb - ga) - 2.0 * ma - mb, 2.0 * (ga - gb) + ma + mb
+
+
+def _hermite_extremes(c):
+    """(max H, min H, H' has a root in (0, 1), min |H'| on [0, 1]) elementwise, for eq. S3."""
+    c0, c1, c2, c3 = c
+    H = lambda t: ((c3 * t + c2) * t + c1) * t + c0  # noqa: E731
+    dH = lambda t: (3.0 * c3 * t + 2.0 * c2) * t + c1  # noqa: E731
+    hmax, hmin = np.maximum(H(0.0), H(1.0)), np.minimum(H(0.0), H(1.0))
+    dmin = np.minimum(np.abs(dH(0.0)), np.abs(dH(1.0)))
+    a, b = 3.0 * c3, 2.0 * c2
+    disc = b * b - 4.0 * a * c1
+    root = np.zeros(c0.shape, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        quadratic = np.abs(a) > 1e-300
+        candidates = (((-b + sq) / (2.0 * a), quadratic & (disc >= 0.0)),
+                      ((-b - sq) / (2.0 * a), quadratic & (disc >= 0.0)),
+                      (-c1 / b, ~quadratic))  # H' linear
+        for t, valid in candidates:
+            t = np.where(np.isfinite(t), t, -1.0)
+            inside = valid & (t > 0.0) & (t < 1.0)
+            ht = H(np.clip(t, 0.0, 1.0))
+            hmax, hmin = np.where(inside, np.maximum(hmax, ht), hmax), np.where(inside, np.minimum(hmin, ht), hmin)
+            root |= inside
+        vertex = np.where(quadratic, -b / (2.0 * a), -1.0)
+        inside = (vertex > 0.0) & (vertex < 1.0)
+        dmin = np.where(inside, np.minimum(dmin, np.abs(dH(np.clip(vertex, 0.0, 1.0)))), dmin)
+    return hmax, hmin, root, dmin
+
+
+def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> CriticalSpeedResult:
+    """find_critical_speeds(scan="adaptive"): docstring of the module, eqs. S1-S4."""
+    from scipy.optimize import linear_sum_assignment
+
+    coordinates = tuple(family.coordinates)
+    n = len(coordinates)
+    expected = int(getattr(family, "n_states", 2 * n))
+    count = [0]
+
+    def point(V: float) -> _Point:
+        count[0] += 1
+        p = _eigen_point(family, float(V), n)
+        if p.lam.size != expected:
+            raise ValueError(f"state_matrix has {p.lam.size} eigenvalues, expected {expected} (2n = {2 * n})")
+        return p
+
+    # the initial grid decides which modes are rigid or undamped, as the grid scan does on its own
+    initial = np.linspace(V_min, V_max, min(n_scan, ADAPTIVE_INITIAL))
+    points = {float(v): point(v) for v in initial}
+    first = [points[float(v)] for v in initial]
+    tracked0, _ = _track([p.lam for p in first], np.array([p.shapes for p in first]), initial)
+    rigid0, undamped0 = _classify(tracked0)
+    excluded0 = tracked0[:, rigid0 | undamped0]
+
+    def targets(V: float) -> np.ndarray:
+        # excluded modes between the initial speeds: interpolated from them (see find_critical_speeds)
+        if not excluded0.shape[1]:
+            return excluded0[0]
+        return np.array([np.interp(V, initial, c.real) + 1j * np.interp(V, initial, c.imag) for c in excluded0.T])
+
+    def physical(p: _Point) -> np.ndarray:
+        return _physical(p.lam, targets(p.V))
+
+    def resolved(pa: _Point, pb: _Point) -> bool:
+        """Eq. S3 for every physical mode of [pa.V, pb.V]."""
+        ia, ib = physical(pa), physical(pb)
+        la, da, lb, db = pa.lam[ia], pa.dlam[ia], pb.lam[ib], pb.dlam[ib]
+        if la.size != lb.size:
+            return False
+        h = pb.V - pa.V
+        # pair the modes of the two ends by their first-order predictions of each other (S1)
+        scale = np.abs(la)[:, None] + np.abs(lb)[None, :] + 1e-300
+        cost = (np.abs(la[:, None] + h * da[:, None] - lb[None, :])
+                + np.abs(la[:, None] - (lb[None, :] - h * db[None, :]))) / scale
+        rows, cols = linear_sum_assignment(cost)
+        la, da, lb, db = la[rows], da[rows], lb[cols], db[cols]
+        defect = (1.0 + zeta_min) * np.abs(lb - la - 0.5 * h * (da + db))  # (S2)
+        ga, sa = _g_and_slope(la, da, zeta_min)
+        gb, sb = _g_and_slope(lb, db, zeta_min)
+        hmax, hmin, root, dmin = _hermite_extremes(_hermite(ga, gb, h * sa, h * sb))
+        damped = np.minimum(-la.real / np.maximum(np.abs(la), 1e-300),
+                            -lb.real / np.maximum(np.abs(lb), 1e-300)) >= zeta_min + ADAPTIVE_DAMPED
+        finite = np.isfinite(defect) & np.isfinite(hmax) & np.isfinite(hmin)
+        one_crossing = (ga * gb < 0.0) & ~root & (dmin > 4.0 * defect)
+        safe = damped | (finite & ((hmax + defect < 0.0) | (hmin - defect > 0.0) | one_crossing))  # (S3)
+        return bool(np.all(safe))
+
+    cap = ADAPTIVE_MAX_FACTOR * n_scan
+    width = (V_max - V_min) / ADAPTIVE_MIN_DIVISIONS
+    queue = [(float(a), float(b)) for a, b in zip(initial[:-1], initial[1:])]
+    unresolved = []
+    while queue:
+        a, b = queue.pop()
+        if resolved(points[a], points[b]):
+            continue
+        if len(points) >= cap or b - a < 2.0 * width:
+            unresolved.append((a, b))
+            continue
+        m = 0.5 * (a + b)
+        points[m] = point(m)
+        queue += [(m, b), (a, m)]
+    if unresolved:
+        import warnings
+
+        spans = ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in sorted(unresolved)[:5])
+        warnings.warn(f"adaptive critical-speed scan: {len(unresolved)} interval(s) not resolved by the cubic "
+                      f"Hermite test (S3) within {cap} speeds or the width {width:.3g} m/s, judged by the signs of "
+                      f"g at their ends as the grid scan does: {spans}", RuntimeWarning, stacklevel=3)
+
+    speeds = np.array(sorted(points))
+    ordered = [points[float(v)] for v in speeds]
+    tracked, tracked_shapes = _track([p.lam for p in ordered], np.array([p.shapes for p in ordered]), speeds)
+    rigid, undamped = _classify(tracked)
+    growth = np.array([_growth(p.lam[physical(p)], zeta_min) for p in ordered])
+    unstable = growth >= 0.0
+
+    def g_of(V: float) -> float:
+        count[0] += 1
+        lam = np.linalg.eigvals(family.state_matrix(V))
+        return _growth(lam[_physical(lam, targets(V))], zeta_min)
+
+    crossings = []
+    for i in np.flatnonzero(unstable[:-1] != unstable[1:]):
+        V_star = _refine_crossing(ordered[i], ordered[i + 1], float(growth[i]), float(growth[i + 1]), g_of,
+                                  physical, zeta_min, tol)
+        crossings.append(_describe(family, V_star, targets(V_star), zeta_min, coordinates, pair,
+                                   direction=1 if unstable[i + 1] else -1))
+        count[0] += 1  # the eigenvector solve in _describe
+
+    status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")
+    for arr in (speeds, growth, tracked, tracked_shapes):
+        arr.setflags(write=False)
+    return CriticalSpeedResult(status=status, crossings=tuple(crossings), V_min=V_min, V_max=V_max,
+                               zeta_min=zeta_min, excluded_modes=_excluded_list(tracked, rigid, undamped),
+                               scan_speeds=speeds, scan_growth=growth, scan_eigenvalues=tracked,
+                               n_evaluations=count[0], coordinates=coordinates, scan_mode_shapes=tracked_shapes)
+
+
+def _refine_crossing(pa: _Point, pb: _Point, g_a: float, g_b: float, g_of, physical, zeta_min: float,
+                     tol: float) -> float:
+    """The root of g in [pa.V, pb.V] (g_a, g_b of opposite stability) by eq. S4: from the root of
+    the crossing mode's Hermite interpolant, secant steps on g with its slope, kept inside the
+    bracket (bisection otherwise); stops when a step is below tol/2 (m/s) or the bracket below 2 tol."""
+    lo, hi = pa.V, pb.V
+    up_lo = g_a >= 0.0
+    # the crossing mode: the largest g at the unstable end, paired at the other by nearness
+    la, da = pa.lam[physical(pa)], pa.dlam[physical(pa)]
+    lb, db = pb.lam[physical(pb)], pb.dlam[physical(pb)]
+    ga_all, sa_all = _g_and_slope(la, da, zeta_min)
+    gb_all, sb_all = _g_and_slope(lb, db, zeta_min)
+    h = hi - lo
+    if up_lo:
+        k = int(np.argmax(ga_all))
+        m = int(np.argmin(np.abs(lb - (la[k] + h * da[k]))))
+    else:
+        m = int(np.argmax(gb_all))
+        k = int(np.argmin(np.abs(la - (lb[m] - h * db[m]))))
+    c = _hermite(np.array([ga_all[k]]), np.array([gb_all[m]]), np.array([h * sa_all[k]]), np.array([h * sb_all[m]]))
+    roots = np.roots([c[3][0], c[2][0], c[1][0], c[0][0]])
+    roots = roots[(np.abs(roots.imag) < 1e-9) & (roots.real >= 0.0) & (roots.real <= 1.0)].real
+    t0 = g_a / (g_a - g_b) if g_a != g_b else 0.5  # the chord's root, if the cubic has none inside
+    if roots.size:
+        t0 = float(roots[np.argmin(np.abs(roots - t0))])
+    V = lo + t0 * h
+    slope = ((3.0 * c[3][0] * t0 + 2.0 * c[2][0]) * t0 + c[1][0]) / h
+    V_prev = g_prev = None
+    for _ in range(100):
+        g = g_of(V)
+        if (g >= 0.0) == up_lo:
+            lo = V
+        else:
+            hi = V
+        if V_prev is not None and V != V_prev and g != g_prev:
+            slope = (g - g_prev) / (V - V_prev)
+        V_new = V - g / slope if slope != 0.0 and math.isfinite(slope) else 0.5 * (lo + hi)
+        if not lo < V_new < hi:
+            V_new = 0.5 * (lo + hi)
+        if abs(V_new - V) <= 0.5 * tol or hi - lo <= 2.0 * tol:
+            return float(min(max(V_new, lo), hi))
+        V_prev, g_prev, V = V, g, V_new
+    return 0.5 * (lo + hi)

@@ -95,18 +95,39 @@ def steady_run(case, model: str, family) -> SteadyRun:
     return SteadyRun(ss.centred, V, ss.iterations, ss.residual, ss.wheelset_offsets())
 
 
-def vehicle_family(case, model: str = "native", contact=None):
+#: The native linearizations :func:`vehicle_family` builds: "compiled" (central differences of the
+#: compiled forward dynamics, :mod:`native_model.vehicle.compiled_linearization`), "complex_step"
+#: (the reference path, :func:`native_model.vehicle.linearization.speed_family`), "auto" (compiled
+#: where the compiled vehicle takes the model, else the complex step).
+LINEARIZATIONS = ("auto", "compiled", "complex_step")
+
+
+def vehicle_family(case, model: str = "native", contact=None, linearization: str = "auto"):
     """The speed family of a bogie or car ``case`` in ``model`` ("native" or "exudyn").
 
     ``contact`` (Exudyn only): :class:`exudyn_models.wheelset.ContactSettings`; default the
     validation's stiffness :data:`validation.exudyn_comparison.CONTACT_STIFFNESS`.
+    ``linearization`` (native only): one of :data:`LINEARIZATIONS`; the two native families agree
+    to 1e-9 of each matrix's norm (``tests/test_compiled_linearization.py``).
     """
+    if linearization not in LINEARIZATIONS:
+        raise ValueError(f"linearization: got {linearization!r}, expected one of {', '.join(LINEARIZATIONS)}")
     if model == "native":
         if contact is not None:
             raise ValueError("contact: the native model has rigid contact; contact applies to model='exudyn'")
         from native_model.vehicle.linearization import speed_family
 
-        return speed_family(case)
+        if linearization == "complex_step":
+            return speed_family(case)
+        from native_model.vehicle.compiled_linearization import compiled_refusal, compiled_speed_family
+        from native_model.vehicle.model import vehicle_model
+
+        built = vehicle_model(case)
+        if linearization == "auto" and compiled_refusal(built) is not None:
+            return speed_family(built)
+        return compiled_speed_family(built, reference="steady")
+    if linearization != "auto":
+        raise ValueError(f"linearization={linearization!r} applies to model='native'")
     if model == "exudyn":
         from exudyn_models.vehicle import ExudynVehicleSpeedFamily
         from exudyn_models.wheelset import ContactSettings
@@ -328,6 +349,6 @@ def vehicle_sensitivities(case, model: str = "native", paths: Sequence[str] | No
     return table, skipped
 
 
-__all__ = ["COORDINATE_PAIR", "SteadyRun", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
+__all__ = ["COORDINATE_PAIR", "LINEARIZATIONS", "SteadyRun", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
            "sensitivity_paths", "steady_run", "vehicle_critical_speed", "vehicle_family", "vehicle_sensitivities",
            "vehicle_summary"]

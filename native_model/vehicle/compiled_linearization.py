@@ -1,0 +1,368 @@
+"""The vehicle's speed family from its compiled forward dynamics: central differences of the
+numba kernel instead of a Python complex step (``docs/vehicle_model.md``, "Linearization",
+eqs. V8-V11).
+
+:func:`native_model.vehicle.linearization.speed_family` differentiates the residual (V2) part by
+part by complex step in Python (exact to rounding, 0.5 s for a car). Here the same equations are
+evaluated by the compiled vehicle's forward dynamics (:mod:`native_model.vehicle.compiled_kernels`,
+``_vdynamics``: q'' = a(q, q', V) at ~40 us per call) and differentiated by central differences
+about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
+
+    K(V) = -M da/dq,    C(V) = -M da/dq'                                                (V8)
+
+(r = M (q'' - a) with q'' = a = 0 at x_0: the dM/dq terms multiply q'' and drop out).
+
+* Velocity columns: at fixed q, a is a polynomial of degree 2 in q' (linear creep: creepages
+  linear in the slip velocities; gyroscopic and convective terms at most quadratic), so the
+  two-point central difference is exact to rounding for any step; the step is 1 m/s or rad/s.
+* Position columns: the sixth-order central difference
+
+      da/dq_k ~ sum_{s=1..3} w_s (a(q_0 + s h e_k) - a(q_0 - s h e_k)) / h,
+      w = (3/4, -3/20, 1/60),   h = 3e-5 (m or rad)                                     (V9)
+
+  with truncation O(h^6) and rounding O(eps |a| / h); measured 1.8e-11 of ||K|| on the
+  Manchester car (h from 1e-3 to 3e-6 scanned: 1.4e-4 to 1.5e-10). A contact table is
+  evaluated on the one polynomial that serves y_0 (its interval is pinned for the stencil,
+  which would otherwise straddle knots where the cubic spline's third derivative jumps):
+  the analytic piece the complex step of the reference path continues.
+* Sparsity (V10): body b's coordinates enter only the rows of b and of the bodies joined to it
+  by a force element (the mass matrix is block diagonal), so bodies whose closed neighbourhoods
+  do not meet are perturbed together (a greedy distance-2 colouring: a car's 29 columns in 23
+  directions).
+* Speed (V11): only a wheelset's own block depends on V (its contact and spin; the elements act
+  on its non-spinning frame link, the frames and carbody do not spin). The first speed takes every
+  column; the other speeds perturb all wheelsets together along each of their coordinates and
+  read only their own rows; :meth:`railcore.linear_system.LaurentSpeedFamily.from_samples` fits
+  the three speeds and checks a fourth, as for the reference path.
+
+* Maxwell yaw dampers: the kernel's state is [q; q'; s] and it returns s' too, so the dampers'
+  first-order blocks (Y4) come from the same differences: F = -M da/ds, G = ds'/dq, H = ds'/dq',
+  E = ds'/ds. a and s' are linear in s (law A2), so its columns take the exact two-point
+  difference; a damper's state enters the rows of its two bodies and its own s' row only.
+
+M is the reference path's :func:`native_model.vehicle.linearization.mass_matrix` at the
+reference pose. The reference is the centred pose, or a steady state
+(:class:`native_model.vehicle.steady_state.SteadyState`: pose q_0 and dashpot elongations s_0;
+``reference="steady"`` finds it, centred when the centred pose is an equilibrium). The
+complex-step family stays the exact twin: ``tests/test_compiled_linearization.py`` holds this
+one to it entry by entry.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from native_model.vehicle.compiled_dynamics import compile_vehicle, compiled_path_refusal
+from native_model.vehicle.compiled_kernels import _vdynamics
+from native_model.vehicle.linearization import EQUILIBRIUM_RTOL, mass_matrix
+from native_model.vehicle.model import VehicleModel, vehicle_model
+from railcore.errors import ModelError
+from railcore.linear_system import FirstOrderStates, LaurentSpeedFamily, LinearSystem
+
+#: position step h of (V9), m or rad
+POSITION_STEP = 3e-5
+#: step of the exact two-point differences: velocities (m/s or rad/s) and dashpot elongations (m)
+VELOCITY_STEP = 1.0
+STATE_STEP = 1e-3
+#: (V9): offsets s and weights w_s of the sixth-order central difference
+_OFFSETS = (1.0, 2.0, 3.0)
+_WEIGHTS = (3.0 / 4.0, -3.0 / 20.0, 1.0 / 60.0)
+# the packed model's arrays that map a wheelset's region to its table intervals
+# (native_model.vehicle.compiled_kernels' layout: bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, ...)
+_WI, _WR, _REG_INTERVAL, _EDGES = 2, 5, 9, 11
+_POSITION, _VELOCITY, _STATE = 0, 1, 2
+
+
+def compiled_refusal(model: VehicleModel) -> str | None:
+    """Why the compiled linearization cannot take ``model`` (None: it can): the compiled vehicle's
+    refusals (:func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal`: textbook
+    kinematics, ...) and a contact law with normal loads (the linearization is for linear creep,
+    as the reference path's)."""
+    if model.forces.needs_normal_loads:
+        return (f"{model.name}: the linearization is about the reference pose with linear creep; this model has "
+                f"{model.forces!r} (build it with forces=None)")
+    return compiled_path_refusal(model)
+
+
+class _Kernel:
+    """f(x, V) = [q''; s'] of the compiled vehicle at states x = [q; q'; s], in the regions of one
+    reference pose, each tabulated wheelset's table interval pinned to the one serving its
+    reference y (module docstring)."""
+
+    def __init__(self, model: VehicleModel, q_ref: np.ndarray):
+        cv = compile_vehicle(model)
+        arrays = list(cv.arrays)
+        self.regions = cv.regions(q_ref)
+        reg_interval, edges, wr, wi = (arrays[k] for k in (_REG_INTERVAL, _EDGES, _WR, _WI))
+        pinned = reg_interval.copy()
+        for j, y in enumerate(np.asarray(q_ref, float)[cv.y_index]):
+            if wi[j, 1] != 0:  # an exact cone: no table
+                continue
+            r = wr[j, 2] + self.regions[j]
+            lo, hi = reg_interval[r]
+            iv = min(lo + int(np.searchsorted(edges[lo:hi], y)), hi)  # as compiled_kernels._interval
+            pinned[r] = (iv, iv)
+        arrays[_REG_INTERVAL] = np.ascontiguousarray(pinned)
+        self.arrays = tuple(arrays)
+        self.n, self.m = cv.n_dof, len(model.dampers)
+        self.guess = np.zeros((cv.n_wheelsets, 2))
+        self._qdd = np.empty(self.n)
+        self._wout = np.empty((cv.n_wheelsets, 5))
+        self._sdot = np.empty(self.m)
+        self._force = np.empty(self.m)
+
+    def __call__(self, x: np.ndarray, V: float) -> np.ndarray:
+        # linear creep: one pass, the loads (guess) are not used
+        _vdynamics(x, V, self.regions, self.arrays, self.guess, False, self._qdd, self._wout, self._sdot, self._force)
+        return np.concatenate([self._qdd, self._sdot])
+
+
+def _neighbourhoods(model: VehicleModel) -> list[set]:
+    """Each body's closed neighbourhood: itself and the bodies joined to it by a force element or
+    a yaw damper (the rows of q'' its coordinates enter, V10)."""
+    near = [{b} for b in range(len(model.parts))]
+    for e in tuple(model.elements) + tuple(model.dampers):
+        if e.upper is not None:
+            lo, up = model.index(e.lower), model.index(e.upper)
+            near[lo].add(up)
+            near[up].add(lo)
+    return near
+
+
+def _colouring(near: list[set]) -> list[list[int]]:
+    """(V10): bodies in groups whose closed neighbourhoods are pairwise disjoint, greedily in body
+    order."""
+    groups: list[list[int]] = []
+    covered: list[set] = []
+    for b, nb in enumerate(near):
+        for g, rows in zip(groups, covered):
+            if not rows & nb:
+                g.append(b)
+                rows |= nb
+                break
+        else:
+            groups.append([b])
+            covered.append(set(nb))
+    return groups
+
+
+def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray, kind: int) -> np.ndarray:
+    """d f / d(direction) at x0: (V9) along positions, the exact two points along velocities or
+    dashpot elongations."""
+    if kind != _POSITION:
+        h = VELOCITY_STEP if kind == _VELOCITY else STATE_STEP
+        return (kernel(x0 + h * direction, V) - kernel(x0 - h * direction, V)) / (2.0 * h)
+    h = POSITION_STEP
+    out = np.zeros(kernel.n + kernel.m)
+    for s, w in zip(_OFFSETS, _WEIGHTS):
+        out += w * (kernel(x0 + s * h * direction, V) - kernel(x0 - s * h * direction, V))
+    return out / h
+
+
+class _Jacobians:
+    """J = d[q''; s']/d[q; q'; s] ((n + m) x (2n + m)) of the compiled vehicle about x0, speed by
+    speed: every column at the first speed, the wheelsets' own blocks at the others (V10, V11)."""
+
+    def __init__(self, model: VehicleModel, x0: np.ndarray):
+        n, m = model.n_dof, len(model.dampers)
+        self.n, self.m = n, m
+        self.kernel = _Kernel(model, x0[:n])
+        self.x0 = x0
+        self.index = [np.arange(s.start, s.stop) for s in model.slices().values()]
+        near = _neighbourhoods(model)
+        # the s' rows a body's coordinates enter: those of the dampers attached to it
+        attached = [[n + i for i, d in enumerate(model.dampers) if model.index(d.lower) == b
+                     or (d.upper is not None and model.index(d.upper) == b)] for b in range(len(model.parts))]
+        self.rows = [np.concatenate([self.index[c] for c in sorted(near[b])] + [np.array(attached[b], int)])
+                     for b in range(len(model.parts))]
+        self.groups = _colouring(near)
+        self.wheelsets = [b for b, p in enumerate(model.parts) if p.is_wheelset]
+        self.damper_rows = [np.concatenate([self.index[model.index(d.lower)]]
+                                           + ([] if d.upper is None else [self.index[model.index(d.upper)]])
+                                           + [np.array([n + i])]) for i, d in enumerate(model.dampers)]
+        self.full: np.ndarray | None = None
+        self.evaluations = 0
+        self.directions = 0
+
+    def _columns(self, V: float, bodies, J, rows_of) -> None:
+        n = self.n
+        for k in range(max(self.index[b].size for b in bodies)):
+            members = [b for b in bodies if self.index[b].size > k]
+            for kind in (_POSITION, _VELOCITY):
+                d = np.zeros(2 * n + self.m)
+                for b in members:
+                    d[self.index[b][k] + (0 if kind == _POSITION else n)] = 1.0
+                col = _difference(self.kernel, self.x0, V, d, kind)
+                self.evaluations += 2 * len(_OFFSETS) if kind == _POSITION else 2
+                self.directions += 1
+                for b in members:
+                    r = rows_of(b)
+                    J[r, self.index[b][k] + (0 if kind == _POSITION else n)] = col[r]
+
+    def at(self, V: float) -> np.ndarray:
+        """J at speed V (m/s)."""
+        n, m = self.n, self.m
+        if self.full is None:
+            J = np.zeros((n + m, 2 * n + m))
+            for group in self.groups:
+                self._columns(V, group, J, lambda b: self.rows[b])
+            for i in range(m):  # each dashpot on its own: 2 m evaluations
+                d = np.zeros(2 * n + m)
+                d[2 * n + i] = 1.0
+                col = _difference(self.kernel, self.x0, V, d, _STATE)
+                self.evaluations += 2
+                self.directions += 1
+                J[self.damper_rows[i], 2 * n + i] = col[self.damper_rows[i]]
+            self.full = J
+            return J.copy()
+        J = self.full.copy()
+        if self.wheelsets:
+            self._columns(V, self.wheelsets, J, lambda b: self.index[b])
+        return J
+
+
+def _reference_state(model: VehicleModel, reference, V: float, kernel_check):
+    """(x0 = [q0; 0; s0], q0 or None for the centred pose, steady state or None) of ``reference``."""
+    n, m = model.n_dof, len(model.dampers)
+    centred = np.zeros(2 * n + m)
+    if reference is None or (isinstance(reference, str) and reference in ("centred", "steady")):
+        if reference == "steady" and kernel_check(centred) is not None:
+            from native_model.vehicle.steady_state import steady_state
+
+            reference = steady_state(model, V)
+        else:
+            return centred, None, None
+    if isinstance(reference, str):
+        raise ValueError(f"reference: got {reference!r}; expected None, 'centred', 'steady' or a SteadyState")
+    q0 = np.asarray(getattr(reference, "q", None), dtype=float)
+    s0 = np.asarray(getattr(reference, "s", np.zeros(m)), dtype=float).reshape(-1)
+    if q0.shape != (n,) or s0.shape != (m,) or not (np.all(np.isfinite(q0)) and np.all(np.isfinite(s0))):
+        raise ValueError(f"reference: expected a SteadyState with {n} finite coordinates ({', '.join(model.coordinates)}) "
+                         f"and {m} dashpot elongations, got {reference!r}")
+    if not np.any(q0):
+        return centred, None, reference
+    return np.concatenate([q0, np.zeros(n), s0]), q0, reference
+
+
+def _equilibrium_verdict(model: VehicleModel, M: np.ndarray, f0: np.ndarray, V: float) -> str | None:
+    """Why x0 is not an equilibrium (None: it is): |M q''| (N or N m) and the dashpots' |s'| (m/s)
+    against the reference path's :data:`~native_model.vehicle.linearization.EQUILIBRIUM_RTOL` of
+    the largest axle load (per m of arm for a moment, m/s of the axle load over 1 N/m for s')."""
+    n = model.n_dof
+    r = M @ f0[:n]
+    k = int(np.argmax(np.abs(r)))
+    scale = float(np.max(model.assembly.vehicle.axle_loads))
+    if abs(r[k]) > EQUILIBRIUM_RTOL * scale:
+        return (f"{model.name}: the reference state is not an equilibrium at V = {V:g} m/s: the largest residual "
+                f"is {r[k]:.6g} (N or N m) in {model.coordinates[k]}; an uneven vehicle needs its steady state "
+                "(reference='steady', or a native_model.vehicle.steady_state.SteadyState)")
+    sdot = f0[n:]
+    if sdot.size and np.max(np.abs(sdot)) > EQUILIBRIUM_RTOL:
+        i = int(np.argmax(np.abs(sdot)))
+        return (f"{model.name}: the yaw damper {model.dampers[i].name} is not at rest at the reference state "
+                f"(s' = {sdot[i]:.6g} m/s): its dashpot elongation must be its steady value s = d(q0)")
+    return None
+
+
+@dataclasses.dataclass(frozen=True)
+class CompiledFamilyInfo:
+    """What :func:`compiled_speed_family` did.
+
+    Attributes
+    ----------
+    evaluations : int
+        Calls of the compiled forward dynamics (all speeds, the fourth-speed check included).
+    directions : int
+        Perturbation directions differenced (V10, V11), all speeds.
+    equilibrium_residual : float
+        The largest |M q''| at the reference state, N or N m.
+    steady : SteadyState or None
+        The reference when it is not the centred pose.
+    """
+
+    evaluations: int
+    directions: int
+    equilibrium_residual: float
+    steady: object = None
+
+
+def compiled_speed_family(case_or_model, reference=None, speeds=None, *, info: bool = False):
+    """The vehicle's :class:`~railcore.linear_system.LaurentSpeedFamily` from the compiled kernel,
+    the family :func:`native_model.vehicle.linearization.speed_family` gives (module docstring).
+
+    Parameters
+    ----------
+    case_or_model : VehicleModel, or anything :func:`~native_model.vehicle.model.vehicle_model` takes
+    reference : None, "centred", "steady" or SteadyState, optional
+        The state about which to linearize, at rest (q' = 0): None or ``"centred"`` the centred
+        pose (default; it must be an equilibrium, as for a laterally symmetric vehicle);
+        ``"steady"`` the centred pose if it is an equilibrium, else the Newton steady state
+        (:func:`native_model.vehicle.steady_state.steady_state` at the middle sample speed); a
+        :class:`~native_model.vehicle.steady_state.SteadyState` (pose q and dashpot elongations
+        s) as given. A non-centred one must be the same pose at every sample speed (eq. U4),
+        checked as the reference path does.
+    speeds : three speeds (m/s), optional
+        As :func:`~native_model.vehicle.linearization.speed_family` (default 0.5, 1 and 2 times
+        the middle of the case's speed range).
+    info : bool
+        Also return a :class:`CompiledFamilyInfo`.
+
+    Returns
+    -------
+    LaurentSpeedFamily, or (LaurentSpeedFamily, CompiledFamilyInfo) with ``info``
+
+    Raises
+    ------
+    railcore.errors.ModelError
+        What :func:`compiled_refusal` names (textbook kinematics, other wheelset kinematics, a
+        saturating law, ...), or a reference that is not an equilibrium (naming the coordinate).
+    ValueError
+        A malformed reference; a bare vehicle without speeds.
+    """
+    model = case_or_model if isinstance(case_or_model, VehicleModel) else vehicle_model(case_or_model)
+    why = compiled_refusal(model)
+    if why is not None:
+        raise ModelError(why)
+    n, m = model.n_dof, len(model.dampers)
+    if speeds is None:
+        if model.speed is None:
+            raise ValueError(f"{model.name}: a bare vehicle has no speed range; pass speeds")
+        V_ref = 0.5 * (model.speed.V_min + model.speed.V_max)
+        speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
+    V_mid = float(speeds[1])
+    M0 = mass_matrix(model)
+
+    def centred_verdict(x):
+        return _equilibrium_verdict(model, M0, _Kernel(model, x[:n])(x, V_mid), V_mid)
+
+    x0, q0, steady = _reference_state(model, reference, V_mid, centred_verdict)
+    M = M0 if q0 is None else mass_matrix(model, q0)
+    jac = _Jacobians(model, x0)
+    f0 = jac.kernel(x0, V_mid)
+    why = _equilibrium_verdict(model, M, f0, V_mid)
+    if why is not None:
+        raise ModelError(why)
+    if q0 is not None:
+        from native_model.vehicle.steady_state import speed_independent
+
+        speed_independent(model, steady, (speeds[0], speeds[2]))
+    names = tuple(d.name for d in model.dampers)
+
+    def linearize(V: float) -> LinearSystem:
+        J = jac.at(V)
+        MJ = -(M @ J[:n])
+        first_order = FirstOrderStates(names, MJ[:, 2 * n:], J[n:, :n], J[n:, n:2 * n], J[n:, 2 * n:]) if m else None
+        return LinearSystem(M=M, C=MJ[:, n:2 * n], K=MJ[:, :n], coordinates=model.coordinates, speed=float(V),
+                            first_order=first_order)
+
+    family = LaurentSpeedFamily.from_samples(linearize, speeds=tuple(speeds))
+    if not info:
+        return family
+    return family, CompiledFamilyInfo(jac.evaluations + 1, jac.directions,
+                                      float(np.max(np.abs(M @ f0[:n]))) if n else 0.0, steady)
+
+
+__all__ = ["POSITION_STEP", "STATE_STEP", "VELOCITY_STEP", "CompiledFamilyInfo", "compiled_refusal",
+           "compiled_speed_family"]

@@ -1,0 +1,75 @@
+"""find_critical_speeds(scan="adaptive"): the same crossings as the grid scan, fewer eigenvalue
+evaluations, and the close crossings the grid misses."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from railcore.critical_speed import find_critical_speeds
+from railcore.linear_system import LaurentSpeedFamily
+from test_critical_speed import TEXTBOOK, V_C, augmented, restabilizing_family
+
+DIVERGENCE = LaurentSpeedFamily(M=[[1.0]], C0=[[50.0]], C_inv=[[0.0]], C_lin=[[0.0]], K0=[[400.0]],
+                                K_inv=[[0.0]], K_lin=[[-10.0]], coordinates=("y",))
+
+CASES = {
+    "textbook": (TEXTBOOK, 30.0, 200.0, {}),
+    "textbook_zeta": (TEXTBOOK, 10.0, 200.0, {"zeta_min": 0.05}),
+    "undamped_and_rigid": (augmented(augmented(TEXTBOOK, "z", 10.0, 0.0, 1e4), "x", 1500.0, 2e7, 0.0), 30.0,
+                           200.0, {}),
+    "restabilizing": (restabilizing_family(), 5.0, 100.0, {"n_scan": 37}),
+    "unstable_at_V_min": (restabilizing_family(), 30.0, 80.0, {}),
+    "stable": (TEXTBOOK, 5.0, 0.9 * V_C, {}),
+    "divergence": (DIVERGENCE, 10.0, 90.0, {"n_scan": 41}),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_adaptive_scan_finds_the_grid_scans_crossings(name):
+    family, V_min, V_max, kw = CASES[name]
+    grid = find_critical_speeds(family, V_min, V_max, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # every interval resolved: no warning
+        fast = find_critical_speeds(family, V_min, V_max, scan="adaptive", **kw)
+    assert fast.status == grid.status
+    assert [c.direction for c in fast.crossings] == [c.direction for c in grid.crossings]
+    # both refine to tol = 1e-6 m/s (Brent's xtol; the secant stops on a step below tol / 2)
+    assert [c.speed for c in fast.crossings] == pytest.approx([c.speed for c in grid.crossings], abs=2e-6)
+    assert [c.frequency_hz for c in fast.crossings] == pytest.approx([c.frequency_hz for c in grid.crossings],
+                                                                     rel=1e-6, abs=1e-9)
+    assert sorted(e.reason for e in fast.excluded_modes) == sorted(e.reason for e in grid.excluded_modes)
+    assert fast.n_evaluations < grid.n_evaluations
+    assert np.all(np.diff(fast.scan_speeds) > 0) and fast.scan_speeds[0] == V_min and fast.scan_speeds[-1] == V_max
+    assert fast.scan_eigenvalues.shape == (fast.scan_speeds.size, grid.scan_eigenvalues.shape[1])
+
+
+def test_textbook_crossing_in_few_evaluations():
+    res = find_critical_speeds(TEXTBOOK, 30.0, 200.0, scan="adaptive")
+    assert res.critical_speed.speed == pytest.approx(V_C, rel=1e-8)
+    assert res.n_evaluations <= 16  # 8 speeds with derivatives, a few secant steps, one eigenvector solve
+
+
+@pytest.mark.parametrize("V1, V2", [(40.0, 42.0), (40.0, 40.5)])
+def test_close_crossings_the_grid_misses_are_found(V1, V2):
+    # g = -c_lin (V - V1)(V - V2) / (2 m V): unstable on (V1, V2), narrower than the 3.7 m/s grid step
+    family = restabilizing_family(V1, V2)
+    grid = find_critical_speeds(family, 5.0, 150.0)
+    assert grid.crossings == ()  # the grid scan cannot see them: this test can fail
+    res = find_critical_speeds(family, 5.0, 150.0, scan="adaptive")
+    assert [c.direction for c in res.crossings] == [1, -1]
+    assert [c.speed for c in res.crossings] == pytest.approx([V1, V2], abs=2e-6)
+    f = math.sqrt(1e5 / 100.0) / (2 * math.pi)
+    assert [c.frequency_hz for c in res.crossings] == pytest.approx([f, f], rel=1e-6)
+
+
+def test_unresolvable_crossings_are_named():
+    # 0.1 m/s apart, below the scan's width floor (145 m/s / 1024): a RuntimeWarning names the interval
+    with pytest.warns(RuntimeWarning, match=r"not resolved .*\[39\.9"):
+        find_critical_speeds(restabilizing_family(40.0, 40.1), 5.0, 150.0, scan="adaptive")
+
+
+def test_bad_scan_raises():
+    with pytest.raises(ValueError, match="scan: got 'coarse'"):
+        find_critical_speeds(TEXTBOOK, 30.0, 200.0, scan="coarse")
