@@ -24,7 +24,7 @@ from railcore.critical_speed import find_critical_speeds
 from railcore.errors import ModelError
 from railcore.geometry.profile_contact import contact_table
 from railcore.geometry.sided_contact import sided_contact_table
-from railcore.profiles import TrackLayout, circular_arc_rail, circular_arc_wheel, knife_edge_rail
+from railcore.profiles import Profile, TrackLayout, circular_arc_rail, knife_edge_rail
 from railcore.vehicle import SidedWheelProfiles, VehicleCase, vehicle_of_suspended_wheelset
 from railcore.case_file import load_case
 
@@ -51,13 +51,16 @@ def _fields(table):
 
 def test_identical_pair_through_the_sided_search_is_the_symmetric_table():
     # the sided search sends each side to its own solver; with equal pairs every step is the
-    # symmetric search's, so the tables are equal bit for bit, jumps included (a hollow arc wheel
-    # on a crowned rail jumps at the edge of its contact region)
+    # symmetric search's, so the tables are equal bit for bit, jumps included (a wavy tread on a
+    # crowned rail: the contact jumps from crest to crest, at +-4.75 mm on each side)
     layout = TrackLayout(r0=0.45, wheel_origin=0.75, rail_origin=0.75, rail_inclination=0.0)
-    wheel, rail = circular_arc_wheel(0.3, angle=0.05, half_width=0.04, n=401), circular_arc_rail(0.25, n=401)
-    y = np.linspace(-6e-3, 6e-3, 25)
+    u = np.linspace(-0.03, 0.03, 301)
+    wheel = Profile("wheel", u, 0.05 * u + 3e-4 * np.cos(2 * np.pi * u / 0.01), name="wavy")
+    rail = circular_arc_rail(0.3, n=201, half_width=0.03)
+    y = np.linspace(-6e-3, 6e-3, 17)
     sym = contact_table(wheel, rail, layout, y, cache=False)
     sided = sided_contact_table(wheel, rail, wheel, rail, layout, y, refine=False, cache=False)
+    assert len(sym.jumps) == 4 and {j.side for j in sym.jumps} == {1, -1}
     for k in _fields(sym):
         np.testing.assert_array_equal(getattr(sided, k), getattr(sym, k), err_msg=k)
     assert [(j.side, j.y, j.hump) for j in sided.jumps] == [(j.side, j.y, j.hump) for j in sym.jumps]

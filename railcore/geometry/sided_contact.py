@@ -80,6 +80,13 @@ class SidedProfileContact(ProfileContact):
         self._solvers = {+1: ProfileContact(left_wheel, left_rail, layout, **options),
                          -1: ProfileContact(right_wheel, right_rail, right_layout or layout, **options)}
 
+    @property
+    def same_sides(self) -> bool:
+        """Both sides have the same wheel, rail and placement (the symmetric pair)."""
+        l, r = self._solvers[+1], self._solvers[-1]
+        return (l.wheel_profile.digest == r.wheel_profile.digest and l.rail_profile.digest == r.rail_profile.digest
+                and l.layout == r.layout)
+
     def side_solver(self, s: int) -> ProfileContact:
         """The one-pair solver of side ``s`` (+1 left, -1 right)."""
         return self._solvers[s]
@@ -110,8 +117,8 @@ def _compute(solver: SidedProfileContact, y_values, options) -> ContactTable:
     jumps = _find_jumps(solver, contacts, options["jump_tol"], options["jump_rate"], options["y_resolution"])
     # the bisection's solves are the sided ones; only the hump height between the two points of a
     # right-side jump is measured on the base (left) profiles there, so it is taken again on the
-    # right side's own solver, at the roll of the jump's middle
-    jumps = [j if j.side > 0 else replace(j, hump=_hump_between(
+    # right side's own solver, at the roll of the jump's middle (unless the two pairs are one)
+    jumps = [j if j.side > 0 or solver.same_sides else replace(j, hump=_hump_between(
         solver.side_solver(-1), -1, j.y, solver.solve(j.y, phi_guess=_nearest(contacts, j.y).phi).phi,
         j.before.u_wheel, j.after.u_wheel)) for j in jumps]
     l, r = solver.side_solver(+1), solver.side_solver(-1)
