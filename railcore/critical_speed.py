@@ -16,6 +16,36 @@ Non-physical modes are left out of ``g`` and reported in the result:
 * undamped modes, ``|Re lambda| < 1e-8`` 1/s at every scanned speed (a decoupled conservative
   oscillator, for instance), which would otherwise pin ``g`` at rounding level.
 
+The adaptive scan (``scan="adaptive"``) evaluates far fewer speeds (``docs/vehicle_model.md``,
+"Linearization"). At each of its speeds every eigenvalue comes with its speed derivative,
+
+    d(lambda_k)/dV = (Y dA/dV X)_kk,   Y = X^-1                                         (S1)
+
+(X the right eigenvectors; the rows of Y the left ones, normalised so that Y X = 1). On an
+interval [V_a, V_b] of width h the modes of the two ends are paired by their first-order
+predictions of each other, and each mode's g_k = Re lambda_k + zeta_min |lambda_k| is
+interpolated by the cubic Hermite H_k through (g, dg/dV) at both ends, with the error bound
+
+    e_k = (1 + zeta_min) |lambda_b - lambda_a - h (dlambda_a + dlambda_b) / 2|          (S2)
+
+(the trapezoid defect: zero for an eigenvalue quadratic in V, of order h^3 d3lambda otherwise,
+larger than the Hermite interpolant's own h^4 error). The interval is resolved when every
+physical mode has
+
+    max H_k + e_k < 0,  or  min H_k - e_k > 0,  or  a sign change of g_k at the ends with H_k
+    monotone and min |dH_k| > 4 e_k,  or  damping above zeta_min + ADAPTIVE_DAMPED at both ends;  (S3)
+
+otherwise it is bisected (at most ``ADAPTIVE_MAX_FACTOR n_scan`` speeds, none narrower than
+``(V_max - V_min) / ADAPTIVE_MIN_DIVISIONS``; what is left unresolved is judged by the signs of g
+at its ends, as the grid scan judges every interval, and named in a RuntimeWarning). Each sign
+change of g is then refined from the root of the crossing mode's H_k by secant steps on g (one
+``eigvals`` each), starting from the slope of H_k and kept inside the bracket (else bisection):
+
+    V_{i+1} = V_i - g(V_i) (V_i - V_{i-1}) / (g(V_i) - g(V_{i-1})),  until |V_{i+1} - V_i| <= tol / 2.   (S4)
+
+Unlike the grid it sees two crossings closer than its speeds are apart (the derivatives show the
+mode turning back), down to the width floor; like the grid it does not see a tangential touch.
+
 Speeds are in m/s (km/h only in the ``speed_kmh`` convenience field), eigenvalues in 1/s.
 """
 

@@ -120,3 +120,13 @@ def test_cone_car_compiled_family_through_vehicle_family():
     fast = vehicle_family(case)
     ref = vehicle_family(case, linearization="complex_step")
     _assert_same_family(fast, ref, 0.5 * (case.speed.V_min + case.speed.V_max))
+
+
+def test_one_compiled_linearization_equals_linearize():
+    from native_model.vehicle.compiled_linearization import compiled_linearize
+    from native_model.vehicle.linearization import linearize
+
+    model = _model("cone_bogie")
+    fast, ref = compiled_linearize(model, 61.0), linearize(model, 61.0, steady="centred")
+    for X in ("M", "C", "K"):
+        assert np.linalg.norm(getattr(fast, X) - getattr(ref, X)) <= RTOL * np.linalg.norm(getattr(ref, X)), X

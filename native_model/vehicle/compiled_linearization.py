@@ -25,6 +25,9 @@ about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
   evaluated on the one polynomial that serves y_0 (its interval is pinned for the stencil,
   which would otherwise straddle knots where the cubic spline's third derivative jumps):
   the analytic piece the complex step of the reference path continues.
+* Floating translations: a frame's or the carbody's x, y, z enter only the displacement
+  u = dc + R a - a of its element points and its CG (V4, V5), linearly, so their columns take the
+  exact two-point difference too (with the step h).
 * Sparsity (V10): body b's coordinates enter only the rows of b and of the bodies joined to it
   by a force element (the mass matrix is block diagonal), so bodies whose closed neighbourhoods
   do not meet are perturbed together (a greedy distance-2 colouring: a car's 29 columns in 23
@@ -148,11 +151,12 @@ def _colouring(near: list[set]) -> list[list[int]]:
     return groups
 
 
-def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray, kind: int) -> np.ndarray:
+def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray, kind: int,
+                step: float | None = None) -> np.ndarray:
     """d f / d(direction) at x0: (V9) along positions, the exact two points along velocities or
-    dashpot elongations."""
+    dashpot elongations (or along a direction in which f is linear or quadratic, with ``step``)."""
     if kind != _POSITION:
-        h = VELOCITY_STEP if kind == _VELOCITY else STATE_STEP
+        h = step if step is not None else (VELOCITY_STEP if kind == _VELOCITY else STATE_STEP)
         return (kernel(x0 + h * direction, V) - kernel(x0 - h * direction, V)) / (2.0 * h)
     h = POSITION_STEP
     out = np.zeros(kernel.n + kernel.m)
@@ -165,10 +169,10 @@ class _Jacobians:
     """J = d[q''; s']/d[q; q'; s] ((n + m) x (2n + m)) of the compiled vehicle about x0, speed by
     speed: every column at the first speed, the wheelsets' own blocks at the others (V10, V11)."""
 
-    def __init__(self, model: VehicleModel, x0: np.ndarray):
+    def __init__(self, model: VehicleModel, x0: np.ndarray, kernel: _Kernel | None = None):
         n, m = model.n_dof, len(model.dampers)
         self.n, self.m = n, m
-        self.kernel = _Kernel(model, x0[:n])
+        self.kernel = _Kernel(model, x0[:n]) if kernel is None else kernel
         self.x0 = x0
         self.index = [np.arange(s.start, s.stop) for s in model.slices().values()]
         near = _neighbourhoods(model)
@@ -179,6 +183,8 @@ class _Jacobians:
                      for b in range(len(model.parts))]
         self.groups = _colouring(near)
         self.wheelsets = [b for b, p in enumerate(model.parts) if p.is_wheelset]
+        self.floating = {b for b, p in enumerate(model.parts) if not p.is_wheelset}
+        self.free = [tuple(p.free) for p in model.parts]  # a floating chain's joints: x, y, z = 0, 1, 2
         self.damper_rows = [np.concatenate([self.index[model.index(d.lower)]]
                                            + ([] if d.upper is None else [self.index[model.index(d.upper)]])
                                            + [np.array([n + i])]) for i, d in enumerate(model.dampers)]
@@ -190,12 +196,16 @@ class _Jacobians:
         n = self.n
         for k in range(max(self.index[b].size for b in bodies)):
             members = [b for b in bodies if self.index[b].size > k]
+            # a floating body's translation enters only u = dc + R a - a and its CG, linearly (V4,
+            # V5): the exact two-point difference, as for the velocities
+            linear = all(b in self.floating and self.free[b][k] < 3 for b in members)
             for kind in (_POSITION, _VELOCITY):
                 d = np.zeros(2 * n + self.m)
                 for b in members:
                     d[self.index[b][k] + (0 if kind == _POSITION else n)] = 1.0
-                col = _difference(self.kernel, self.x0, V, d, kind)
-                self.evaluations += 2 * len(_OFFSETS) if kind == _POSITION else 2
+                how = _VELOCITY if kind == _POSITION and linear else kind
+                col = _difference(self.kernel, self.x0, V, d, how, POSITION_STEP if how != kind else None)
+                self.evaluations += 2 * len(_OFFSETS) if how == _POSITION else 2
                 self.directions += 1
                 for b in members:
                     r = rows_of(b)
@@ -266,6 +276,50 @@ def _equilibrium_verdict(model: VehicleModel, M: np.ndarray, f0: np.ndarray, V: 
     return None
 
 
+def _prepare(model: VehicleModel, reference, V: float):
+    """(M, jacobians, reference SteadyState or None, f at x0) about ``reference`` (see
+    :func:`compiled_speed_family`), or ModelError."""
+    why = compiled_refusal(model)
+    if why is not None:
+        raise ModelError(why)
+    n = model.n_dof
+    M0 = mass_matrix(model)
+    centred_kernel = []  # built once, kept when the reference is the centred pose
+
+    def centred_verdict(x):
+        centred_kernel.append(_Kernel(model, x[:n]))
+        return _equilibrium_verdict(model, M0, centred_kernel[0](x, V), V)
+
+    x0, q0, steady = _reference_state(model, reference, V, centred_verdict)
+    M = M0 if q0 is None else mass_matrix(model, q0)
+    jac = _Jacobians(model, x0, centred_kernel[0] if centred_kernel and q0 is None else None)
+    f0 = jac.kernel(x0, V)
+    why = _equilibrium_verdict(model, M, f0, V)
+    if why is not None:
+        raise ModelError(why)
+    return M, jac, (steady if q0 is not None else None), f0
+
+
+def _system(model: VehicleModel, M: np.ndarray, J: np.ndarray, V: float) -> LinearSystem:
+    """(V8) and the first-order blocks from J = d[q''; s']/d[q; q'; s]."""
+    n, m = model.n_dof, len(model.dampers)
+    MJ = -(M @ J[:n])
+    first_order = (FirstOrderStates(tuple(d.name for d in model.dampers), MJ[:, 2 * n:], J[n:, :n],
+                                    J[n:, n:2 * n], J[n:, 2 * n:]) if m else None)
+    return LinearSystem(M=M, C=MJ[:, n:2 * n], K=MJ[:, :n], coordinates=model.coordinates, speed=float(V),
+                        first_order=first_order)
+
+
+def compiled_linearize(case_or_model, V: float, reference=None) -> LinearSystem:
+    """M, C(V), K(V) (and the yaw dampers' first-order states) at speed ``V`` (m/s) from the
+    compiled kernel, every column differenced: the twin of
+    :func:`native_model.vehicle.linearization.linearize` (``reference`` as in
+    :func:`compiled_speed_family`)."""
+    model = case_or_model if isinstance(case_or_model, VehicleModel) else vehicle_model(case_or_model)
+    M, jac, _, _ = _prepare(model, reference, float(V))
+    return _system(model, M, jac.at(float(V)), V)
+
+
 @dataclasses.dataclass(frozen=True)
 class CompiledFamilyInfo:
     """What :func:`compiled_speed_family` did.
@@ -322,40 +376,20 @@ def compiled_speed_family(case_or_model, reference=None, speeds=None, *, info: b
         A malformed reference; a bare vehicle without speeds.
     """
     model = case_or_model if isinstance(case_or_model, VehicleModel) else vehicle_model(case_or_model)
-    why = compiled_refusal(model)
-    if why is not None:
-        raise ModelError(why)
-    n, m = model.n_dof, len(model.dampers)
+    n = model.n_dof
     if speeds is None:
         if model.speed is None:
             raise ValueError(f"{model.name}: a bare vehicle has no speed range; pass speeds")
         V_ref = 0.5 * (model.speed.V_min + model.speed.V_max)
         speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
-    V_mid = float(speeds[1])
-    M0 = mass_matrix(model)
-
-    def centred_verdict(x):
-        return _equilibrium_verdict(model, M0, _Kernel(model, x[:n])(x, V_mid), V_mid)
-
-    x0, q0, steady = _reference_state(model, reference, V_mid, centred_verdict)
-    M = M0 if q0 is None else mass_matrix(model, q0)
-    jac = _Jacobians(model, x0)
-    f0 = jac.kernel(x0, V_mid)
-    why = _equilibrium_verdict(model, M, f0, V_mid)
-    if why is not None:
-        raise ModelError(why)
-    if q0 is not None:
+    M, jac, steady, f0 = _prepare(model, reference, float(speeds[1]))
+    if steady is not None:
         from native_model.vehicle.steady_state import speed_independent
 
         speed_independent(model, steady, (speeds[0], speeds[2]))
-    names = tuple(d.name for d in model.dampers)
 
     def linearize(V: float) -> LinearSystem:
-        J = jac.at(V)
-        MJ = -(M @ J[:n])
-        first_order = FirstOrderStates(names, MJ[:, 2 * n:], J[n:, :n], J[n:, n:2 * n], J[n:, 2 * n:]) if m else None
-        return LinearSystem(M=M, C=MJ[:, n:2 * n], K=MJ[:, :n], coordinates=model.coordinates, speed=float(V),
-                            first_order=first_order)
+        return _system(model, M, jac.at(V), V)
 
     family = LaurentSpeedFamily.from_samples(linearize, speeds=tuple(speeds))
     if not info:
@@ -364,5 +398,5 @@ def compiled_speed_family(case_or_model, reference=None, speeds=None, *, info: b
                                       float(np.max(np.abs(M @ f0[:n]))) if n else 0.0, steady)
 
 
-__all__ = ["POSITION_STEP", "STATE_STEP", "VELOCITY_STEP", "CompiledFamilyInfo", "compiled_refusal",
-           "compiled_speed_family"]
+__all__ = ["POSITION_STEP", "STATE_STEP", "VELOCITY_STEP", "CompiledFamilyInfo", "compiled_linearize",
+           "compiled_refusal", "compiled_speed_family"]
