@@ -641,7 +641,7 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> Criti
     initial = np.linspace(V_min, V_max, min(n_scan, ADAPTIVE_INITIAL))
     points = {float(v): point(v) for v in initial}
     first = [points[float(v)] for v in initial]
-    tracked0, _ = _track([p.lam for p in first], np.array([p.shapes for p in first]), initial)
+    tracked0, shapes0 = _track([p.lam for p in first], np.array([p.shapes for p in first]), initial)
     rigid0, undamped0 = _classify(tracked0)
     excluded0 = tracked0[:, rigid0 | undamped0]
 
@@ -667,16 +667,16 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> Criti
                 + np.abs(la[:, None] - (lb[None, :] - h * db[None, :]))) / scale
         rows, cols = linear_sum_assignment(cost)
         la, da, lb, db = la[rows], da[rows], lb[cols], db[cols]
+        damped = np.minimum(-la.real / np.maximum(np.abs(la), 1e-300),
+                            -lb.real / np.maximum(np.abs(lb), 1e-300)) >= zeta_min + ADAPTIVE_DAMPED
+        la, da, lb, db = la[~damped], da[~damped], lb[~damped], db[~damped]
         defect = (1.0 + zeta_min) * np.abs(lb - la - 0.5 * h * (da + db))  # (S2)
         ga, sa = _g_and_slope(la, da, zeta_min)
         gb, sb = _g_and_slope(lb, db, zeta_min)
         hmax, hmin, root, dmin = _hermite_extremes(_hermite(ga, gb, h * sa, h * sb))
-        damped = np.minimum(-la.real / np.maximum(np.abs(la), 1e-300),
-                            -lb.real / np.maximum(np.abs(lb), 1e-300)) >= zeta_min + ADAPTIVE_DAMPED
         finite = np.isfinite(defect) & np.isfinite(hmax) & np.isfinite(hmin)
         one_crossing = (ga * gb < 0.0) & ~root & (dmin > 4.0 * defect)
-        safe = damped | (finite & ((hmax + defect < 0.0) | (hmin - defect > 0.0) | one_crossing))  # (S3)
-        return bool(np.all(safe))
+        return bool(np.all(finite & ((hmax + defect < 0.0) | (hmin - defect > 0.0) | one_crossing)))  # (S3)
 
     cap = ADAPTIVE_MAX_FACTOR * n_scan
     width = (V_max - V_min) / ADAPTIVE_MIN_DIVISIONS
@@ -702,8 +702,11 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> Criti
 
     speeds = np.array(sorted(points))
     ordered = [points[float(v)] for v in speeds]
-    tracked, tracked_shapes = _track([p.lam for p in ordered], np.array([p.shapes for p in ordered]), speeds)
-    rigid, undamped = _classify(tracked)
+    if speeds.size == initial.size:  # nothing bisected: the initial tracking is the scan's
+        tracked, tracked_shapes, rigid, undamped = tracked0, shapes0, rigid0, undamped0
+    else:
+        tracked, tracked_shapes = _track([p.lam for p in ordered], np.array([p.shapes for p in ordered]), speeds)
+        rigid, undamped = _classify(tracked)
     growth = np.array([_growth(p.lam[physical(p)], zeta_min) for p in ordered])
     unstable = growth >= 0.0
 
