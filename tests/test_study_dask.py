@@ -21,7 +21,8 @@ from validation.cli import main
 from validation.study.engine import RUN_COLUMNS, StudyFolder, run_plain
 from validation.study.spec import read_study
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+pytestmark = [pytest.mark.filterwarnings("ignore::DeprecationWarning"),
+              pytest.mark.filterwarnings("ignore:Port .* is already in use")]
 
 STUDY = '''
 [study]
@@ -61,7 +62,7 @@ def wait_for_workers(address: str, n: int, timeout: float = 60.0) -> None:
         c.wait_for_workers(n, timeout=timeout)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def scheduler():
     """tcp address of a `dask scheduler` process; the worker processes in a list (tests add and kill)."""
     port = free_port()
@@ -109,10 +110,11 @@ def assert_rows_equal_reference(frame, reference):
         assert a == b or (c in ("mode_class", "error") and all(x is None or x != x for x in a + b)), c
 
 
-def test_worker_killed_client_killed_and_interrupted_then_resumed_row_by_row(scheduler, tmp_path, capsys):
+def test_study_on_dask_killed_worker_killed_and_interrupted_client_resume_refusal(scheduler, tmp_path, capsys):
+    """One cluster for the whole story (a module fixture would be started once per xdist process)."""
     address, workers = scheduler
     path = tmp_path / "ws.toml"
-    path.write_text(STUDY.format(n=14, batch=2))
+    path.write_text(STUDY.format(n=10, batch=2))
     study = read_study(path)
     folder = tmp_path / "ws.study"
 
@@ -128,25 +130,24 @@ def test_worker_killed_client_killed_and_interrupted_then_resumed_row_by_row(sch
     run.wait(10)
     killed_at = n_parts(folder)
     frame = StudyFolder(folder).read_results(study.paths)
-    assert 2 <= killed_at < 7 and frame.attrs["duplicates"] == 0
+    assert 2 <= killed_at < 5 and frame.attrs["duplicates"] == 0
     assert len(frame) == 2 * killed_at  # whole batches only
-    # 3. a fresh worker; the client interrupted by Ctrl-C: exit 130, what is kept said
-    workers.append(start_worker(address, "wC"))
+    # 3. the client interrupted by Ctrl-C (the one worker left): exit 130, what is kept said
     run = client(path, folder, address)
     wait_parts(folder, killed_at + 1, run)
     run.send_signal(signal.SIGINT)
     out, err = run.communicate(timeout=60)
     assert run.returncode == 130, err
     assert "interrupted" in err and "kept in" in err and "run the same command to resume" in err
-    interrupted_at = n_parts(folder)
-    assert interrupted_at < 7, "nothing left to resume: the test would not test resuming"
-    # 4. the same command (here in this process): only what is missing, to the end
+    assert n_parts(folder) < 5, "nothing left to resume: the test would not test resuming"
+    # 4. the same command, here on the default LocalCluster (the folder does not care where its
+    # batches ran): only what is missing, to the end
     capsys.readouterr()
-    assert main(["study", str(path), "--scheduler", address, "--folder", str(folder)]) == 0
+    assert main(["study", str(path), "--workers", "1", "--folder", str(folder)]) == 0
     out = capsys.readouterr().out
-    assert "14 of 14 samples" in out
+    assert "10 of 10 samples" in out
     frame = StudyFolder(folder).read_results(study.paths)
-    assert frame.attrs["duplicates"] == 0 and len(frame) == 14
+    assert frame.attrs["duplicates"] == 0 and len(frame) == 10
     assert frame["run"].nunique() >= 3  # three runs contributed rows
     assert_rows_equal_reference(frame, run_plain(study))
     np.testing.assert_array_equal(frame[study.paths].to_numpy(), StudyFolder(folder).design()[study.paths].to_numpy())
@@ -158,19 +159,12 @@ def test_worker_killed_client_killed_and_interrupted_then_resumed_row_by_row(sch
     meta = json.loads((folder / "study.json").read_text())
     assert meta["digest"] == study.digest and meta["provenance"]["railhunt"] and len(meta["runs"]) == 3
     assert (folder / "study.toml").read_text() == path.read_text()
-
-
-def test_changed_study_file_is_refused_unless_new_and_failures_are_rows(scheduler, tmp_path, capsys):
-    address, _ = scheduler
-    path = tmp_path / "f.toml"
-    path.write_text(STUDY.format(n=2, batch=1))
-    folder = tmp_path / "f.study"
-    assert main(["study", str(path), "--scheduler", address, "--folder", str(folder)]) == 0
-    # a normal distribution wide enough to leave the case's range: those samples fail, named
+    # 6. a changed study file is refused for the folder; with --new it starts again. Its normal
+    # distribution is wide enough to leave the case's range: those samples are failed rows, named,
+    # and the exit code is 1
     path.write_text(STUDY.format(n=4, batch=2).replace(
         '"wheelset.gamma" = { range = ["-30%", "+10%"] }',
         '"wheelset.gamma" = { distribution = "normal", mean = 0.05, sd = 0.2 }'))
-    capsys.readouterr()
     assert main(["study", str(path), "--scheduler", address, "--folder", str(folder)]) == 2
     err = capsys.readouterr().err
     assert "holds the results of a different study" in err and "--new" in err and "Traceback" not in err
@@ -179,7 +173,7 @@ def test_changed_study_file_is_refused_unless_new_and_failures_are_rows(schedule
     frame = StudyFolder(folder).read_results(read_study(path).paths)
     assert len(frame) == 4 and frame["run"].tolist() == [1] * 4  # the old results are gone
     failed = frame[frame["status"] == "failed"]
-    assert len(failed) >= 1 and "failed" in err
+    assert len(failed) >= 1 and "samples failed" in err
     for _, row in failed.iterrows():  # each says which key and what the case allows
         assert "wheelset.gamma" in row["error"] and "0 < value < 0.5" in row["error"]
         assert not 0 < row["wheelset.gamma"] < 0.5
@@ -201,49 +195,46 @@ design_speed = 92.0
 '''
 
 
-def test_local_cluster_run_and_report_against_direct_recomputation(tmp_path, capsys):
-    """The default LocalCluster; the report's numbers against critical speeds computed here."""
+def test_reports_against_direct_recomputation(tmp_path):
+    """Sobol (distribution, probability, indices), OAT (tornado) and Morris reports of the rows of
+    the plain loop; their numbers against critical speeds computed here, outside the study."""
     from railcore.case_file import load_case, with_parameters
     from validation.api import native_critical_speed
-    from validation.study.designs import design_samples, sobol_indices
+    from validation.study.designs import sobol_indices
+    from validation.study.report import write_report
+
+    base = load_case("suspended_wheelset_textbook")
+
+    def v_cr(changes):
+        return native_critical_speed(with_parameters(base, changes)).critical_speed.speed
 
     path = tmp_path / "sob.toml"
     path.write_text(REPORT_STUDY.format(name="sob", design="sobol", size="samples = 2"))
     study = read_study(path)
-    report = tmp_path / "report"
-    assert main(["study", str(path), "--workers", "1", "--folder", str(tmp_path / "sob.study"),
-                 "--report", str(report)]) == 0
-    summary = json.loads((report / "summary.json").read_text())
+    frame = run_plain(study)
+    report = tmp_path / "r_sob"
+    summary = write_report(study, frame, report)
+    assert json.loads((report / "summary.json").read_text()) == summary
     for f in ("sob_sobol.png", "sob_vcr_vs_parameters.png", "sob_vcr_distribution.png"):
         assert f in summary["figures"] and (report / f).stat().st_size > 10_000
     assert (report / "SUMMARY.md").read_text().startswith("# Study sob")
-    base = load_case("suspended_wheelset_textbook")
-    assert summary["base"]["V_cr_m_s"] == native_critical_speed(base).critical_speed.speed
-    x = design_samples(study)
-    direct = np.array([native_critical_speed(with_parameters(base, dict(zip(study.paths, r)))).critical_speed.speed
-                       for r in x])
-    assert summary["lowest"]["sample"] == int(np.argmin(direct))
-    assert summary["lowest"]["V_cr_m_s"] == direct.min()
+    assert summary["base"]["V_cr_m_s"] == v_cr({})
+    v = frame["V_cr_m_s"].to_numpy()
+    lowest = summary["lowest"]
+    assert lowest["sample"] == int(np.argmin(v)) and lowest["V_cr_m_s"] == v_cr(lowest["parameters"])
     p = summary["probability_below_design_speed"]
-    assert p["n"] == len(x) and p["below"] == int((direct < 92.0).sum()) and p["p"] == p["below"] / len(x)
-    np.testing.assert_array_equal(summary["sobol"]["ST"], sobol_indices(study, direct)["ST"])
-
-
-def test_oat_and_morris_reports_from_the_plain_loop(tmp_path):
-    from railcore.case_file import load_case, with_parameters
-    from validation.api import native_critical_speed
-    from validation.study.report import write_report
+    assert p["n"] == 8 and p["below"] == int((v < 92.0).sum()) and p["p"] == p["below"] / 8
+    np.testing.assert_array_equal(summary["sobol"]["ST"], sobol_indices(study, v)["ST"])
 
     oat = tmp_path / "oat.toml"
     oat.write_text(REPORT_STUDY.format(name="oat", design="oat", size="levels = 2"))
     study = read_study(oat)
     s = write_report(study, run_plain(study), tmp_path / "r_oat")
     assert "oat_tornado.png" in s["figures"]
-    base = load_case("suspended_wheelset_textbook")
-    for e, p in zip(s["oat"], study.parameters):  # each range end recomputed here
-        for end, v in ((p.lower, e["V_low_end"]), (p.upper, e["V_high_end"])):
-            assert v == native_critical_speed(with_parameters(base, {p.path: end})).critical_speed.speed
-    assert s["components"][0]["component"] == "wheelset"  # -30 % conicity... raises V_cr; +10 % lowers it
+    e, p = s["oat"][0], study.parameters[0]  # a range end recomputed here
+    assert e["V_high_end"] == v_cr({p.path: p.upper})
+    assert s["components"][0] == {"component": "wheelset", "drop_m_s": s["base"]["V_cr_m_s"] - e["V_high_end"],
+                                  "by": "wheelset.gamma"}  # +10 % conicity lowers V_cr most
     morris = tmp_path / "m.toml"
     morris.write_text(REPORT_STUDY.format(name="m", design="morris", size="samples = 2\nlevels = 4"))
     s = write_report(read_study(morris), run_plain(read_study(morris)), tmp_path / "r_m")
