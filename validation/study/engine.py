@@ -22,8 +22,10 @@ import json
 import math
 import os
 import shutil
+import signal
 import socket
 import sys
+import threading
 import time
 import uuid
 from dataclasses import dataclass
@@ -333,8 +335,17 @@ def _connect(scheduler: str | None, workers: int | None):
             client.wait_for_workers(workers, timeout=120)
         return client, None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # The worker processes are started with SIGINT ignored (inherited through exec), so that a
+    # Ctrl-C at the terminal, which reaches the whole process group, stops the client only: it
+    # cancels the batches and closes the cluster, instead of every worker printing a traceback.
+    ignore = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if ignore else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
+    finally:
+        if ignore:
+            signal.signal(signal.SIGINT, previous)
     return Client(cluster), cluster
 
 
