@@ -35,6 +35,8 @@ The interpolation is evaluated from the spline coefficients so that complex y
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from native_model.wheelset.mechanism import INDEPENDENT, PHI, PSI, Y, Z, ContactKinematics
@@ -45,6 +47,8 @@ from railcore.geometry.table_splines import TableSegment, piecewise_splines, seg
 _QUANTITIES = ("z", "phi", "delta_l", "delta_r", "Y_l", "Z_l", "Y_r", "Z_r", "r_l", "r_r",
                "delta_wheel_l", "delta_wheel_r")
 _INDEX = {k: i for i, k in enumerate(_QUANTITIES)}
+#: id(table) -> (weak reference to the table, its segments): the splines are built once per table
+_SEGMENTS: dict = {}
 
 
 class TabulatedProfileKinematics:
@@ -62,7 +66,12 @@ class TabulatedProfileKinematics:
     def __init__(self, table):
         self.table = table
         y = np.asarray(table.y)
-        self.segments = piecewise_splines(table, np.column_stack([np.asarray(getattr(table, k)) for k in _QUANTITIES]))
+        # one table's splines serve every wheelset that runs on it (a car's four: 4 x 12 ms otherwise)
+        hit = _SEGMENTS.get(id(table))
+        if hit is None or hit[0]() is not table:
+            hit = _SEGMENTS[id(table)] = (weakref.ref(table), piecewise_splines(
+                table, np.column_stack([np.asarray(getattr(table, k)) for k in _QUANTITIES])))
+        self.segments = hit[1]
         self.y_min, self.y_max = float(y[0]), float(y[-1])
         # one evaluation of the equations asks for the same y a dozen times (z, phi, the contact
         # triangle, both contacts): the last few (y, nu) are remembered; a pure memo
