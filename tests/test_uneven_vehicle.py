@@ -58,8 +58,9 @@ def test_identical_pair_through_the_sided_search_is_the_symmetric_table():
     wheel = Profile("wheel", u, 0.05 * u + 3e-4 * np.cos(2 * np.pi * u / 0.01), name="wavy")
     rail = circular_arc_rail(0.3, n=201, half_width=0.03)
     y = np.linspace(-6e-3, 6e-3, 17)
-    sym = contact_table(wheel, rail, layout, y, cache=False)
-    sided = sided_contact_table(wheel, rail, wheel, rail, layout, y, refine=False, cache=False)
+    # (jumps located to 0.1 um instead of 1 nm: half the bisection, the same comparison)
+    sym = contact_table(wheel, rail, layout, y, y_resolution=1e-7, cache=False)
+    sided = sided_contact_table(wheel, rail, wheel, rail, layout, y, refine=False, y_resolution=1e-7, cache=False)
     assert len(sym.jumps) == 4 and {j.side for j in sym.jumps} == {1, -1}
     for k in _fields(sym):
         np.testing.assert_array_equal(getattr(sided, k), getattr(sym, k), err_msg=k)
@@ -267,6 +268,16 @@ def test_clear_errors(uneven):
         steady_state(model, V, max_iter=1)
     with pytest.raises(ModelError, match=r"left a contact table after 0 iterations .*y = 0.02 m is outside"):
         steady_state(model, V, start={"w1.y": 0.02})
+    # a direction along which the residual only grows (the Newton step reversed): the halving finds
+    # no lower residual and says so, with where the tabulated wheelsets stand against their jumps
+    # (these cone tables have none; on S1002 it names the jump the vehicle sits on, docs)
+    from native_model.vehicle.steady_state import _damped_step
+
+    r0, _ = _residual(model, np.zeros(model.n_dof), V)
+    _, K = nvl.part_jacobians(model, V)
+    with pytest.raises(ModelError, match=r"stalled at V = 50 m/s after 0 iterations: no step along the Newton "
+                                         r"direction lowers .* No wheelset is near a contact jump"):
+        _damped_step(model, V, np.zeros(model.n_dof), r0, np.linalg.solve(K, r0), 0)
     with pytest.raises(ModelError, match=r"start: unknown coordinate 'w3.y'"):
         steady_state(model, V, start={"w3.y": 0.0})
     # with linear creep r(q) has no V, so only a tolerance below its rounding (~1e-7 N) trips this

@@ -8,7 +8,10 @@ one (different wheel profiles or creep per side, a lateral preload) does not: wi
 residual (V2) at (q, q_dot = 0, q_ddot = 0) and the dashpots of the yaw dampers at rest (s = d(q):
 no force, eq. U5),
 
-    K(q_k) dq = -r(q_k),   q_{k+1} = q_k + dq,   K = dr/dq                                 (U1)
+    K(q_k) dq = -r(q_k),   q_{k+1} = q_k + alpha_k dq,   K = dr/dq                         (U1)
+
+with alpha_k the largest of 1, 1/2, 1/4, ... that lowers max |r| (U2: the contact tables are smooth
+only between their jumps),
 
 with K assembled part by part by complex step (:func:`native_model.vehicle.linearization.part_jacobians`
 at q_k: exact), until max |r| <= rtol W_max (W_max the largest axle load).
@@ -172,9 +175,9 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY
             if k == max_iter:
                 break
             _, K = part_jacobians(model, V, q0=q)
-            q = q - np.linalg.solve(K, r)
+            dq = -np.linalg.solve(K, r)
+            q, r, s = _damped_step(model, V, q, r, dq, k)
             k += 1
-            r, s = _residual(model, q, V)
     except ContactTableRangeError as exc:
         raise ModelError(f"{model.name}: the steady-state Newton search at V = {V:g} m/s left a contact table after "
                          f"{k} iterations ({exc}): the vehicle has no steady run on its treads, or the start "
@@ -186,6 +189,49 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY
                      f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
                      f"{model.coordinates[worst]} (tolerance {tol:.3g} N); last pose "
                      + ", ".join(f"{c} {v:.6g}" for c, v in zip(model.coordinates, q)))
+
+
+def _damped_step(model: VehicleModel, V: float, q, r, dq, k: int):
+    """q + alpha dq with the largest alpha in 1, 1/2, ..., 2^-20 that lowers max |r| (eq. U2).
+
+    The contact tables are smooth between their jumps only: a full step that lands beyond a jump
+    meets another branch of the contact and Newton cycles between the two. Halving keeps each step
+    on a branch where the residual falls; when no step does, the residual is discontinuous there: the
+    steady state sits on a contact jump (ModelError naming the wheelset, y and the jump).
+    """
+    worst = float(np.max(np.abs(r)))
+    alpha = 1.0
+    for _ in range(21):
+        trial = q + alpha * dq
+        try:
+            r_t, s_t = _residual(model, trial, V)
+        except ContactTableRangeError:
+            r_t = None
+        if r_t is not None and float(np.max(np.abs(r_t))) < worst:
+            return trial, r_t, s_t
+        alpha *= 0.5
+    raise ModelError(f"{model.name}: the steady-state Newton search stalled at V = {V:g} m/s after {k} iterations: "
+                     f"no step along the Newton direction lowers the largest residual {worst:.6g} (N or N m, in "
+                     f"{model.coordinates[int(np.argmax(np.abs(r)))]}). {_near_jump(model, q)}")
+
+
+def _near_jump(model: VehicleModel, q) -> str:
+    """Where the tabulated wheelsets stand against their contact jumps (the usual cause of a stall)."""
+    sl = model.slices()
+    out = []
+    for p in model.parts:
+        table = getattr(p.wheelset.kinematics, "table", None) if p.is_wheelset else None
+        if table is None or not table.jumps or "y" not in p.body.coordinates:
+            continue
+        y = float(q[sl[p.body.name]][p.body.coordinates.index("y")])
+        j = min(table.jumps, key=lambda j: abs(j.y - y))
+        out.append((abs(j.y - y), f"{p.body.name} at y = {y * 1e3:+.4f} mm, {abs(j.y - y) * 1e6:.3g} um from its "
+                                   f"{j.side_name} contact jump at {j.y * 1e3:+.4f} mm"))
+    if not out:
+        return "No wheelset is near a contact jump."
+    d, text = min(out)
+    return (f"The nearest contact jump: {text}; the residual is discontinuous there, so the vehicle's steady "
+            "state sits on the jump (no linearization there) or Newton must start on its branch (start=...)")
 
 
 def _start(model: VehicleModel, start) -> np.ndarray:
