@@ -5,8 +5,10 @@
   suspended-wheelset case (the one-wheelset vehicle) or of a :class:`railcore.vehicle.Vehicle`;
 - :func:`~native_model.vehicle.equations_of_motion.residual` (eq. V2) and
   :func:`~native_model.vehicle.equations_of_motion.accelerations` (linear creep);
-- :func:`~native_model.vehicle.linearization.linearize` (about the centred reference pose, part
-  by part) and :func:`~native_model.vehicle.linearization.speed_family`, the input of
+- :func:`~native_model.vehicle.steady_state.steady_state`: the steady run q_ss by Newton on the
+  whole vehicle (the centred pose for a symmetric vehicle, off centre for an uneven one);
+- :func:`~native_model.vehicle.linearization.linearize` (about that steady state, part by part) and
+  :func:`~native_model.vehicle.linearization.speed_family`, the input of
   :func:`railcore.critical_speed.find_critical_speeds`.
 
 Chains: :mod:`~native_model.vehicle.wheelset_linkage` (a wheelset: the suspended wheelset's

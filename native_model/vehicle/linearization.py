@@ -1,7 +1,8 @@
-"""Linearization of the vehicle about its centred reference pose, part by part
-(``docs/vehicle_model.md``, section "Linearization").
+"""Linearization of the vehicle about its steady run, part by part (``docs/vehicle_model.md``,
+sections "Linearization" and "Uneven vehicles: the steady state").
 
-About q = 0, q_dot = 0 (every body centred, the wheelsets spinning at V / r_c),
+About q = q_ss, q_dot = 0 (the Newton steady state of :mod:`.steady_state`, the wheelsets spinning
+at V / r_c; q_ss = 0 for a laterally symmetric vehicle, every body centred),
 
     M q_ddot + C(V) q_dot + K(V) q = 0,   M = blockdiag(S_b^T I_b S_b),
     C = d(V2)/d(q_dot),   K = d(V2)/dq,                                              (V7)
@@ -22,8 +23,12 @@ F = d(V2)/ds, G = d(s_dot)/dq, H = d(s_dot)/d(q_dot), E = d(s_dot)/ds, each damp
 two bodies' coordinates and its own state (:func:`damper_jacobians`; its K and C add to (V7)),
 carried as the linear system's :class:`railcore.linear_system.FirstOrderStates`.
 
-The reference pose is the equilibrium of a laterally symmetric vehicle (the preloads balance the
-weights, the centred contact has no creepage); :func:`check_reference_equilibrium` verifies it.
+The centred pose is the equilibrium of a laterally symmetric vehicle (the preloads balance the
+weights, the centred contact has no creepage): Newton recognizes it before its first step and every
+part is then differentiated at 0, as before (bit for bit). An uneven vehicle's q_ss is not 0: each
+part is differentiated at its bodies' pose in q_ss, M taken there, the dampers at rest there (U5).
+With linear creep q_ss does not depend on V (U4), so the speed family about it keeps the form
+C0 + C_inv/V + C_lin V. :func:`check_reference_equilibrium` is the check of ``steady="centred"``.
 """
 
 from __future__ import annotations
