@@ -79,6 +79,7 @@ import exudyn.itemInterface as eii
 
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
+from railcore.floor_points import floor_points
 from railcore.linear_system import FirstOrderStates, LinearSystem
 from railcore.parameters import GRAVITY, Creep, SuspendedWheelsetCase, Wheelset, WheelRailProfiles
 from railcore.vehicle import SidedWheelProfiles, VehicleCase, vehicle_of_suspended_wheelset
@@ -764,6 +765,11 @@ class VehicleResponse:
     damper_force : dict of str to numpy.ndarray
         Per yaw damper (``"yaw_damper.b1.left"``): its axial force on the frame, N (the series
         spring's, -k (d - s); the native ``VehicleResponse.series`` name and sign).
+    floor : tuple of railcore.floor_points.FloorPoint
+        The carbody floor points (the native model's, one definition; empty without a carbody).
+    floor_acceleration : numpy.ndarray (n, n_points, 3) or None
+        Their accelerations (x, y, z; vehicle axes, no gravity), m/s^2: Exudyn's body-point
+        acceleration sensors on the carbody.
     """
 
     t: np.ndarray
@@ -771,6 +777,34 @@ class VehicleResponse:
     psi: dict
     stats: dict
     damper_force: dict = field(default_factory=dict)
+    floor: tuple = ()
+    floor_acceleration: np.ndarray | None = None
+
+    def series(self, name: str) -> np.ndarray:
+        """An output by the native :meth:`native_model.vehicle.response.VehicleResponse.series`
+        name: ``"w1.y"``, ``"w1.psi"`` (m, rad), ``"yaw_damper.b1.left"`` (N),
+        ``"floor.mid.ay"`` (m/s^2)."""
+        parts = name.split(".")
+        if len(parts) == 2 and parts[1] in ("y", "psi") and parts[0] in self.y:
+            return (self.y if parts[1] == "y" else self.psi)[parts[0]]
+        if name in self.damper_force:
+            return self.damper_force[name]
+        points = [p.name for p in self.floor]
+        if (len(parts) == 3 and parts[0] == "floor" and parts[1] in points and parts[2] in ("ax", "ay", "az")
+                and self.floor_acceleration is not None):
+            return self.floor_acceleration[:, points.index(parts[1]), "xyz".index(parts[2][1])]
+        names = [f"{w}.{c}" for w in self.y for c in ("y", "psi")] + list(self.damper_force) + \
+            [f"floor.{p}.a{a}" for p in points for a in "xyz"]
+        raise KeyError(f"no output {name!r}; the outputs are {names}")
+
+
+def _body_of(mbs, node: int) -> int:
+    """The rigid body object on ``node``."""
+    for i in range(mbs.systemData.NumberOfObjects()):
+        o = mbs.GetObject(i)
+        if o["objectType"] == "RigidBody" and int(o["nodeNumber"]) == int(node):
+            return i
+    raise ModelError(f"no rigid body on node {node}")
 
 
 def _held_coordinates(mbs) -> np.ndarray:
@@ -837,7 +871,8 @@ def _hold_junctions(model: VehicleModel) -> None:
 def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,
              step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
              newton_abs_tol: float = 1e-5, modified_newton: bool = True, verbose: int = 0,
-             forces: ContactForceModel | None = None, progress=None) -> VehicleResponse:
+             forces: ContactForceModel | None = None, progress=None,
+             floor_height: float | None = None) -> VehicleResponse:
     """Time response of the vehicle from a lateral offset ``y0`` (m) of the leading wheelset w1.
 
     Starts from the centred steady run at ``V`` (m/s) with w1 moved to y0 on its contact manifold
@@ -847,7 +882,9 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     Integration: :func:`exudyn_models.wheelset.run_dynamic` (generalized-alpha, fixed ``step`` s;
     the options are documented there and in :func:`exudyn_models.wheelset.simulate`); with yaw
     dampers the massless junctions are integrated as they are (module docstring) from
-    :func:`consistent_accelerations`.
+    :func:`consistent_accelerations`. A car also reports the carbody floor accelerations at
+    :func:`railcore.floor_points.floor_points` (``floor_height`` m above the top of rail, default
+    1.2 m), as the native model does.
 
     Raises
     ------
@@ -881,6 +918,14 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     damper_sensors = {name: mbs.AddSensor(eii.SensorObject(objectNumber=spring, storeInternal=True, writeToFile=False,
                                                            outputVariableType=exu.OutputVariableType.Force))
                       for name, (_, spring, _) in model.dampers.items()}
+    points = floor_points(model.assembly, floor_height)
+    floor_sensors = []
+    if points:
+        carbody = _body_of(mbs, model.nodes["c"])  # no reference rotation: local axes = vehicle axes
+        floor_sensors = [mbs.AddSensor(eii.SensorBody(bodyNumber=carbody, localPosition=p.arm.tolist(),
+                                                      storeInternal=True, writeToFile=False,
+                                                      outputVariableType=exu.OutputVariableType.Acceleration))
+                         for p in points]
     if model.dampers:
         _hold_junctions(model)
     mbs.Assemble()
@@ -916,4 +961,8 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     for d, (name, sensor) in zip(model.assembly.dampers, damper_sensors.items()):
         data = np.asarray(mbs.GetSensorStoredData(sensor))
         forces_out[name] = -(data[:, 1:4] @ _damper_axis(d))
-    return VehicleResponse(t=t, y=y, psi=psi, stats=stats, damper_force=forces_out)
+    acc = None
+    if floor_sensors:
+        acc = np.stack([np.asarray(mbs.GetSensorStoredData(s))[:, 1:4] for s in floor_sensors], axis=1)
+    return VehicleResponse(t=t, y=y, psi=psi, stats=stats, damper_force=forces_out, floor=points,
+                           floor_acceleration=acc)

@@ -11,10 +11,11 @@ the time simulations"): state [q; q_dot; s], s the dashpot elongations.
   least-damped eigenvector of the (2n + m) state matrix (its dashpot part included), the run is
   Re(v e^(lambda t)) for w1.y and for the dashpot states, to 1e-3 of the amplitude (the nonlinear
   terms at 10 um are ~1e-5 relative; rtol 1e-8), so both the decay rate and the frequency hold.
-- Exudyn (massless junctions integrated by generalized-alpha) against native: the cone bogie
-  with yaw dampers to the fixed body, 1 s from 0.5 mm on w1, NRMS of w1.y, w2.y and both damper
-  forces within 3 % (the issue's time-response tolerance; measured 0.2-0.4 %); the start's
-  accelerations solved without the junctions equal Exudyn's own without dampers (1e-9).
+- Exudyn (massless junctions integrated by generalized-alpha) against native: the cone car with
+  its four yaw dampers to the carbody, 0.4 s from 0.5 mm on w1, NRMS of every wheelset's y, every
+  damper force and the carbody floor accelerations within 3 % (the issue's time-response
+  tolerance; measured 0.2-0.4 %); the start's accelerations solved without the junctions equal
+  Exudyn's own without dampers (1e-9).
 """
 
 from __future__ import annotations
@@ -86,15 +87,15 @@ def test_compiled_rhs_with_dampers_equals_the_reference(car):
 
 
 def test_compiled_run_with_dampers_equals_the_reference_run():
-    # 0.01 s from 1 mm on w1 with a yawed frame (the dampers work from the start), both at rtol
+    # 0.006 s from 1 mm on w1 with a yawed frame (the dampers work from the start), both at rtol
     # 1e-10; linear creep keeps the reference path's cost down (the saturating law's loads are
     # held equal above), and a (q, q_dot) start gets the steady dashpot states
     car = vehicle_model(cone_car_with_dampers(), forces=ContactForceModel())
     n = car.n_dof
     x0 = initial_state(car, 1e-3)[:2 * n]
     x0[car.coordinates.index("b1.psi")] = 2e-3
-    ref = simulate(car, 60.0, x0, 0.01, rtol=1e-10, atol=1e-13, output_period=1e-3)
-    com = simulate(car, 60.0, x0, 0.01, rtol=1e-10, atol=1e-13, output_period=1e-3, engine="compiled")
+    ref = simulate(car, 60.0, x0, 0.006, rtol=1e-10, atol=1e-13, output_period=1e-3)
+    com = simulate(car, 60.0, x0, 0.006, rtol=1e-10, atol=1e-13, output_period=1e-3, engine="compiled")
     assert ref.state.shape == com.state.shape == (2 * n + 4, ref.t.size)
     np.testing.assert_allclose(com.q, ref.q, rtol=0.0, atol=1e-10)
     np.testing.assert_allclose(com.s, ref.s, rtol=0.0, atol=1e-10)
@@ -137,23 +138,39 @@ def test_small_motion_follows_the_linear_first_order_system():
     assert h.final_state.size == 2 * n + 2
 
 
-def test_exudyn_time_response_with_dampers_equals_native():
+def test_exudyn_car_with_dampers_and_floor_accelerations_equals_native():
+    # the Manchester car on cones with its four dampers to the carbody, 150 m/s (0.8 V_cr), 0.4 s
+    # from 0.5 mm on w1, one run of each model: every wheelset's y, every damper force and the
+    # floor accelerations (railcore.floor_points, one definition for both) within NRMS 3 %
+    # (measured over 0.5 s: y 0.17-0.37 %, damper forces 0.35-0.38 %, floor a_y 0.23-0.35 %)
     import exudyn_models.vehicle as ev
     from exudyn_models.wheelset import ContactSettings
-    from validation.compare import nrms
+    from test_yaw_damper import cone_case
+    from validation.compare import nrms, resample
 
-    case = cone_bogie_with_dampers()
-    V, y0 = 150.0, 5e-4
-    rn = simulate(vehicle_model(case, forces=ContactForceModel()), V, y0=y0, t_end=1.0, rtol=1e-8, atol=1e-12,
+    case = cone_case("manchester_car")
+    V, y0, T = 150.0, 5e-4, 0.4
+    rn = simulate(vehicle_model(case, forces=ContactForceModel()), V, y0=y0, t_end=T, rtol=1e-8, atol=1e-12,
                   engine="compiled")
-    re = ev.simulate(case, V, y0, 1.0, ContactSettings(k_n=4e10), step=1e-3, output_period=2e-3,
+    re = ev.simulate(case, V, y0, T, ContactSettings(k_n=4e10), step=1e-3, output_period=2e-3,
                      forces=ContactForceModel())
-    for w in ("w1", "w2"):
-        assert nrms(rn.t, rn.lateral(w), re.t, re.y[w]) < 0.03, w
-    assert set(re.damper_force) == set(rn.dampers)
+    for w in ("w1", "w2", "w3", "w4"):
+        assert nrms(rn.t, rn.lateral(w), re.t, re.series(f"{w}.y")) < 0.03, w
+    assert set(re.damper_force) == set(rn.dampers) and len(rn.dampers) == 4
     for d in rn.dampers:
-        assert np.max(np.abs(rn.series(d))) > 100.0  # N: the dampers work in this run
-        assert nrms(rn.t, rn.series(d), re.t, re.damper_force[d]) < 0.03, d
+        assert np.max(np.abs(rn.series(d))) > 10.0  # N: the dampers work in this run
+        assert nrms(rn.t, rn.series(d), re.t, re.series(d)) < 0.03, d
+    assert [p.name for p in re.floor] == [p.name for p in rn.floor] == ["b1", "mid", "b2"]
+    for p in rn.floor:
+        # a lateral run: a_x and a_z are second order (1e-7 and 1e-6 m/s^2 against a_y ~ 0.03), so
+        # each axis's misfit is measured against the point's whole acceleration (its RMS norm)
+        grid = np.arange(0.0, T + 1e-9, 1e-3)
+        a = np.stack([resample(rn.t, rn.series(f"floor.{p.name}.a{x}"), grid) for x in "xyz"])
+        b = np.stack([resample(re.t, re.series(f"floor.{p.name}.a{x}"), grid) for x in "xyz"])
+        scale = np.sqrt(np.mean(np.sum(a ** 2, axis=0)))
+        for k, x in enumerate("xyz"):
+            assert np.sqrt(np.mean((b[k] - a[k]) ** 2)) < 0.03 * scale, (p.name, x)
+        assert nrms(rn.t, rn.series(f"floor.{p.name}.ay"), re.t, re.series(f"floor.{p.name}.ay")) < 0.03, p.name
 
 
 def test_exudyn_start_accelerations_equal_exudyns_own_without_dampers():

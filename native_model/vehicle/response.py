@@ -14,56 +14,27 @@ import numpy as np
 
 from native_model.vehicle.model import VehicleModel
 from railcore.errors import SimulationError
+from railcore.floor_points import DEFAULT_FLOOR_HEIGHT, FloorPoint  # noqa: F401 - re-exported
+from railcore.floor_points import floor_points as assembly_floor_points
 
-
-#: Default carbody floor height above the top of rail, m: a typical passenger coach floor (the
-#: Manchester car's CG is at 1.8 m, so 0.6 m below it). Ride comfort (EN 12299) is measured at
-#: floor level on the centreline above the bogie centres and at mid-car.
-DEFAULT_FLOOR_HEIGHT = 1.2
 
 _EX, _EY, _EZ = np.eye(3)
 
 
 # --------------------------------------------------------------------------------------------------
-# carbody floor points
+# carbody floor points (one definition for both models: railcore.floor_points)
 # --------------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class FloorPoint:
-    """A point of the carbody floor, fixed in the carbody.
-
-    Attributes
-    ----------
-    name : str
-        ``"b1"`` (above the front bogie centre), ``"mid"`` (mid-car), ``"b2"``.
-    point : ndarray (3,)
-        Its reference position in the vehicle frame, m (x along the car, y = 0, z the floor height
-        above the top of rail).
-    arm : ndarray (3,)
-        From the carbody's reference CG, carbody axes, m.
-    """
-
-    name: str
-    point: np.ndarray
-    arm: np.ndarray
-
-
 def floor_points(model: VehicleModel, floor_height: float | None = None) -> tuple[FloorPoint, ...]:
-    """The floor points of the carbody (none for a bogie or a suspended wheelset: no carbody).
+    """The floor points of the carbody (none for a bogie or a suspended wheelset: no carbody):
+    :func:`railcore.floor_points.floor_points` of the model's assembly.
 
     Parameters
     ----------
     floor_height : float, optional
         Floor height above the top of rail, m (default :data:`DEFAULT_FLOOR_HEIGHT`).
     """
-    names = [p.body.name for p in model.parts]
-    if "c" not in names:
-        return ()
-    z = DEFAULT_FLOOR_HEIGHT if floor_height is None else float(floor_height)
-    c_ref = np.asarray(model.part("c").body.position, dtype=float)
-    bogies = model.assembly.vehicle.bogies
-    xs = [("b1", bogies[0].x), ("mid", 0.0)] + ([("b2", bogies[1].x)] if len(bogies) > 1 else [])
-    return tuple(FloorPoint(n, np.array([x, 0.0, z]), np.array([x, 0.0, z]) - c_ref) for n, x in xs)
+    return assembly_floor_points(model.assembly, floor_height)
 
 
 def _rz(a):
