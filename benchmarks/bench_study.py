@@ -1,7 +1,7 @@
 """Throughput of ``railhunt study``: an N-sample Monte Carlo of the built-in car's linear critical
 speed on Dask (1 and 2 workers) against a plain loop over the same samples.
 
-    .venv/bin/python benchmarks/bench_study.py [--samples N] [--workers 1 2] [--study uneven_wear_car]
+    .venv/bin/python benchmarks/bench_study.py [--samples N] [--workers 1 2] [--repeats R] [--study NAME]
 
 The study is the built-in one's 32 parameters and ranges with its design replaced by a Latin
 hypercube of N samples (default 60). Printed:
@@ -19,7 +19,9 @@ hypercube of N samples (default 60). Printed:
 
 Targets of the study issue, printed with PASS/MISS: 10 000 samples in under 2 minutes on 2 cores
 (extrapolated from the 2-worker rate), 1 -> 2 workers speed-up >= 1.7, overhead <= 10 % of
-the plain loop per sample.
+the plain loop per sample. "busy" is the share of the workers' wall time spent in samples (the
+rest: the cluster's start, the workers' imports and base case, scheduling, storage, idling), a
+ratio that the machine's other load inflates less than the walls.
 """
 
 from __future__ import annotations
@@ -84,6 +86,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=60)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each configuration, interleaved (medians)")
     ap.add_argument("--study", default="uneven_wear_car")
     args = ap.parse_args()
     from validation.study.engine import run_plain, run_study
@@ -93,43 +96,52 @@ def main() -> None:
     study = lhs_study(args.study, args.samples, tmp)
     n = args.samples
     print(f"railhunt study benchmark: {args.study} as a {n}-sample Latin hypercube of {len(study.parameters)} "
-          f"parameters on {study.case}; Python {platform.python_version()}, {platform.machine()}, "
-          f"{os.cpu_count()} cores; load average at start {os.getloadavg()[0]:.2f}")
+          f"parameters on {study.case}; medians of {args.repeats} interleaved runs; Python "
+          f"{platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores; load average at start "
+          f"{os.getloadavg()[0]:.2f}")
     # the base case (its contact tables) built before any timing, as the workers' caches would
     base_case_of(BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest))
     floor, evals = eigenvalue_floor(study)
-    t0 = time.perf_counter()
-    plain = run_plain(study)
-    t_plain = time.perf_counter() - t0
+    plain_walls, plain_cost, walls, starts, busy, same = [], [], {w: [] for w in args.workers}, \
+        {w: [] for w in args.workers}, {w: [] for w in args.workers}, True
+    for _ in range(args.repeats):  # interleaved, so that every configuration sees the same machine load
+        t0 = time.perf_counter()
+        plain = run_plain(study)
+        plain_walls.append(time.perf_counter() - t0)
+        plain_cost.append(float(plain["elapsed_s"].median()))
+        for w in args.workers:
+            starts[w].append(cluster_start(w))
+            t0 = time.perf_counter()
+            r = run_study(study, tmp / f"w{w}.study", workers=w, new=True, stream=io.StringIO())
+            walls[w].append(time.perf_counter() - t0)
+            assert r.complete, "incomplete study"
+            # the workers' share of the wall time spent in samples (the rest: start, scheduling, storage, idling)
+            busy[w].append(float(r.frame["elapsed_s"].sum()) / (walls[w][-1] * w))
+            same &= bool(np.array_equal(r.frame["V_cr_m_s"].to_numpy(), plain["V_cr_m_s"].to_numpy(), equal_nan=True))
+    med = lambda xs: float(np.median(xs))  # noqa: E731
+    t_plain = med(plain_walls)
     per = t_plain / n
-    failed = int((plain["status"] == "failed").sum())
     print(f"\n(a) plain loop: {t_plain:.2f} s, {n / t_plain:.3g} samples/s, {per * 1e3:.1f} ms per sample "
-          f"(median of the samples {np.median(plain['elapsed_s']) * 1e3:.1f} ms), {failed} failed")
+          f"(median sample {med(plain_cost) * 1e3:.1f} ms); runs {', '.join(f'{x:.1f}' for x in plain_walls)} s")
     print(f"(c) eigenvalue floor: {evals} evaluations x {floor * 1e6:.0f} us = {evals * floor * 1e3:.2f} ms; "
           f"a sample costs {per / (evals * floor):.1f} x the floor")
-    rows, walls = [], {}
-    for w in args.workers:
-        start = cluster_start(w)
-        t0 = time.perf_counter()
-        r = run_study(study, tmp / f"w{w}.study", workers=w, new=True, stream=io.StringIO())
-        wall = time.perf_counter() - t0
-        walls[w] = wall
-        assert r.complete, "incomplete study"
-        same = np.array_equal(r.frame["V_cr_m_s"].to_numpy(), plain["V_cr_m_s"].to_numpy(), equal_nan=True)
-        rows.append((w, wall, start, n / wall, (wall * w - t_plain) / n, (max(wall - start, 0) * w - t_plain) / n,
-                     same))
     print(f"\n(b) {'workers':>7s} {'wall (s)':>9s} {'start (s)':>9s} {'samples/s':>10s} {'speed-up':>9s} "
-          f"{'overhead/sample':>16s} {'excl. start':>12s}  results == plain loop")
-    for w, wall, start, rate, ov, ov_run, same in rows:
-        up = walls[args.workers[0]] / wall if args.workers[0] == 1 else float("nan")
-        print(f"    {w:7d} {wall:9.2f} {start:9.2f} {rate:10.3g} {up:9.2f} {ov * 1e3:9.1f} ms {100 * ov / per:4.0f} % "
-              f"{ov_run * 1e3:6.1f} ms {100 * ov_run / per:3.0f} %  {same}")
+          f"{'overhead/sample':>16s} {'excl. start':>12s} {'busy':>6s}  runs (s)")
+    w0 = args.workers[0]
+    for w in args.workers:
+        wall, start = med(walls[w]), med(starts[w])
+        ov, ov_run = (wall * w - t_plain) / n, (max(wall - start, 0.0) * w - t_plain) / n
+        up = med(walls[w0]) / wall if w0 == 1 else float("nan")
+        print(f"    {w:7d} {wall:9.2f} {start:9.2f} {n / wall:10.3g} {up:9.2f} {ov * 1e3:9.1f} ms {100 * ov / per:4.0f} % "
+              f"{ov_run * 1e3:6.1f} ms {100 * ov_run / per:3.0f} % {med(busy[w]):6.2f}  "
+              + ", ".join(f"{x:.1f}" for x in walls[w]))
+    print(f"results of every run == plain loop: {same}")
     if 1 in walls and 2 in walls:
-        rate2 = n / walls[2]
-        print(f"\ntargets: 10 000 samples in < 120 s on 2 workers: {10_000 / rate2:.0f} s extrapolated  "
-              f"{pf(10_000 / rate2 < 120)}; speed-up 1 -> 2 workers {walls[1] / walls[2]:.2f} >= 1.7  "
-              f"{pf(walls[1] / walls[2] >= 1.7)}; overhead per sample (1 worker, with start) "
-              f"{100 * rows[0][4] / per:.0f} % <= 10 %  {pf(rows[0][4] / per <= 0.10)}")
+        w1, w2 = med(walls[1]), med(walls[2])
+        ov1 = (w1 - t_plain) / n
+        print(f"\ntargets: 10 000 samples in < 120 s on 2 workers: {10_000 * w2 / n:.0f} s extrapolated  "
+              f"{pf(10_000 * w2 / n < 120)}; speed-up 1 -> 2 workers {w1 / w2:.2f} >= 1.7  {pf(w1 / w2 >= 1.7)}; "
+              f"overhead per sample (1 worker, start included) {100 * ov1 / per:.0f} % <= 10 %  {pf(ov1 / per <= 0.10)}")
     print(f"load average at end {os.getloadavg()[0]:.2f}")
 
 

@@ -328,7 +328,7 @@ def _connect(scheduler: str | None, workers: int | None):
 
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="30s")
+            client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise UsageError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         if workers:
