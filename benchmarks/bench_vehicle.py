@@ -143,7 +143,7 @@ def profile_fast(name: str, repeats: int) -> list[tuple[str, float, str]]:
 
     parts = [
         ("vehicle_model(case)", median_time(lambda: vehicle_model(case), repeats),
-         "per-wheelset table splines, chains (native_model, not this path's)"),
+         "chains, linkages, contact tables (native_model.vehicle.model)"),
         ("compiled_speed_family", median_time(lambda: cl.compiled_speed_family(model, reference="steady"), repeats),
          f"{info.evaluations} kernel calls, {info.directions} directions"),
         ("  kernel calls", info.evaluations * per_call, f"{info.evaluations} x {per_call * 1e6:.1f} us"),
