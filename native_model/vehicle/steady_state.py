@@ -10,11 +10,10 @@ no force, eq. U5),
 
     K(q_k) dq = -r(q_k),   q_{k+1} = q_k + alpha_k dq,   K = dr/dq                         (U1)
 
-with alpha_k the largest of 1, 1/2, 1/4, ... that lowers max |r| (U2: the contact tables are smooth
-only between their jumps),
-
 with K assembled part by part by complex step (:func:`native_model.vehicle.linearization.part_jacobians`
-at q_k: exact), until max |r| <= rtol W_max (W_max the largest axle load).
+at q_k: exact) and alpha_k the largest of 1, 1/2, 1/4, ... that lowers max |r| (U2: the contact
+tables are smooth only between their jumps), until max |r| <= rtol W_max (W_max the largest axle
+load).
 
 Speed. With linear creep r(q) does not depend on V: at rest every creepage is a slip velocity
 over V, and the slip of a point of the spinning wheel is V times a pose-dependent vector
