@@ -300,3 +300,46 @@ def test_clear_errors(uneven):
     with pytest.raises(ModelError, match=r"are not built for a wheelset with a different profile per side; use the frozen"):
         vehicle_model(case, forces=ContactForceModel("shen_hedrick_elkins", 0.3, creep_coefficients="hertz"))
     assert knife_pair(cone(0.1)).a == pytest.approx(A, abs=1e-12)
+
+
+def test_yaw_dampers_rest_at_the_steady_state_and_linearize_there():
+    # (U5): at rest every dashpot sits at s = d(q_ss) and carries no force, so the dampers do not move
+    # the steady state; their first-order blocks (Y4) at (q_ss, s_0) against the complex step of the
+    # whole residual and rates (1e-10). (By hand, with k_n 6.4e11 N/m: native 189.489 m/s, Exudyn
+    # 189.492 m/s, 1.4e-5; docs/vehicle_model.md.)
+    import copy
+
+    import uneven_cases as uc
+    from native_model.vehicle.equations_of_motion import states
+    from native_model.vehicle.maxwell import damper_elongations, damper_rates
+    from railcore.case_file import case_from_mapping
+
+    tables = copy.deepcopy(uc.MANCHESTER_CONE_BOGIE)
+    tables["creep"] = dict(uc.CREEP)
+    tables["primary"]["h_p"] = R_0
+    tables["yaw_damper"] = {"c_yd": 2e5, "k_yd": 8.82e6, "l_y_yd": 1.35}
+    case = with_sided_wheelset(case_from_mapping(tables, "damped"), 1, cone(0.15, 0.5e-3, "left"),
+                               cone(0.15, 0.0, "right"), 0.95)
+    model = vehicle_model(case)
+    ss = steady_state(model, V)
+    plain = steady_state(vehicle_model(uneven_bogie()), V)
+    np.testing.assert_array_equal(ss.q, plain.q)
+    n, z = model.n_dof, np.zeros(model.n_dof)
+    np.testing.assert_array_equal(ss.s, damper_elongations(model, states(model, ss.q, z, V)))
+    assert np.all(np.abs(ss.s) > 1e-5)  # the dashpots have moved with the frame: s_0 != 0
+    C_d, K_d, fo = nvl.damper_jacobians(model, ss.q)
+    h = 1e-30
+
+    def rates(q, s):
+        return damper_rates(model, states(model, q, z, V), s)
+
+    m = len(model.dampers)
+    F = np.column_stack([residual(model, ss.q, z, z, V, s=ss.s + 1j * h * e).imag / h for e in np.eye(m)])
+    G = np.column_stack([rates(ss.q + 1j * h * e, ss.s).imag / h for e in np.eye(n)])
+    E = np.column_stack([rates(ss.q, ss.s + 1j * h * e).imag / h for e in np.eye(m)])
+    for got, want in ((fo.F, F), (fo.G, G), (fo.E, E)):
+        assert np.max(np.abs(got - want)) <= 1e-10 * np.max(np.abs(want))
+    # and the dampers' K: the whole residual's K with dampers minus without, at q_ss, s_0
+    _, K_all = nvl.full_jacobians(model, V, ss.q, ss.s)
+    _, K_parts = nvl.part_jacobians(model, V, q0=ss.q)
+    assert np.max(np.abs(K_parts + K_d - K_all)) <= 1e-10 * np.max(np.abs(K_all))
