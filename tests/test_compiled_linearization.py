@@ -65,15 +65,12 @@ def test_compiled_family_equals_the_complex_step_family(name):
     # and the state matrices, with the first-order states, at a speed that was not sampled
     A, B = fast.state_matrix(0.77 * V_mid), ref.state_matrix(0.77 * V_mid)
     assert np.linalg.norm(A - B) <= RTOL * np.linalg.norm(B)
-
-
-def test_compiled_family_gives_the_same_critical_speed():
-    model = _model("manchester_car")
-    s = model.speed
-    speeds = [find_critical_speeds(f, s.V_min, s.V_max, coordinate_pair=COORDINATE_PAIR).critical_speed.speed
-              for f in (compiled_speed_family(model), speed_family(model, steady="centred"))]
-    # matrices equal to ~1e-11 move the crossing by ~1e-9 m/s; Brent refines to 1e-6 m/s
-    assert speeds[0] == pytest.approx(speeds[1], abs=2e-6)
+    if name == "manchester_car":  # here, not in a test of its own: one worker builds the S1002 tables
+        s = model.speed
+        speeds = [find_critical_speeds(f, s.V_min, s.V_max, coordinate_pair=COORDINATE_PAIR).critical_speed.speed
+                  for f in (fast, ref)]
+        # matrices equal to ~1e-11 move the crossing by ~1e-9 m/s; Brent refines to 1e-6 m/s
+        assert speeds[0] == pytest.approx(speeds[1], abs=2e-6)
 
 
 def test_uneven_bogie_about_its_steady_state():
