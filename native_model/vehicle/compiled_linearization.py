@@ -5,7 +5,7 @@ eqs. V8-V11).
 :func:`native_model.vehicle.linearization.speed_family` differentiates the residual (V2) part by
 part by complex step in Python (exact to rounding, 0.5 s for a car). Here the same equations are
 evaluated by the compiled vehicle's forward dynamics (:mod:`native_model.vehicle.compiled_kernels`,
-``_vdynamics``: q'' = a(q, q', V) at ~40 us per call) and differentiated by central differences
+``_vdynamics``: q'' = a(q, q', V) at ~50 us per call) and differentiated by central differences
 about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
 
     K(V) = -M da/dq,    C(V) = -M da/dq'                                                (V8)
@@ -20,8 +20,9 @@ about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
       da/dq_k ~ sum_{s=1..3} w_s (a(q_0 + s h e_k) - a(q_0 - s h e_k)) / h,
       w = (3/4, -3/20, 1/60),   h = 3e-5 (m or rad)                                     (V9)
 
-  with truncation O(h^6) and rounding O(eps |a| / h); measured 1.8e-11 of ||K|| on the
-  Manchester car (h from 1e-3 to 3e-6 scanned: 1.4e-4 to 1.5e-10). A contact table is
+  with truncation O(h^6) and rounding O(eps |a| / h); measured 1.0e-11 of ||K|| on the
+  Manchester car (h from 1e-3 to 3e-6 scanned: 1.4e-4 down to 1.6e-11 near 3e-5, 1.5e-10 at
+  3e-6 where rounding takes over). A contact table is
   evaluated on the one polynomial that serves y_0 (its interval is pinned for the stencil,
   which would otherwise straddle knots where the cubic spline's third derivative jumps):
   the analytic piece the complex step of the reference path continues.
@@ -29,15 +30,14 @@ about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
   u = dc + R a - a of its element points and its CG (V4, V5), linearly, so their columns take the
   exact two-point difference too (with the step h).
 * Sparsity (V10): body b's coordinates enter only the rows of b and of the bodies joined to it
-  by a force element (the mass matrix is block diagonal), so bodies whose closed neighbourhoods
-  do not meet are perturbed together (a greedy distance-2 colouring: a car's 29 columns in 23
-  directions).
+  by a force element or a yaw damper (the mass matrix is block diagonal), and the s' rows of its
+  dampers, so bodies whose closed neighbourhoods do not meet are perturbed together (a greedy
+  distance-2 colouring: a car's 29 position columns in 23 directions, 5 groups).
 * Speed (V11): only a wheelset's own block depends on V (its contact and spin; the elements act
   on its non-spinning frame link, the frames and carbody do not spin). The first speed takes every
   column; the other speeds perturb all wheelsets together along each of their coordinates and
   read only their own rows; :meth:`railcore.linear_system.LaurentSpeedFamily.from_samples` fits
   the three speeds and checks a fourth, as for the reference path.
-
 * Maxwell yaw dampers: the kernel's state is [q; q'; s] and it returns s' too, so the dampers'
   first-order blocks (Y4) come from the same differences: F = -M da/ds, G = ds'/dq, H = ds'/dq',
   E = ds'/ds. a and s' are linear in s (law A2), so its columns take the exact two-point
