@@ -323,9 +323,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("cases", nargs="*", help="built-in case names or TOML files (default: all built-in)")
     p.add_argument("--report", metavar="DIR", required=True, help="folder for REPORT.md, metrics.json, plots")
     p.add_argument("--full", action="store_true",
-                   help="also the profile cases' time responses and their nonlinear checks, native against "
-                        "Exudyn (nonlinear critical speed, limit cycles): 15-25 min, nearly all of it Exudyn "
-                        "runs; resumable")
+                   help="also the time responses and nonlinear checks of the profile cases, the bogies and "
+                        "the cars, native against Exudyn (nonlinear critical speed, limit cycles): 15-25 min for "
+                        "the suspended wheelset, about 40 min for the Manchester bogie on a loaded 2-core "
+                        "machine, more for the cars, nearly all of it Exudyn runs; resumable")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=_cmd_validate)
     p = sub.add_parser("conicity", help="equivalent conicity (EN 15302) from a measured Delta r table")

@@ -70,6 +70,30 @@ FREQUENCY_RTOL = 0.01
 EXUDYN_STEP = 2.5e-4   #: s (see the module docstring)
 
 
+def native_search(name: str, native, V_lin: float, store, progress=print, run_progress=None):
+    """The native nonlinear critical speed of the comparisons: bisection from :data:`NL_Y0` on
+    :data:`NATIVE_BRACKET` x V_lin, :data:`NL_T_END` s runs on :data:`NL_WINDOW` s windows."""
+    from railcore.nonlinear_speed import nonlinear_critical_speed_bisection
+
+    progress(f"  {name}: nonlinear critical speed, native (bisection on "
+             f"[{NATIVE_BRACKET[0]:g}, {NATIVE_BRACKET[1]:g}] V_lin)")
+    return nonlinear_critical_speed_bisection(native, NATIVE_BRACKET[0] * V_lin, NATIVE_BRACKET[1] * V_lin, NL_Y0,
+                                              NL_T_END, window=NL_WINDOW, store=store,
+                                              progress=lambda line: progress("    " + line), run_progress=run_progress)
+
+
+def cycle_checks(label: str, native, exudyn, where: str) -> list[dict]:
+    """The amplitude (3 %) and frequency (1 %) checks of one limit cycle, native against Exudyn
+    (two :class:`railcore.nonlinear_speed.Verdict`); not made unless both persist."""
+    both = native.verdict == exudyn.verdict == "persisting"
+    detail = f"{where}; verdicts {native.verdict} / {exudyn.verdict}"
+    fn, fe = native.frequency, exudyn.frequency
+    return [check(f"limit-cycle amplitude at {label}", native.amplitude, exudyn.amplitude,
+                  abs(exudyn.amplitude / native.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail),
+            check(f"hunting frequency of the limit cycle at {label}", fn, fe,
+                  abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail)]
+
+
 def contact_table_errors(case, y_max: float | None = None) -> list[tuple[float, dict]]:
     """The contact functions both models interpolate against a fresh 2-D contact search.
 
@@ -178,11 +202,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     def report(line):
         progress("    " + line)
 
-    progress(f"  {case.name}: nonlinear critical speed, native (bisection on "
-             f"[{NATIVE_BRACKET[0]:g}, {NATIVE_BRACKET[1]:g}] V_lin)")
-    nat = nonlinear_critical_speed_bisection(native, NATIVE_BRACKET[0] * V_lin, NATIVE_BRACKET[1] * V_lin, NL_Y0,
-                                             NL_T_END, window=NL_WINDOW, store=store, progress=report,
-                                             run_progress=run_progress)
+    nat = native_search(case.name, native, V_lin, store, progress, run_progress)
     result["native_bisection"] = nat.to_dict()
     if nat.speed is None:
         checks.append(check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
@@ -214,13 +234,7 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
         vn = run_speed(sim_n, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
         ve = run_speed(sim_e, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
         cycles.append({"label": label, "speed_m_s": V, "native": vn.to_dict(), "exudyn": ve.to_dict()})
-        both = vn.verdict == ve.verdict == "persisting"
-        detail = f"{V:.3f} m/s; verdicts {vn.verdict} / {ve.verdict}"
-        checks.append(check(f"limit-cycle amplitude at {label}", vn.amplitude, ve.amplitude,
-                             abs(ve.amplitude / vn.amplitude - 1.0) if both else None, AMPLITUDE_RTOL, "m", detail))
-        fn, fe = vn.frequency, ve.frequency
-        checks.append(check(f"hunting frequency of the limit cycle at {label}", fn, fe,
-                             abs(fe / fn - 1.0) if both and fn and fe else None, FREQUENCY_RTOL, "Hz", detail))
+        checks.extend(cycle_checks(label, vn, ve, f"{V:.3f} m/s"))
     result["cycles"] = cycles
     table_checks(max([NL_Y0] + [c[m]["amplitude"] for c in cycles for m in ("native", "exudyn")
                                 if c[m]["amplitude"] is not None]))
@@ -240,4 +254,4 @@ def compare_nonlinear(case, out: Path, progress=print, V_lin: float | None = Non
     return result
 
 
-__all__ = ["compare_nonlinear", "contact_table_errors", "worst_table_error"]
+__all__ = ["compare_nonlinear", "contact_table_errors", "cycle_checks", "native_search", "worst_table_error"]

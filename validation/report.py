@@ -216,11 +216,28 @@ def _vehicle_markdown(vehicles: list[dict], out: Path) -> list[str]:
         sc = m.get("stiffness_convergence", {})
         if sc.get("k_n"):
             lines.append(_stiffness_line(m["case"], sc))
+    for m in vehicles:
+        lines += _vehicle_nonlinear_lines(m["case"], m.get("nonlinear"))
     lines += ["", "Plots:", ""]
     for m in vehicles:
         for name in sorted(p.name for p in out.glob(f"{m['case']}_*.png")):
             lines.append(f"![{name}]({name})")
     return lines + [""]
+
+
+def _vehicle_nonlinear_lines(case: str, nl: dict | None) -> list[str]:
+    """The ``--full`` nonlinear comparison of one vehicle in a few lines (its checks are in the table)."""
+    if nl is None:
+        return []
+    if "not_run" in nl:
+        return [f"- {case}: nonlinear comparison not run: {nl['not_run']}."]
+    nat = nl.get("native_bisection")
+    if nat is None:
+        return [f"- {case}: nonlinear comparison: no native nonlinear critical speed."]
+    runs = nl.get("exudyn_runs", {})
+    exu = "; ".join(f"{k} {_fmt(v['speed'], '.3f')} m/s {v['verdict']}" for k, v in runs.items())
+    return [f"- {case} (`--full`, {nl.get('contact_forces', '')}): native nonlinear critical speed "
+            f"{_fmt(nat.get('speed_m_s'), '.3f')} m/s ({nat.get('status')}); Exudyn runs: {exu or '-'}."]
 
 
 def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:

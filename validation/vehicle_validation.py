@@ -10,7 +10,9 @@ Checks, with the tolerances of the suspended wheelset's cross-validation
 - the class of the critical mode (bogie or carbody hunting, :mod:`railcore.modal_energy`) the
   same in both, and its body energy shares within 0.02;
 - the convergence of the Exudyn critical speed with the contact stiffness, extrapolated as 1/k_n
-  to the rigid-contact limit (reported, with its plot): the native model is that limit.
+  to the rigid-contact limit (reported, with its plot): the native model is that limit;
+- with ``--full``, on real profiles: the time response, the nonlinear critical speed and a limit
+  cycle (:mod:`validation.vehicle_nonlinear_comparison`).
 """
 
 from __future__ import annotations
@@ -99,6 +101,11 @@ def validate_vehicle_case(case, out: Path, progress=print, full: bool = False) -
         conv |= {"extrapolated_m_s": v_inf, "slope_m_s_N_per_m": c, "extrapolated_vs_native": v_inf / Vc - 1.0}
         plot_stiffness_convergence(ks, speeds, Vc, v_inf, c, out / f"{case.name}_contact_stiffness.png", case.name)
     metrics["stiffness_convergence"] = conv
+    if full:
+        from validation.vehicle_nonlinear_comparison import compare_vehicle_nonlinear
+
+        metrics["nonlinear"] = compare_vehicle_nonlinear(case, out, Vc, progress)
+        checks.extend(metrics["nonlinear"]["checks"])
     return metrics
 
 
