@@ -127,3 +127,18 @@ def test_one_compiled_linearization_equals_linearize():
     fast, ref = compiled_linearize(model, 61.0), linearize(model, 61.0, steady="centred")
     for X in ("M", "C", "K"):
         assert np.linalg.norm(getattr(fast, X) - getattr(ref, X)) <= RTOL * np.linalg.norm(getattr(ref, X)), X
+
+
+def test_vehicle_critical_speed_fast_and_twin_agree():
+    # the cone car through the analysis: the compiled family with the adaptive scan against the
+    # complex-step family with the grid, every crossing, direction and class
+    from validation.vehicle_analysis import vehicle_critical_speed
+
+    case = case_from_mapping(copy.deepcopy(CONE_CAR), "cone_car")
+    fast = vehicle_critical_speed(case, scan="adaptive")
+    twin = vehicle_critical_speed(case, linearization="complex_step")
+    assert [c.speed for c in fast.result.crossings] == pytest.approx([c.speed for c in twin.result.crossings],
+                                                                     abs=2e-6)
+    assert [c.direction for c in fast.result.crossings] == [c.direction for c in twin.result.crossings]
+    assert [m.label for m in fast.modes] == [m.label for m in twin.modes]
+    assert fast.result.n_evaluations < twin.result.n_evaluations

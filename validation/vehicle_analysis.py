@@ -138,7 +138,7 @@ def vehicle_family(case, model: str = "native", contact=None, linearization: str
 
 
 def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *, contact=None,
-                           family=None) -> VehicleCriticalSpeed:
+                           family=None, linearization: str = "auto", scan: str = "grid") -> VehicleCriticalSpeed:
     """Linear critical speed of a bogie or car case, every crossing classified.
 
     Parameters
@@ -151,6 +151,12 @@ def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *
         Exudyn only.
     family : SpeedFamily, optional
         An already built family of ``case`` in ``model``.
+    linearization : str
+        Native only, the family to build: :data:`LINEARIZATIONS` (:func:`vehicle_family`).
+    scan : {"grid", "adaptive"}
+        :func:`railcore.critical_speed.find_critical_speeds`'s scan: the grid of the case's
+        ``n_scan`` speeds (for the Re(lambda)-vs-V plots), or the adaptive one (12 instead of 44
+        eigenproblems for a car, the same crossings).
 
     Returns
     -------
@@ -159,11 +165,11 @@ def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *
     from railcore.critical_speed import find_critical_speeds
     from railcore.modal_energy import classify_critical_modes
 
-    family = vehicle_family(case, model, contact) if family is None else family
+    family = vehicle_family(case, model, contact, linearization) if family is None else family
     steady = steady_run(case, model, family)
     s = case.speed
     result = find_critical_speeds(family, s.V_min, s.V_max, n_scan=s.n_scan, zeta_min=zeta_min,
-                                  coordinate_pair=COORDINATE_PAIR)
+                                  coordinate_pair=COORDINATE_PAIR, scan=scan)
     modes = classify_critical_modes(result, family, all_crossings=True)
     return VehicleCriticalSpeed(model, result, family, modes, steady.residual, steady)
 
