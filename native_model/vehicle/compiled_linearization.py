@@ -5,7 +5,7 @@ eqs. V8-V11).
 :func:`native_model.vehicle.linearization.speed_family` differentiates the residual (V2) part by
 part by complex step in Python (exact to rounding, 0.5 s for a car). Here the same equations are
 evaluated by the compiled vehicle's forward dynamics (:mod:`native_model.vehicle.compiled_kernels`,
-``_vdynamics``: q'' = a(q, q', V) at ~50 us per call) and differentiated by central differences
+``_vdynamics``: q'' = a(q, q', V) at ~60 us per call on a lightly loaded core) and differentiated by central differences
 about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
 
     K(V) = -M da/dq,    C(V) = -M da/dq'                                                (V8)
