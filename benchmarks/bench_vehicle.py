@@ -151,7 +151,8 @@ def profile_fast(name: str, repeats: int) -> list[tuple[str, float, str]]:
         ("  compile_vehicle (pack)", median_time(lambda: compile_vehicle(model), repeats), ""),
         ("search (adaptive)", median_time(lambda: _search(case, family, "fast"), repeats),
          f"{result.n_evaluations} evaluations, {result.scan_speeds.size} scan speeds"),
-        ("  eig at the scan speeds", result.scan_speeds.size * t_eig, f"{result.scan_speeds.size} x {t_eig * 1e3:.2f} ms"),
+        ("  eig at the scan speeds", result.scan_speeds.size * t_eig,
+         f"{result.scan_speeds.size} x {t_eig * 1e3:.2f} ms"),
         ("  eigvals (secant)", (result.n_evaluations - result.scan_speeds.size - len(result.crossings)) * t_eigvals,
          f"x {t_eigvals * 1e3:.2f} ms"),
     ]
@@ -209,7 +210,8 @@ def main() -> None:
                 marks.append(f"cstep/Exudyn {r['whole'] / by['exudyn']['whole']:.2f} "
                              f"{pf(r['whole'] < by['exudyn']['whole'])}")
             vcr = "-" if r["V_cr"] is None else f"{r['V_cr']:.6f}"
-            print(f"{r['case']:18s} {r['model']:7s} {r['n']:6d} {r['whole'] * 1e3:7.1f}ms {r['linearize'] * 1e3:7.1f}ms "
+            print(f"{r['case']:18s} {r['model']:7s} {r['n']:6d} {r['whole'] * 1e3:7.1f}ms "
+                  f"{r['linearize'] * 1e3:7.1f}ms "
                   f"{r['family'] * 1e3:7.1f}ms {r['search'] * 1e3:7.1f}ms {r['evals']:5d} {r['floor'] * 1e3:7.2f}ms "
                   f"{r['ratio']:6.1f} {vcr:>12s}  {'; '.join(marks)}")
     for name in cars:

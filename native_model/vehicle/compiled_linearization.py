@@ -249,7 +249,8 @@ def _reference_state(model: VehicleModel, reference, V: float, kernel_check):
     q0 = np.asarray(getattr(reference, "q", None), dtype=float)
     s0 = np.asarray(getattr(reference, "s", np.zeros(m)), dtype=float).reshape(-1)
     if q0.shape != (n,) or s0.shape != (m,) or not (np.all(np.isfinite(q0)) and np.all(np.isfinite(s0))):
-        raise ValueError(f"reference: expected a SteadyState with {n} finite coordinates ({', '.join(model.coordinates)}) "
+        raise ValueError(f"reference: expected a SteadyState with {n} finite coordinates "
+                         f"({', '.join(model.coordinates)}) "
                          f"and {m} dashpot elongations, got {reference!r}")
     if not np.any(q0):
         return centred, None, reference
