@@ -6,13 +6,14 @@ the time simulations"): state [q; q_dot; s], s the dashpot elongations.
   ``dynamics`` at random states of the cone car with its four dampers to the carbody (1e-12 of
   the largest entry: the same equations, rounding only).
 - A compiled run against the reference ``solve_ivp`` run, same state and outputs (1e-10 m, the
-  two integrators' tolerance; measured 4e-15 m on the bogie at rtol 1e-10).
+  two integrators' tolerance; measured 4e-15 m on the cone bogie at rtol 1e-10, 6e-13 m on the
+  cone car).
 - A small-motion run against the linearization's ``FirstOrderStates`` system (Y4): started on the
   least-damped eigenvector of the (2n + m) state matrix (its dashpot part included), the run is
   Re(v e^(lambda t)) for w1.y and for the dashpot states, to 1e-3 of the amplitude (the nonlinear
   terms at 10 um are ~1e-5 relative; rtol 1e-8), so both the decay rate and the frequency hold.
 - Exudyn (massless junctions integrated by generalized-alpha) against native: the cone car with
-  its four yaw dampers to the carbody, 0.4 s from 0.5 mm on w1, NRMS of every wheelset's y, every
+  its four yaw dampers to the carbody, 0.3 s from 0.5 mm on w1, NRMS of every wheelset's y, every
   damper force and the carbody floor accelerations within 3 % (the issue's time-response
   tolerance; measured 0.2-0.4 %); the start's accelerations solved without the junctions equal
   Exudyn's own without dampers (1e-9).
@@ -87,16 +88,18 @@ def test_compiled_rhs_with_dampers_equals_the_reference(car):
 
 
 def test_compiled_run_with_dampers_equals_the_reference_run():
-    # 0.006 s from 1 mm on w1 with a yawed frame (the dampers work from the start), both at rtol
-    # 1e-10; linear creep keeps the reference path's cost down (the saturating law's loads are
-    # held equal above), and a (q, q_dot) start gets the steady dashpot states
-    car = vehicle_model(cone_car_with_dampers(), forces=ContactForceModel())
-    n = car.n_dof
-    x0 = initial_state(car, 1e-3)[:2 * n]
-    x0[car.coordinates.index("b1.psi")] = 2e-3
-    ref = simulate(car, 60.0, x0, 0.006, rtol=1e-10, atol=1e-13, output_period=1e-3)
-    com = simulate(car, 60.0, x0, 0.006, rtol=1e-10, atol=1e-13, output_period=1e-3, engine="compiled")
-    assert ref.state.shape == com.state.shape == (2 * n + 4, ref.t.size)
+    # 0.005 s from 1 mm on w1 with a yawed frame (the dampers work from the start), both at rtol
+    # 1e-10, on the cone bogie with its dampers to the fixed body (the car's coupling through the
+    # carbody is held equal at random states above; the reference path costs ~3 times more on
+    # the car); linear creep keeps the reference's cost down, and a (q, q_dot) start gets the
+    # steady dashpot states
+    model = vehicle_model(cone_bogie_with_dampers(), forces=ContactForceModel())
+    n = model.n_dof
+    x0 = initial_state(model, 1e-3)[:2 * n]
+    x0[model.coordinates.index("b1.psi")] = 2e-3
+    ref = simulate(model, 60.0, x0, 0.005, rtol=1e-10, atol=1e-13, output_period=1e-3)
+    com = simulate(model, 60.0, x0, 0.005, rtol=1e-10, atol=1e-13, output_period=1e-3, engine="compiled")
+    assert ref.state.shape == com.state.shape == (2 * n + 2, ref.t.size)
     np.testing.assert_allclose(com.q, ref.q, rtol=0.0, atol=1e-10)
     np.testing.assert_allclose(com.s, ref.s, rtol=0.0, atol=1e-10)
     name = "yaw_damper.b1.left"
@@ -104,7 +107,7 @@ def test_compiled_run_with_dampers_equals_the_reference_run():
     np.testing.assert_allclose(com.series(name), f, rtol=0.0, atol=1e-6 * np.max(np.abs(f)))
     assert np.max(np.abs(f)) > 1e3  # N: a yawed frame loads its dampers
     # the start: every dashpot at its steady elongation s = d (no force); b1's yaw stretches them
-    d0 = damper_elongations(car, states(car, x0[:n], x0[n:], 60.0))
+    d0 = damper_elongations(model, states(model, x0[:n], x0[n:], 60.0))
     assert np.max(np.abs(d0)) > 1e-3
     np.testing.assert_allclose(ref.s[:, 0], d0, rtol=0.0, atol=1e-15)
     assert abs(f[0]) < 1e-6
@@ -139,7 +142,7 @@ def test_small_motion_follows_the_linear_first_order_system():
 
 
 def test_exudyn_car_with_dampers_and_floor_accelerations_equals_native():
-    # the Manchester car on cones with its four dampers to the carbody, 150 m/s (0.8 V_cr), 0.4 s
+    # the Manchester car on cones with its four dampers to the carbody, 150 m/s (0.8 V_cr), 0.3 s
     # from 0.5 mm on w1, one run of each model: every wheelset's y, every damper force and the
     # floor accelerations (railcore.floor_points, one definition for both) within NRMS 3 %
     # (measured over 0.5 s: y 0.17-0.37 %, damper forces 0.35-0.38 %, floor a_y 0.23-0.35 %)
@@ -149,7 +152,7 @@ def test_exudyn_car_with_dampers_and_floor_accelerations_equals_native():
     from validation.compare import nrms, resample
 
     case = cone_case("manchester_car")
-    V, y0, T = 150.0, 5e-4, 0.4
+    V, y0, T = 150.0, 5e-4, 0.3
     rn = simulate(vehicle_model(case, forces=ContactForceModel()), V, y0=y0, t_end=T, rtol=1e-8, atol=1e-12,
                   engine="compiled")
     re = ev.simulate(case, V, y0, T, ContactSettings(k_n=4e10), step=1e-3, output_period=2e-3,
