@@ -503,7 +503,7 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     names, index, signs = [], [], []
     extra = [f"{w.name}.{c}" for w in wheelsets for c in _CONTACT_COORDINATES]
     for name in assembly.coordinates + tuple(extra):
-        body_name, coordinate = name.split(".")
+        body_name, coordinate = name.rsplit(".", 1)  # a trainset's bodies are c<i>.w1, ...
         local, sign = _NODE_COORDINATE[kinds[body_name]][coordinate]
         names.append(name)
         index.append(mbs.GetNodeODE2Index(nodes[body_name]) + local)

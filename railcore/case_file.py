@@ -469,6 +469,10 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
     """
     base_dir = Path(".") if base_dir is None else Path(base_dir)
     header = data.get("case")
+    if isinstance(header, Mapping) and header.get("model") == "trainset":
+        from railcore.trainset import read_trainset  # N cars and their couplers (docs/trainsets.md)
+
+        return read_trainset(data, source, base_dir)
     if isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS:
         return _vehicle_case(data, source, base_dir)
     for section in data:
@@ -554,7 +558,7 @@ def _kind_of_case(text: str) -> tuple[bool, bool]:
         return False, False
     wheelset = data.get("wheelset", {})
     header = data.get("case", {})
-    vehicle = isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS
+    vehicle = isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS + ("trainset",)
     return isinstance(wheelset, Mapping) and wheelset.get("profile") == "profiles", vehicle
 
 
@@ -1180,6 +1184,10 @@ def get_parameter(case: SuspendedWheelsetCase, path: str) -> Any:
         For an unknown path (naming it and the nearest valid ones), or a component the vehicle
         does not have (naming the ones it has).
     """
+    if getattr(case, "model", None) == "trainset":
+        from railcore.trainset import get_trainset_parameter
+
+        return get_trainset_parameter(case, path)
     model = _model_of(case)
     parts, key = _resolve(case.origin, path, model)
     tables = _document(case).tables
@@ -1244,6 +1252,10 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
     >>> stiffer.wheelset.gamma, stiffer.primary.k_x_p
     (0.1, 1000000.0)
     """
+    if getattr(case, "model", None) == "trainset":
+        from railcore.trainset import trainset_with_parameters
+
+        return trainset_with_parameters(case, changes)
     document = _document(case)
     base_dir = Path(document.base_dir)
     rebuilt = case_from_mapping(document.tables, case.origin, base_dir=base_dir)

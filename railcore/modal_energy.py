@@ -47,6 +47,15 @@ plain one-body ``""`` wheelsets, anything else ``"other"``. The label of a mode
   ``s_frames + s_wheelsets > 1/2``;
 * ``"unclassified"``: neither (bodies of unknown names carry at least half).
 
+Cars of a trainset
+------------------
+A trainset's bodies are ``"c<i>.<body>"`` (``"c2.w1"``, ``"c2.c"``: car 2's wheelset and
+carbody, :mod:`railcore.trainset`): the group is that of ``<body>``, and the car shares
+``s_car = sum of its bodies' shares`` sum to 1. The mode is *localized* on its largest car when
+that car carries more than :data:`LOCALIZED` (1/2) of the kinetic energy, else *spread* along the
+train (:attr:`ModalEnergy.localized`): the same majority rule as the label, for the same reason
+(one threshold without gap or overlap); a mode shared by N equal cars has about 1/N each.
+
 Why 1/2: the distinction is "which part of the vehicle moves", and with two parts (carbody
 against running gear) the majority of the kinetic energy is the one threshold that leaves
 neither a gap nor an overlap and needs no tuning per vehicle. A frequency threshold is not used:
@@ -78,6 +87,8 @@ __all__ = [
     "BodyEnergy",
     "ModalEnergy",
     "split_coordinate",
+    "car_of",
+    "LOCALIZED",
     "body_group",
     "modal_energy",
     "hunting_label",
@@ -96,9 +107,18 @@ LABELS = ("wheelset hunting", "carbody hunting", "bogie hunting", "unclassified"
 
 #: A group with more than this share of the kinetic energy names the mode (see the module notes).
 MAJORITY = 0.5
+#: A trainset mode whose largest car has more than this share is localized on that car.
+LOCALIZED = 0.5
 
 _WHEELSET = re.compile(r"w\d*")
 _FRAME = re.compile(r"b\d*")
+_CAR = re.compile(r"(c\d+)\.(.+)")
+
+
+def car_of(body: str) -> str:
+    """The car of a trainset body name (``"c2.w1"`` -> ``"c2"``); ``""`` for a single vehicle's."""
+    m = _CAR.fullmatch(body)
+    return m.group(1) if m else ""
 
 
 def split_coordinate(name: str) -> tuple[str, str]:
@@ -114,6 +134,9 @@ def body_group(body: str) -> str:
     """The group of a body name: ``"carbody"`` (``c``), ``"frames"`` (``b1``, ``b2``, ...),
     ``"wheelsets"`` (``w1``, ..., and ``""``, the one body of plain coordinate names), else
     ``"other"``."""
+    m = _CAR.fullmatch(body)
+    if m:  # a trainset's car i: the group of its own body
+        body = m.group(2)
     if body == "c":
         return "carbody"
     if _FRAME.fullmatch(body):
@@ -183,6 +206,9 @@ class ModalEnergy:
         One of :data:`LABELS` (:func:`hunting_label`).
     dominance : float
         Share of the group that decided the label minus 1/2 (-); 1/2 for a one-group system.
+    cars : tuple of (str, float)
+        ``(car, share)`` per car of a trainset (``"c1"``, ...), in train order; empty for a
+        single vehicle.
     """
 
     eigenvalue: complex
@@ -196,6 +222,18 @@ class ModalEnergy:
     coupling_share: float
     label: str
     dominance: float
+    cars: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def largest_car(self) -> tuple[str, float] | None:
+        """The car with the largest share and that share (None for a single vehicle)."""
+        return max(self.cars, key=lambda c: c[1]) if self.cars else None
+
+    @property
+    def localized(self) -> bool | None:
+        """A trainset mode with more than :data:`LOCALIZED` of its energy on one car (None for a
+        single vehicle)."""
+        return None if not self.cars else self.largest_car[1] > LOCALIZED
 
     def group_share(self, group: str) -> float:
         """Share of ``group`` (one of :data:`GROUPS`)."""
@@ -222,6 +260,8 @@ class ModalEnergy:
             "motions": dict(self.motions),
             "coupling_share": self.coupling_share,
             "bodies": [b.to_dict() for b in self.bodies],
+            **({"cars": dict(self.cars), "localized": self.localized,
+                "largest_car": self.largest_car[0]} if self.cars else {}),
         }
 
 
@@ -344,6 +384,10 @@ def modal_energy(system: LinearSystem, eigenvalue: complex, eigenvector=None) ->
             motion_sums[m] += s
 
     label, dominance = hunting_label(group_sums)
+    car_sums: dict[str, float] = {}
+    for b in body_rows:
+        if car_of(b.body):
+            car_sums[car_of(b.body)] = car_sums.get(car_of(b.body), 0.0) + b.share
     present = {MOTIONS.get(split_coordinate(c)[1], "other") for c in system.coordinates}
     return ModalEnergy(
         eigenvalue=eigenvalue,
@@ -357,6 +401,7 @@ def modal_energy(system: LinearSystem, eigenvalue: complex, eigenvector=None) ->
         coupling_share=coupling / partitioned,
         label=label,
         dominance=dominance,
+        cars=tuple(car_sums.items()),
     )
 
 

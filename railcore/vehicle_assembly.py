@@ -232,6 +232,10 @@ def assemble(vehicle: Vehicle, kinematics: str = "exact") -> VehicleAssembly:
     """
     if kinematics not in ("exact", "textbook"):
         raise ValueError(f"kinematics must be 'exact' or 'textbook', got {kinematics!r}")
+    if vehicle.model == "trainset":  # the cars side by side and their couplers (railcore.trainset)
+        from railcore.trainset import assemble_trainset
+
+        return assemble_trainset(vehicle, kinematics)
     table = BODY_COORDINATES if kinematics == "exact" else TEXTBOOK_COORDINATES
     bodies: list[Body] = []
     for j, (w, x) in enumerate(zip(vehicle.wheelsets, vehicle.wheelset_x), start=1):

@@ -24,6 +24,14 @@ COORDINATE_PAIR = ("w1.y", "w1.psi")
 _COMPONENT_KINDS = ("wheelset", "bogie", "carbody", "primary", "secondary", "yaw_damper")
 
 
+def coordinate_pair(case) -> tuple[str, str]:
+    """The mode-ratio pair of ``case``: :data:`COORDINATE_PAIR`, on the leading car of a trainset
+    (``"c1.w1.y"``, ``"c1.w1.psi"``)."""
+    if getattr(case, "model", None) == "trainset":
+        return tuple(f"c1.{c}" for c in COORDINATE_PAIR)
+    return COORDINATE_PAIR
+
+
 @dataclass(frozen=True)
 class VehicleCriticalSpeed:
     """A vehicle's linear critical-speed search and the classification of its crossings.
@@ -169,7 +177,7 @@ def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *
     steady = steady_run(case, model, family)
     s = case.speed
     result = find_critical_speeds(family, s.V_min, s.V_max, n_scan=s.n_scan, zeta_min=zeta_min,
-                                  coordinate_pair=COORDINATE_PAIR, scan=scan)
+                                  coordinate_pair=coordinate_pair(case), scan=scan)
     modes = classify_critical_modes(result, family, all_crossings=True)
     return VehicleCriticalSpeed(model, result, family, modes, steady.residual, steady)
 
