@@ -130,7 +130,10 @@ class ExudynVehicleSimulator(ExudynSimulator):
     """Constant-speed Exudyn runs of a bogie or car (:func:`exudyn_models.vehicle.simulate`) from
     a lateral offset of the leading wheelset; the history is w1's lateral displacement. Flange
     climb as for the wheelset, judged on w1's contact table (every wheelset of the built-in
-    vehicles runs on the same profiles; a wheelset that leaves its table raises the same error)."""
+    vehicles runs on the same profiles; a wheelset that leaves its table raises the same error).
+    Maxwell yaw dampers run as in :func:`exudyn_models.vehicle.simulate` (their massless
+    junctions integrated as they are, each dashpot at rest at the start); the fingerprint keys
+    them through the vehicle."""
 
     def _run(self, V: float, y0: float, t_end: float, report):
         from exudyn_models.vehicle import simulate as simulate_vehicle
