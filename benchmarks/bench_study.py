@@ -26,17 +26,24 @@ ratio that the machine's other load inflates less than the walls.
 
 from __future__ import annotations
 
-import argparse
-import io
 import os
-import platform
-import re
-import tempfile
-import time
-from importlib import resources
-from pathlib import Path
 
-import numpy as np
+# One BLAS thread in this process, as Dask's nanny gives each worker process: the plain loop and
+# the workers then compute alike (a multi-threaded eigvals of a 58 x 58 matrix only contends
+# for the cores the workers need).
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import argparse  # noqa: E402
+import io  # noqa: E402
+import platform  # noqa: E402
+import re  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from importlib import resources  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 
 def pf(ok: bool) -> str:

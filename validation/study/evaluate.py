@@ -90,7 +90,7 @@ def critical_speed_row(case, model: str = "native", zeta_min: float = 0.0) -> di
         "crossing_frequencies_hz": [float(c.frequency_hz) for c in result.crossings],
         "crossing_wavelengths_m": [float(c.wavelength_m) for c in result.crossings],
         "crossing_directions": [int(c.direction) for c in result.crossings],
-        "crossing_classes": [lab if lab is not None else "" for lab in labels],
+        "crossing_classes": list(labels),
         "error": None,
     }
 
