@@ -2,9 +2,9 @@
 the time simulations"): state [q; q_dot; s], s the dashpot elongations.
 
 - The compiled kernel's scalar law (A2) against railcore's ``maxwell_force`` / ``maxwell_rate``
-  entry by entry, and its right-hand side (q'', s', damper forces, loads) against the reference
-  ``dynamics`` at random states of the cone car with its four dampers to the carbody (1e-12 of
-  the largest entry: the same equations, rounding only).
+  entry by entry, and its right-hand side (q'', loads to 1e-12 of the largest entry; s' and the
+  damper forces to 1e-11, the rounding of d - s at 9 m arms) against the reference ``dynamics``
+  at random states of the cone car with its four dampers to the carbody (the same equations).
 - A compiled run against the reference ``solve_ivp`` run, same state and outputs (1e-10 m, the
   two integrators' tolerance; measured 4e-15 m on the cone bogie at rtol 1e-10, 6e-13 m on the
   cone car).
@@ -80,9 +80,13 @@ def test_compiled_rhs_with_dampers_equals_the_reference(car):
         q, qd = rng.normal(0.0, 1e-3, car.n_dof), rng.normal(0.0, 1e-2, car.n_dof)
         s = rng.normal(0.0, 1e-3, 4)
         ref, got = dynamics(car, q, qd, 60.0, s=s), cv.dynamics(q, qd, 60.0, s=s)
-        for a, b in ((ref.q_ddot, got.q_ddot), (ref.s_dot, got.s_dot), (ref.damper_force, got.damper_force),
-                     (ref.normal_loads, got.normal_loads)):
+        for a, b in ((ref.q_ddot, got.q_ddot), (ref.normal_loads, got.normal_loads)):
             np.testing.assert_allclose(b, a, rtol=0.0, atol=1e-12 * np.max(np.abs(a)))
+        # d - s (~1e-3 m) is a difference of attachment-point displacements formed at arms of up
+        # to 9 m, which the two paths round differently (9 m x 2.2e-16 = 2e-15 m): 2e-12 relative
+        # in the dampers' force and rate (measured 9e-13)
+        for a, b in ((ref.s_dot, got.s_dot), (ref.damper_force, got.damper_force)):
+            np.testing.assert_allclose(b, a, rtol=0.0, atol=1e-11 * np.max(np.abs(a)))
         # the dampers do act: without s the accelerations differ by far more than rounding
         assert np.max(np.abs(dynamics(car, q, qd, 60.0).q_ddot - ref.q_ddot)) > 1e-6 * np.max(np.abs(ref.q_ddot))
 
