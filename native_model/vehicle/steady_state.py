@@ -152,7 +152,7 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY
         Newton did not converge in ``max_iter`` steps (naming the iterations, the residual and
         its coordinate), or left a wheelset's contact table (naming the wheelset's y).
     """
-    from native_model.vehicle.linearization import part_jacobians
+    from native_model.vehicle.part_jacobians import part_jacobians
 
     if model.forces.needs_normal_loads:
         raise ModelError(f"{model.name}: the steady state is found with linear creep (the linearization's law); "
@@ -160,7 +160,6 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY
     V = float(V)
     if not (np.isfinite(V) and V > 0.0):
         raise ValueError(f"{model.name}: speed must be finite and positive (m/s), got {V!r}")
-    n = model.n_dof
     q = _start(model, start)
     tol = rtol * _scale(model)
     k = 0
