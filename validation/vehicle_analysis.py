@@ -246,6 +246,30 @@ def _steady_lines(analysis: VehicleCriticalSpeed) -> list[str]:
     return lines
 
 
+def multiplicity(family, crossing, rtol: float = 1e-3) -> int:
+    """How many eigenvalues (of the conjugate pair's upper half) lie within ``rtol`` |lambda| of a
+    crossing's at its speed: N for N equal cars coupled by nothing (docs/trainsets.md)."""
+    import numpy as np
+
+    lam = np.linalg.eigvals(family.state_matrix(crossing.speed))
+    z = crossing.eigenvalue
+    return int(np.count_nonzero(np.abs(lam - z) <= rtol * abs(z)))
+
+
+def _car_lines(analysis: VehicleCriticalSpeed) -> list[str]:
+    """A trainset's crossings per car: each car's share of the mode's kinetic energy, the largest
+    car, localized (largest share > 1/2, railcore.modal_energy.LOCALIZED) or spread, and the
+    eigenvalue's multiplicity (equal cars coupled weakly: nearly N-fold)."""
+    lines = ["  per car (share of the crossing mode's kinetic energy; localized: the largest car > 0.5):"]
+    for i, (c, m) in enumerate(zip(analysis.result.crossings, analysis.modes), 1):
+        car, share = m.largest_car
+        shares = " ".join(f"{k} {v:.3f}" for k, v in m.cars)
+        where = f"localized on {car}" if m.localized else "spread along the train"
+        lines.append(f"  {i:3d}  {c.speed:11.5f} m/s  {shares}  -> {where}; "
+                     f"{multiplicity(analysis.family, c)} eigenvalue(s) within 1e-3 |lambda|")
+    return lines
+
+
 def format_vehicle_table(case, analysis: VehicleCriticalSpeed) -> str:
     """The text table of ``railhunt critical-speed`` for a bogie or car."""
     r = analysis.result
@@ -265,6 +289,8 @@ def format_vehicle_table(case, analysis: VehicleCriticalSpeed) -> str:
             lines.append(f"  {c.speed:11.5f} {c.speed_kmh:9.2f} {c.frequency_hz:7.3f} {c.wavelength_m:7.2f}  "
                          f"{word:13s} {m.label:17s} {m.group_share('carbody'):7.3f} {m.group_share('frames'):7.3f} "
                          f"{m.group_share('wheelsets'):7.3f}  {top}")
+    if r.crossings and analysis.modes and analysis.modes[0].cars:
+        lines.extend(_car_lines(analysis))
     for e in r.excluded_modes:
         lines.append(f"excluded    lambda = {e.eigenvalue.real:.4g}{e.eigenvalue.imag:+.4g}j 1/s: {e.reason}")
     lines.append(f"eigenvalue evaluations: {r.n_evaluations}")
@@ -363,6 +389,6 @@ def vehicle_sensitivities(case, model: str = "native", paths: Sequence[str] | No
     return table, skipped
 
 
-__all__ = ["COORDINATE_PAIR", "LINEARIZATIONS", "SteadyRun", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
+__all__ = ["COORDINATE_PAIR", "LINEARIZATIONS", "coordinate_pair", "multiplicity", "SteadyRun", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
            "sensitivity_paths", "steady_run", "vehicle_critical_speed", "vehicle_family", "vehicle_sensitivities",
            "vehicle_summary"]
