@@ -610,7 +610,9 @@ class VehicleSteadyState:
     def wheelset_offsets(self) -> dict[str, dict[str, float]]:
         """Per wheelset (``"w1"`` ..): lateral offset ``"y"`` (m), yaw ``"psi"`` and roll ``"phi"``
         (rad), as the native :meth:`native_model.vehicle.steady_state.SteadyState.wheelset_offsets`."""
-        names = sorted({c.split(".")[0] for c in self.displacement if c.startswith("w")}, key=lambda w: int(w[1:]))
+        # by the body's own name after any car prefix ("c2.w1" of a trainset), in model order
+        names = list(dict.fromkeys(c.rpartition(".")[0] for c in self.displacement
+                                   if c.rpartition(".")[0].rpartition(".")[2].startswith("w")))
         return {w: {k: float(self.displacement[f"{w}.{k}"]) for k in ("y", "psi", "phi")} for w in names}
 
     @property
@@ -618,7 +620,7 @@ class VehicleSteadyState:
         """Every body's lateral coordinates (y, roll phi, yaw psi) within ``CENTRED_TOL`` (1e-9 m or
         rad) of the reference: a laterally centred run. (The elastic contact always moves x and z: the
         wheels sink by the penetration and their longitudinal creep pulls the vehicle back.)"""
-        return all(abs(v) <= CENTRED_TOL for c, v in self.displacement.items() if c.split(".")[1] in ("y", "phi", "psi"))
+        return all(abs(v) <= CENTRED_TOL for c, v in self.displacement.items() if c.rpartition(".")[2] in ("y", "phi", "psi"))
 
 
 #: A run counts as laterally centred when every y, phi, psi is below this (m, rad).

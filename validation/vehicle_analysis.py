@@ -310,6 +310,12 @@ def plot_vehicle_analysis(case, analysis: VehicleCriticalSpeed, out: Path, all_m
     assembly = assemble(case.vehicle, "exact")
     for i, (c, m) in enumerate(zip(analysis.result.crossings, analysis.modes), 1):
         p = out / f"{stem}_mode_{i}.png"
+        if case.model == "trainset":  # the mode along the train, per car (docs/trainsets.md)
+            from validation.trainset_plots import plot_trainset_mode
+
+            paths.append(plot_trainset_mode(assembly, analysis.result.coordinates, c.mode, m, p,
+                                            f"{case.name} ({analysis.model}): crossing {i} at {c.speed_kmh:.1f} km/h"))
+            continue
         plot_mode_shape(assembly, analysis.result.coordinates, c.mode, p,
                         f"{case.name} ({analysis.model}): crossing {i} at {c.speed_kmh:.1f} km/h, {m.label}",
                         eigenvalue=c.eigenvalue)
