@@ -131,8 +131,9 @@ def test_free_couplers_give_each_car_its_own_critical_speed_n_fold():
 
 
 def test_stiff_couplers_one_speed_independent_of_n():
-    """Couplers 100x the soft ones: V_cr(3) equals V_cr(2) to 1e-4 (measured 3e-6 on this car),
-    while the soft couplers move it by more (so the check can fail: measured differences below)."""
+    """Couplers 100x the soft ones: V_cr(3) equals V_cr(2) to 1e-4 (measured -1.6e-5; and
+    V_cr(5) / V_cr(2) - 1 = -1.7e-5), while the soft couplers move it by more than the tolerance
+    (measured -3.0e-4 from 2 to 3 cars), so the check can fail."""
     from validation.vehicle_analysis import vehicle_critical_speed
 
     stiff = {k: 100.0 * v for k, v in SOFT.items()}
