@@ -103,9 +103,9 @@ def _nonneg(unit: str, doc: str, default: Any = _REQUIRED) -> Key:
 SCHEMA: dict[str, dict[str, Key]] = {
     "case": {
         "name": Key("str", doc="case name"),
-        "model": Key("str", choices=("suspended_wheelset", "bogie", "car"),
+        "model": Key("str", choices=("suspended_wheelset", "bogie", "car", "trainset"),
                      doc="vehicle model: one suspended wheelset; a bogie under a fixed body; a car "
-                         "(see \"Vehicles\" below)"),
+                         "(see \"Vehicles\" below); N cars and their couplers (\"Trainsets\")"),
         "kinematics": Key("str", "exact", choices=("exact", "textbook"),
                           doc="contact kinematics of the native linkage model"),
         "description": Key("str", "", doc="free text"),

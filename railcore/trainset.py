@@ -453,7 +453,7 @@ def read_trainset(data: Mapping[str, Any], source: str, base_dir: Path) -> Train
             raise CaseError(source, f"car.c{i}", f"got a {car.model!r} case; a trainset couples cars (model 'car')")
         cases.append(car)
     couplers = _couplers(source, data, n)
-    h = _read_section(source, {"case": {**header, "model": "car"}}, "case")
+    h = _read_section(source, data, "case")
     vehicle = trainset_vehicle([c.vehicle for c in cases], couplers)
     return TrainsetCase(name=h["name"], model="trainset", vehicle=vehicle, contact_forces=cases[0].contact_forces,
                         speed=cases[0].speed,
