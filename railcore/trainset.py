@@ -30,7 +30,12 @@ apart). Between them:
   k_x = k_psi / (2 l_y_psi^2), c_x = c_psi / (2 l_y_psi^2) each (eq. T3: their yaw moment is
   -k_psi (psi_u - psi_l) exactly to first order).
 
-A coupler with all four values 0 has no element: the cars are then independent.
+Optional inter-car yaw dampers (c_yd > 0): a pair of longitudinal Maxwell elements (law A2,
+:class:`railcore.vehicle_assembly.MaxwellDamper`) at y = +-l_y_yd between the same cross-sections
+(T5), as the bogies' yaw dampers.
+
+A coupler with all five values k_y, c_y, k_psi, c_psi, c_yd zero has no element: the cars are then
+independent.
 """
 
 from __future__ import annotations
@@ -58,6 +63,9 @@ COUPLER_KEYS = {
     "k_psi": ("N m/rad", "yaw stiffness between the carbodies", 0.0, 0.0, False),
     "c_psi": ("N m s/rad", "yaw damping between the carbodies", 0.0, 0.0, False),
     "l_y_psi": ("m", "half spacing of the longitudinal pair that carries the yaw stiffness", 0.5, 0.0, True),
+    "c_yd": ("N s/m", "inter-car yaw damper, each of the pair (0: none)", 0.0, 0.0, False),
+    "k_yd": ("N/m", "series stiffness of each inter-car yaw damper", 1e7, 0.0, True),
+    "l_y_yd": ("m", "half spacing of the inter-car yaw dampers", 1.2, 0.0, True),
 }
 #: The keys of ``[trainset]``.
 TRAINSET_KEYS = ("n_cars", "car", "cars")
@@ -88,6 +96,10 @@ class Coupler:
         Yaw stiffness (N m/rad) and damping (N m s/rad) between the carbodies.
     l_y_psi : float
         Half spacing of the longitudinal pair that carries the yaw stiffness, m (T3).
+    c_yd, k_yd, l_y_yd : float
+        Inter-car yaw dampers: a pair of longitudinal Maxwell elements (law A2) at y = +-l_y_yd
+        between the pivots' cross-sections, dashpot c_yd (N s/m, 0: none) in series with k_yd
+        (N/m) each (T5).
     """
 
     index: int
@@ -100,6 +112,9 @@ class Coupler:
     k_psi: float = 0.0
     c_psi: float = 0.0
     l_y_psi: float = 0.5
+    c_yd: float = 0.0
+    k_yd: float = 1e7
+    l_y_yd: float = 1.2
 
     @property
     def path(self) -> str:
@@ -114,7 +129,7 @@ class Coupler:
     @property
     def is_free(self) -> bool:
         """No stiffness and no damping: the coupler transmits nothing."""
-        return self.k_y == self.c_y == self.k_psi == self.c_psi == 0.0
+        return self.k_y == self.c_y == self.k_psi == self.c_psi == self.c_yd == 0.0
 
 
 @dataclass(frozen=True)
@@ -261,6 +276,24 @@ def coupler_elements(coupler: Coupler, front, rear) -> list:
     return out
 
 
+def coupler_dampers(coupler: Coupler, front, rear) -> list:
+    """The inter-car yaw dampers of one coupler (T5): two Maxwell elements (A2) along x at
+    y = +-l_y_yd in the pivots' cross-sections (at height h), from the front carbody (upper) to the
+    rear one (lower); none when c_yd = 0 (a dashpot without resistance transmits nothing)."""
+    from railcore.vehicle_assembly import MaxwellDamper
+
+    if coupler.c_yd == 0.0:
+        return []
+    P = np.array([front.position[0] - coupler.l_r, 0.0, coupler.h])
+    Q = np.array([rear.position[0] + coupler.l_f, 0.0, coupler.h])
+    out = []
+    for side, s in (("left", 1.0), ("right", -1.0)):
+        dy = np.array([0.0, s * coupler.l_y_yd, 0.0])
+        out.append(MaxwellDamper(f"{coupler.path}.yaw_damper.{side}", front.name, rear.name, P + dy - front.position,
+                                 Q + dy - rear.position, np.array([1.0, 0.0, 0.0]), coupler.c_yd, coupler.k_yd))
+    return out
+
+
 def assemble_trainset(vehicle: TrainsetVehicle, kinematics: str = "exact"):
     """The :class:`railcore.vehicle_assembly.VehicleAssembly` of a trainset: every car's bodies and
     elements renamed (module docstring) and placed at the car's position, then the couplers.
@@ -292,6 +325,7 @@ def assemble_trainset(vehicle: TrainsetVehicle, kinematics: str = "exact"):
     by_name = {b.name: b for b in bodies}
     for c in vehicle.couplers:
         elements += coupler_elements(c, by_name[f"c{c.index}.c"], by_name[f"c{c.index + 1}.c"])
+        dampers += coupler_dampers(c, by_name[f"c{c.index}.c"], by_name[f"c{c.index + 1}.c"])
     return VehicleAssembly(vehicle, kinematics, tuple(bodies), tuple(elements), 0.0, tuple(dampers))
 
 
@@ -523,5 +557,5 @@ def trainset_with_parameters(case: TrainsetCase, changes: Mapping[str, Any]) -> 
 
 
 __all__ = ["COUPLER_KEYS", "Coupler", "TrainsetCase", "TrainsetVehicle", "assemble_trainset", "car_positions",
-           "car_prefix", "coupler_elements", "get_trainset_parameter", "read_trainset", "trainset_vehicle",
+           "car_prefix", "coupler_dampers", "coupler_elements", "get_trainset_parameter", "read_trainset", "trainset_vehicle",
            "trainset_with_parameters"]

@@ -112,6 +112,20 @@ def test_coupler_stiffness_and_damping_are_the_closed_form_T4():
     assert np.all(coupled.M == free.M)
 
 
+def test_compiled_family_equals_the_complex_step_reference_for_a_trainset():
+    """The compiled linearization (the default) takes the couplers and inter-car dampers as any
+    element: its matrices equal the complex-step reference path's to 1e-8 of their norms (the
+    car's tolerance, tests/test_compiled_linearization.py)."""
+    from native_model.vehicle.compiled_linearization import compiled_refusal, compiled_speed_family
+
+    model = vehicle_model(trainset(2, **SOFT, c_yd=5e4))
+    assert compiled_refusal(model) is None
+    fast, ref = compiled_speed_family(model, reference="steady").at(60.0), nvl.speed_family(model).at(60.0)
+    for a, b in ((fast.M, ref.M), (fast.C, ref.C), (fast.K, ref.K)):
+        assert np.max(np.abs(a - b)) <= 1e-8 * np.max(np.abs(b))
+    assert fast.first_order is not None and ref.first_order is not None
+
+
 # --------------------------------------------------------------------------------------------------
 # Limiting cases
 # --------------------------------------------------------------------------------------------------
@@ -146,18 +160,20 @@ def test_stiff_couplers_one_speed_independent_of_n():
 # Native vs Exudyn
 # --------------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("n", [2, 3])
-def test_native_vs_exudyn_eigenvalues_and_critical_speed(n):
+@pytest.mark.parametrize("n, dampers", [(2, {"c_yd": 5e4}), (3, {})])
+def test_native_vs_exudyn_eigenvalues_and_critical_speed(n, dampers):
     """Every native eigenvalue paired with Exudyn's at 0.9 V_cr within 1 %; Exudyn's least-damped
     mode changes sign between 0.999 and 1.001 times the native V_cr (linear 0.1 %). Contact
     stiffness 4e11 N/m (the cone bogie's: 1/k_n offset 2e-5 measured on the cone trainset, 2 cars:
-    108.2617 native, 108.2635 m/s Exudyn)."""
+    108.2617 native, 108.2635 m/s Exudyn). The 2 cars with inter-car yaw dampers (T5, Maxwell
+    elements between the carbodies: one first-order state each in both models; measured 3.8e-5,
+    V_cr 108.2591 m/s native)."""
     from exudyn_models.vehicle import ExudynVehicleSpeedFamily
     from exudyn_models.wheelset import ContactSettings
     from validation.compare import pair_eigenvalues
     from validation.vehicle_analysis import vehicle_critical_speed
 
-    case = trainset(n, **SOFT)
+    case = trainset(n, **SOFT, **dampers)
     native = vehicle_critical_speed(case, "native", scan="adaptive")
     Vc = native.result.critical_speed.speed
     ex = ExudynVehicleSpeedFamily(case, ContactSettings(k_n=4e11))
