@@ -139,7 +139,8 @@ def main() -> None:
         wall, start = med(walls[w]), med(starts[w])
         ov, ov_run = (wall * w - t_plain) / n, (max(wall - start, 0.0) * w - t_plain) / n
         up = med(walls[w0]) / wall if w0 == 1 else float("nan")
-        print(f"    {w:7d} {wall:9.2f} {start:9.2f} {n / wall:10.3g} {up:9.2f} {ov * 1e3:9.1f} ms {100 * ov / per:4.0f} % "
+        print(f"    {w:7d} {wall:9.2f} {start:9.2f} {n / wall:10.3g} {up:9.2f} {ov * 1e3:9.1f} ms "
+              f"{100 * ov / per:4.0f} % "
               f"{ov_run * 1e3:6.1f} ms {100 * ov_run / per:3.0f} % {med(busy[w]):6.2f}  "
               + ", ".join(f"{x:.1f}" for x in walls[w]))
     print(f"results of every run == plain loop: {same}")
@@ -148,7 +149,8 @@ def main() -> None:
         ov1 = (w1 - t_plain) / n
         print(f"\ntargets: 10 000 samples in < 120 s on 2 workers: {10_000 * w2 / n:.0f} s extrapolated  "
               f"{pf(10_000 * w2 / n < 120)}; speed-up 1 -> 2 workers {w1 / w2:.2f} >= 1.7  {pf(w1 / w2 >= 1.7)}; "
-              f"overhead per sample (1 worker, start included) {100 * ov1 / per:.0f} % <= 10 %  {pf(ov1 / per <= 0.10)}")
+              f"overhead per sample (1 worker, start included) {100 * ov1 / per:.0f} % <= 10 %  "
+              f"{pf(ov1 / per <= 0.10)}")
     print(f"load average at end {os.getloadavg()[0]:.2f}")
 
 

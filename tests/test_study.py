@@ -55,50 +55,51 @@ def two_parameter_study(tmp_path, design: str, extra: str = "", params: str | No
 
 
 # ----------------------------------------------------------------------------------------- reader
+H = '[study]\ncase="suspended_wheelset_textbook"\n'
 BAD = [
     ('[study]\nname="t"\ncase="suspended_wheelset_textbook"\ndesign="lhs"\nsamples=4\nsed=1\n'
      '[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}', "study.sed", "unknown key"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="random"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
+    (H + 'design="random"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
      "study.design", "expected one of 'oat', 'grid', 'lhs', 'morris', 'sobol'"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="lhs"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
+    (H + 'design="lhs"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
      "study.samples", "missing"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="sobol"\nsamples=6\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
+    (H + 'design="sobol"\nsamples=6\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
      "study.samples", "power of 2"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="morris"\nsamples=4\nlevels=3\n'
+    (H + 'design="morris"\nsamples=4\nlevels=3\n'
      '[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}', "study.levels", "even"),
     ('[study]\ncase="no_such_case"\ndesign="oat"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"]}',
      "study.case", "built-in cases"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"wheelset.gama"={range=["-1%","+1%"]}',
+    (H + 'design="oat"\n[parameters]\n"wheelset.gama"={range=["-1%","+1%"]}',
      "parameters.'wheelset.gama'", "did you mean wheelset.gamma"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"wheelset.gamma"={range=["-30","+10%"]}',
+    (H + 'design="oat"\n[parameters]\n"wheelset.gamma"={range=["-30","+10%"]}',
      "parameters.'wheelset.gamma'.range", "expected a number (SI) or 'X%'"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"wheelset.gamma"={range=["+10%","-30%"]}',
+    (H + 'design="oat"\n[parameters]\n"wheelset.gamma"={range=["+10%","-30%"]}',
      "parameters.'wheelset.gamma'.range", "expected lower < upper"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"wheelset.gamma"={range=["-30%","+2000%"]}',
+    (H + 'design="oat"\n[parameters]\n"wheelset.gamma"={range=["-30%","+2000%"]}',
      "parameters.'wheelset.gamma'.range", "0 < value < 0.5"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n'
+    (H + 'design="oat"\n[parameters]\n'
      '"wheelset.gamma"={distribution="normal",mean="+0%",sd="5%"}', "parameters", "needs a range for every parameter"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="lhs"\nsamples=4\n[parameters]\n'
+    (H + 'design="lhs"\nsamples=4\n[parameters]\n'
      '"wheelset.gamma"={distribution="truncnorm",range=["-10%","+10%"],mean="+0%"}', "parameters.'wheelset.gamma'.sd",
      "needs mean and sd"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="lhs"\nsamples=4\n[parameters]\n'
+    (H + 'design="lhs"\nsamples=4\n[parameters]\n'
      '"wheelset.gamma"={distribution="normal",range=["-10%","+10%"],mean="+0%",sd="1%"}',
      "parameters.'wheelset.gamma'.range", "truncnorm"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"],step=2}',
+    (H + 'design="oat"\n[parameters]\n"wheelset.gamma"={range=["-1%","+1%"],step=2}',
      "parameters.'wheelset.gamma'.step", "unknown key"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\nwheelset.gamma={range=["-1%","+1%"]}',
+    (H + 'design="oat"\n[parameters]\nwheelset.gamma={range=["-1%","+1%"]}',
      "parameters.wheelset", "quote the parameter path"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"case.kinematics"={range=[0.0, 1.0]}',
+    (H + 'design="oat"\n[parameters]\n"case.kinematics"={range=[0.0, 1.0]}',
      "parameters.'case.kinematics'", "not a number"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"primary.k_*_q"={range=["-1%","+1%"]}',
+    (H + 'design="oat"\n[parameters]\n"primary.k_*_q"={range=["-1%","+1%"]}',
      "parameters.'primary.k_*_q'", "matches"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\ndesign_speed=500.0\n[parameters]\n'
+    (H + 'design="oat"\ndesign_speed=500.0\n[parameters]\n'
      '"wheelset.gamma"={range=["-1%","+1%"]}', "study.design_speed", "within the speed range"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[speed]\nV_min=-1.0\n[parameters]\n'
+    (H + 'design="oat"\n[speed]\nV_min=-1.0\n[parameters]\n'
      '"wheelset.gamma"={range=["-1%","+1%"]}', "speed.V_min", "0 < value (m/s)"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="grid"\nlevels=100\n[parameters]\n'
+    (H + 'design="grid"\nlevels=100\n[parameters]\n'
      '"primary.k_*_p"={range=[1e5, 2e5]}', "study.levels", "full-factorial"),
-    ('[study]\ncase="suspended_wheelset_textbook"\ndesign="oat"\n[parameters]\n"primary.k_*_p"={range=["-1%","+1%"]}',
+    (H + 'design="oat"\n[parameters]\n"primary.k_*_p"={range=["-1%","+1%"]}',
      "parameters.'primary.k_*_p'.range", "primary.k_z_p: got '-1%', relative to a base value of 0"),
     ('[stduy]\n', "stduy", "unknown table"),
     ('[study\n', "", "not a valid TOML file"),

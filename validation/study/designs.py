@@ -73,7 +73,8 @@ def morris_indices(study: Study, x: np.ndarray, y: np.ndarray) -> dict:
     from SALib.analyze import morris
 
     r = morris.analyze(study.salib_problem(), x, y, num_levels=study.levels, seed=study.seed, print_to_console=False)
-    return {"names": list(r["names"]), **{k: [float(v) for v in r[k]] for k in ("mu", "mu_star", "sigma", "mu_star_conf")}}
+    keys = ("mu", "mu_star", "sigma", "mu_star_conf")
+    return {"names": list(r["names"]), **{k: [float(v) for v in r[k]] for k in keys}}
 
 
 def sobol_indices(study: Study, y: np.ndarray) -> dict:

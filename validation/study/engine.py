@@ -189,7 +189,6 @@ class StudyFolder:
         A sample written twice (two clients on one folder despite the lock) keeps its first row;
         the count dropped is in ``frame.attrs["duplicates"]``.
         """
-        import pandas as pd
         import pyarrow as pa
         import pyarrow.parquet as pq
 

@@ -367,10 +367,12 @@ def read_study(name_or_path: str | Path) -> Study:
         raise StudyError(source, "study", "missing table [study] (name, case, design, ...)")
     unknown = sorted(set(s) - _STUDY_KEYS)
     if unknown:
-        raise StudyError(source, f"study.{unknown[0]}", f"unknown key; allowed keys in [study]: {', '.join(sorted(_STUDY_KEYS))}")
+        raise StudyError(source, f"study.{unknown[0]}",
+                         f"unknown key; allowed keys in [study]: {', '.join(sorted(_STUDY_KEYS))}")
     name = s.get("name", Path(source).stem if not source.startswith("<") else "study")
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise StudyError(source, "study.name", f"got {name!r}, expected letters, digits, '_', '-', '.' (it names the folder)")
+        raise StudyError(source, "study.name",
+                         f"got {name!r}, expected letters, digits, '_', '-', '.' (it names the folder)")
     case_ref, case_text = _base_case_ref(source, s.get("case"), folder)
     design = s.get("design")
     if design not in DESIGNS:
@@ -442,7 +444,8 @@ def read_study(name_or_path: str | Path) -> Study:
     parameters, seen = [], {}
     for pattern, spec in table.items():
         key = f"parameters.{pattern!r}" if "." in pattern else f"parameters.{pattern}"
-        if isinstance(spec, Mapping) and not set(spec) & _PARAMETER_KEYS and all(isinstance(v, Mapping) for v in spec.values()):
+        nested = isinstance(spec, Mapping) and all(isinstance(v, Mapping) for v in spec.values())
+        if nested and not set(spec) & _PARAMETER_KEYS:
             # an unquoted dotted key ([parameters] wheelset.w1.m_w = ...) parses as nested tables
             raise StudyError(source, key, "quote the parameter path: \"wheelset.w1.m_w\" = { range = [...] }")
         for path in _expand(source, key, pattern, case):
@@ -463,7 +466,8 @@ def read_study(name_or_path: str | Path) -> Study:
         unbounded = [p.path for p in parameters if not p.bounded]
         if unbounded:
             raise StudyError(source, "parameters", f"design '{design}' needs a range for every parameter; "
-                             f"{unbounded[0]} has a normal distribution (no ends): use 'truncnorm' or design 'lhs'/'sobol'")
+                             f"{unbounded[0]} has a normal distribution (no ends): use 'truncnorm' or design "
+                             "'lhs'/'sobol'")
     if design == "morris":
         shaped = [p.path for p in parameters if p.distribution != "uniform"]
         if shaped:
