@@ -331,7 +331,13 @@ def _connect(scheduler: str | None, workers: int | None):
         except (OSError, TimeoutError) as exc:
             raise UsageError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         if workers:
-            client.wait_for_workers(workers, timeout=120)
+            try:
+                client.wait_for_workers(workers, timeout=120)
+            except TimeoutError:
+                have = len(client.scheduler_info().get("workers", {}))
+                client.close()
+                raise UsageError(f"--workers {workers}: {have} worker{'s' if have != 1 else ''} joined "
+                                 f"{scheduler} within 120 s") from None
         return client, None
     n = workers or os.cpu_count() or 1
     # The worker processes are started with SIGINT ignored (inherited through exec), so that a
