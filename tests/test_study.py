@@ -252,3 +252,24 @@ def test_morris_indices_of_a_linear_function(tmp_path):
     np.testing.assert_allclose(r["mu_star"], [20.0, 40.0], rtol=1e-9)
     np.testing.assert_allclose(r["mu"], [-20.0, 40.0], rtol=1e-9)
     np.testing.assert_allclose(r["sigma"], [0.0, 0.0], atol=1e-6)
+
+
+def test_progress_line_says_done_total_rate_time_left_and_failures():
+    import io
+
+    from validation.study.engine import StudyProgress, auto_batch_size
+
+    t = [0.0]
+    out = io.StringIO()
+    p = StudyProgress("s", total=10, done=2, failed=0, stream=out, period=5.0, clock=lambda: t[0])
+    t[0] = 2.0
+    p.update(3, 1)  # 3 new samples in 2 s: 1.5 samples/s, 5 left: about 3 s
+    assert out.getvalue() == "study s: 5 of 10 samples (50.0 %), 1.5 samples/s, about 3 s left, 1 failed\n"
+    t[0] = 3.0
+    p.update(1, 0)  # within the period: not printed
+    assert out.getvalue().count("\n") == 1
+    p.finish("done")
+    assert out.getvalue().splitlines()[-1].endswith("6 of 10 samples (60.0 %), 1.33 samples/s, about 3 s left, "
+                                                    "1 failed; done")
+    # about eight tasks per worker, at most 32 samples each, at least one
+    assert (auto_batch_size(10_000, 2), auto_batch_size(100, 2), auto_batch_size(3, 8)) == (32, 7, 1)
