@@ -229,3 +229,27 @@ def test_critical_speed_command_reports_cars(tmp_path, capsys):
         cls = c["classification"]
         assert sum(cls["cars"].values()) == pytest.approx(1.0, abs=1e-9)
         assert cls["localized"] == (max(cls["cars"].values()) > LOCALIZED)
+
+
+def test_coupler_sensitivity_against_central_differences_of_the_search():
+    """dV_cr/dk_y of coupler k1 (eigenvalue derivatives, railcore.sensitivity, through the
+    trainset's with_parameters paths) against central differences of the critical-speed search
+    at k_y (1 +- 5 %), tol 1e-8 m/s: agreement to 2 % (measured 1.7e-4; what remains is the
+    difference's O(h^2) truncation and the sensitivity's own central difference of the state
+    matrix; the search tolerance adds 1e-8 / (2 h |dV/dk_y|) ~ 4e-4 at most)."""
+    from railcore.critical_speed import find_critical_speeds
+    from validation.vehicle_analysis import coordinate_pair, vehicle_family, vehicle_sensitivities
+
+    case = trainset(2, **SOFT)
+    table, _ = vehicle_sensitivities(case, "native", ["coupler.k1.k_y"])
+    d = table.rows[0].dV_dp
+    h = 0.05 * SOFT["k_y"]
+
+    def v(k):
+        c = with_parameters(case, {"coupler.k1.k_y": k})
+        r = find_critical_speeds(vehicle_family(c, "native"), 100.0, 115.0, n_scan=4, tol=1e-8,
+                                 coordinate_pair=coordinate_pair(c), scan="adaptive")
+        return r.critical_speed.speed
+
+    fd = (v(SOFT["k_y"] + h) - v(SOFT["k_y"] - h)) / (2 * h)
+    assert d == pytest.approx(fd, rel=0.02)

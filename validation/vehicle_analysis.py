@@ -337,6 +337,16 @@ def sensitivity_paths(case) -> tuple[list[str], list[tuple[str, str]]]:
     """
     from railcore.case_file import get_parameter, parameter_paths
 
+    if getattr(case, "model", None) == "trainset":
+        # every coupler's values, and each car parameter for all cars together (car.<path>: a
+        # worn or replaced part on every car; car.c<i>.<path> by --param for one car)
+        keep, skipped = [], []
+        for c in case.vehicle.couplers:
+            for key in ("k_y", "c_y", "k_psi", "c_psi", "c_yd"):
+                (keep if getattr(c, key) != 0.0 else skipped).append(
+                    f"{c.path}.{key}" if getattr(c, key) != 0.0 else (f"{c.path}.{key}", "zero: no relative step"))
+        car_keep, car_skipped = sensitivity_paths(case.cars[0])
+        return keep + [f"car.{p}" for p in car_keep], skipped + [(f"car.{p}", r) for p, r in car_skipped]
     keep, skipped = [], []
     for path in parameter_paths(case):
         parts = path.split(".")
