@@ -253,3 +253,16 @@ def test_coupler_sensitivity_against_central_differences_of_the_search():
 
     fd = (v(SOFT["k_y"] + h) - v(SOFT["k_y"] - h)) / (2 * h)
     assert d == pytest.approx(fd, rel=0.02)
+
+
+def test_time_simulations_refuse_a_trainset_by_name(tmp_path, capsys):
+    """nonlinear-speed and bifurcation are not built for trainsets: exit 2 naming the model, no
+    traceback (docs/trainsets.md)."""
+    from validation.cli import main
+
+    path = tmp_path / "cone_trainset_2.toml"
+    path.write_text(_toml(trainset(2, **SOFT).document.tables))
+    for command in (["nonlinear-speed", str(path)], ["bifurcation", str(path), "--report", str(tmp_path / "r")]):
+        assert main(command) == 2
+        err = capsys.readouterr().err
+        assert "model 'trainset'" in err and "not built for trainsets" in err and "Traceback" not in err
