@@ -221,8 +221,9 @@ def test_reports_against_direct_recomputation(tmp_path):
     v = frame["V_cr_m_s"].to_numpy()
     lowest = summary["lowest"]
     assert lowest["sample"] == int(np.argmin(v)) and lowest["V_cr_m_s"] == v_cr(lowest["parameters"])
-    p = summary["probability_below_design_speed"]
-    assert p["n"] == 8 and p["below"] == int((v < 92.0).sum()) and p["p"] == p["below"] / 8
+    p = summary["probability_below_design_speed"]  # over Saltelli's A and B rows only
+    ab = v[[0, 3, 4, 7]]
+    assert p["n"] == 4 and p["below"] == int((ab < 92.0).sum()) and p["p"] == p["below"] / 4
     np.testing.assert_array_equal(summary["sobol"]["ST"], sobol_indices(study, v)["ST"])
 
     oat = tmp_path / "oat.toml"

@@ -46,6 +46,16 @@ def base_result(study: Study, frame) -> dict:
     return {k: r[k] for k in ("status", "V_cr_m_s", "frequency_hz", "wavelength_m", "mode_class")}
 
 
+def independent_draws(study: Study, frame):
+    """The rows that are independent draws of the parameters' distribution: every row of a Latin
+    hypercube; of Saltelli's N (k + 2) rows only the 2N of the matrices A and B (each AB_i row
+    repeats k - 1 columns of A: counting them would make an interval of P too narrow)."""
+    if study.design != "sobol":
+        return frame
+    k = len(study.parameters)
+    return frame[frame["sample"].mod(k + 2).isin((0, k + 1))]
+
+
 def probability_below(frame, speed: float, V_min: float) -> dict:
     """P(V_cr < ``speed``) over the samples that did not fail, with its 95 % Clopper-Pearson interval
     (docs/studies.md, eqs. P3, P4).
@@ -360,9 +370,11 @@ def write_report(study: Study, frame, out: Path, folder: Path | None = None) -> 
         figs.append(plot_against_parameters(study, frame, out / f"{name}_vcr_vs_parameters.png",
                                             f"{name}: V_cr against each parameter", base_v))
     if study.design in ("lhs", "sobol") and len(finite):
-        prob = None if study.design_speed is None else probability_below(frame, study.design_speed, V_min)
+        draws = independent_draws(study, frame)
+        prob = None if study.design_speed is None else probability_below(draws, study.design_speed, V_min)
         summary["probability_below_design_speed"] = prob
-        figs.append(plot_distribution(frame, prob, out / f"{name}_vcr_distribution.png",
+        summary["distribution_samples"] = int(len(draws))
+        figs.append(plot_distribution(draws, prob, out / f"{name}_vcr_distribution.png",
                                       f"{name}: V_cr under random uneven wear", base_v, V_min, V_max))
     summary["mode_classes"] = mode_classes(frame, base["mode_class"])
     summary["figures"] = [p.name for p in figs]
@@ -437,5 +449,5 @@ def summary_markdown(s: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["base_result", "component_ranking", "mode_classes", "oat_effects", "probability_below",
+__all__ = ["base_result", "component_ranking", "independent_draws", "mode_classes", "oat_effects", "probability_below",
            "regression_effects", "summary_markdown", "write_report"]
