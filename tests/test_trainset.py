@@ -215,7 +215,8 @@ def test_critical_speed_command_reports_cars(tmp_path, capsys):
 
     case = trainset(2, **SOFT)
     tables = copy.deepcopy(case.document.tables)
-    tables["speed"]["n_scan"] = 12  # the command's grid scan: 12 speeds bracket the one crossing
+    # the command's grid scan, short: 6 speeds over 95-120 m/s bracket the one crossing (108.26 m/s)
+    tables["speed"] = {"V_min": 95.0, "V_max": 120.0, "n_scan": 6}
     path = tmp_path / "cone_trainset_2.toml"
     path.write_text(_toml(tables))
     assert main(["critical-speed", str(path)]) == 0
