@@ -32,6 +32,7 @@ for a rail (body below).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import os
@@ -218,6 +219,29 @@ def _float(text: str, source: str, lineno: int, what: str) -> float:
 
 def read_simpack_profile(path, *, inclination: float = 0.0, flange_back: float | None = None,
                          name: str | None = None, spline: str = "cubic", lam: float | None = None) -> Profile:
+    """Read a SIMPACK wheel (``.prw``) or rail (``.prr``) profile (:func:`_read_simpack_profile`).
+
+    A file read before, unchanged since (same size and modification time) and with the same
+    options, returns the Profile read then: a profile is immutable (read-only arrays), and a
+    parameter study re-reads every wheelset's profiles for each sample.
+    """
+    try:
+        st = os.stat(path)
+    except OSError:  # the reader names the file and the error
+        return _read_simpack_profile(path, inclination=inclination, flange_back=flange_back, name=name,
+                                     spline=spline, lam=lam)
+    return _cached_simpack_profile(os.fspath(path), st.st_size, st.st_mtime_ns, inclination, flange_back,
+                                   name, spline, lam)
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_simpack_profile(path, size, mtime_ns, inclination, flange_back, name, spline, lam) -> Profile:
+    return _read_simpack_profile(path, inclination=inclination, flange_back=flange_back, name=name, spline=spline,
+                                 lam=lam)
+
+
+def _read_simpack_profile(path, *, inclination: float = 0.0, flange_back: float | None = None,
+                          name: str | None = None, spline: str = "cubic", lam: float | None = None) -> Profile:
     """Read a SIMPACK wheel (``.prw``) or rail (``.prr``) profile.
 
     The file's ``header`` ``type`` (0 rail, 1 wheel) must agree with the
