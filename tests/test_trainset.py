@@ -267,3 +267,25 @@ def test_time_simulations_refuse_a_trainset_by_name(tmp_path, capsys):
         assert main(command) == 2
         err = capsys.readouterr().err
         assert "model 'trainset'" in err and "not built for trainsets" in err and "Traceback" not in err
+
+
+def test_car_shares_of_a_hand_made_mode():
+    """modal_energy on a two-car system written by hand: M = diag(m), u chosen so that each
+    body's energy is m_i |u_i|^2 / 2 |lambda|^2: car shares by hand, the groups of the bodies
+    behind the car prefix, localized exactly when the largest car has more than 1/2."""
+    from railcore.linear_system import LinearSystem
+    from railcore.modal_energy import modal_energy
+
+    names = ("c1.w1.y", "c1.b1.y", "c1.c.y", "c2.w1.y", "c2.b1.y", "c2.c.y")
+    m = np.array([1.0, 2.0, 4.0, 1.0, 2.0, 4.0])
+    n = len(names)
+    system = LinearSystem(np.diag(m), np.zeros((n, n)), np.eye(n), names, 10.0)
+    for u, c1 in (([1, 1, 1, 0.5, 0.5, 0.5], 0.8), ([1, 0, 0, 0, 0, 1], 0.2)):
+        e = m * np.abs(np.asarray(u, float)) ** 2
+        mode = modal_energy(system, 1j, np.asarray(u, complex))
+        assert dict(mode.cars)["c1"] == pytest.approx(e[:3].sum() / e.sum(), rel=1e-12) == pytest.approx(c1)
+        assert mode.localized == (max(c1, 1 - c1) > LOCALIZED)
+        assert mode.largest_car[0] == ("c1" if c1 > 0.5 else "c2")
+        assert {b.body: b.group for b in mode.bodies} == {"c1.w1": "wheelsets", "c1.b1": "frames",
+                                                          "c1.c": "carbody", "c2.w1": "wheelsets",
+                                                          "c2.b1": "frames", "c2.c": "carbody"}
