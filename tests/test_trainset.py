@@ -289,3 +289,30 @@ def test_car_shares_of_a_hand_made_mode():
         assert {b.body: b.group for b in mode.bodies} == {"c1.w1": "wheelsets", "c1.b1": "frames",
                                                           "c1.c": "carbody", "c2.w1": "wheelsets",
                                                           "c2.b1": "frames", "c2.c": "carbody"}
+
+
+def test_cars_from_a_list_of_files(tmp_path):
+    """``[trainset] cars``: one car file per car, relative to the trainset file; a file's error
+    names the car's path and the file; a list of the wrong length is refused."""
+    from railcore.case_file import read_case_file
+
+    heavy = copy.deepcopy(CAR)
+    heavy["carbody"]["m_c"] = 36000.0
+    for name, car in (("light.toml", CAR), ("heavy.toml", heavy)):
+        (tmp_path / name).write_text(_toml({"case": {"name": name[:-5], "model": "car"}, **copy.deepcopy(car),
+                                            "speed": {"V_min": 5.0, "V_max": 150.0}}))
+    tables = {"case": {"name": "mixed", "model": "trainset"},
+              "trainset": {"n_cars": 3, "cars": ["light.toml", "heavy.toml", "light.toml"]},
+              "coupler": {**COUPLER, **SOFT}}
+    (tmp_path / "mixed.toml").write_text(_toml(tables))
+    case = read_case_file(tmp_path / "mixed.toml")
+    assert [c.carbody.m_c for c in case.vehicle.cars] == [30000.0, 36000.0, 30000.0]
+    tables["trainset"]["cars"] = ["light.toml", "heavy.toml"]
+    (tmp_path / "short.toml").write_text(_toml(tables))
+    with pytest.raises(CaseError, match=r"trainset\.cars: .*a list of 3 car case files"):
+        read_case_file(tmp_path / "short.toml")
+    heavy["carbody"]["m_c"] = -1.0
+    (tmp_path / "heavy.toml").write_text(_toml({"case": {"name": "heavy", "model": "car"}, **heavy,
+                                                "speed": {"V_min": 5.0, "V_max": 150.0}}))
+    with pytest.raises(CaseError, match=r"car\.c2\.carbody\.m_c: .*heavy\.toml"):
+        read_case_file(tmp_path / "mixed.toml")
