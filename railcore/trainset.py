@@ -557,5 +557,6 @@ def trainset_with_parameters(case: TrainsetCase, changes: Mapping[str, Any]) -> 
 
 
 __all__ = ["COUPLER_KEYS", "Coupler", "TrainsetCase", "TrainsetVehicle", "assemble_trainset", "car_positions",
-           "car_prefix", "coupler_dampers", "coupler_elements", "get_trainset_parameter", "read_trainset", "trainset_vehicle",
+           "car_prefix", "coupler_dampers", "coupler_elements", "get_trainset_parameter", "read_trainset",
+           "trainset_vehicle",
            "trainset_with_parameters"]

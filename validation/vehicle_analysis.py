@@ -405,6 +405,7 @@ def vehicle_sensitivities(case, model: str = "native", paths: Sequence[str] | No
     return table, skipped
 
 
-__all__ = ["COORDINATE_PAIR", "LINEARIZATIONS", "coordinate_pair", "multiplicity", "SteadyRun", "VehicleCriticalSpeed", "format_vehicle_table", "plot_vehicle_analysis",
+__all__ = ["COORDINATE_PAIR", "LINEARIZATIONS", "SteadyRun", "VehicleCriticalSpeed", "coordinate_pair", "format_vehicle_table",
+           "multiplicity", "plot_vehicle_analysis",
            "sensitivity_paths", "steady_run", "vehicle_critical_speed", "vehicle_family", "vehicle_sensitivities",
            "vehicle_summary"]
