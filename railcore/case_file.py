@@ -26,6 +26,7 @@ runs them in both models; a command that does not yet says so through
 
 from __future__ import annotations
 
+import copy
 import difflib
 import math
 import sys
@@ -58,6 +59,8 @@ from railcore.parameters import (
     Wheelset,
 )
 from railcore.profiles import INCLINATION_1_40
+from railcore.trainset import (CAR_NAME as _CAR, COUPLER_KEYS, COUPLER_NAME as _COUPLER, TRAINSET_KEYS, TRAINSET_TABLES,
+                               Coupler, TrainsetCase, trainset_vehicle)
 
 if TYPE_CHECKING:  # pragma: no cover - for annotations only
     from railcore.vehicle import VehicleCase
@@ -470,9 +473,7 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
     base_dir = Path(".") if base_dir is None else Path(base_dir)
     header = data.get("case")
     if isinstance(header, Mapping) and header.get("model") == "trainset":
-        from railcore.trainset import read_trainset  # N cars and their couplers (docs/trainsets.md)
-
-        return read_trainset(data, source, base_dir)
+        return read_trainset(data, source, base_dir)  # N cars and their couplers (docs/trainsets.md)
     if isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS:
         return _vehicle_case(data, source, base_dir)
     for section in data:
@@ -1185,8 +1186,6 @@ def get_parameter(case: SuspendedWheelsetCase, path: str) -> Any:
         does not have (naming the ones it has).
     """
     if getattr(case, "model", None) == "trainset":
-        from railcore.trainset import get_trainset_parameter
-
         return get_trainset_parameter(case, path)
     model = _model_of(case)
     parts, key = _resolve(case.origin, path, model)
@@ -1253,8 +1252,6 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
     (0.1, 1000000.0)
     """
     if getattr(case, "model", None) == "trainset":
-        from railcore.trainset import trainset_with_parameters
-
         return trainset_with_parameters(case, changes)
     document = _document(case)
     base_dir = Path(document.base_dir)
@@ -1270,3 +1267,221 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
     changed = case_from_mapping(document.tables, case.origin, base_dir=base_dir)
     names = ", ".join(".".join(parts) for parts, _ in resolved)
     return replace(changed, origin=f"{case.origin} + with_parameters({names})" if names else case.origin)
+
+
+# --------------------------------------------------------------------------------------------------
+# Trainsets (model = "trainset"; the description: railcore.trainset, docs/trainsets.md)
+# --------------------------------------------------------------------------------------------------
+
+def _trainset_number(source: str, path: str, value: Any, unit: str, lower: float, strict: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise CaseError(source, path, f"got {value!r}, expected a finite number ({unit})")
+    if value < lower or (strict and value == lower):
+        raise CaseError(source, path, f"got {value!r}, expected a number {'>' if strict else '>='} {lower:g} ({unit})")
+    return float(value)
+
+
+def _coupler_table(source: str, raw: Mapping, path: str, inherited: dict) -> dict:
+    vals = dict(inherited)
+    for key, value in raw.items():
+        if isinstance(value, Mapping):
+            continue
+        if key not in COUPLER_KEYS:
+            raise CaseError(source, f"{path}.{key}", "unknown key; allowed keys: " + ", ".join(
+                f"{k} ({u}: {d})" for k, (u, d, *_r) in COUPLER_KEYS.items()))
+        unit, _doc, _default, lower, strict = COUPLER_KEYS[key]
+        vals[key] = _trainset_number(source, f"{path}.{key}", value, unit, lower, strict)
+    return vals
+
+
+def _couplers(source: str, data: Mapping, n_cars: int) -> tuple[Coupler, ...]:
+    raw = data.get("coupler", {})
+    if n_cars > 1 and "coupler" not in data:
+        raise CaseError(source, "coupler", "missing required table [coupler] (a trainset of more than one car "
+                        "needs its couplers: at least l_r, l_f and h)")
+    if not isinstance(raw, Mapping):
+        raise CaseError(source, "coupler", f"got {raw!r}, expected a table")
+    for key, value in raw.items():
+        if isinstance(value, Mapping):
+            m = _COUPLER.fullmatch(key)
+            if m is None or not 1 <= int(m.group(1)) <= n_cars - 1:
+                raise CaseError(source, f"coupler.{key}", f"unknown coupler; this trainset of {n_cars} cars has "
+                                + (", ".join(f"k{k}" for k in range(1, n_cars)) or "none"))
+    base = _coupler_table(source, raw, "coupler", {k: v[2] for k, v in COUPLER_KEYS.items() if v[2] is not None})
+    out = []
+    for k in range(1, n_cars):
+        path = f"coupler.k{k}"
+        own = raw.get(f"k{k}", {})
+        vals = _coupler_table(source, own, path, base)
+        for key, (unit, doc, default, *_r) in COUPLER_KEYS.items():
+            if key not in vals:
+                raise CaseError(source, f"{path}.{key}", f"missing required key ({doc}, {unit}); give it in "
+                                f"[coupler] or [{path}]")
+        out.append(Coupler(index=k, **vals))
+    return tuple(out)
+
+
+def _trainset_merge(base: Mapping, over: Mapping) -> dict:
+    out = copy.deepcopy(dict(base))
+    for k, v in over.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _trainset_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def _car_file(source: str, path: str, name: str, base_dir: Path) -> tuple[dict, Path, str]:
+    """The tables of a car case file given by built-in name or path (relative to the trainset file)."""
+    if name in builtin_case_names(include_profile_cases=True, include_vehicle_cases=True):
+        folder = resources.files("railcore.cases")
+        return tomllib.loads((folder / f"{name}.toml").read_text(encoding="utf-8")), Path(str(folder)), \
+            f"<built-in {name}>"
+    p = Path(name) if Path(name).is_absolute() else base_dir / name
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8")), p.parent, str(p)
+    except OSError as exc:
+        raise CaseError(source, path, f"got {name!r}: no built-in car of that name and the file cannot be read "
+                        f"({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(source, path, f"{p}: not a valid TOML file ({exc})") from None
+
+
+def read_trainset(data: Mapping[str, Any], source: str, base_dir: Path) -> TrainsetCase:
+    """Read a ``model = "trainset"`` case (``docs/case_files.md``, "Trainsets").
+
+    Each car is the car case of ``[trainset] car`` (a built-in name or a file; or ``cars``, one per
+    car), or the component tables written under ``[car]`` (``[car.wheelset]``, ``[car.carbody]``,
+    ...), with the tables under ``[car]`` merged over the file's and ``[car.c<i>]`` over those for
+    car i (``[car.c2.carbody] m_c = ...``, ``[car.c2.wheelset.w1]``). A car's error names its
+    path in the trainset (``car.c2.carbody.m_c``); a coupler's ``coupler.k1.k_y``.
+
+    Raises
+    ------
+    CaseError
+    """
+    for section in data:
+        if section not in TRAINSET_TABLES:
+            raise CaseError(source, section, f"unknown table [{section}]; allowed tables for model 'trainset': "
+                            + ", ".join(TRAINSET_TABLES))
+    header = data["case"]
+    t = data.get("trainset")
+    if not isinstance(t, Mapping):
+        raise CaseError(source, "trainset", "missing required table [trainset] (n_cars, and car or cars)")
+    for key in t:
+        if key not in TRAINSET_KEYS:
+            raise CaseError(source, f"trainset.{key}", "unknown key; allowed keys: n_cars (number of cars, >= 1), "
+                            "car (built-in name or file of every car), cars (one per car)")
+    n = t.get("n_cars")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise CaseError(source, "trainset.n_cars", f"got {n!r}, expected an integer >= 1 (number of cars)")
+    files = t.get("cars")
+    if files is not None:
+        if not (isinstance(files, list) and len(files) == n and all(isinstance(f, str) for f in files)):
+            raise CaseError(source, "trainset.cars", f"got {files!r}, expected a list of {n} car case files or "
+                            "built-in names, one per car")
+        if "car" in t:
+            raise CaseError(source, "trainset.car", "give either car (every car) or cars (one per car), not both")
+    inline = data.get("car", {})
+    if not isinstance(inline, Mapping):
+        raise CaseError(source, "car", f"got {inline!r}, expected a table")
+    per_car = {k: v for k, v in inline.items() if _CAR.fullmatch(k)}
+    shared = {k: v for k, v in inline.items() if not _CAR.fullmatch(k)}
+    for k in per_car:
+        if not 1 <= int(_CAR.fullmatch(k).group(1)) <= n:
+            raise CaseError(source, f"car.{k}", f"unknown car; this trainset has c1 .. c{n}")
+    speed = data.get("speed")
+    cases = []
+    for i in range(1, n + 1):
+        name = files[i - 1] if files is not None else t.get("car")
+        if name is not None:
+            tables, car_dir, car_source = _car_file(source, "trainset.cars" if files else "trainset.car", name,
+                                                    base_dir)
+        else:
+            tables, car_dir, car_source = {}, base_dir, source
+        tables = _trainset_merge(tables, shared)
+        tables = _trainset_merge(tables, per_car.get(f"c{i}", {}))
+        tables["case"] = {**tables.get("case", {}), "name": f"{header.get('name', 'trainset')}.c{i}",
+                          "model": tables.get("case", {}).get("model", "car"),
+                          "kinematics": header.get("kinematics", tables.get("case", {}).get("kinematics", "exact"))}
+        if speed is not None:
+            tables["speed"] = speed
+        if "contact_forces" in data:
+            tables["contact_forces"] = data["contact_forces"]
+        if "speed" not in tables:
+            raise CaseError(source, "speed", "missing required table [speed] (neither the trainset nor its car "
+                            "file gives one)")
+        try:
+            car = case_from_mapping(tables, car_source, base_dir=car_dir)
+        except CaseError as exc:
+            raise CaseError(source, f"car.c{i}.{exc.key}" if exc.key else f"car.c{i}",
+                            f"{exc.detail}" + ("" if car_source == source else f" (car file {car_source})")) from None
+        if car.model != "car":
+            raise CaseError(source, f"car.c{i}", f"got a {car.model!r} case; a trainset couples cars (model 'car')")
+        cases.append(car)
+    couplers = _couplers(source, data, n)
+    h = _read_section(source, data, "case")
+    vehicle = trainset_vehicle([c.vehicle for c in cases], couplers)
+    return TrainsetCase(name=h["name"], model="trainset", vehicle=vehicle, contact_forces=cases[0].contact_forces,
+                        speed=cases[0].speed,
+                        kinematics=h["kinematics"], description=h["description"], source=h["source"], origin=source,
+                        document=CaseDocument.from_mapping(data, base_dir), cars=tuple(cases))
+
+
+# --------------------------------------------------------------------------------------------------
+# Parameters by path
+# --------------------------------------------------------------------------------------------------
+
+def _path_parts(case: TrainsetCase, path: str) -> tuple[str, ...]:
+    parts = tuple(path.split("."))
+    n = case.vehicle.n_cars
+    if parts[0] == "coupler":
+        if len(parts) == 3 and _COUPLER.fullmatch(parts[1]):
+            k = int(parts[1][1:])
+            if not 1 <= k <= n - 1:
+                raise CaseError(case.origin, path, f"unknown coupler {parts[1]}; this trainset has "
+                                + (", ".join(f"k{j}" for j in range(1, n)) or "none"))
+        elif len(parts) != 2:
+            raise CaseError(case.origin, path, "expected coupler.<key> or coupler.k<k>.<key>")
+        if parts[-1] not in COUPLER_KEYS:
+            raise CaseError(case.origin, path, "unknown coupler key; allowed: " + ", ".join(COUPLER_KEYS))
+        return parts
+    if parts[0] == "car" and len(parts) >= 3:
+        if _CAR.fullmatch(parts[1]) and not 1 <= int(parts[1][1:]) <= n:
+            raise CaseError(case.origin, path, f"unknown car {parts[1]}; this trainset has c1 .. c{n}")
+        return parts
+    raise CaseError(case.origin, path, "a trainset's parameters are car.<table>.<key> (every car), "
+                    "car.c<i>.<table>.<key> (car i), coupler.<key> or coupler.k<k>.<key>")
+
+
+def get_trainset_parameter(case: TrainsetCase, path: str) -> Any:
+    """The value of a trainset parameter by path: ``"car.c2.carbody.m_c"`` (car 2's, as it applies
+    to that car), ``"car.carbody.m_c"`` (car 1's), ``"coupler.k1.k_y"`` or ``"coupler.k_y"`` (coupler 1's)."""
+    parts = _path_parts(case, path)
+    if parts[0] == "coupler":
+        k = int(parts[1][1:]) if len(parts) == 3 else 1
+        if not case.vehicle.couplers:
+            raise CaseError(case.origin, path, "this trainset of one car has no coupler")
+        return getattr(case.vehicle.couplers[k - 1], parts[-1])
+    i, rest = (int(parts[1][1:]), parts[2:]) if _CAR.fullmatch(parts[1]) else (1, parts[1:])
+    try:
+        return get_parameter(case.cars[i - 1], ".".join(rest))
+    except CaseError as exc:
+        raise CaseError(case.origin, path, exc.detail) from None
+
+
+def trainset_with_parameters(case: TrainsetCase, changes: Mapping[str, Any]) -> TrainsetCase:
+    """A new trainset with parameters changed by path (see :func:`get_trainset_parameter`), read
+    again from the changed tables: ``"car.carbody.m_c"`` changes every car, ``"car.c2.carbody.m_c"``
+    car 2, ``"coupler.k_y"`` every coupler, ``"coupler.k1.k_y"`` coupler 1."""
+    if case.document is None:
+        raise CaseError(case.origin, "", "the case was not read by railcore.case_file (no tables to change)")
+    document = case.document
+    names = []
+    for path, value in dict(changes).items():
+        parts = _path_parts(case, path)
+        value = value.item() if isinstance(value, np.generic) else value
+        document = document.with_value(parts, value)
+        names.append(path)
+    changed = read_trainset(document.tables, case.origin, Path(document.base_dir))
+    return replace(changed, origin=f"{case.origin} + with_parameters({', '.join(names)})" if names else case.origin)

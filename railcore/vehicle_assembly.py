@@ -37,11 +37,12 @@ fixed body): its point does not move.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from railcore.parameters import GRAVITY
+from railcore.trainset import Coupler, TrainsetVehicle, car_prefix
 from railcore.vehicle import Vehicle
 
 #: Body kinds.
@@ -233,8 +234,6 @@ def assemble(vehicle: Vehicle, kinematics: str = "exact") -> VehicleAssembly:
     if kinematics not in ("exact", "textbook"):
         raise ValueError(f"kinematics must be 'exact' or 'textbook', got {kinematics!r}")
     if vehicle.model == "trainset":  # the cars side by side and their couplers (railcore.trainset)
-        from railcore.trainset import assemble_trainset
-
         return assemble_trainset(vehicle, kinematics)
     table = BODY_COORDINATES if kinematics == "exact" else TEXTBOOK_COORDINATES
     bodies: list[Body] = []
@@ -367,6 +366,90 @@ def check_static_equilibrium(assembly: VehicleAssembly, g: float = GRAVITY, rtol
                                  f"(force residual {f} N, moment residual {m} N m)")
 
 
+# --------------------------------------------------------------------------------------------------
+# Trainsets: the cars side by side and their couplers (docs/trainsets.md)
+# --------------------------------------------------------------------------------------------------
+
+def coupler_elements(coupler: Coupler, front, rear) -> list:
+    """The spring-dampers (A1) of one coupler (eqs. T2, T3) between the carbody bodies ``front``
+    (upper) and ``rear`` (lower) of the assembly (:class:`railcore.vehicle_assembly.Body`, train
+    frame).
+
+    Returns
+    -------
+    list of railcore.vehicle_assembly.SpringDamper
+        ``lateral`` (if k_y or c_y) and the yaw pair ``yaw.left``, ``yaw.right`` (if k_psi or
+        c_psi); no preload (the couplers carry nothing in the reference pose).
+    """
+    P = np.array([front.position[0] - coupler.l_r, 0.0, coupler.h])  # on the front car (T1)
+    Q = np.array([rear.position[0] + coupler.l_f, 0.0, coupler.h])   # on the rear car
+    zero = np.zeros(3)
+    out = []
+    if coupler.k_y or coupler.c_y:
+        out.append(SpringDamper(f"{coupler.path}.lateral", front.name, rear.name, P - front.position,
+                                Q - rear.position, np.array([0.0, coupler.k_y, 0.0]),
+                                np.array([0.0, coupler.c_y, 0.0]), zero))
+    if coupler.k_psi or coupler.c_psi:
+        b = coupler.l_y_psi
+        k, c = coupler.k_psi / (2.0 * b * b), coupler.c_psi / (2.0 * b * b)  # (T3)
+        for side, s in (("left", 1.0), ("right", -1.0)):
+            dy = np.array([0.0, s * b, 0.0])
+            out.append(SpringDamper(f"{coupler.path}.yaw.{side}", front.name, rear.name, P + dy - front.position,
+                                    Q + dy - rear.position, np.array([k, 0.0, 0.0]), np.array([c, 0.0, 0.0]), zero))
+    return out
+
+
+def coupler_dampers(coupler: Coupler, front, rear) -> list:
+    """The inter-car yaw dampers of one coupler (T5): two Maxwell elements (A2) along x at
+    y = +-l_y_yd in the pivots' cross-sections (at height h), from the front carbody (upper) to the
+    rear one (lower); none when c_yd = 0 (a dashpot without resistance transmits nothing)."""
+    if coupler.c_yd == 0.0:
+        return []
+    P = np.array([front.position[0] - coupler.l_r, 0.0, coupler.h])
+    Q = np.array([rear.position[0] + coupler.l_f, 0.0, coupler.h])
+    out = []
+    for side, s in (("left", 1.0), ("right", -1.0)):
+        dy = np.array([0.0, s * coupler.l_y_yd, 0.0])
+        out.append(MaxwellDamper(f"{coupler.path}.yaw_damper.{side}", front.name, rear.name, P + dy - front.position,
+                                 Q + dy - rear.position, np.array([1.0, 0.0, 0.0]), coupler.c_yd, coupler.k_yd))
+    return out
+
+
+def assemble_trainset(vehicle: TrainsetVehicle, kinematics: str = "exact"):
+    """The :class:`railcore.vehicle_assembly.VehicleAssembly` of a trainset: every car's bodies and
+    elements renamed (module docstring) and placed at the car's position, then the couplers.
+
+    Parameters
+    ----------
+    vehicle : TrainsetVehicle
+    kinematics : {"exact", "textbook"}
+    """
+    bodies, elements, dampers = [], [], []
+    nw = nb = 0
+    for i, (car, x0) in enumerate(zip(vehicle.cars, vehicle.car_x), start=1):
+        a = assemble(car, kinematics)
+        pre = car_prefix(i)
+        shift = np.array([x0, 0.0, 0.0])
+        for b in a.bodies:
+            index = b.index + (nw if b.kind == WHEELSET else nb if b.kind == FRAME else 0)
+            bodies.append(replace(b, name=pre + b.name, position=b.position + shift, index=index))
+
+        def moved(e):
+            upper = None if e.upper is None else pre + e.upper
+            return replace(e, name=f"car.{pre}{e.name}", upper=upper, lower=pre + e.lower)
+
+        elements += [moved(e) for e in a.elements]
+        dampers += [moved(d) for d in a.dampers]
+        nw, nb = nw + len(car.wheelsets), nb + len(car.bogies)
+    by_name = {b.name: b for b in bodies}
+    for c in vehicle.couplers:
+        elements += coupler_elements(c, by_name[f"c{c.index}.c"], by_name[f"c{c.index + 1}.c"])
+        dampers += coupler_dampers(c, by_name[f"c{c.index}.c"], by_name[f"c{c.index + 1}.c"])
+    return VehicleAssembly(vehicle, kinematics, tuple(bodies), tuple(elements), 0.0, tuple(dampers))
+
+
+
 __all__ = ["BODY_COORDINATES", "CARBODY", "FRAME", "TEXTBOOK_COORDINATES", "WHEELSET", "Body", "MaxwellDamper",
+           "assemble_trainset", "coupler_dampers", "coupler_elements",
            "SpringDamper", "VehicleAssembly", "assemble", "check_static_equilibrium", "maxwell_force", "maxwell_rate",
            "spring_damper_force"]

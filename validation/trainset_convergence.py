@@ -18,7 +18,7 @@ from pathlib import Path
 
 def trainset_of(case, n: int):
     """``case`` with ``n`` cars (the same car and coupler tables)."""
-    from railcore.trainset import read_trainset
+    from railcore.case_file import read_trainset
 
     tables = case.document.to_dict() if hasattr(case.document, "to_dict") else dict(case.document.tables)
     tables["trainset"] = {**tables["trainset"], "n_cars": int(n)}

@@ -24,7 +24,7 @@ def plot_trainset_mode(assembly, coordinates, mode, energy, path: str | Path, ti
     Parameters
     ----------
     assembly : railcore.vehicle_assembly.VehicleAssembly
-        The trainset's (:func:`railcore.trainset.assemble_trainset`).
+        The trainset's (:func:`railcore.vehicle_assembly.assemble_trainset`).
     coordinates : sequence of str
         Names of the mode's entries.
     mode : array_like of complex
