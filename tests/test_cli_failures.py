@@ -385,4 +385,5 @@ def test_validate_help_says_what_full_adds(capsys):
         main(["validate", "--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "more contact stiffnesses" not in out
-    assert "time responses" in out and "nonlinear checks, native against Exudyn" in out and "15-25 min" in out
+    assert "time responses and nonlinear checks" in out and "native against Exudyn" in out and "15-25 min" in out
+    assert "the bogies and the cars" in out

@@ -320,7 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=_cmd_critical_speed)
     p = sub.add_parser("validate", help="cross-check the built-in (or given) cases and write a report")
-    p.add_argument("cases", nargs="*", help="built-in case names or TOML files (default: all built-in)")
+    p.add_argument("cases", nargs="*", help="built-in case names or TOML files (default: all built-in; the "
+                                                   "trainsets only with --full or by name)")
     p.add_argument("--report", metavar="DIR", required=True, help="folder for REPORT.md, metrics.json, plots")
     p.add_argument("--full", action="store_true",
                    help="also the time responses and nonlinear checks of the profile cases, the bogies and "

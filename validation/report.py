@@ -382,7 +382,8 @@ def _case_dict(case) -> dict:
 
 def validate(cases_or_files: list | None, report_dir: str | Path, progress=None, full: bool = False,
              run_progress=None) -> int:
-    """Validate the given cases (default: all built-in); write REPORT.md and metrics.json.
+    """Validate the given cases (default: all built-in, the trainsets only with ``full``); write
+    REPORT.md and metrics.json.
 
     ``cases_or_files`` holds built-in case names, case-file paths or case objects
     (:class:`~railcore.parameters.SuspendedWheelsetCase`). Both files record the
@@ -401,6 +402,10 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
     names = cases_or_files or builtin_case_names(include_profile_cases=True, include_vehicle_cases=True)
     cases = [require_model_implementation(n if isinstance(n, (SuspendedWheelsetCase, VehicleCase)) else load_case(n))
              for n in names]
+    if not cases_or_files and not full:
+        # the default run stays under two minutes on 2 cores: the built-in trainset (a minute of
+        # its own) is validated when named or with --full
+        cases = [c for c in cases if getattr(c, "model", None) != "trainset"]
     out = Path(report_dir)
     out.mkdir(parents=True, exist_ok=True)
     prov = provenance().to_dict()  # at the start: the date is when the run began
