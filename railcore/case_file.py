@@ -1042,16 +1042,16 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
 def require_model_implementation(case: Any, command: str | None = None) -> Any:
     """``case`` if ``command`` can run it, else :class:`railcore.errors.ModelError`.
 
-    Bogie and car cases run in the linear analysis (``command`` None: critical speed, validation,
-    the Python API's linear functions); the commands named here (``"nonlinear-speed"``,
-    ``"bifurcation"``, ``"contact"``) run suspended wheelsets only so far, and call this on every
-    case they load with their name.
+    Bogie, car and trainset cases run wherever ``command`` is None (critical speed, validation,
+    studies, the Python API; bogies and cars also in ``nonlinear-speed`` and ``bifurcation``,
+    which refuse trainsets themselves); a command named here (``"contact"``) runs suspended
+    wheelsets only so far, and calls this on every case it loads with its name.
     """
     from railcore.vehicle import VehicleCase
 
     if isinstance(case, VehicleCase) and command is not None:
         raise ModelError(f"{case.origin}: model {case.model!r}: {command} runs suspended wheelsets only so far "
-                         "(bogies and cars run in critical-speed and validate)")
+                         "(vehicles run in critical-speed, nonlinear-speed, bifurcation, study and validate)")
     return case
 
 
