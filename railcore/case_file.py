@@ -1043,15 +1043,15 @@ def require_model_implementation(case: Any, command: str | None = None) -> Any:
     """``case`` if ``command`` can run it, else :class:`railcore.errors.ModelError`.
 
     Bogie, car and trainset cases run wherever ``command`` is None (critical speed, validation,
-    studies, the Python API; bogies and cars also in ``nonlinear-speed`` and ``bifurcation``,
-    which refuse trainsets themselves); a command named here (``"contact"``) runs suspended
-    wheelsets only so far, and calls this on every case it loads with its name.
+    studies, the Python API, ``contact`` per wheelset; bogies and cars also in ``nonlinear-speed``
+    and ``bifurcation``, which refuse trainsets themselves). A command that runs suspended
+    wheelsets only calls this with its name on every case it loads (none does today).
     """
     from railcore.vehicle import VehicleCase
 
     if isinstance(case, VehicleCase) and command is not None:
         raise ModelError(f"{case.origin}: model {case.model!r}: {command} runs suspended wheelsets only so far "
-                         "(vehicles run in critical-speed, nonlinear-speed, bifurcation, study and validate)")
+                         "(vehicles run in critical-speed, nonlinear-speed, bifurcation, contact, study and validate)")
     return case
 
 

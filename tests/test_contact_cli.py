@@ -168,3 +168,39 @@ def test_contact_summary_lists_the_creep_coefficients_that_follow_the_contact():
     assert cc["f22_r_Nm2"][i] == pytest.approx(c.f22, rel=1e-10)
     assert cc["c33_clamped"] and all(abs(e["y_m"]) > 6.25e-3 for e in cc["c33_clamped"])
     assert contact_summary(load_case("suspended_wheelset_exact"))["creep_coefficients"] is None
+
+
+def test_vehicle_contact_per_distinct_wheelset(capsys, tmp_path):
+    """A car's four equal wheelsets give one summary standing for w1 .. w4. Its geometry is the
+    suspended S1002 case's (same profiles, layout and r_0: the tables must be equal, 1e-12 m), and
+    its creep coefficients are at the car's own static wheel load, W / (2 cos delta0) with
+    W = g (m_w + m_b / 2 + m_c / 4) = 109 092 N from the masses (not the suspended case's 133.4 kN)."""
+    code, out, _ = run(capsys, "contact", "manchester_car", "--json")
+    assert code == 0
+    s = json.loads(out)
+    assert s["model"] == "car" and [g["wheelsets"] for g in s["wheelsets"]] == [["w1", "w2", "w3", "w4"]]
+    g = s["wheelsets"][0]
+    ref = contact_summary(__import__("railcore.case_file", fromlist=["load_case"]).load_case("s1002_uic60_wheelset"))
+    for key in ("r_l_m", "r_r_m", "contact_angle_l_rad", "roll_rad", "height_m"):
+        np.testing.assert_allclose(g["table"][key], ref["table"][key], rtol=0, atol=1e-12)
+    W = 9.81 * (1813.0 + 2615.0 / 2 + 32000.0 / 4)
+    assert g["creep_coefficients"]["normal_load_N"] == pytest.approx(
+        W / (2 * math.cos(g["centred"]["contact_angle_rad"])), rel=1e-3)
+    code, out, _ = run(capsys, "contact", "manchester_car", "--plot", str(tmp_path))
+    assert code == 0 and "== manchester_car: wheelsets w1, w2, w3, w4" in out
+    assert any(p.name.startswith("manchester_car.w1") for p in tmp_path.iterdir())
+
+
+def test_vehicle_contact_groups_and_refusal_of_sided_wheelsets():
+    """A cone bogie: one conical group for w1, w2; the same bogie with w1 on a different left
+    wheel is refused by name (the summary is of a symmetric pair)."""
+    from railcore.errors import ModelError
+    from tests.uneven_cases import cone_bogie_case, uneven_bogie
+    from validation.contact_cli import vehicle_wheelset_groups
+
+    groups = vehicle_wheelset_groups(cone_bogie_case())
+    assert [names for names, _ in groups] == [("w1", "w2")]
+    s = contact_summary(groups[0][1])
+    assert s["profile"] == "conical" and s["gamma"] == pytest.approx(0.15) and s["case"] == "uneven_cone_bogie.w1"
+    with pytest.raises(ModelError, match="w1 has a different wheel profile or creep per side"):
+        vehicle_wheelset_groups(uneven_bogie())

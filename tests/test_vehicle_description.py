@@ -354,10 +354,10 @@ def test_cli_runs_a_bogie_and_refuses_what_it_cannot_in_one_line(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["vehicle"] == "bogie" and out["labels"][0] == "bogie hunting"
     assert out["crossings"][0]["classification"]["groups"]
-    assert main(["contact", "manchester_car"]) == 2
+    assert main(["nonlinear-speed", "manchester_trainset_3"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("railhunt: error: <built-in manchester_car>: model 'car': contact runs "
-                          "suspended wheelsets only") and "\n" not in err
+    assert err.startswith("railhunt: error: <built-in manchester_trainset_3>: model 'trainset': the time "
+                          "simulations") and "\n" not in err
     assert main(["cases"]) == 0
     out = capsys.readouterr().out
     assert "manchester_car" in out and "manchester_bogie" in out

@@ -7,6 +7,11 @@ contact point (y, side, before -> after) and the equivalent conicity against amp
 (EN 15302, :func:`railcore.conicity.equivalent_conicity` on the table's Delta r; amplitudes
 beyond the table are reported as such, never extrapolated).
 
+A bogie, car or trainset gets one summary per distinct wheelset (:func:`vehicle_wheelset_groups`:
+the wheelsets with the same profile pair, geometry, static load and creep share one), its creep
+coefficients at that wheelset's static load from the vehicle's masses; a wheelset with a
+different wheel per side is refused (the summary is of a symmetric pair).
+
 * Profile cases (``profile = "profiles"``): the case's own contact table
   (``WheelRailProfiles.table()``, y in [-y_max, y_max], n_table entries).
 * Conical cases: the same 2-D contact search on the analytic cone
@@ -26,6 +31,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -196,6 +202,43 @@ def print_summary(s: dict) -> None:
             print(f"{r['amplitude_m'] * 1e3:15.3f} {'-':>12s} {'-':>15s}  {r['status']} (not extrapolated)")
 
 
+@dataclass(frozen=True)
+class WheelsetView:
+    """One wheelset of a bogie, car or trainset as :func:`contact_summary` reads a case: its name
+    (``<case>.w1``), the case's origin, the wheelset (its profile and static load W from the
+    vehicle's masses) and its left contact's creep table."""
+
+    name: str
+    origin: str
+    wheelset: object
+    creep: object
+
+
+def vehicle_wheelset_groups(case) -> list[tuple[tuple[str, ...], WheelsetView]]:
+    """The distinct wheelsets of a vehicle case, each with the names of the wheelsets alike
+    (same profile pair, geometry, load and creep): one contact summary serves them all.
+
+    Raises
+    ------
+    ModelError
+        For a wheelset with a different wheel profile per side or per-side creep: the summary
+        describes a symmetric pair (each side's profile can be summarized as a suspended
+        wheelset of its own).
+    """
+    vehicle = case.vehicle
+    groups: dict = {}
+    for j, w in enumerate(vehicle.wheelsets, start=1):
+        creep = vehicle.creep[j - 1]
+        if type(w.profile).__name__ == "SidedWheelProfiles" or creep.left != creep.right:
+            raise ModelError(f"{case.origin}: w{j} has a different wheel profile or creep per side; railhunt contact "
+                             "summarizes symmetric pairs (summarize each side's profile as a suspended wheelset)")
+        key = (repr(w), repr(creep.left))
+        if key not in groups:
+            groups[key] = ([], WheelsetView(f"{case.name}.w{j}", case.origin, w, creep.left))
+        groups[key][0].append(f"w{j}")
+    return [(tuple(names), view) for names, view in groups.values()]
+
+
 def plot_summary(s: dict, out: Path) -> list[Path]:
     """PNGs of Delta r, the contact angles and the roll angle against y, and gamma_e against amplitude."""
     from validation.plots import plot_contact_summary
@@ -208,14 +251,25 @@ def run(args) -> int:
     from validation.cli_common import check_output_dir
 
     out = None if args.plot is None else check_output_dir("--plot", args.plot)  # before the contact search
-    case = require_model_implementation(load_case(args.case), "contact")
-    summary = contact_summary(case)
-    if out is not None:
-        plot_summary(summary, out)
-    if args.json:
-        print(json.dumps(summary, allow_nan=False))
+    case = load_case(args.case)
+    if getattr(case, "vehicle", None) is None:
+        summaries = [((), contact_summary(require_model_implementation(case, "contact")))]
     else:
-        print_summary(summary)
+        summaries = [(names, contact_summary(view)) for names, view in vehicle_wheelset_groups(case)]
+    for _, summary in summaries:
+        if out is not None:
+            plot_summary(summary, out)
+    if args.json:
+        if not summaries[0][0]:
+            print(json.dumps(summaries[0][1], allow_nan=False))
+        else:  # a vehicle: one summary per distinct wheelset, with the wheelsets it stands for
+            print(json.dumps({"case": case.name, "origin": case.origin, "model": case.model,
+                              "wheelsets": [{"wheelsets": list(n), **s} for n, s in summaries]}, allow_nan=False))
+    else:
+        for names, summary in summaries:
+            if names:
+                print(f"== {case.name}: wheelset{'s' if len(names) > 1 else ''} {', '.join(names)}")
+            print_summary(summary)
         if args.plot:
             print(f"plots written to {args.plot}")
     return 0
