@@ -45,6 +45,8 @@ def applicable(case) -> str | None:
     """Why the nonlinear vehicle comparison cannot run on ``case`` (None when it can)."""
     from railcore.parameters import WheelRailProfiles
 
+    if getattr(case, "model", None) == "trainset":
+        return "the time simulations are not built for trainsets (docs/trainsets.md)"
     if not all(isinstance(w.profile, WheelRailProfiles) for w in case.vehicle.wheelsets):
         return "cone vehicles: the linear checks and tests/test_vehicle_cross_validation.py cover them"
     return None

@@ -101,14 +101,13 @@ def validate_vehicle_case(case, out: Path, progress=print, full: bool = False) -
         conv |= {"extrapolated_m_s": v_inf, "slope_m_s_N_per_m": c, "extrapolated_vs_native": v_inf / Vc - 1.0}
         plot_stiffness_convergence(ks, speeds, Vc, v_inf, c, out / f"{case.name}_contact_stiffness.png", case.name)
     metrics["stiffness_convergence"] = conv
-    if full and case.model == "trainset":  # docs/trainsets.md: no time simulation of a trainset yet
-        progress(f"  {case.name}: nonlinear checks NOT RUN: the time simulations are not built for trainsets")
-        metrics["nonlinear"] = {"not_run": "the time simulations are not built for trainsets (docs/trainsets.md)"}
-    elif full:
+    if full:
         from validation.vehicle_nonlinear_comparison import compare_vehicle_nonlinear
 
         metrics["nonlinear"] = compare_vehicle_nonlinear(case, out, Vc, progress)
         checks.extend(metrics["nonlinear"]["checks"])
+        if "not_run" in metrics["nonlinear"]:
+            progress(f"  {case.name}: nonlinear checks NOT RUN: {metrics['nonlinear']['not_run']}")
     return metrics
 
 
