@@ -88,6 +88,18 @@ class SteadyRun:
     wheelsets: dict
 
 
+def _compiled_steady_run(model, info) -> SteadyRun:
+    """The steady run a compiled family was linearized about (its ``info``): the Newton steady state
+    it found, or the centred pose it checked, at the middle of the speed range."""
+    V = 0.5 * (model.speed.V_min + model.speed.V_max)
+    ss = info.steady
+    if ss is not None:
+        return SteadyRun(ss.centred, V, ss.iterations, ss.residual, ss.wheelset_offsets())
+    from native_model.vehicle.steady_state import centred_offsets
+
+    return SteadyRun(True, V, 0, info.equilibrium_residual, centred_offsets(model))
+
+
 def steady_run(case, model: str, family) -> SteadyRun:
     """The steady state of ``case`` that ``family`` (of ``model``) is linearized about, at the
     middle of the case's speed range: Newton on the whole vehicle (native
@@ -118,6 +130,13 @@ def vehicle_family(case, model: str = "native", contact=None, linearization: str
     ``linearization`` (native only): one of :data:`LINEARIZATIONS`; the two native families agree
     to 1e-9 of each matrix's norm (``tests/test_compiled_linearization.py``).
     """
+    family = _family_and_steady_run(case, model, contact, linearization)
+    return family[0] if isinstance(family, tuple) else family
+
+
+def _family_and_steady_run(case, model, contact, linearization):
+    """:func:`vehicle_family`'s family, with the steady run it was linearized about where building
+    it found that already (the compiled native family: no second Newton for the output)."""
     if linearization not in LINEARIZATIONS:
         raise ValueError(f"linearization: got {linearization!r}, expected one of {', '.join(LINEARIZATIONS)}")
     if model == "native":
@@ -133,7 +152,8 @@ def vehicle_family(case, model: str = "native", contact=None, linearization: str
         built = vehicle_model(case)
         if linearization == "auto" and compiled_refusal(built) is not None:
             return speed_family(built)
-        return compiled_speed_family(built, reference="steady")
+        family, info = compiled_speed_family(built, reference="steady", info=True)
+        return family, _compiled_steady_run(built, info)
     if linearization != "auto":
         raise ValueError(f"linearization={linearization!r} applies to model='native'")
     if model == "exudyn":
@@ -173,8 +193,11 @@ def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *
     from railcore.critical_speed import find_critical_speeds
     from railcore.modal_energy import classify_critical_modes
 
-    family = vehicle_family(case, model, contact, linearization) if family is None else family
-    steady = steady_run(case, model, family)
+    steady = None
+    if family is None:
+        family = _family_and_steady_run(case, model, contact, linearization)
+        family, steady = family if isinstance(family, tuple) else (family, None)
+    steady = steady_run(case, model, family) if steady is None else steady
     s = case.speed
     result = find_critical_speeds(family, s.V_min, s.V_max, n_scan=s.n_scan, zeta_min=zeta_min,
                                   coordinate_pair=coordinate_pair(case), scan=scan)

@@ -110,6 +110,12 @@ def _scale(model: VehicleModel) -> float:
     return float(np.max(model.assembly.vehicle.axle_loads))
 
 
+def centred_offsets(model: VehicleModel) -> dict[str, dict[str, float]]:
+    """:meth:`SteadyState.wheelset_offsets` of the centred pose (every offset zero, the roll the
+    contact geometry gives at y = 0)."""
+    return dict(_wheelset_offsets(model, np.zeros(model.n_dof)))
+
+
 def _wheelset_offsets(model: VehicleModel, q) -> tuple:
     out = []
     sl = model.slices()

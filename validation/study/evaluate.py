@@ -70,7 +70,10 @@ def critical_speed_row(case, model: str = "native", zeta_min: float = 0.0) -> di
     if isinstance(case, VehicleCase):
         from validation.vehicle_analysis import vehicle_critical_speed
 
-        analysis = vehicle_critical_speed(case, model, zeta_min)
+        # a sample needs its crossings, not the Re(lambda)-vs-V curves of a plot: the native model's
+        # adaptive search finds the same crossings from 12 eigenproblems instead of the grid's 44
+        # (docs/vehicle_model.md, "Fast linearization and search")
+        analysis = vehicle_critical_speed(case, model, zeta_min, scan="adaptive" if model == "native" else "grid")
         result, labels = analysis.result, [m.label for m in analysis.modes]
     else:
         from validation.api import critical_speed
