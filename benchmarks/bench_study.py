@@ -75,11 +75,12 @@ def cluster_start(n: int) -> float:
 
 def eigenvalue_floor(study) -> tuple[float, int]:
     """(s per eigvals of the base car's state matrix, the search's evaluations)."""
+    from validation.study.evaluate import sample_scan
     from validation.study.spec import base_case
     from validation.vehicle_analysis import vehicle_critical_speed
 
     case = base_case(study)
-    a = vehicle_critical_speed(case)
+    a = vehicle_critical_speed(case, scan=sample_scan("native"))  # the search a sample makes
     m = a.family.state_matrix(0.5 * (case.speed.V_min + case.speed.V_max))
     ts = []
     for _ in range(30):

@@ -57,6 +57,14 @@ def base_case_of(recipe: BaseRecipe):
     return case
 
 
+def sample_scan(model: str) -> str:
+    """The critical-speed scan of a vehicle sample in ``model``. A sample needs its crossings, not
+    the Re(lambda)-vs-V curves of a plot: the native model's adaptive search finds the same
+    crossings from 12 eigenproblems instead of the grid's 44 (docs/vehicle_model.md, "Fast
+    linearization and search"); the Exudyn family keeps the grid."""
+    return "adaptive" if model == "native" else "grid"
+
+
 def critical_speed_row(case, model: str = "native", zeta_min: float = 0.0) -> dict:
     """The result columns of one case: status, the critical crossing and every crossing.
 
@@ -70,10 +78,7 @@ def critical_speed_row(case, model: str = "native", zeta_min: float = 0.0) -> di
     if isinstance(case, VehicleCase):
         from validation.vehicle_analysis import vehicle_critical_speed
 
-        # a sample needs its crossings, not the Re(lambda)-vs-V curves of a plot: the native model's
-        # adaptive search finds the same crossings from 12 eigenproblems instead of the grid's 44
-        # (docs/vehicle_model.md, "Fast linearization and search")
-        analysis = vehicle_critical_speed(case, model, zeta_min, scan="adaptive" if model == "native" else "grid")
+        analysis = vehicle_critical_speed(case, model, zeta_min, scan=sample_scan(model))
         result, labels = analysis.result, [m.label for m in analysis.modes]
     else:
         from validation.api import critical_speed
