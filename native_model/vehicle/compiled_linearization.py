@@ -59,8 +59,9 @@ import numpy as np
 
 from native_model.vehicle.compiled_dynamics import compile_vehicle, compiled_path_refusal
 from native_model.vehicle.compiled_kernels import _vdynamics
-from native_model.vehicle.linearization import EQUILIBRIUM_RTOL, mass_matrix
 from native_model.vehicle.model import VehicleModel, vehicle_model
+from native_model.vehicle.part_jacobians import mass_matrix
+from native_model.vehicle.steady_state import EQUILIBRIUM_RTOL, equilibrium_tolerance, speed_independent, steady_state
 from railcore.errors import ModelError
 from railcore.linear_system import FirstOrderStates, LaurentSpeedFamily, LinearSystem
 
@@ -239,8 +240,6 @@ def _reference_state(model: VehicleModel, reference, V: float, kernel_check):
     centred = np.zeros(2 * n + m)
     if reference is None or (isinstance(reference, str) and reference in ("centred", "steady")):
         if reference == "steady" and kernel_check(centred) is not None:
-            from native_model.vehicle.steady_state import steady_state
-
             reference = steady_state(model, V)
         else:
             return centred, None, None
@@ -259,13 +258,12 @@ def _reference_state(model: VehicleModel, reference, V: float, kernel_check):
 
 def _equilibrium_verdict(model: VehicleModel, M: np.ndarray, f0: np.ndarray, V: float) -> str | None:
     """Why x0 is not an equilibrium (None: it is): |M q''| (N or N m) and the dashpots' |s'| (m/s)
-    against the reference path's :data:`~native_model.vehicle.linearization.EQUILIBRIUM_RTOL` of
+    against the reference path's :data:`~native_model.vehicle.steady_state.EQUILIBRIUM_RTOL` of
     the largest axle load (per m of arm for a moment, m/s of the axle load over 1 N/m for s')."""
     n = model.n_dof
     r = M @ f0[:n]
     k = int(np.argmax(np.abs(r)))
-    scale = float(np.max(model.assembly.vehicle.axle_loads))
-    if abs(r[k]) > EQUILIBRIUM_RTOL * scale:
+    if abs(r[k]) > equilibrium_tolerance(model):
         return (f"{model.name}: the reference state is not an equilibrium at V = {V:g} m/s: the largest residual "
                 f"is {r[k]:.6g} (N or N m) in {model.coordinates[k]}; an uneven vehicle needs its steady state "
                 "(reference='steady', or a native_model.vehicle.steady_state.SteadyState)")
@@ -385,8 +383,6 @@ def compiled_speed_family(case_or_model, reference=None, speeds=None, *, info: b
         speeds = (0.5 * V_ref, V_ref, 2.0 * V_ref)
     M, jac, steady, f0 = _prepare(model, reference, float(speeds[1]))
     if steady is not None:
-        from native_model.vehicle.steady_state import speed_independent
-
         speed_independent(model, steady, (speeds[0], speeds[2]))
 
     def linearize(V: float) -> LinearSystem:

@@ -46,12 +46,10 @@ from native_model.vehicle.part_jacobians import (  # the parts' Jacobians, re-ex
     mass_matrix,
     part_jacobians,
 )
+from native_model.vehicle.steady_state import EQUILIBRIUM_RTOL, equilibrium_tolerance, speed_independent, steady_state
 from railcore.errors import ModelError
 from railcore.linear_system import LaurentSpeedFamily, LinearSystem
 
-#: The centred pose counts as an equilibrium when every residual is below this fraction of the
-#: largest axle load (N, or N m per m): rounding of the preload sums is ~1e-16 of it.
-EQUILIBRIUM_RTOL = 1e-9
 
 
 def _require_linear(model: VehicleModel) -> None:
@@ -72,8 +70,7 @@ def check_reference_equilibrium(model: VehicleModel, V: float) -> float:
     n = model.n_dof
     r = residual(model, np.zeros(n), np.zeros(n), np.zeros(n), V)
     k = int(np.argmax(np.abs(r)))
-    scale = float(np.max(model.assembly.vehicle.axle_loads))
-    if abs(r[k]) > EQUILIBRIUM_RTOL * scale:
+    if abs(r[k]) > equilibrium_tolerance(model):
         raise ModelError(f"{model.name}: the centred reference pose is not an equilibrium at V = {V:g} m/s: the "
                          f"largest residual is {r[k]:.6g} (N or N m) in {model.coordinates[k]}. Linearize about "
                          "this uneven vehicle's steady state instead (linearize(model, V): a Newton search, "
@@ -103,8 +100,6 @@ def linearize(model: VehicleModel, V: float, check: bool = True, elements=None, 
         q0 = None
     else:
         if steady is None:
-            from native_model.vehicle.steady_state import steady_state
-
             steady = steady_state(model, V)
         q0 = steady.q if np.any(steady.q) else None
     C, K = part_jacobians(model, V, elements, floating, q0)
@@ -129,8 +124,6 @@ def speed_family(case_or_model, speeds=None, steady=None) -> LaurentSpeedFamily:
         the other two as well (eq. U4: with linear creep it does not depend on V, so the family
         about it keeps its Laurent form, which ``from_samples`` checks at a fourth speed).
     """
-    from native_model.vehicle.steady_state import speed_independent, steady_state
-
     model = case_or_model if isinstance(case_or_model, VehicleModel) else vehicle_model(case_or_model)
     _require_linear(model)
     if speeds is None:

@@ -53,7 +53,7 @@ from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run
     _left_table,
 )
 from native_model.wheelset.time_grid import output_grid
-from railcore.errors import ContactTableRangeError, ModelError, SimulationError
+from railcore.errors import ContactTableRangeError, ModelError
 from railcore.parameters import WheelRailProfiles
 
 def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,

@@ -35,9 +35,10 @@ from native_model.vehicle.maxwell import steady_states
 from native_model.vehicle.model import VehicleModel
 from railcore.errors import ContactTableRangeError, ModelError
 
-#: Convergence: max |r| below this fraction of the largest axle load (N, or N m per m). The
-#: centred pose of a symmetric vehicle meets it with its rounding (~1e-16 of the load).
-STEADY_RTOL = 1e-9
+#: A pose is an equilibrium when max |r| is below this fraction of the largest axle load (N, or
+#: N m per m): Newton's convergence, and the check of a linearization's reference pose. The centred
+#: pose of a symmetric vehicle meets it with its rounding (~1e-16 of the load).
+EQUILIBRIUM_RTOL = 1e-9
 #: Newton iterations before giving up (the residual is smooth away from contact jumps, and
 #: nearly linear at the mm offsets of an uneven vehicle: 2-4 iterations).
 MAX_ITERATIONS = 25
@@ -106,8 +107,9 @@ def _residual(model: VehicleModel, q, V: float) -> tuple[np.ndarray, np.ndarray]
     return residual(model, q, z, z, V, s=s), (np.zeros(0) if s is None else s)
 
 
-def _scale(model: VehicleModel) -> float:
-    return float(np.max(model.assembly.vehicle.axle_loads))
+def equilibrium_tolerance(model: VehicleModel, rtol: float = EQUILIBRIUM_RTOL) -> float:
+    """The largest |r| (N, or N m) of an equilibrium of ``model``: ``rtol`` times its largest axle load."""
+    return rtol * float(np.max(model.assembly.vehicle.axle_loads))
 
 
 def centred_offsets(model: VehicleModel) -> dict[str, dict[str, float]]:
@@ -131,7 +133,7 @@ def _wheelset_offsets(model: VehicleModel, q) -> tuple:
     return tuple(out)
 
 
-def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY_RTOL,
+def steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILIBRIUM_RTOL,
                  max_iter: int = MAX_ITERATIONS) -> SteadyState:
     """The steady run q_ss at speed ``V`` (m/s) by Newton (U1) on the whole vehicle.
 
@@ -167,7 +169,7 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = STEADY
     if not (np.isfinite(V) and V > 0.0):
         raise ValueError(f"{model.name}: speed must be finite and positive (m/s), got {V!r}")
     q = _start(model, start)
-    tol = rtol * _scale(model)
+    tol = equilibrium_tolerance(model, rtol)
     k = 0
     try:
         r, s = _residual(model, q, V)
@@ -272,4 +274,4 @@ def speed_independent(model: VehicleModel, steady: SteadyState, speeds) -> float
     return worst
 
 
-__all__ = ["CENTRED_TOL", "MAX_ITERATIONS", "STEADY_RTOL", "SteadyState", "speed_independent", "steady_state"]
+__all__ = ["CENTRED_TOL", "equilibrium_tolerance", "MAX_ITERATIONS", "EQUILIBRIUM_RTOL", "SteadyState", "speed_independent", "steady_state"]
