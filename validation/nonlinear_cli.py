@@ -312,11 +312,7 @@ def run_search(case, sim, method: str, *, linear_speed, y0=None, t_end, window, 
     check_disturbances(sim, [y0], spell)
 
     def of_linear(fraction: float, name: str) -> float:
-        V_lin = linear_speed()
-        if V_lin is None:
-            raise ModelError(f"{case.name}: no linear critical speed in {case.speed.V_min:g} .. "
-                             f"{case.speed.V_max:g} m/s to place the default {spell(name)}; give it explicitly")
-        return fraction * V_lin
+        return fraction * _need_linear(case, linear_speed(), spell(name))
 
     if method == "bisection":
         lo = of_linear(d.bisection[0], "V_min") if V_min is None else V_min
@@ -366,9 +362,10 @@ def _failure_lines(verdicts) -> list[str]:
 
 
 def _need_linear(case, V_lin, what):
+    """V_lin (m/s), which places the default ``what``; ModelError when the case has none."""
     if V_lin is None:
-        raise _usage(f"{case.name}: no linear critical speed in {case.speed.V_min:g} .. {case.speed.V_max:g} m/s "
-                     f"to place the default {what}; give it explicitly")
+        raise ModelError(f"{case.name}: no linear critical speed in {case.speed.V_min:g} .. {case.speed.V_max:g} "
+                         f"m/s to place the default {what}; give it explicitly")
     return V_lin
 
 

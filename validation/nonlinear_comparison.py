@@ -70,14 +70,15 @@ FREQUENCY_RTOL = 0.01
 EXUDYN_STEP = 2.5e-4   #: s (see the module docstring)
 
 
-def native_search(name: str, native, V_lin: float, store, progress=print, run_progress=None):
+def native_search(name: str, native, V_lin: float, store, progress=print, run_progress=None,
+                  bracket=NATIVE_BRACKET):
     """The native nonlinear critical speed of the comparisons: bisection from :data:`NL_Y0` on
-    :data:`NATIVE_BRACKET` x V_lin, :data:`NL_T_END` s runs on :data:`NL_WINDOW` s windows."""
+    ``bracket`` x V_lin (default :data:`NATIVE_BRACKET`), :data:`NL_T_END` s runs on
+    :data:`NL_WINDOW` s windows."""
     from railcore.nonlinear_speed import nonlinear_critical_speed_bisection
 
-    progress(f"  {name}: nonlinear critical speed, native (bisection on "
-             f"[{NATIVE_BRACKET[0]:g}, {NATIVE_BRACKET[1]:g}] V_lin)")
-    return nonlinear_critical_speed_bisection(native, NATIVE_BRACKET[0] * V_lin, NATIVE_BRACKET[1] * V_lin, NL_Y0,
+    progress(f"  {name}: nonlinear critical speed, native (bisection on [{bracket[0]:g}, {bracket[1]:g}] V_lin)")
+    return nonlinear_critical_speed_bisection(native, bracket[0] * V_lin, bracket[1] * V_lin, NL_Y0,
                                               NL_T_END, window=NL_WINDOW, store=store,
                                               progress=lambda line: progress("    " + line), run_progress=run_progress)
 

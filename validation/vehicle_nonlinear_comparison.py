@@ -90,7 +90,7 @@ def time_response_checks(case, V_lin: float, progress=print) -> tuple[list[dict]
 def compare_vehicle_nonlinear(case, out: Path, V_lin: float | None, progress=print, run_progress=None) -> dict:
     """The time-response and nonlinear checks of a bogie or car on real profiles; plot and store
     in ``out``. Returns ``{"checks": [...], ...}`` (figures in m/s, m, Hz)."""
-    from railcore.nonlinear_speed import ResultStore, nonlinear_critical_speed_bisection, run_speed
+    from railcore.nonlinear_speed import ResultStore, run_speed
     from validation.nonlinear_cli import contact_forces_summary
 
     result: dict = {"checks": []}
@@ -115,12 +115,9 @@ def compare_vehicle_nonlinear(case, out: Path, V_lin: float | None, progress=pri
     if nat.status == "hunting_at_V_min":
         # yaw dampers can keep V_lin far above the fold of a small tread cycle (the high-speed car:
         # 0.19 V_lin): the bracket is widened downward once, by the same ratio, from the runs kept
-        progress(f"  {case.name}: hunting at {NATIVE_BRACKET[0]:g} V_lin; bisection on "
-                 f"[{NATIVE_BRACKET[0] ** 2:g}, {NATIVE_BRACKET[0]:g}] V_lin")
-        nat = nonlinear_critical_speed_bisection(native, NATIVE_BRACKET[0] ** 2 * V_lin, NATIVE_BRACKET[0] * V_lin,
-                                                 NL_Y0, NL_T_END, window=NL_WINDOW, store=store,
-                                                 progress=lambda line: progress("    " + line),
-                                                 run_progress=run_progress)
+        progress(f"  {case.name}: hunting at {NATIVE_BRACKET[0]:g} V_lin")
+        nat = native_search(case.name, native, V_lin, store, progress, run_progress,
+                            bracket=(NATIVE_BRACKET[0] ** 2, NATIVE_BRACKET[0]))
     result["native_bisection"] = nat.to_dict()
     if nat.speed is None:
         checks.append(check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
