@@ -225,11 +225,13 @@ def vehicle_wheelset_groups(case) -> list[tuple[tuple[str, ...], WheelsetView]]:
         describes a symmetric pair (each side's profile can be summarized as a suspended
         wheelset of its own).
     """
+    from railcore.vehicle import SidedWheelProfiles
+
     vehicle = case.vehicle
     groups: dict = {}
     for j, w in enumerate(vehicle.wheelsets, start=1):
         creep = vehicle.creep[j - 1]
-        if type(w.profile).__name__ == "SidedWheelProfiles" or creep.left != creep.right:
+        if isinstance(w.profile, SidedWheelProfiles) or creep.left != creep.right:
             raise ModelError(f"{case.origin}: w{j} has a different wheel profile or creep per side; railhunt contact "
                              "summarizes symmetric pairs (summarize each side's profile as a suspended wheelset)")
         key = (repr(w), repr(creep.left))

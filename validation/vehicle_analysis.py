@@ -130,13 +130,13 @@ def vehicle_family(case, model: str = "native", contact=None, linearization: str
     ``linearization`` (native only): one of :data:`LINEARIZATIONS`; the two native families agree
     to 1e-9 of each matrix's norm (``tests/test_compiled_linearization.py``).
     """
-    family = _family_and_steady_run(case, model, contact, linearization)
-    return family[0] if isinstance(family, tuple) else family
+    return _family_and_steady_run(case, model, contact, linearization)[0]
 
 
 def _family_and_steady_run(case, model, contact, linearization):
-    """:func:`vehicle_family`'s family, with the steady run it was linearized about where building
-    it found that already (the compiled native family: no second Newton for the output)."""
+    """(:func:`vehicle_family`'s family, the steady run it was linearized about where building it
+    found that already, else None): the compiled native family's, so that no second Newton runs
+    for the output."""
     if linearization not in LINEARIZATIONS:
         raise ValueError(f"linearization: got {linearization!r}, expected one of {', '.join(LINEARIZATIONS)}")
     if model == "native":
@@ -145,13 +145,13 @@ def _family_and_steady_run(case, model, contact, linearization):
         from native_model.vehicle.linearization import speed_family
 
         if linearization == "complex_step":
-            return speed_family(case)
+            return speed_family(case), None
         from native_model.vehicle.compiled_linearization import compiled_refusal, compiled_speed_family
         from native_model.vehicle.model import vehicle_model
 
         built = vehicle_model(case)
         if linearization == "auto" and compiled_refusal(built) is not None:
-            return speed_family(built)
+            return speed_family(built), None
         family, info = compiled_speed_family(built, reference="steady", info=True)
         return family, _compiled_steady_run(built, info)
     if linearization != "auto":
@@ -161,7 +161,8 @@ def _family_and_steady_run(case, model, contact, linearization):
         from exudyn_models.wheelset import ContactSettings
         from validation.exudyn_comparison import CONTACT_STIFFNESS
 
-        return ExudynVehicleSpeedFamily(case, ContactSettings(k_n=CONTACT_STIFFNESS) if contact is None else contact)
+        contact = ContactSettings(k_n=CONTACT_STIFFNESS) if contact is None else contact
+        return ExudynVehicleSpeedFamily(case, contact), None
     raise ValueError(f"model: got {model!r}, expected 'native' or 'exudyn'")
 
 
@@ -195,8 +196,7 @@ def vehicle_critical_speed(case, model: str = "native", zeta_min: float = 0.0, *
 
     steady = None
     if family is None:
-        family = _family_and_steady_run(case, model, contact, linearization)
-        family, steady = family if isinstance(family, tuple) else (family, None)
+        family, steady = _family_and_steady_run(case, model, contact, linearization)
     steady = steady_run(case, model, family) if steady is None else steady
     s = case.speed
     result = find_critical_speeds(family, s.V_min, s.V_max, n_scan=s.n_scan, zeta_min=zeta_min,
