@@ -14,6 +14,8 @@ import socket
 import time
 from dataclasses import dataclass
 
+from validation.study.nonlinear import EMPTY as NL_EMPTY
+
 #: Per process: the base cases already built, by study digest (a worker builds each once).
 _BASE_CASES: dict[str, object] = {}
 
@@ -35,6 +37,9 @@ class BaseRecipe:
         The study digest: the cache key (a changed study or case file is a new digest).
     model : str
     zeta_min : float
+    nonlinear : tuple or None
+        The nonlinear search's settings (:meth:`validation.study.nonlinear.NonlinearSettings.items`),
+        None for the linear critical speed only.
     """
 
     case: str
@@ -42,6 +47,14 @@ class BaseRecipe:
     digest: str
     model: str = "native"
     zeta_min: float = 0.0
+    nonlinear: tuple | None = None
+
+
+def recipe_of(study) -> BaseRecipe:
+    """The recipe of a :class:`validation.study.spec.Study`."""
+    settings = study.nonlinear if study.compute == "nonlinear" else None
+    return BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest, study.model, study.zeta_min,
+                      None if settings is None else settings.items())
 
 
 def base_case_of(recipe: BaseRecipe):
@@ -100,6 +113,7 @@ def critical_speed_row(case, model: str = "native", zeta_min: float = 0.0) -> di
         "crossing_directions": [int(c.direction) for c in result.crossings],
         "crossing_classes": list(labels),
         "error": None,
+        **NL_EMPTY,
     }
 
 
@@ -107,19 +121,27 @@ def failed_row(reason: str) -> dict:
     """The result columns of a sample that could not be computed."""
     return {"status": "failed", "V_cr_m_s": math.nan, "frequency_hz": math.nan, "wavelength_m": math.nan,
             "mode_class": None, "n_crossings": 0, "crossing_speeds_m_s": [], "crossing_frequencies_hz": [],
-            "crossing_wavelengths_m": [], "crossing_directions": [], "crossing_classes": [], "error": reason}
+            "crossing_wavelengths_m": [], "crossing_directions": [], "crossing_classes": [], "error": reason,
+            **NL_EMPTY}
 
 
-def evaluate_sample(base, model: str, zeta_min: float, changes: dict) -> dict:
-    """One sample's result columns (its case: ``base`` with ``changes`` by case-file path)."""
+def evaluate_sample(base, model: str, zeta_min: float, changes: dict, nonlinear: tuple | None = None) -> dict:
+    """One sample's result columns (its case: ``base`` with ``changes`` by case-file path); with
+    ``nonlinear`` settings also its nonlinear critical speed (:mod:`validation.study.nonlinear`)."""
     from railcore.case_file import with_parameters
 
     try:
-        return critical_speed_row(with_parameters(base, changes), model, zeta_min)
+        case = with_parameters(base, changes)
+        row = critical_speed_row(case, model, zeta_min)
     except (KeyboardInterrupt, SystemExit, MemoryError):
         raise
     except Exception as exc:  # a sample's failure is its row, named by type and message
         return failed_row(f"{type(exc).__name__}: {exc}")
+    if nonlinear is not None:
+        from validation.study.nonlinear import nonlinear_row, settings_of
+
+        row.update(nonlinear_row(case, row, settings_of(nonlinear)))
+    return row
 
 
 def run_batch(recipe: BaseRecipe, paths: list[str], samples: list[int], values: list[list[float]]) -> list[dict]:
@@ -135,11 +157,11 @@ def run_batch(recipe: BaseRecipe, paths: list[str], samples: list[int], values: 
     rows = []
     for s, v in zip(samples, values):
         t0 = time.perf_counter()
-        result = evaluate_sample(base, recipe.model, recipe.zeta_min, dict(zip(paths, v)))
+        result = evaluate_sample(base, recipe.model, recipe.zeta_min, dict(zip(paths, v)), recipe.nonlinear)
         rows.append({"sample": s, **dict(zip(paths, v)), **result, "elapsed_s": time.perf_counter() - t0,
                      "worker": worker})
     return rows
 
 
 __all__ = ["BaseRecipe", "STATUSES", "base_case_of", "critical_speed_row", "evaluate_sample", "failed_row",
-           "run_batch"]
+           "recipe_of", "run_batch"]

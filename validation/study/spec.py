@@ -48,8 +48,9 @@ else:  # pragma: no cover - Python 3.10 only
 DESIGNS = ("oat", "grid", "lhs", "morris", "sobol")
 #: Distributions of a parameter, and SALib's names for them.
 DISTRIBUTIONS = {"uniform": "unif", "normal": "norm", "truncnorm": "truncnorm"}
-#: What a study computes per sample (``[study] compute``); the nonlinear critical speed is not yet offered.
-COMPUTE = ("linear",)
+#: What a study computes per sample (``[study] compute``): the linear critical speed and its
+#: crossings, or also the nonlinear critical speed (``[nonlinear]``: validation/study/nonlinear.py).
+COMPUTE = ("linear", "nonlinear")
 MODELS = ("native", "exudyn")
 #: A full-factorial grid beyond this many samples is refused (a typo in ``levels`` is likelier than intent).
 MAX_GRID_SAMPLES = 200_000
@@ -134,6 +135,10 @@ class Study:
         m/s.
     batch_size : int or None
         Samples per task (None: chosen from the number of samples and workers).
+    compute : {"linear", "nonlinear"}
+        "nonlinear": also each sample's nonlinear critical speed.
+    nonlinear : validation.study.nonlinear.NonlinearSettings or None
+        Its search settings (``[nonlinear]``; defaults when the table is left out).
     text : str
         The study file's text.
     digest : str
@@ -156,6 +161,8 @@ class Study:
     batch_size: int | None = None
     text: str = ""
     digest: str = ""
+    compute: str = "linear"
+    nonlinear: Any = None
 
     @property
     def paths(self) -> list[str]:
@@ -359,9 +366,10 @@ def read_study(name_or_path: str | Path) -> Study:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(source, "", f"not a valid TOML file ({exc})") from None
-    unknown = sorted(set(data) - {"study", "speed", "parameters"})
+    unknown = sorted(set(data) - {"study", "speed", "parameters", "nonlinear"})
     if unknown:
-        raise StudyError(source, unknown[0], "unknown table; allowed tables: [study], [speed], [parameters]")
+        raise StudyError(source, unknown[0], "unknown table; allowed tables: [study], [speed], [parameters], "
+                         "[nonlinear]")
     s = data.get("study")
     if not isinstance(s, Mapping):
         raise StudyError(source, "study", "missing table [study] (name, case, design, ...)")
@@ -402,7 +410,15 @@ def read_study(name_or_path: str | Path) -> Study:
     compute = s.get("compute", "linear")
     if compute not in COMPUTE:
         raise StudyError(source, "study.compute", f"got {compute!r}, expected 'linear' (the linear critical speed "
-                         "and its crossings; the nonlinear critical speed is not yet offered by studies)")
+                         "and its crossings) or 'nonlinear' (also the nonlinear critical speed, settings in "
+                         "[nonlinear])")
+    from validation.study.nonlinear import NonlinearSettings, check_settings
+
+    nonlinear = check_settings(data["nonlinear"], source) if "nonlinear" in data else NonlinearSettings()
+    if compute == "nonlinear" and model != "native":
+        raise StudyError(source, "study.model", f"got {model!r} with compute = 'nonlinear': the nonlinear "
+                         "critical speed per sample runs on the native model (its compiled engine); use "
+                         "model = 'native'")
     zeta_min = s.get("zeta_min", 0.0)
     if isinstance(zeta_min, bool) or not isinstance(zeta_min, (int, float)) or not 0.0 <= zeta_min < 1.0:
         raise StudyError(source, "study.zeta_min", f"got {zeta_min!r}, expected a number 0 <= value < 1")
@@ -476,8 +492,26 @@ def read_study(name_or_path: str | Path) -> Study:
     digest = hashlib.sha256(text.encode() + b"\0" + case_text.encode()).hexdigest()
     return Study(source, name, description, case_ref, design, samples, levels, seed, tuple(parameters),
                  dict(speed), model, float(zeta_min), None if design_speed is None else float(design_speed),
-                 batch_size, text, digest)
+                 batch_size, text, digest, compute, nonlinear)
+
+
+def with_nonlinear(study: Study) -> Study:
+    """``study`` computing also the nonlinear critical speed (``railhunt study --nonlinear``).
+
+    Its digest changes with it (a study folder holds the rows of one computation: a linear
+    study's folder is refused for the nonlinear one unless ``--new``); a study whose file
+    already says ``compute = "nonlinear"`` is returned as it is.
+    """
+    from dataclasses import replace
+
+    if study.compute == "nonlinear":
+        return study
+    if study.model != "native":
+        raise StudyError(study.source, "study.model", f"got {study.model!r} with --nonlinear: the nonlinear "
+                         "critical speed per sample runs on the native model; use model = 'native'")
+    digest = hashlib.sha256(study.digest.encode() + b"\0compute=nonlinear").hexdigest()
+    return replace(study, compute="nonlinear", digest=digest)
 
 
 __all__ = ["COMPUTE", "DESIGNS", "DISTRIBUTIONS", "MODELS", "Study", "StudyError", "StudyParameter",
-           "base_case", "builtin_study_names", "read_study"]
+           "base_case", "builtin_study_names", "read_study", "with_nonlinear"]
