@@ -37,7 +37,7 @@ import numpy as np
 
 from validation.cli_common import Interrupted, UsageError, format_duration
 from validation.study.designs import design_samples
-from validation.study.evaluate import BaseRecipe, failed_row, run_batch
+from validation.study.evaluate import failed_row, recipe_of, run_batch
 from validation.study.spec import Study
 
 #: Result columns after the sample id and the parameters, with their Arrow types (one schema for
@@ -49,8 +49,11 @@ def _result_fields():
             ("wavelength_m", pa.float64()), ("mode_class", pa.string()), ("n_crossings", pa.int64()),
             ("crossing_speeds_m_s", pa.list_(pa.float64())), ("crossing_frequencies_hz", pa.list_(pa.float64())),
             ("crossing_wavelengths_m", pa.list_(pa.float64())), ("crossing_directions", pa.list_(pa.int64())),
-            ("crossing_classes", pa.list_(pa.string())), ("error", pa.string()), ("elapsed_s", pa.float64()),
-            ("worker", pa.string()), ("run", pa.int64()), ("batch", pa.int64())]
+            ("crossing_classes", pa.list_(pa.string())), ("error", pa.string()),
+            # the nonlinear critical speed (compute = "nonlinear"; null otherwise): validation/study/nonlinear.py
+            ("V_nl_m_s", pa.float64()), ("nl_status", pa.string()), ("nl_bracket_m_s", pa.list_(pa.float64())),
+            ("nl_runs", pa.int64()), ("nl_error", pa.string()), ("nl_elapsed_s", pa.float64()),
+            ("elapsed_s", pa.float64()), ("worker", pa.string()), ("run", pa.int64()), ("batch", pa.int64())]
 
 
 #: Columns that say where and how fast a row ran (they differ between runs of equal results).
@@ -433,7 +436,7 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
                   f"{n_workers} worker thread{'s' if n_workers != 1 else ''} "
                   f"({'scheduler ' + scheduler if scheduler else 'local cluster'}); results in {sf.path}\n")
         out.flush()
-        recipe = BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest, study.model, study.zeta_min)
+        recipe = recipe_of(study)
         ids = missing["sample"].to_numpy()
         values = missing[paths].to_numpy()
         from distributed import as_completed
@@ -485,7 +488,7 @@ def run_plain(study: Study, samples=None):
 
     x = design_samples(study)
     ids = list(range(len(x))) if samples is None else [int(i) for i in samples]
-    recipe = BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest, study.model, study.zeta_min)
+    recipe = recipe_of(study)
     rows = run_batch(recipe, study.paths, ids, [[float(v) for v in x[i]] for i in ids])
     for r in rows:
         r["run"], r["batch"] = 0, 0
