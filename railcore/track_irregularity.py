@@ -210,6 +210,67 @@ class TrackIrregularity:
         return float(np.sqrt(np.mean(self.channel(name) ** 2)))
 
 
+def _grid(length: float, band, ds):
+    lo, hi = _band_omegas(band)
+    if not (length > 0.0 and math.isfinite(length)):
+        raise ValueError(f"track length: got {length!r}, expected > 0 m")
+    ds = band[0] / 20.0 if ds is None else float(ds)
+    if not 0.0 < ds <= band[0] / 4.0:
+        raise ValueError(f"ds: got {ds!r} m, expected 0 < ds <= lambda_min / 4 = {band[0] / 4.0:g} m")
+    if length < band[1]:
+        raise ValueError(f"track length {length:g} m is shorter than the longest wavelength of the band, "
+                         f"{band[1]:g} m")
+    n = int(round(length / ds))
+    return n, length / n, lo, hi
+
+
+def _harmonics(spec, length, band, ds, seed, channels):
+    """Grid size and step, the harmonics' Omega_k (rad/m) and, per channel of :data:`CHANNELS`,
+    the amplitudes a_k and phases phi_k of (T4) (None for a channel not realized)."""
+    n, ds, lo, hi = _grid(length, band, ds)
+    dOmega = 2.0 * math.pi / length
+    k = np.arange(n // 2 + 1)
+    Omega = k * dOmega
+    keep = (Omega >= lo * (1 - 1e-12)) & (Omega <= hi * (1 + 1e-12))
+    channels = spec.channels if channels is None else tuple(channels)
+    amplitudes, phases = [], []
+    for index, name in enumerate(CHANNELS):
+        rng = np.random.default_rng([seed, index])  # one stream per channel: adding one keeps the others
+        phi = rng.uniform(0.0, 2.0 * math.pi, size=k.size)
+        if name not in channels:
+            amplitudes.append(None)
+            phases.append(None)
+            continue
+        amp = np.zeros(k.size)
+        amp[keep] = np.sqrt(2.0 * spec.psd(name, Omega[keep]) * dOmega)
+        amplitudes.append(amp)
+        phases.append(phi)
+    return n, ds, Omega, amplitudes, phases
+
+
+def _irfft_sum(amp, phases, n):
+    # irfft(X)[j] = (1/n) sum_k c_k X_k e^{i 2 pi k j / n}: X_k = n a_k e^{i phi_k} / 2 for 0 < k < n/2
+    return np.fft.irfft(0.5 * n * amp * np.exp(1j * phases), n)
+
+
+def harmonics(spec: IrregularitySpectrum, length: float, channel: str, *, band=DEFAULT_BAND,
+              ds: float | None = None, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The harmonics of one channel of :func:`realize`'s realization (same arguments), eq. (T4).
+
+    Returns
+    -------
+    Omega, amplitude, phase : ndarray
+        Omega_k (rad/m), a_k (m or rad; zero outside the band) and phi_k (rad), so that the
+        realization is sum_k a_k cos(Omega_k s + phi_k) (an exact, grid-free twin of its samples).
+    """
+    if channel not in spec.channels:
+        raise ValueError(f"spectrum {spec.name!r}: channel {channel!r} is not defined; it has "
+                         f"{', '.join(spec.channels)}")
+    _, _, Omega, amplitudes, phases = _harmonics(spec, length, band, ds, seed, (channel,))
+    i = CHANNELS.index(channel)
+    return Omega, amplitudes[i], phases[i]
+
+
 def realize(spec: IrregularitySpectrum, length: float, *, band=DEFAULT_BAND, ds: float | None = None,
             seed: int = 0, channels=None) -> TrackIrregularity:
     """A realization of ``spec`` over ``length`` m, eq. (T4).
@@ -232,33 +293,8 @@ def realize(spec: IrregularitySpectrum, length: float, *, band=DEFAULT_BAND, ds:
     -------
     TrackIrregularity
     """
-    lo, hi = _band_omegas(band)
-    if not (length > 0.0 and math.isfinite(length)):
-        raise ValueError(f"track length: got {length!r}, expected > 0 m")
-    ds = band[0] / 20.0 if ds is None else float(ds)
-    if not 0.0 < ds <= band[0] / 4.0:
-        raise ValueError(f"ds: got {ds!r} m, expected 0 < ds <= lambda_min / 4 = {band[0] / 4.0:g} m")
-    if length < band[1]:
-        raise ValueError(f"track length {length:g} m is shorter than the longest wavelength of the band, "
-                         f"{band[1]:g} m")
-    n = int(round(length / ds))
-    ds = length / n
-    dOmega = 2.0 * math.pi / length
-    k = np.arange(n // 2 + 1)
-    Omega = k * dOmega
-    keep = (Omega >= lo * (1 - 1e-12)) & (Omega <= hi * (1 + 1e-12))
-    channels = spec.channels if channels is None else tuple(channels)
-    values = {}
-    for index, name in enumerate(CHANNELS):
-        rng = np.random.default_rng([seed, index])  # one stream per channel: adding one keeps the others
-        phases = rng.uniform(0.0, 2.0 * math.pi, size=k.size)
-        if name not in channels:
-            continue
-        amp = np.zeros(k.size)
-        amp[keep] = np.sqrt(2.0 * spec.psd(name, Omega[keep]) * dOmega)
-        # irfft(X)[j] = (1/n) sum_k c_k X_k e^{i 2 pi k j / n}: X_k = n a_k e^{i phi_k} / 2 for 0 < k < n/2
-        X = 0.5 * n * amp * np.exp(1j * phases)
-        values[name] = np.fft.irfft(X, n)
+    n, ds, Omega, amplitudes, phases = _harmonics(spec, length, band, ds, seed, channels)
+    values = {name: _irfft_sum(a, p, n) for name, (a, p) in zip(CHANNELS, zip(amplitudes, phases)) if a is not None}
     s = np.arange(n) * ds
     return TrackIrregularity(s, values, f"{spec.name}, wavelengths {band[0]:g}..{band[1]:g} m, seed {seed}",
                              periodic=True)
@@ -325,5 +361,5 @@ def _all_float(row) -> bool:
 
 
 __all__ = ["CHANNELS", "CHANNEL_UNITS", "DEFAULT_BAND", "FRA_CLASSES", "GERMAN_LEVELS", "IrregularitySpectrum",
-           "SPECTRA", "TrackIrregularity", "fra_spectrum", "german_spectrum", "read_irregularity_csv", "realize",
+           "SPECTRA", "TrackIrregularity", "fra_spectrum", "german_spectrum", "harmonics", "read_irregularity_csv", "realize",
            "spectrum"]
