@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -191,16 +192,120 @@ def test_vehicle_contact_per_distinct_wheelset(capsys, tmp_path):
     assert any(p.name.startswith("manchester_car.w1") for p in tmp_path.iterdir())
 
 
-def test_vehicle_contact_groups_and_refusal_of_sided_wheelsets():
-    """A cone bogie: one conical group for w1, w2; the same bogie with w1 on a different left
-    wheel is refused by name (the summary is of a symmetric pair)."""
-    from railcore.errors import ModelError
-    from tests.uneven_cases import cone_bogie_case, uneven_bogie
+def test_vehicle_contact_groups_and_sided_cone_kinematic_centre():
+    """A cone bogie: one conical group for w1, w2. With w1's left cone E = 0.5 mm larger it is a
+    group of its own, summarized on its asymmetric table: the radii are equal, r_0 + E/2 on both
+    sides with no roll, where the wheelset stands at y_0 = -E / (2 gamma) (cones on knife edges:
+    r_l = r_0 + E + gamma y, r_r = r_0 - gamma y), so Delta r = 0 there: the kinematic centre to
+    1e-9 m (Delta r is linear to 1e-6 of its value over a 0.4 mm table step: the chord's root is
+    exact to far below that). The equivalent conicity of the oscillation about it is the symmetric
+    cones' gamma / (1 - r_0 gamma / a) (the offset moves the centre, not the slope) to 1e-4."""
+    from tests.uneven_cases import A, GAMMA, R_0, cone_bogie_case, uneven_bogie
     from validation.contact_cli import vehicle_wheelset_groups
 
     groups = vehicle_wheelset_groups(cone_bogie_case())
     assert [names for names, _ in groups] == [("w1", "w2")]
     s = contact_summary(groups[0][1])
     assert s["profile"] == "conical" and s["gamma"] == pytest.approx(0.15) and s["case"] == "uneven_cone_bogie.w1"
-    with pytest.raises(ModelError, match="w1 has a different wheel profile or creep per side"):
-        vehicle_wheelset_groups(uneven_bogie())
+    assert s["centred"]["kinematic_centre_m"] == 0.0
+    E = 0.5e-3
+    groups = vehicle_wheelset_groups(uneven_bogie(e_left=E))
+    assert [names for names, _ in groups] == [("w1",), ("w2",)]
+    s = contact_summary(groups[0][1])
+    assert s["sided"] and s["wheel"] == "left (left), right (right)"
+    assert s["centred"]["kinematic_centre_m"] == pytest.approx(-E / (2 * GAMMA), abs=1e-9)
+    i = s["table"]["y_m"].index(0.0)
+    assert s["table"]["rolling_radius_difference_m"][i] > 0.0  # the larger left wheel
+    ok = [r for r in s["equivalent_conicity"]["results"] if r["status"] == "ok"]
+    assert len(ok) >= 9
+    for r in ok:
+        assert r["equivalent_conicity"] == pytest.approx(GAMMA / (1 - R_0 * GAMMA / A), rel=1e-4)
+
+
+@pytest.fixture(scope="module")
+def s1002_car():
+    from railcore.case_file import load_case
+
+    return load_case("manchester_car")
+
+
+def _sided_view(car, left, right, creep_right=None):
+    from railcore.vehicle import SidedWheelProfiles
+    from validation.contact_cli import WheelsetView
+
+    w = car.vehicle.wheelsets[0]
+    profile = SidedWheelProfiles(left, right)
+    return WheelsetView("sided.w1", car.origin, replace(w, profile=profile, a=profile.a),
+                        car.vehicle.creep[0].left, creep_right)
+
+
+def test_sided_summary_of_two_equal_wheels_is_the_symmetric_one():
+    """The same cone pair on both sides as a sided wheelset: the asymmetric search gives the
+    symmetric summary (the sided search is the symmetric one step for step: the tables to 1e-15 m
+    on the entries both hold, the kinematic centre 0 and the conicity to 1e-12 relative)."""
+    from tests.uneven_cases import GAMMA, cone, knife_pair, uneven_bogie
+    from validation.contact_cli import vehicle_wheelset_groups
+
+    case = uneven_bogie(e_left=0.0, right_creep_factor=1.0)
+    (names, view), _ = vehicle_wheelset_groups(case)  # w1 sided (equal cones), w2 conical
+    assert names == ("w1",)
+    sym = knife_pair(cone(GAMMA, 0.0, "cone"))
+    ref = contact_summary(replace(view, wheelset=replace(view.wheelset, profile=sym, a=sym.a)))
+    s = contact_summary(view)
+    assert s["sided"] and ref.get("sided") is None
+    y, y_ref = np.asarray(s["table"]["y_m"]), np.asarray(ref["table"]["y_m"])
+    common = np.intersect1d(y, y_ref)
+    assert common.size == y_ref.size
+    i, k = np.searchsorted(y, common), np.searchsorted(y_ref, common)
+    for key in ("r_l_m", "r_r_m", "contact_angle_l_rad", "contact_angle_r_rad", "roll_rad", "height_m"):
+        np.testing.assert_allclose(np.asarray(s["table"][key])[i], np.asarray(ref["table"][key])[k], rtol=0, atol=1e-15)
+    assert s["centred"]["kinematic_centre_m"] == pytest.approx(0.0, abs=1e-15)
+    for r, q in zip(s["equivalent_conicity"]["results"], ref["equivalent_conicity"]["results"]):
+        assert r["status"] == q["status"]
+        if r["status"] == "ok":
+            assert r["equivalent_conicity"] == pytest.approx(q["equivalent_conicity"], rel=1e-12)
+
+
+def _tread_cone(gamma: float, e: float, name: str):
+    """A cone of conicity gamma, radius r0 + e at the tape circle, 70 mm from its flange back
+    (placed like S1002)."""
+    from railcore.profiles import Profile
+
+    u = np.linspace(-0.06, 0.06, 241)
+    return Profile("wheel", u, gamma * u - e, name=name, source="test_contact_cli", flange_back=-0.07)
+
+
+def test_sided_summary_mirrors_when_the_wheels_swap(s1002_car):
+    """Cones (gamma 0.05) on the car's UIC60 rails, the right one 0.3 mm larger (its creep
+    reduction 10 % lower), then the two swapped: the second wheelset is the mirror of the first,
+    so its table at y is the first's at -y with the sides exchanged (Delta r(y) -> -Delta r(-y),
+    roll -> -roll, the kinematic centre -> -y_0) and its creep coefficients (Hertz on the rail's
+    crown, each side's own reduction) swap sides likewise: an independent check of every per-side
+    index in the summary, to 1e-9 relative (separate searches, tolerances far below that). The
+    kinematic centre is the cones' +E / (2 gamma) = 3 mm to 1e-6 m (the rail crown moves the
+    contact a little as the axle rolls)."""
+    rails = replace(s1002_car.vehicle.wheelsets[0].profile, n_table=21, y_max=0.005)
+    pair = replace(rails, wheel=_tread_cone(0.05, 0.0, "cone"), wheel_name="cone")
+    worn = replace(rails, wheel=_tread_cone(0.05, 0.3e-3, "cone +0.3 mm"), wheel_name="cone +0.3 mm")
+    c = s1002_car.vehicle.creep[0].left
+    lower = replace(c, reduction=0.9 * c.reduction)
+    a = contact_summary(_sided_view(s1002_car, pair, worn, creep_right=lower))
+    b_view = _sided_view(s1002_car, worn, pair)
+    b = contact_summary(replace(b_view, creep=lower, creep_right=c))
+    ta, tb = a["table"], b["table"]
+    np.testing.assert_allclose(ta["y_m"], [-y for y in reversed(tb["y_m"])], rtol=0, atol=1e-15)
+    rev = lambda v: np.asarray(v)[::-1]
+    np.testing.assert_allclose(ta["r_l_m"], rev(tb["r_r_m"]), rtol=1e-9)
+    np.testing.assert_allclose(ta["rolling_radius_difference_m"], -rev(tb["rolling_radius_difference_m"]),
+                               rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ta["roll_rad"], -rev(tb["roll_rad"]), rtol=1e-9, atol=1e-12)
+    y0 = a["centred"]["kinematic_centre_m"]
+    assert y0 == pytest.approx(0.3e-3 / (2 * 0.05), abs=1e-6)
+    assert b["centred"]["kinematic_centre_m"] == pytest.approx(-y0, rel=1e-9)
+    ca, cb = a["creep_coefficients"], b["creep_coefficients"]
+    for key in ("f11", "f22", "f33"):
+        unit = {"f11": "N", "f22": "Nm2", "f33": "N"}[key]
+        np.testing.assert_allclose(ca[f"{key}_l_{unit}"], rev(cb[f"{key}_r_{unit}"]), rtol=1e-9)
+        np.testing.assert_allclose(ca[f"{key}_r_{unit}"], rev(cb[f"{key}_l_{unit}"]), rtol=1e-9)
+    i = ta["y_m"].index(0.0)
+    assert ca["f33_r_N"][i] == pytest.approx(0.9 * ca["f33_l_N"][i], rel=0.01)  # the lower reduction; radii 0.07 % apart

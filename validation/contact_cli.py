@@ -9,8 +9,16 @@ beyond the table are reported as such, never extrapolated).
 
 A bogie, car or trainset gets one summary per distinct wheelset (:func:`vehicle_wheelset_groups`:
 the wheelsets with the same profile pair, geometry, static load and creep share one), its creep
-coefficients at that wheelset's static load from the vehicle's masses; a wheelset with a
-different wheel per side is refused (the summary is of a symmetric pair).
+coefficients at that wheelset's static load from the vehicle's masses. A wheelset with a different
+wheel per side (or different creep data per side) is summarized on its asymmetric pair's table
+(:mod:`railcore.geometry.sided_contact`: left wheel on the left rail, right on the right, the same
+table both models run on): the table is not odd/even in y, so the summary adds the kinematic
+centre y_0 (Delta r(y_0) = 0, where the wheelset rolls without yaw) and the equivalent conicity is
+that of the oscillation about it (EN 15302's integration needs no symmetry); its creep coefficients
+follow the contact per side, each side with its own material and reduction, at the centred
+per-contact load N_0 = W / (cos delta_l + cos delta_r) (both contacts at y = 0, vertical
+equilibrium; the roll moment of uneven radii is neglected, a relative error of order
+(r_l - r_r) / a).
 
 * Profile cases (``profile = "profiles"``): the case's own contact table
   (``WheelRailProfiles.table()``, y in [-y_max, y_max], n_table entries).
@@ -65,13 +73,28 @@ def case_contact_table(case):
                 "gamma": w.gamma, "a_m": w.a}
         return table, w.r_0, info
     prof = w.profile
-    lay = prof.layout
-    info = {"profile": "profiles", "wheel": prof.wheel_name, "rail": prof.rail_name,
-            "wheel_path": prof.wheel_path, "rail_path": prof.rail_path,
-            "layout": {"gauge_m": lay.gauge, "gauge_depth_m": lay.gauge_depth,
-                       "rail_inclination_rad": lay.rail_inclination,
-                       "flange_back_distance_m": lay.flange_back_distance, "r0_m": lay.r0}}
-    return prof.table(), prof.rolling_radius, info
+    sides = _sides(prof)
+    lay = sides[0].layout
+    info = {"profile": "profiles", "layout": {"gauge_m": lay.gauge, "gauge_depth_m": lay.gauge_depth,
+                                              "rail_inclination_rad": lay.rail_inclination,
+                                              "flange_back_distance_m": lay.flange_back_distance, "r0_m": lay.r0}}
+    if len(sides) == 1:
+        info.update(wheel=prof.wheel_name, rail=prof.rail_name, wheel_path=prof.wheel_path, rail_path=prof.rail_path)
+        return prof.table(), prof.rolling_radius, info
+    L, R = sides
+    info.update(wheel=f"{L.wheel_name} (left), {R.wheel_name} (right)",
+                rail=L.rail_name if L.rail_name == R.rail_name else f"{L.rail_name} (left), {R.rail_name} (right)",
+                wheel_path=L.wheel_path, rail_path=L.rail_path, wheel_path_right=R.wheel_path,
+                rail_path_right=R.rail_path, sided=True)
+    # r0 of the conicity: the mean of the two wheels' centred radii (EN 15302 takes one r0)
+    return prof.table(), 0.5 * (L.rolling_radius + R.rolling_radius), info
+
+
+def _sides(profile) -> tuple:
+    """(pair,) of a symmetric profile pair, (left pair, right pair) of a sided wheelset."""
+    from railcore.vehicle import SidedWheelProfiles
+
+    return (profile.left, profile.right) if isinstance(profile, SidedWheelProfiles) else (profile,)
 
 
 def _row_indices(y: np.ndarray) -> list[int]:
@@ -90,19 +113,53 @@ def _finite(x):
     return x if math.isfinite(x) else None
 
 
+def _side_creeps(case) -> tuple:
+    """(left, right) Creep of a case or wheelset view (a suspended case's one Creep on both)."""
+    right = getattr(case, "creep_right", None)
+    return case.creep, case.creep if right is None else right
+
+
 def _creep_dict(case, table) -> dict | None:
     """Creep coefficients that follow the contact, per side along the table, at the static load
-    (docs/creep_coefficients.md); None when the case has no [material] or is conical."""
+    (docs/creep_coefficients.md); None when the case has no [material] (on either side) or is
+    conical."""
     from railcore.contact_loads import case_creep_coefficients
+    from railcore.creep.contact_coefficients import contact_creep_table
 
-    if case.wheelset.is_conical or case.creep.material is None:
+    left, right = _side_creeps(case)
+    if case.wheelset.is_conical or left.material is None or right.material is None:
         return None
-    res = case_creep_coefficients(case, table)
-    out = {"normal_load_N": res.N_ref, "c33_clamped": [{"y_m": y, "side": side} for y, side in res.clamped]}
+    if len(_sides(case.wheelset.profile)) == 1 and left == right:
+        res = case_creep_coefficients(case, table)
+        N_ref, f, clamped = res.N_ref, res.f, res.clamped
+    else:  # per side: that side's material and reduction at the centred per-contact load
+        c = table.contacts[_centre_index(table.y)]
+        N_ref = case.wheelset.W / (math.cos(c.left.delta) + math.cos(c.right.delta))
+        per_side = [contact_creep_table(table, creep.material, N_ref, creep.reduction, c33_beyond_table="clamp")
+                    for creep in (left, right)]
+        f = np.stack([per_side[0].f[:, 0], per_side[1].f[:, 1]], axis=1)
+        clamped = tuple(e for k, res in enumerate(per_side) for e in res.clamped if e[1] == ("left", "right")[k])
+    out = {"normal_load_N": N_ref, "c33_clamped": [{"y_m": y, "side": side} for y, side in clamped]}
     for j, side in enumerate(("l", "r")):
         for k, name in enumerate(("f11_N", "f12_Nm", "f22_Nm2", "f33_N")):
-            out[f"{name.split('_')[0]}_{side}_{name.split('_')[1]}"] = res.f[:, j, k].tolist()
+            out[f"{name.split('_')[0]}_{side}_{name.split('_')[1]}"] = f[:, j, k].tolist()
     return out
+
+
+def _centre_index(y: np.ndarray) -> int:
+    """The table's entry at y = 0 (its middle on every case grid)."""
+    return int(np.argmin(np.abs(np.asarray(y))))
+
+
+def kinematic_centre(y: np.ndarray, delta_r: np.ndarray) -> float | None:
+    """The lateral position y_0 where Delta r = 0 nearest to y = 0 (linear between entries), m:
+    0 for a symmetric pair, the offset of the rolling line for an asymmetric one; None if Delta r
+    keeps one sign over the table."""
+    y, d = np.asarray(y, float), np.asarray(delta_r, float)
+    roots = [float(y[i]) for i in range(y.size) if d[i] == 0.0]
+    for i in np.flatnonzero(d[:-1] * d[1:] < 0.0):
+        roots.append(float(y[i] - d[i] * (y[i + 1] - y[i]) / (d[i + 1] - d[i])))
+    return min(roots, key=abs) if roots else None
 
 
 def contact_summary(case) -> dict:
@@ -111,7 +168,7 @@ def contact_summary(case) -> dict:
 
     table, r0, info = case_contact_table(case)
     y = table.y
-    centre = table.contacts[y.size // 2]
+    centre = table.contacts[_centre_index(y)]
     e = case.wheelset.a
     y_max = float(min(-y[0], y[-1]))
     amplitudes = [1e-3 * k for k in range(1, int(math.floor(y_max * 1e3 + 1e-9)) + 1)]
@@ -123,7 +180,8 @@ def contact_summary(case) -> dict:
         "r_0_m": case.wheelset.r_0,
         "centred": {"a_m": e, "contact_angle_rad": 0.5 * (centre.left.delta + centre.right.delta),
                     "rolling_radius_m": 0.5 * (centre.left.r + centre.right.r), "height_m": centre.z,
-                    "two_point": bool(centre.left.two_point or centre.right.two_point)},
+                    "two_point": bool(centre.left.two_point or centre.right.two_point),
+                    "kinematic_centre_m": kinematic_centre(y, table.delta_r_diff)},
         "table": {
             "y_m": y.tolist(),
             "r_l_m": table.r_l.tolist(), "r_r_m": table.r_r.tolist(),
@@ -149,6 +207,10 @@ def contact_summary(case) -> dict:
     }
 
 
+def _inclination(angle: float) -> str:
+    return f"{angle:.6g} rad (1:{1 / math.tan(angle):.4g})" if angle != 0.0 else "0 (upright rails)"
+
+
 def print_summary(s: dict) -> None:
     t = s["table"]
     y = np.array(t["y_m"])
@@ -156,7 +218,7 @@ def print_summary(s: dict) -> None:
     if s["profile"] == "profiles":
         lay = s["layout"]
         print(f"track       gauge {lay['gauge_m'] * 1e3:g} mm at {lay['gauge_depth_m'] * 1e3:g} mm, rail "
-              f"inclination {lay['rail_inclination_rad']:.6g} rad (1:{1 / math.tan(lay['rail_inclination_rad']):.4g}), "
+              f"inclination {_inclination(lay['rail_inclination_rad'])}, "
               f"flange-back distance {lay['flange_back_distance_m'] * 1e3:g} mm, r_0 {lay['r0_m'] * 1e3:g} mm")
     else:
         print(f"geometry    gamma {s['gamma']:g}, a {s['a_m']:g} m, r_0 {s['r_0_m']:g} m (exact cone on knife edges)")
@@ -164,6 +226,11 @@ def print_summary(s: dict) -> None:
     print(f"centred     a = {c['a_m']:.6f} m, delta0 = {math.degrees(c['contact_angle_rad']):.4f} deg, "
           f"r = {c['rolling_radius_m'] * 1e3:.4f} mm, axle {c['height_m'] * 1e3:.4f} mm above the top of rail"
           + (", two-point within 0.1 mm" if c["two_point"] else ""))
+    if s.get("sided"):
+        y0 = c["kinematic_centre_m"]
+        print("            different wheels per side: " + ("Delta r keeps one sign over the table" if y0 is None else
+              f"Delta r = 0 at y_0 = {y0 * 1e3:+.4f} mm (the kinematic centre; Delta r at y = 0: "
+              f"{np.interp(0.0, y, t['rolling_radius_difference_m']) * 1e3:+.4f} mm)"))
     print(f"table       {y.size} entries, y from {y[0] * 1e3:g} to {y[-1] * 1e3:g} mm (every "
           f"{(y[1] - y[0]) * 1e3:g} mm; rows below about every {PRINT_STEP * 1e3:g} mm)")
     print(f"{'y (mm)':>8s} {'r_l (mm)':>10s} {'r_r (mm)':>10s} {'Dr (mm)':>9s} {'d_l (deg)':>9s} {'d_r (deg)':>9s} "
@@ -183,14 +250,15 @@ def print_summary(s: dict) -> None:
               f"{a['rolling_radius_m'] * 1e3:.3f} mm")
     cc = s.get("creep_coefficients")
     if cc:
-        print(f"creep coefficients following the contact (Hertz + Kalker at each entry, left wheel, at "
-              f"N0 = {cc['normal_load_N'] / 1e3:.3f} kN; docs/creep_coefficients.md)")
-        print(f"{'y (mm)':>8s} {'f11 (MN)':>10s} {'f12 (kN m)':>11s} {'f22 (N m2)':>11s} {'f33 (MN)':>10s}")
-        for i in s["printed_rows"]:
-            clamped = any(abs(c["y_m"] - y[i]) < 1e-12 and c["side"] == "left" for c in cc["c33_clamped"])
-            print(f"{y[i] * 1e3:8.3f} {cc['f11_l_N'][i] / 1e6:10.4f} {cc['f12_l_Nm'][i] / 1e3:11.3f} "
-                  f"{cc['f22_l_Nm2'][i]:11.3f} {cc['f33_l_N'][i] / 1e6:10.4f}"
-                  + ("  (C33 at the edge of Kalker's table)" if clamped else ""))
+        for side, tag in (("left", "l"), ("right", "r")) if s.get("sided") else (("left", "l"),):
+            print(f"creep coefficients following the contact (Hertz + Kalker at each entry, {side} wheel, at "
+                  f"N0 = {cc['normal_load_N'] / 1e3:.3f} kN; docs/creep_coefficients.md)")
+            print(f"{'y (mm)':>8s} {'f11 (MN)':>10s} {'f12 (kN m)':>11s} {'f22 (N m2)':>11s} {'f33 (MN)':>10s}")
+            for i in s["printed_rows"]:
+                clamped = any(abs(c["y_m"] - y[i]) < 1e-12 and c["side"] == side for c in cc["c33_clamped"])
+                print(f"{y[i] * 1e3:8.3f} {cc[f'f11_{tag}_N'][i] / 1e6:10.4f} {cc[f'f12_{tag}_Nm'][i] / 1e3:11.3f} "
+                      f"{cc[f'f22_{tag}_Nm2'][i]:11.3f} {cc[f'f33_{tag}_N'][i] / 1e6:10.4f}"
+                      + ("  (C33 at the edge of Kalker's table)" if clamped else ""))
     ec = s["equivalent_conicity"]
     print(f"equivalent conicity (EN 15302, r0 = {ec['r0_m']:.6g} m, e = {ec['e_m']:.6g} m)")
     print(f"{'amplitude (mm)':>15s} {'gamma_e (-)':>12s} {'wavelength (m)':>15s}  status")
@@ -206,37 +274,28 @@ def print_summary(s: dict) -> None:
 class WheelsetView:
     """One wheelset of a bogie, car or trainset as :func:`contact_summary` reads a case: its name
     (``<case>.w1``), the case's origin, the wheelset (its profile and static load W from the
-    vehicle's masses) and its left contact's creep table."""
+    vehicle's masses), its left contact's creep data and, when it differs, its right one's."""
 
     name: str
     origin: str
     wheelset: object
     creep: object
+    creep_right: object = None
 
 
 def vehicle_wheelset_groups(case) -> list[tuple[tuple[str, ...], WheelsetView]]:
     """The distinct wheelsets of a vehicle case, each with the names of the wheelsets alike
-    (same profile pair, geometry, load and creep): one contact summary serves them all.
-
-    Raises
-    ------
-    ModelError
-        For a wheelset with a different wheel profile per side or per-side creep: the summary
-        describes a symmetric pair (each side's profile can be summarized as a suspended
-        wheelset of its own).
-    """
-    from railcore.vehicle import SidedWheelProfiles
-
+    (same profile pair or pairs, geometry, load and creep): one contact summary serves them all.
+    A wheelset whose two contacts differ (profile or creep) is its own group, summarized on its
+    asymmetric table (module docstring)."""
     vehicle = case.vehicle
     groups: dict = {}
     for j, w in enumerate(vehicle.wheelsets, start=1):
         creep = vehicle.creep[j - 1]
-        if isinstance(w.profile, SidedWheelProfiles) or creep.left != creep.right:
-            raise ModelError(f"{case.origin}: w{j} has a different wheel profile or creep per side; railhunt contact "
-                             "summarizes symmetric pairs (summarize each side's profile as a suspended wheelset)")
-        key = (repr(w), repr(creep.left))
+        key = (repr(w), repr(creep.left), repr(creep.right))
         if key not in groups:
-            groups[key] = ([], WheelsetView(f"{case.name}.w{j}", case.origin, w, creep.left))
+            right = None if creep.right == creep.left else creep.right
+            groups[key] = ([], WheelsetView(f"{case.name}.w{j}", case.origin, w, creep.left, right))
         groups[key][0].append(f"w{j}")
     return [(tuple(names), view) for names, view in groups.values()]
 
