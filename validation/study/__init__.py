@@ -34,13 +34,18 @@ class ParameterStudy:
         A study file, a built-in study name, or a read :class:`Study`.
     folder : path, optional
         The study folder (default ``./<name>.study``).
+    nonlinear : bool
+        Also each sample's nonlinear critical speed (``--nonlinear``; a file's ``compute =
+        "nonlinear"`` does it without).
     """
 
-    def __init__(self, study, folder: str | Path | None = None):
+    def __init__(self, study, folder: str | Path | None = None, nonlinear: bool = False):
         from validation.study.engine import default_folder
-        from validation.study.spec import Study, read_study
+        from validation.study.spec import Study, read_study, with_nonlinear
 
         self.study = study if isinstance(study, Study) else read_study(study)
+        if nonlinear:
+            self.study = with_nonlinear(self.study)
         self.folder = Path(default_folder(self.study) if folder is None else folder)
         self.last_run = None
 
@@ -60,11 +65,19 @@ class ParameterStudy:
 
         return StudyFolder(self.folder).read_results(self.study.paths)
 
-    def report(self, out: str | Path):
-        """Write the report of the results so far into ``out``; its summary (a dict)."""
+    def report(self, out: str | Path, **options):
+        """Write the report of the results so far into ``out`` (figures, SUMMARY.md, summary.json,
+        study.html); its summary (a dict). ``options``: those of
+        :func:`validation.study.report.write_report` (``proposals``, ``n_apply``, ``page``, ``progress``)."""
         from validation.study.report import write_report
 
-        return write_report(self.study, self.results(), Path(out), folder=self.folder)
+        return write_report(self.study, self.results(), Path(out), folder=self.folder, **options)
+
+    def proposals(self, n_apply: int | None = None, progress=None):
+        """The design proposals at the base case (:func:`validation.study.proposals.design_proposals`)."""
+        from validation.study.proposals import N_APPLY, design_proposals
+
+        return design_proposals(self.study, N_APPLY if n_apply is None else n_apply, progress=progress)
 
 
 __all__ = ["ParameterStudy", "Study", "StudyError", "StudyFolder", "StudyParameter", "StudyRun",

@@ -4,7 +4,10 @@ What it tells (docs/studies.md, "Report"): the status counts and the failures; t
 one-at-a-time design; Morris mu*/sigma; Sobol first-order and total indices with their confidence
 intervals; V_cr against each parameter; the distribution of V_cr under the random designs
 (histogram, CDF, the probability of V_cr below the study's design speed with its Clopper-Pearson
-interval); which component most lowers V_cr; how the critical mode changes class.
+interval); which component most lowers V_cr; how the critical mode changes class; the design
+proposals from the eigenvalue sensitivities at the base case, checked by recomputation
+(:mod:`validation.study.proposals`); the nonlinear V_nl against each parameter (a study with
+``compute = "nonlinear"``); the interactive page ``study.html`` (:mod:`validation.study.html_page`).
 """
 
 from __future__ import annotations
@@ -211,36 +214,39 @@ def plot_sobol(s: dict, path: Path, title: str) -> Path:
                         "Sobol index of V_cr (bars: 95 % confidence interval, SALib bootstrap)", path, title)
 
 
-def plot_against_parameters(study: Study, frame, path: Path, title: str, base_v: float) -> Path:
+def plot_against_parameters(study: Study, frame, path: Path, title: str, base_v: float,
+                            column: str = "V_cr_m_s", label: str = "V_cr (m/s)") -> Path:
+    """One panel per parameter: ``column`` (V_cr, or the nonlinear V_nl) of every sample against it."""
     plt = _plt()
     k = len(study.parameters)
     cols = min(k, 6)
     rows = math.ceil(k / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(2.6 * cols, 2.2 * rows + 0.8), squeeze=False, sharey=True)
-    ok = frame[_finite(frame)]
+    ok = frame[np.isfinite(frame[column].to_numpy(dtype=float))]
     classes = ok["mode_class"].where(ok["mode_class"].notna(), None)
     for i, p in enumerate(study.parameters):
         ax = axes[i // cols][i % cols]
         if study.design == "oat":
             sel = ok[((ok["sample"] >= 1 + i * study.levels) & (ok["sample"] < 1 + (i + 1) * study.levels))
                      | (ok["sample"] == 0)].sort_values(p.path)  # its levels and the base sample
-            ax.plot(sel[p.path], sel["V_cr_m_s"], "-o", ms=3, color="tab:blue")
+            ax.plot(sel[p.path], sel[column], "-o", ms=3, color="tab:blue")
         else:
             for c in classes.unique():
                 m = (classes == c).to_numpy()
-                ax.plot(ok[p.path].to_numpy()[m], ok["V_cr_m_s"].to_numpy()[m], ".", ms=2.5, alpha=0.6,
+                ax.plot(ok[p.path].to_numpy()[m], ok[column].to_numpy()[m], ".", ms=2.5, alpha=0.6,
                         color=CLASS_COLOURS.get(c, "tab:grey"), label=str(c) if i == 0 else None)
-        ax.axhline(base_v, color="k", lw=0.6, ls=":")
+        if math.isfinite(base_v):
+            ax.axhline(base_v, color="k", lw=0.6, ls=":")
         ax.axvline(p.base, color="k", lw=0.6, ls=":")
         ax.set_title(p.path, fontsize=7)
         ax.tick_params(labelsize=6)
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useOffset=False)
         ax.xaxis.get_offset_text().set_fontsize(6)
         if i % cols == 0:
-            ax.set_ylabel("V_cr (m/s)", fontsize=7)
+            ax.set_ylabel(label, fontsize=7)
     for j in range(k, rows * cols):
         axes[j // cols][j % cols].set_visible(False)
-    fig.suptitle(title + " (dotted: base value and base V_cr)", fontsize=9)
+    fig.suptitle(title + f" (dotted: base value{' and base' if math.isfinite(base_v) else ''})", fontsize=9)
     if study.design != "oat":
         fig.legend(loc="upper right", fontsize=7, markerscale=4)
     fig.tight_layout()
@@ -300,13 +306,49 @@ def _clean(x):
     return x
 
 
-def write_report(study: Study, frame, out: Path, folder: Path | None = None) -> dict:
-    """Write the figures, ``summary.json`` and ``SUMMARY.md`` of ``frame`` (the study's rows) to ``out``.
+def nonlinear_summary(frame) -> dict:
+    """Counts of ``nl_status``, the range of V_nl and of V_nl / V_cr, and the per-sample cost (s)."""
+    nl = frame[frame["nl_status"].notna()]
+    v = nl["V_nl_m_s"].to_numpy(dtype=float)
+    ok = np.isfinite(v)
+    ratio = v[ok] / nl["V_cr_m_s"].to_numpy(dtype=float)[ok]
+    out = {"statuses": {str(k): int(n) for k, n in nl["nl_status"].value_counts().items()},
+           "n_with_V_nl": int(ok.sum())}
+    if ok.any():
+        out.update(V_nl_m_s={"min": float(v[ok].min()), "median": float(np.median(v[ok])), "max": float(v[ok].max())},
+                   V_nl_over_V_cr={"min": float(ratio.min()), "median": float(np.median(ratio)),
+                                   "max": float(ratio.max())})
+    t = nl["nl_elapsed_s"].to_numpy(dtype=float)
+    t = t[np.isfinite(t) & (nl["nl_status"] != "skipped").to_numpy()]
+    if t.size:
+        out["elapsed_s"] = {"median": float(np.median(t)), "max": float(t.max()), "total": float(t.sum())}
+    out["failures"] = [{"sample": int(r["sample"]), "nl_status": r["nl_status"], "nl_error": r["nl_error"]}
+                       for r in nl[nl["nl_status"].isin(("failed", "error"))].head(20).to_dict("records")]
+    return out
+
+
+def write_report(study: Study, frame, out: Path, folder: Path | None = None, *, proposals: bool = True,
+                 n_apply: int | None = None, page: bool = True, progress=None) -> dict:
+    """Write the figures, ``summary.json``, ``SUMMARY.md`` and the interactive ``study.html`` of
+    ``frame`` (the study's rows) to ``out``.
+
+    Parameters
+    ----------
+    proposals : bool
+        Also the design proposals (:func:`validation.study.proposals.design_proposals`: about
+        four critical speeds per parameter at the base case).
+    n_apply : int, optional
+        How many proposals to apply together (default :data:`validation.study.proposals.N_APPLY`).
+    page : bool
+        Also the interactive page ``study.html``.
+    progress : callable, optional
+        Receives a line per step of the proposals.
 
     Returns
     -------
     dict
-        The summary (as in summary.json); ``figures`` lists the PNG files written.
+        The summary (as in summary.json); ``figures`` lists the PNG files written, ``page`` the
+        HTML file.
     """
     from validation.study.designs import morris_indices, sample_count, sobol_indices
     from validation.study.spec import base_case
@@ -377,6 +419,31 @@ def write_report(study: Study, frame, out: Path, folder: Path | None = None) -> 
         figs.append(plot_distribution(draws, prob, out / f"{name}_vcr_distribution.png",
                                       f"{name}: V_cr under random uneven wear", base_v, V_min, V_max))
     summary["mode_classes"] = mode_classes(frame, base["mode_class"])
+    if "nl_status" in frame.columns and frame["nl_status"].notna().any():
+        summary["nonlinear"] = nonlinear_summary(frame)
+        base_nl = frame.loc[frame["sample"] == 0, "V_nl_m_s"] if study.design == "oat" else frame["V_nl_m_s"].iloc[:0]
+        if np.isfinite(frame["V_nl_m_s"].to_numpy(dtype=float)).any():
+            figs.append(plot_against_parameters(
+                study, frame, out / f"{name}_vnl_vs_parameters.png", f"{name}: nonlinear V_nl against each parameter",
+                float(base_nl.iloc[0]) if len(base_nl) else math.nan, column="V_nl_m_s", label="V_nl (m/s)"))
+    if proposals and math.isfinite(base_v):
+        from validation.study.proposals import N_APPLY, design_proposals, plot_proposals
+
+        try:
+            dp = design_proposals(study, N_APPLY if n_apply is None else n_apply, progress=progress)
+        except (ValueError, ArithmeticError) as exc:  # e.g. a crossing that does not move with a parameter
+            summary["notes"].append(f"design proposals not computed: {type(exc).__name__}: {exc}")
+        else:
+            summary["proposals"] = dp.to_dict()
+            if dp.proposals:
+                figs.append(plot_proposals(dp, out / f"{name}_proposals.png",
+                                           f"{name}: design proposals against hunting"))
+    elif proposals:
+        summary["notes"].append("design proposals not computed: the base case has no critical speed in the range")
+    if page:
+        from validation.study.html_page import write_page
+
+        summary["page"] = write_page(study, frame, base, out / "study.html").name
     summary["figures"] = [p.name for p in figs]
     summary = _clean(summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
@@ -441,13 +508,32 @@ def summary_markdown(s: dict) -> str:
     for k, r in mc["V_cr_range_by_class"].items():
         lines.append(f"- {k}: V_cr {r[0]:.3f}..{r[1]:.3f} m/s")
     lines.append("")
+    if "nonlinear" in s:
+        nl = s["nonlinear"]
+        lines += ["## Nonlinear critical speed", "",
+                  "Statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(nl["statuses"].items())) + "."]
+        if "V_nl_m_s" in nl:
+            v, r = nl["V_nl_m_s"], nl["V_nl_over_V_cr"]
+            lines.append(f"V_nl over {nl['n_with_V_nl']} samples: min {v['min']:.3f}, median {v['median']:.3f}, max "
+                         f"{v['max']:.3f} m/s; V_nl / V_cr from {r['min']:.3f} to {r['max']:.3f} (median "
+                         f"{r['median']:.3f}).")
+        if "elapsed_s" in nl:
+            lines.append(f"Cost of the nonlinear search: median {nl['elapsed_s']['median']:.2f} s a sample.")
+        lines += [f"- sample {f['sample']}: {f['nl_status']}: {f['nl_error']}" for f in nl["failures"]] + [""]
+    if "proposals" in s:
+        from validation.study.proposals import proposals_markdown
+
+        lines += proposals_markdown(s["proposals"])
     if s["failures"]:
         lines += ["## Failed samples", ""] + [f"- sample {f['sample']}: {f['error']}" for f in s["failures"]] + [""]
     if s["notes"]:
         lines += ["## Notes", ""] + [f"- {n}" for n in s["notes"]] + [""]
+    if s.get("page"):
+        lines += ["## Interactive page", "", f"[{s['page']}]({s['page']}): V_cr against a chosen parameter, filtered "
+                  "by mode class and status, each point's sample on hover (one file, no server).", ""]
     lines += ["## Figures", ""] + [f"![{f}]({f})" for f in s["figures"]] + [""]
     return "\n".join(lines)
 
 
-__all__ = ["base_result", "component_ranking", "independent_draws", "mode_classes", "oat_effects", "probability_below",
-           "regression_effects", "summary_markdown", "write_report"]
+__all__ = ["base_result", "component_ranking", "independent_draws", "mode_classes", "nonlinear_summary", "oat_effects",
+           "probability_below", "regression_effects", "summary_markdown", "write_report"]
