@@ -44,6 +44,9 @@ from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run
     FloorPoint,
     floor_points,
     floor_motion,
+    frame_points,
+    check_track,
+    response,
     VehicleSimulationError,
     VehicleResponse,
     full_state,
@@ -60,7 +63,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
              offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
              atol: float = 1e-11, y_stop: float | None = None, method: str = "DOP853",
              progress: Callable[[float], None] | None = None, derived: bool = True,
-             floor_height: float | None = None, engine: str = "reference") -> VehicleResponse:
+             floor_height: float | None = None, engine: str = "reference", track=None) -> VehicleResponse:
     """Integrate the vehicle from ``state0`` (or a lateral offset ``y0``) at speed V.
 
     Parameters
@@ -102,11 +105,17 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         (``method``). ``"compiled"``: the same equations and outputs on the compiled path
         (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`: numba kernels,
         RK45 with restarts at every wheelset's contact jumps; ``method`` is not used).
+    track : railcore.track_input.TrackInput, optional
+        Irregular track (``docs/track_irregularities.md``, T7-T14): wheelset j meets the rails at
+        s_j(t) = s0 + x(t) + (a_j - a_lead), x(t) = V t + rate t^2 / 2; its contact is evaluated on
+        its displaced rails, and its y is relative to them. None: nominal track.
 
     Raises
     ------
     VehicleSimulationError
         ``kind`` "flange_climb" (left a table on its flange) or "numerical".
+    railcore.errors.CaseError
+        A measured track that the run would leave (naming its file and length).
     railcore.errors.ModelError
         ``engine="compiled"`` for a model the compiled path does not take (textbook kinematics:
         :func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal`).
@@ -118,10 +127,12 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
 
         return simulate_compiled(model, V, state0, t_end, y0=y0, offset=offset, rate=rate,
                                  output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop,
-                                 progress=progress, derived=derived, floor_height=floor_height)
+                                 progress=progress, derived=derived, floor_height=floor_height, track=track)
     if engine != "reference":
         raise ValueError(f"engine must be 'reference' or 'compiled', got {engine!r}")
     from scipy.integrate import solve_ivp
+
+    check_track(track, V, rate, t_end)
 
     n = model.n_dof
     s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else full_state(model, state0)
@@ -132,13 +143,17 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     def speed(t):
         return V0 + rate * t
 
+    def distance(t):
+        return V0 * t + 0.5 * rate * t * t
+
     def rhs(t, s):
         last["t"], last["s"] = t, s
         if progress is not None and t - reported[0] >= 0.01 * t_end:
             reported[0] = t
             progress(t / t_end)
         # warm start: the last evaluation's loads, within tol of this one's after one or two passes
-        d = dynamics(model, s[:n], s[n:2 * n], speed(t), normal_loads=last["loads"], s=s[2 * n:])
+        d = dynamics(model, s[:n], s[n:2 * n], speed(t), normal_loads=last["loads"], s=s[2 * n:], track=track,
+                     x=distance(t), rate=rate)
         last["loads"] = d.normal_loads
         last["nfev"] += 1
         last["passes"] += int(d.iterations.max())
@@ -181,12 +196,13 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         event = "y_stop" if (y_stop is not None and hit and hit[0] == 0) else "flange_climb"
     t = sol.t
     speeds = speed(t)
-    loads = acc = forces = None
-    points = floor_points(model, floor_height)
+    der = None
+    points, frame = floor_points(model, floor_height), frame_points(model)
     wall_derived = time.perf_counter()
     if derived:
-        loads, acc, forces = derived_outputs(model, points, sol.y, speeds, lambda q, qd, s, V, warm: dynamics(
-            model, q, qd, V, normal_loads=warm, solve_loads=True, s=s))
+        der = derived_outputs(model, points, sol.y, speeds, lambda q, qd, s, V, warm, tk: dynamics(
+            model, q, qd, V, normal_loads=warm, solve_loads=True, s=s, track=track, x=distance(tk), rate=rate),
+            times=t, frame=frame)
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
@@ -195,11 +211,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
              "load_passes_per_evaluation": last["passes"] / max(last["nfev"], 1), "wall_time_s": wall,
              "derived_wall_time_s": wall_derived if derived else 0.0,
              "s_per_simulated_s": wall / simulated if simulated > 0 else float("nan")}
-    return VehicleResponse(t=t, coordinates=model.coordinates, q=sol.y[:n], q_dot=sol.y[n:2 * n], speed=speeds,
-                           wheelsets=tuple(p.body.name for p in model.parts if p.is_wheelset),
-                           normal_loads=loads, floor=points, floor_acceleration=acc if points else None,
-                           event=event, stats=stats, dampers=tuple(d.name for d in model.dampers),
-                           s=sol.y[2 * n:], damper_force=forces)
+    return response(model, t, sol.y, speeds, points, frame, der, event, stats, track)
 
 
 # --------------------------------------------------------------------------------------------------
