@@ -133,14 +133,32 @@ class ExudynVehicleSimulator(ExudynSimulator):
     vehicles runs on the same profiles; a wheelset that leaves its table raises the same error).
     Maxwell yaw dampers run as in :func:`exudyn_models.vehicle.simulate` (their massless
     junctions integrated as they are, each dashpot at rest at the start); the fingerprint keys
-    them through the vehicle."""
+    them through the vehicle.
+
+    An uneven vehicle (different wheels or creep per side) runs about its steady state, not the
+    centred pose: ``y0`` displaces w1 from its steady lateral position y_ss (the rest pose of the
+    run's own contact forces, :func:`exudyn_models.vehicle.steady_state` with ``forces``, where
+    :func:`exudyn_models.vehicle.simulate` starts the other bodies), and the history is
+    w1.y - y_ss, so that the verdict's amplitudes and zero crossings are those of the oscillation
+    about the steady run (the native simulator's convention). A centred vehicle has y_ss = 0
+    exactly. The flange-climb test reads the absolute lateral positions."""
+
+    def steady_lateral(self, V: float) -> float:
+        """w1's lateral position in the steady run at ``V`` with the run's contact forces, m (0 when
+        the run is centred)."""
+        from exudyn_models.vehicle import steady_state
+
+        steady = steady_state(self.case, float(V), self.contact, forces=self.forces)
+        return 0.0 if steady.centred else float(steady.wheelset_offsets()["w1"]["y"])
 
     def _run(self, V: float, y0: float, t_end: float, report):
         from exudyn_models.vehicle import simulate as simulate_vehicle
 
-        r = simulate_vehicle(self.case, V, y0, t_end, self.contact, step=self.step,
+        y_ss = self.steady_lateral(V)
+        r = simulate_vehicle(self.case, V, y_ss + y0, t_end, self.contact, step=self.step,
                              output_period=self.output_period, forces=self.forces, progress=report)
-        return np.asarray(r.t), np.asarray(r.y["w1"]), tuple(np.asarray(v) for v in r.y.values()), r.stats
+        every = tuple(np.asarray(v) for v in r.y.values())
+        return np.asarray(r.t), np.asarray(r.y["w1"]) - y_ss, every, {**r.stats, "steady_w1_y": y_ss}
 
 
 def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: ContactSettings | None = None,

@@ -22,6 +22,18 @@ again V / r_c over V; gravity and the springs have no V; the gyroscopic and cent
 vanish at rest (the rotor spins about its own axis of symmetry). So q_ss is one pose for every
 speed (eq. U4), which :func:`speed_independent` checks at other speeds and the speed family
 relies on.
+
+The run's own law. A time simulation with saturating creep, load-dependent coefficients or the
+flange spring settles elsewhere: the centred-contact creep forces of an uneven vehicle are not
+small against mu N (the 0.5 mm radius offset of tests/uneven_cases.py strains the cone bogie's
+contacts to ~0.8 of their saturation), so the linear-creep q_ss is not where its oscillations
+decay. :func:`run_steady_state` finds the rest pose of the model's own contact forces: Newton on
+the forward dynamics at rest (with the normal loads' fixed point, D1-D2, and every dashpot at rest),
+
+    J(q_k) dq = -q_ddot(q_k),   J = d q_ddot / dq  (central differences, h = 1e-7 m or rad),   (U6)
+
+with U2's step halving, until max |M q_ddot| <= rtol W_max as in (U1). With linear creep it is
+:func:`steady_state`'s pose (the test holds them equal); a time simulation started there stays.
 """
 
 from __future__ import annotations
@@ -44,6 +56,10 @@ EQUILIBRIUM_RTOL = 1e-9
 MAX_ITERATIONS = 25
 #: A pose whose every coordinate is below this (m, rad) counts as centred in the output.
 CENTRED_TOL = 1e-9
+#: Central-difference step of (U6)'s Jacobian, m or rad: the forward dynamics is smooth between
+#: contact jumps and its rounding is ~1e-13 of the axle load, so h^2 truncation and rounding / h
+#: are both ~1e-11 relative.
+RUN_JACOBIAN_STEP = 1e-7
 
 
 @dataclass(frozen=True)
@@ -274,4 +290,92 @@ def speed_independent(model: VehicleModel, steady: SteadyState, speeds) -> float
     return worst
 
 
-__all__ = ["CENTRED_TOL", "equilibrium_tolerance", "MAX_ITERATIONS", "EQUILIBRIUM_RTOL", "SteadyState", "speed_independent", "steady_state"]
+def _at_rest(model: VehicleModel, q, V: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q_ddot, M q_ddot, s) of the forward dynamics at rest at pose q, every dashpot at rest."""
+    from native_model.vehicle.dynamics import dynamics
+    from native_model.vehicle.part_jacobians import mass_matrix
+
+    z = np.zeros(model.n_dof)
+    s = steady_states(model, states(model, q, z, V)) if model.dampers else None
+    qdd = dynamics(model, q, z, V, s=s).q_ddot
+    return qdd, mass_matrix(model, q0=q) @ qdd, (np.zeros(0) if s is None else s)
+
+
+def run_steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILIBRIUM_RTOL,
+                     max_iter: int = MAX_ITERATIONS) -> SteadyState:
+    """The rest pose of ``model`` with its own contact forces (saturation, load-dependent creep
+    coefficients, the flange spring), by Newton on the forward dynamics at rest (U6).
+
+    Parameters
+    ----------
+    model : VehicleModel
+        Any contact-force model (e.g. ``vehicle_model(case, forces=case.contact_forces)``).
+    V : float
+        m/s.
+    start : array_like (n_dof,) or dict, optional
+        As :func:`steady_state` (default the centred pose).
+    rtol : float
+        Convergence: max |M q_ddot| <= rtol times the largest axle load (N, or N m).
+    max_iter : int
+
+    Returns
+    -------
+    SteadyState
+        ``residual`` is max |M q_ddot| there.
+
+    Raises
+    ------
+    railcore.errors.ModelError
+        As :func:`steady_state` (no convergence, a contact table left, a singular Jacobian).
+    """
+    V = float(V)
+    if not (np.isfinite(V) and V > 0.0):
+        raise ValueError(f"{model.name}: speed must be finite and positive (m/s), got {V!r}")
+    q = _start(model, start)
+    tol = equilibrium_tolerance(model, rtol)
+    n, h = model.n_dof, RUN_JACOBIAN_STEP
+    k = 0
+    try:
+        qdd, r, s = _at_rest(model, q, V)
+        while True:
+            worst = int(np.argmax(np.abs(r)))
+            if abs(r[worst]) <= tol:
+                return SteadyState(q=q, s=s, coordinates=model.coordinates, speed=V, residual=float(abs(r[worst])),
+                                   iterations=k, tolerance=tol, wheelsets=_wheelset_offsets(model, q))
+            if k == max_iter:
+                break
+            J = np.empty((n, n))
+            for i in range(n):
+                e = np.zeros(n)
+                e[i] = h
+                J[:, i] = (_at_rest(model, q + e, V)[0] - _at_rest(model, q - e, V)[0]) / (2.0 * h)
+            dq = -np.linalg.solve(J, qdd)
+            alpha, best = 1.0, float(abs(r[worst]))
+            for _ in range(21):  # (U2): the largest of 1, 1/2, ... that lowers max |M q_ddot|
+                try:
+                    trial = _at_rest(model, q + alpha * dq, V)
+                except ContactTableRangeError:
+                    trial = None
+                if trial is not None and float(np.max(np.abs(trial[1]))) < best:
+                    break
+                alpha *= 0.5
+            else:
+                raise ModelError(f"{model.name}: the run's steady-state Newton search stalled at V = {V:g} m/s after "
+                                 f"{k} iterations (largest residual {best:.6g} N or N m in {model.coordinates[worst]}). "
+                                 f"{_near_jump(model, q)}")
+            q = q + alpha * dq
+            qdd, r, s = trial
+            k += 1
+    except ContactTableRangeError as exc:
+        raise ModelError(f"{model.name}: the run's steady-state Newton search at V = {V:g} m/s left a contact table "
+                         f"after {k} iterations ({exc})") from None
+    except np.linalg.LinAlgError:
+        raise ModelError(f"{model.name}: the run's steady-state Newton search at V = {V:g} m/s met a singular "
+                         f"Jacobian after {k} iterations") from None
+    raise ModelError(f"{model.name}: the run's steady-state Newton search did not converge at V = {V:g} m/s: after "
+                     f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
+                     f"{model.coordinates[worst]} (tolerance {tol:.3g} N)")
+
+
+__all__ = ["CENTRED_TOL", "equilibrium_tolerance", "MAX_ITERATIONS", "EQUILIBRIUM_RTOL", "SteadyState", "run_steady_state",
+           "speed_independent", "steady_state"]
