@@ -282,6 +282,12 @@ def _cmd_bifurcation(args) -> int:
     return cmd_bifurcation(args)
 
 
+def _cmd_ride(args) -> int:
+    from validation.ride_cli import cmd_ride
+
+    return cmd_ride(args)
+
+
 def _cmd_study(args) -> int:
     from validation.study.cli import cmd_study
 
@@ -359,6 +365,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="DIR", help="write Delta r, contact-angle, roll and conicity PNGs to DIR")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.set_defaults(func=_cmd_contact)
+    from validation.ride_cli import __doc__ as RIDE_DOC, add_ride_arguments
+
+    p = sub.add_parser("ride", help="ride comfort (EN 12299, Sperling) and running stability (EN 14363) on "
+                                    "irregular track, per speed", description=RIDE_DOC.split("\n\n")[0],
+                       epilog="Exit codes: 0 every speed ran and was assessed; 1 a run failed; 2 bad input; "
+                              "130 interrupted.")
+    add_ride_arguments(p)
+    p.set_defaults(func=_cmd_ride)
     from validation.study.cli import DESCRIPTION as STUDY_DESCRIPTION, HELP as STUDY_HELP, add_study_arguments
 
     p = sub.add_parser("study", help=STUDY_HELP, description=STUDY_DESCRIPTION)
