@@ -155,6 +155,42 @@ def test_symmetric_vehicle_runs_centred_from_a_perturbed_start():
     assert s2.iterations == 0 and s2.centred
 
 
+def test_run_steady_state_with_linear_creep_is_the_linearization_pose(uneven):
+    # (U6) on the forward dynamics at rest and (U1) on the residual solve the same equations with
+    # linear creep: the poses agree to 1e-12 m (Newton's tolerance is 1e-9 W; both end well below)
+    from native_model.vehicle.steady_state import run_steady_state
+
+    _, model = uneven
+    a, b = steady_state(model, V), run_steady_state(model, V)
+    assert np.max(np.abs(a.q - b.q)) < 1e-12
+    assert run_steady_state(vehicle_model(cone_bogie_case()), V).iterations == 0
+
+
+def test_run_steady_state_with_saturation_against_exudyn(uneven):
+    # With the case's saturating law (Shen-Hedrick-Elkins, mu 0.3) the rest pose moves: the steady
+    # creep forces of the 0.5 mm radius offset are a large fraction of mu N (w1.y -1.270 mm against
+    # -1.342 mm with linear creep). The Exudyn vehicle's static equilibrium with the same law, an
+    # independent formulation with elastic contact, tends to it as 1/k_n: measured differences up
+    # to 1.4e-3 of each offset's largest value at 4e10 N/m and a quarter of that at 1.6e11;
+    # Richardson-extrapolated, (4 q(1.6e11) - q(4e10)) / 3 agrees to 2e-5 of it (measured
+    # <= 8.7e-7; 6.4e11 N/m does not converge with saturation).
+    import exudyn_models.vehicle as ev
+    from exudyn_models.wheelset import ContactSettings
+    from native_model.vehicle.steady_state import run_steady_state
+
+    case, linear = uneven
+    native = run_steady_state(vehicle_model(case, forces=case.contact_forces), V).wheelset_offsets()
+    lin = steady_state(linear, V).wheelset_offsets()
+    assert native["w1"]["y"] > lin["w1"]["y"] + 5e-5  # saturation moves it by > 5 % of the offset
+    ex = {kn: ev.steady_state(case, V, ContactSettings(k_n=kn), forces=case.contact_forces).wheelset_offsets()
+          for kn in (4e10, 1.6e11)}
+    for key in ("y", "psi", "phi"):
+        scale = max(abs(native[w][key]) for w in native)
+        for w in native:
+            rigid = (4.0 * ex[1.6e11][w][key] - ex[4e10][w][key]) / 3.0
+            assert abs(rigid - native[w][key]) <= 2e-5 * scale, (w, key)
+
+
 def test_symmetric_linearization_is_bit_for_bit_the_centred_one():
     model = vehicle_model(cone_bogie_case())
     auto = nvl.linearize(model, V)
