@@ -468,6 +468,42 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
                          tuple(missing), curves)
 
 
-__all__ = ["ALPHA", "F0_RANGE", "NMV_LIMIT", "PointComfort", "RideSettings", "RunAssessment", "RunCurves",
-           "SlidingCriterion", "UNVERIFIED", "WZ_LIMIT", "assess_run", "bogie_mass",
+# --------------------------------------------------------------------------------------------------
+# a sweep over speeds
+# --------------------------------------------------------------------------------------------------
+
+def failing_speed(results, criterion: str):
+    """(first failing speed, the speed where value / limit crosses 1 by linear interpolation
+    between the last passing and the first failing speed of the sweep), m/s, or (None, None)."""
+    pts = []
+    for r in sorted((r for r in results if r.assessment is not None), key=lambda r: r.speed):
+        ratio = criterion_ratio(r.assessment, criterion)
+        if ratio is not None:
+            pts.append((r.speed, ratio))
+    for (v0, q0), (v1, q1) in zip([(None, None)] + pts[:-1], pts):
+        if q1 > 1.0:
+            if v0 is None or q0 > 1.0:
+                return v1, None
+            return v1, v0 + (1.0 - q0) * (v1 - v0) / (q1 - q0)
+    return None, None
+
+
+#: The criteria of the summary: key, label.
+CRITERIA = (("comfort_N_MV", "EN 12299 N_MV"), ("comfort_Wz", "Sperling Wz"),
+            ("stability_normal", "EN 14363 normal (Sum Y)"), ("stability_simplified", "EN 14363 simplified (frame y'')"))
+
+
+def criterion_ratio(a, criterion: str) -> float | None:
+    """The criterion's value over its limit (> 1 fails), or None when not assessed."""
+    s = a.settings
+    if criterion == "comfort_N_MV":
+        return None if a.N_MV is None else a.N_MV / s.nmv_limit
+    if criterion == "comfort_Wz":
+        return None if a.wz_max is None else a.wz_max / s.wz_limit
+    crits = a.normal if criterion == "stability_normal" else a.simplified
+    return max((c.ratio for c in crits), default=None)
+
+
+__all__ = ["ALPHA", "CRITERIA", "F0_RANGE", "NMV_LIMIT", "PointComfort", "RideSettings", "RunAssessment", "RunCurves",
+           "SlidingCriterion", "UNVERIFIED", "WZ_LIMIT", "assess_run", "bogie_mass", "criterion_ratio", "failing_speed",
            "point_comfort", "sampling_rate", "sliding_criterion", "spectral_peak", "welch_psd"]

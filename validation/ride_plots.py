@@ -195,7 +195,7 @@ def plot_sliding(results, path, title: str = ""):
 
 def plot_criteria(results, path, crit=None, title: str = ""):
     """Each criterion's value over its limit against speed (1: the limit), with V_cr and V_nl."""
-    from validation.ride_cli import CRITERIA, criterion_ratio
+    from validation.ride import CRITERIA, criterion_ratio
 
     ok = [r for r in results if r.assessment is not None]
     fig, ax = plt.subplots(figsize=(8.5, 4.8), layout="constrained")
