@@ -379,3 +379,21 @@ def test_yaw_dampers_rest_at_the_steady_state_and_linearize_there():
     _, K_all = nvl.full_jacobians(model, V, ss.q, ss.s)
     _, K_parts = nvl.part_jacobians(model, V, q0=ss.q)
     assert np.max(np.abs(K_parts + K_d - K_all)) <= 1e-10 * np.max(np.abs(K_all))
+
+
+def test_exudyn_simulator_runs_an_uneven_vehicle_about_its_steady_state():
+    # The Exudyn vehicle simulator's y0 displaces w1 from its steady lateral position with the
+    # run's saturating law (-1.26 mm here), and its history is measured from there: a run from
+    # y0 = 0 starts at the equilibrium Exudyn's own Newton found, so it stays there (measured
+    # 7.5e-14 m over 0.3 s; 1e-9 m allowed for the integrator), and reads 0 instead of the offset.
+    # A symmetric bogie has y_ss = 0 exactly (its runs as before).
+    from exudyn_models.nonlinear_simulator import exudyn_vehicle_simulator
+
+    case = uneven_bogie()
+    sim = exudyn_vehicle_simulator(case, case.contact_forces)
+    y_ss = sim.steady_lateral(20.0)
+    assert y_ss == pytest.approx(-1.2646e-3, rel=1e-3)
+    h = sim.simulate(20.0, 0.0, 0.1)
+    assert h.y[0] == 0.0 and np.max(np.abs(h.y)) < 1e-9 and h.stats["steady_w1_y"] == y_ss
+    symmetric = cone_bogie_case()
+    assert exudyn_vehicle_simulator(symmetric, symmetric.contact_forces).steady_lateral(20.0) == 0.0
