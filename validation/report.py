@@ -285,6 +285,9 @@ def _markdown(all_metrics: list[dict], prov: dict, cases, out: Path) -> str:
                          f"{'PASS' if c['pass'] else 'FAIL'} |")
     lines += ["", f"{n_pass} of {n_all} checks pass.", ""]
     lines += _vehicle_markdown(vehicles, out)
+    from validation.ride_comparison import ride_markdown
+
+    lines += ride_markdown(vehicles)
     lines += ["## Native vs Exudyn: suspended wheelsets", ""]
     for m in all_metrics:
         e = m.get("exudyn", {})
@@ -418,6 +421,10 @@ def validate(cases_or_files: list | None, report_dir: str | Path, progress=None,
             all_metrics.append(validate_vehicle_case(case, out, progress, full=full))
         else:
             all_metrics.append(validate_case(case, out, progress, full=full, run_progress=run_progress))
+    if full:  # EN 12299 / EN 14363 on irregular track, native vs Exudyn (validation/ride_comparison.py)
+        from validation.ride_comparison import validate_ride
+
+        validate_ride(cases, all_metrics, out, progress)
     passed = all(c["pass"] for m in all_metrics for c in m["checks"])
     (out / "metrics.json").write_text(json.dumps({"pass": passed, "provenance": prov, "versions": prov["versions"],
                                                   "cases": all_metrics}, indent=1, default=float))

@@ -89,9 +89,10 @@ def compare_assessments(native, exudyn, rtol: float = NMV_RTOL) -> RideCompariso
     return RideComparison(native.speed, tuple(q), rtol)
 
 
-def compare_models(case, V: float, track, *, rtol: float = NMV_RTOL, progress=None, run_progress=None):
+def compare_models(case, V: float, track, *, rtol: float = NMV_RTOL, store=None, progress=None, run_progress=None):
     """Both models' runs of ``case`` at ``V`` (m/s) on ``track`` (a
-    :class:`validation.ride_cli.TrackSpec`), assessed alike and compared.
+    :class:`validation.ride_cli.TrackSpec`), assessed alike and compared; each finished run kept
+    in ``store`` (a :class:`validation.ride_cli.RideStore`) and re-used from it.
 
     Returns
     -------
@@ -108,11 +109,69 @@ def compare_models(case, V: float, track, *, rtol: float = NMV_RTOL, progress=No
         def settings_of(V, runner=runner):
             return RideSettings(t_skip=runner.t_skip_distance / V)
 
-        results[model] = run_sweep(runner, [V], settings_of, progress=progress, run_progress=run_progress)[0]
+        results[model] = run_sweep(runner, [V], settings_of, store=store, progress=progress,
+                                   run_progress=run_progress)[0]
     doc = {m: r.to_json() for m, r in results.items()}
     if any(r.assessment is None for r in results.values()):
         return None, doc
     return compare_assessments(results["native"].assessment, results["exudyn"].assessment, rtol), doc
 
 
-__all__ = ["NMV_RTOL", "QuantityDifference", "RideComparison", "compare_assessments", "compare_models"]
+#: ``validate --full``'s ride comparison: the built-in car at 200 km/h on 600 m of ERRI (German)
+#: high-disturbance track, seed 0 (10.8 s simulated: two 5 s blocks after the fade-in; the Exudyn
+#: car runs about 60 times slower than real time, some 11 minutes).
+FULL_CASE, FULL_SPEED, FULL_TRACK, FULL_LENGTH = "manchester_car", 200.0 / 3.6, "german_high", 600.0
+
+
+def validate_ride(cases, all_metrics: list, out, progress=print) -> None:
+    """``railhunt validate --full``'s ride comparison (:data:`FULL_CASE` ...), if that case is among
+    ``cases``: its check (N_MV within :data:`NMV_RTOL` at every floor point, native against
+    Exudyn) and figures are added to that case's metrics (``metrics["ride"]``, ``["checks"]``)."""
+    import json
+
+    from validation.compare import check
+    from validation.ride_cli import RideStore, build_track
+
+    for case, metrics in zip(cases, all_metrics):
+        if case.name != FULL_CASE:
+            continue
+        progress(f"  {case.name}: ride comfort on {FULL_TRACK} track at {FULL_SPEED:.2f} m/s, native and Exudyn")
+        track = build_track(FULL_TRACK, length=FULL_LENGTH)
+        store = RideStore(out / f"{case.name}_ride_validate_store.json")  # resumable, as the rest of --full
+        comparison, runs = compare_models(case, FULL_SPEED, track, store=store, progress=progress)
+        metrics["ride"] = {"track": track.to_json(), "runs": runs,
+                           "comparison": None if comparison is None else comparison.to_json()}
+        (out / f"{case.name}_ride_native_vs_exudyn.json").write_text(json.dumps(metrics["ride"], indent=1))
+        if comparison is None:
+            failed = "; ".join(f"{m}: {r['failure']['kind']} ({r['failure']['message']})"
+                               for m, r in runs.items() if "failure" in r)
+            metrics["checks"].append(check("ride N_MV (EN 12299), native vs Exudyn", None, None, None, NMV_RTOL,
+                                           detail=f"a run failed: {failed}"))
+            continue
+        worst = max((q for q in comparison.quantities if q.judged), key=lambda q: abs(q.relative))
+        metrics["checks"].append(check(
+            f"ride N_MV (EN 12299) on {FULL_TRACK} track at {FULL_SPEED * 3.6:.0f} km/h, native vs Exudyn",
+            worst.native, worst.exudyn, abs(worst.relative), NMV_RTOL,
+            detail=f"worst floor point: {worst.name}"))
+
+
+def ride_markdown(all_metrics: list) -> list[str]:
+    """The report's lines of the ride comparison (``--full``), empty when it did not run."""
+    lines = []
+    for m in all_metrics:
+        ride = m.get("ride")
+        if not ride or not ride.get("comparison"):
+            continue
+        c = ride["comparison"]
+        lines += [f"### {m['case']}: ride comfort and running stability, native vs Exudyn", "",
+                  f"Track {ride['track']['source']}, {ride['track']['length_m']:g} m, at {c['speed_m_s']:.2f} m/s; "
+                  f"N_MV judged at {100 * c['rtol']:g} % (docs/ride_quality.md), the rest reported.", "",
+                  "| quantity | native | Exudyn | Exudyn / native - 1 |", "|---|---|---|---|"]
+        lines += [f"| {q['name']}{' (judged)' if q['judged'] else ''} | {q['native']:.5g} | {q['exudyn']:.5g} | "
+                  f"{100 * q['relative']:+.2f} % |" for q in c["quantities"]]
+        lines.append("")
+    return lines
+
+
+__all__ = ["FULL_CASE", "NMV_RTOL", "QuantityDifference", "RideComparison", "compare_assessments", "compare_models",
+           "ride_markdown", "validate_ride"]
