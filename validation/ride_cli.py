@@ -390,7 +390,7 @@ def speed_line(r: SpeedResult) -> str:
     head = f"V = {r.speed:.3f} m/s ({r.speed * KMH_PER_M_S:.1f} km/h)"
     tail = " [stored]" if r.stored else f" ({r.sim_time:.1f} s simulated in {r.wall_time:.1f} s)"
     if r.failure is not None:
-        return f"{head}: FAILED: {r.failure.describe()}{tail}"
+        return f"{head}: FAILED: {r.failure.describe()}{' [stored]' if r.stored else f' (after {r.wall_time:.1f} s)'}"
     a = r.assessment
     nmv = "-" if a.N_MV is None else f"{a.N_MV:.3f}"
     worst = max((c.ratio for c in (*a.normal, *a.simplified)), default=float("nan"))

@@ -35,7 +35,9 @@ _FOOT = "limits and scales unverified: docs/ride_quality.md"
 
 
 def _foot(fig, text: str = _FOOT) -> None:
-    fig.text(0.01, 0.005, text, fontsize=7, color="0.35", ha="left", va="bottom")
+    # a strip kept free below the constrained layout, so that the note never meets an axis label
+    fig.get_layout_engine().set(rect=(0.0, 0.035, 1.0, 0.965))
+    fig.text(0.01, 0.008, text, fontsize=7, color="0.35", ha="left", va="bottom")
 
 
 def _worst_point(a):
@@ -54,6 +56,9 @@ def plot_floor_psd(results, path, title: str = ""):
             pos = c.psd_f > 0
             ax.loglog(c.psd_f[pos], c.psd[f"{p.point}.a{axis}"][pos], color=f"C{k}", lw=1.1,
                       label=f"{r.speed * KMH_PER_M_S:.0f} km/h, floor {p.point}")
+        tops = [float(np.max(r.assessment.curves.psd[f"{_worst_point(r.assessment).point}.a{axis}"])) for r in ok]
+        if tops and max(tops) > 0.0:
+            ax.set_ylim(max(tops) * 1e-7, max(tops) * 3.0)  # seven decades: the weighted band and its tails
         ax.set_xlabel("f (Hz)")
         ax.set_ylabel(f"PSD of a_{axis} ((m/s$^2$)$^2$/Hz)")
         ax.grid(alpha=0.3, which="both")
@@ -103,7 +108,7 @@ def plot_comfort(results, path, crit=None, title: str = ""):
     """N_MV (worst floor point, and each point) and the largest block Wz against speed, over the
     comfort scale's and Sperling's bands."""
     ok = [r for r in results if r.assessment is not None and r.assessment.comfort]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.6), layout="constrained")
     V = _speeds_kmh(ok)
     names = [p.point for p in ok[0].assessment.comfort] if ok else []
     nmv_top = max([2.2] + [1.15 * r.assessment.N_MV for r in ok])
@@ -140,7 +145,7 @@ def plot_comfort(results, path, crit=None, title: str = ""):
         ax.grid(alpha=0.3)
         plain_ticks(ax)
         add_speed_axis(ax)
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
         if V.size:
             right = max(V.max(), *(crit.get(key) * KMH_PER_M_S for key in ("linear_m_s", "nonlinear_m_s")
                                    if crit and crit.get(key) is not None)) if crit else V.max()
@@ -160,7 +165,7 @@ def plot_sliding(results, path, title: str = ""):
     wheelset with the largest (Sum Y) r.m.s. (left) and the frame point with the largest
     acceleration r.m.s. (right)."""
     ok = [r for r in results if r.assessment is not None]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.6), layout="constrained")
     for ax, method, unit, scale, what in ((axes[0], "normal", "kN", 1e-3, "(Sum Y) r.m.s."),
                                           (axes[1], "simplified", "m/s$^2$", 1.0, "frame y'' r.m.s.")):
         top, limits = 1e-9, set()
@@ -176,13 +181,13 @@ def plot_sliding(results, path, title: str = ""):
             top = max(top, c.limit * scale, float(np.max(rms)) * scale)
         for lim in sorted(limits):
             ax.axhline(lim, color="tab:red", lw=1.3, label=f"limit {lim:.3g} {unit}")
-        ax.set_ylim(0.0, 1.25 * top)
+        ax.set_ylim(0.0, 1.1 * top)
         ax.set_xlabel("track distance run at the 100 m window's end (m)")
         ax.set_ylabel(f"{what} ({unit}), band f0 $\\pm$ 2 Hz")
         ax.grid(alpha=0.3)
         plain_ticks(ax)
         if limits:
-            ax.legend(fontsize=7, loc="upper left")
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14))
         else:
             ax.text(0.5, 0.5, "not assessed (no such series in the responses)", transform=ax.transAxes,
                     ha="center")
@@ -198,7 +203,7 @@ def plot_criteria(results, path, crit=None, title: str = ""):
     from validation.ride import CRITERIA, criterion_ratio
 
     ok = [r for r in results if r.assessment is not None]
-    fig, ax = plt.subplots(figsize=(8.5, 4.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(10.5, 4.8), layout="constrained")
     V = _speeds_kmh(ok)
     markers = ("o", "s", "^", "D")
     for (key, label), m in zip(CRITERIA, markers):
@@ -217,7 +222,7 @@ def plot_criteria(results, path, crit=None, title: str = ""):
     ax.grid(alpha=0.3)
     plain_ticks(ax)
     add_speed_axis(ax)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     _title(ax, title or "ride and stability criteria against speed, with the critical speeds")
     _foot(fig)
     return _save(fig, path)
