@@ -347,6 +347,7 @@ def find_critical_speeds(
     tol: float = 1e-6,
     coordinate_pair: tuple[str, str] = ("y", "psi"),
     scan: str = "grid",
+    decouple: bool = True,
 ) -> CriticalSpeedResult:
     """Find every speed in ``[V_min, V_max]`` where the least damping ratio crosses ``zeta_min``.
 
@@ -373,6 +374,11 @@ def find_critical_speeds(
         reach the boundary (eqs. S1-S4 of the module docstring), each crossing refined by a
         safeguarded secant from the interpolant's root; the scan arrays then hold the uneven
         speeds it evaluated.
+    decouple : bool, optional
+        Adaptive scan only: solve the groups of states that the family does not couple (eq. S5,
+        :meth:`~railcore.linear_system.LaurentSpeedFamily.decoupled_blocks`) as separate
+        eigenproblems (default True); False solves the whole state matrix at every speed, the
+        exact twin.
 
     Returns
     -------
@@ -400,7 +406,7 @@ def find_critical_speeds(
         family, V_min, V_max, n_scan, zeta_min, tol, coordinate_pair
     )
     if scan == "adaptive":
-        return _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair)
+        return _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair, decouple)
     if scan != "grid":
         raise ValueError(f"scan: got {scan!r}, expected 'grid' or 'adaptive'")
     coordinates = tuple(family.coordinates)
@@ -494,13 +500,29 @@ def find_critical_speeds(
     )
 
 
-def _describe(family, V, targets, zeta_min, coordinates, pair, direction) -> CriticalSpeed:
-    """Eigenvalue, frequency and mode shape of the crossing at speed V."""
+def _describe(family, V, targets, zeta_min, coordinates, pair, direction, blocks=None) -> CriticalSpeed:
+    """Eigenvalue, frequency and mode shape of the crossing at speed V (``blocks``: eq. S5)."""
     n = len(coordinates)
-    lam, vectors = np.linalg.eig(family.state_matrix(V))
-    candidates = np.flatnonzero(_physical(lam, targets))
-    k = candidates[np.argmax(lam[candidates].real + zeta_min * np.abs(lam[candidates]))]
-    eigenvalue, shape = complex(lam[k]), vectors[:n, k]
+    A = family.state_matrix(V)
+    if blocks is None:
+        lam, vectors = np.linalg.eig(A)
+        candidates = np.flatnonzero(_physical(lam, targets))
+        k = candidates[np.argmax(lam[candidates].real + zeta_min * np.abs(lam[candidates]))]
+        eigenvalue, shape = complex(lam[k]), vectors[:n, k]
+    else:
+        # the crossing mode from every eigenvalue, its vector from its own group only
+        lam = _eigenvalues(A, blocks)
+        candidates = np.flatnonzero(_physical(lam, targets))
+        k = candidates[np.argmax(lam[candidates].real + zeta_min * np.abs(lam[candidates]))]
+        sizes = np.cumsum([b.size for b in blocks])
+        g = int(np.searchsorted(sizes, k, side="right"))
+        b = blocks[g]
+        lam_b, vectors_b = np.linalg.eig(A[np.ix_(b, b)])
+        j = int(np.argmin(np.abs(lam_b - lam[k])))
+        eigenvalue = complex(lam_b[j])
+        shape = np.zeros(n, dtype=complex)
+        rows = b < n
+        shape[b[rows]] = vectors_b[rows, j]
     if eigenvalue.imag < 0:
         # For a real matrix the conjugate pair member has the conjugate eigenvector.
         eigenvalue, shape = eigenvalue.conjugate(), np.conj(shape)
@@ -537,7 +559,7 @@ def _describe(family, V, targets, zeta_min, coordinates, pair, direction) -> Cri
 # --------------------------------------------------------------------------------------------------
 
 #: The adaptive scan starts from an even grid of this many speeds (at most n_scan).
-ADAPTIVE_INITIAL = 8
+ADAPTIVE_INITIAL = 6
 #: It evaluates at most this many times n_scan speeds; intervals still unresolved then are judged
 #: by the signs of g at their ends, as the grid scan judges all of them (with a RuntimeWarning).
 ADAPTIVE_MAX_FACTOR = 4
@@ -561,25 +583,60 @@ class _Point:
     dlam: np.ndarray
 
 
-def _eigen_point(family, V: float, n: int) -> _Point:
+def _block_derivatives(A: np.ndarray, dA: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lambda, X, d(lambda)/dV) of one (block of the) state matrix: eq. S1."""
+    lam, X = np.linalg.eig(A)
+    try:
+        Y = np.linalg.inv(X)
+    except np.linalg.LinAlgError:  # a defective eigenvalue: no derivative, the interval is bisected
+        Y = np.linalg.pinv(X)
+    return lam, X, np.sum((Y @ dA) * X.T, axis=1)
+
+
+def _eigen_point(family, V: float, n: int, blocks=None) -> _Point:
     """Eigenvalues, unit displacement shapes and speed derivatives at V (eq. S1).
 
     d(lambda_k)/dV = (Y dA/dV X)_kk with Y = X^-1, whose rows are the left eigenvectors scaled so
     that Y X = 1 (the w^H v normalization of :func:`railcore.sensitivity.eigenvalue_derivative`,
     all eigenvalues at once); dA/dV by a central difference of the state matrix with the step
     V eps^(1/3) (as :func:`railcore.sensitivity.state_matrix_speed_derivative`, for any family,
-    with or without first-order states).
+    with or without first-order states). ``blocks``: the family's decoupled state groups (eq. S5),
+    each solved on its own (its eigenvectors zero outside it), or None for the whole matrix.
     """
-    lam, X = np.linalg.eig(family.state_matrix(V))
+    A = family.state_matrix(V)
     h = V * _CBRT_EPS
     dA = (family.state_matrix(V + h) - family.state_matrix(V - h)) / (2.0 * h)
-    try:
-        Y = np.linalg.inv(X)
-    except np.linalg.LinAlgError:  # a defective eigenvalue: no derivative, the interval is bisected
-        Y = np.linalg.pinv(X)
-    dlam = np.sum((Y @ dA) * X.T, axis=1)
-    shapes = X[:n]
+    if blocks is None:
+        lam, X, dlam = _block_derivatives(A, dA)
+        shapes = X[:n]
+    else:
+        parts = [_block_derivatives(A[np.ix_(b, b)], dA[np.ix_(b, b)]) for b in blocks]
+        lam = np.concatenate([p[0] for p in parts])
+        dlam = np.concatenate([p[2] for p in parts])
+        shapes = np.zeros((n, lam.size), dtype=complex)
+        col = 0
+        for b, (_, X, _) in zip(blocks, parts):
+            rows = b < n
+            shapes[b[rows], col:col + b.size] = X[rows]
+            col += b.size
     return _Point(V, lam, shapes / np.maximum(np.linalg.norm(shapes, axis=0), 1e-300), dlam)
+
+
+def _eigenvalues(A: np.ndarray, blocks=None) -> np.ndarray:
+    """Every eigenvalue of A (1/s), block by block when ``blocks`` (eq. S5) are given."""
+    if blocks is None:
+        return np.linalg.eigvals(A)
+    return np.concatenate([np.linalg.eigvals(A[np.ix_(b, b)]) for b in blocks])
+
+
+def _decoupled(family, V_min: float, V_max: float):
+    """The family's decoupled state groups on [V_min, V_max] (eq. S5), or None: the family does not
+    say (it is not a :class:`~railcore.linear_system.LaurentSpeedFamily`) or nothing decouples."""
+    split = getattr(family, "decoupled_blocks", None)
+    if split is None:
+        return None
+    groups = split(V_min, V_max)
+    return groups if len(groups) > 1 else None
 
 
 def _g_and_slope(lam: np.ndarray, dlam: np.ndarray, zeta_min: float) -> tuple[np.ndarray, np.ndarray]:
@@ -621,18 +678,19 @@ def _hermite_extremes(c):
     return hmax, hmin, root, dmin
 
 
-def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> CriticalSpeedResult:
-    """find_critical_speeds(scan="adaptive"): docstring of the module, eqs. S1-S4."""
+def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair, decouple=True) -> CriticalSpeedResult:
+    """find_critical_speeds(scan="adaptive"): docstring of the module, eqs. S1-S5."""
     from scipy.optimize import linear_sum_assignment
 
     coordinates = tuple(family.coordinates)
     n = len(coordinates)
     expected = int(getattr(family, "n_states", 2 * n))
     count = [0]
+    blocks = _decoupled(family, V_min, V_max) if decouple else None
 
     def point(V: float) -> _Point:
         count[0] += 1
-        p = _eigen_point(family, float(V), n)
+        p = _eigen_point(family, float(V), n, blocks)
         if p.lam.size != expected:
             raise ValueError(f"state_matrix has {p.lam.size} eigenvalues, expected {expected} (2n = {2 * n})")
         return p
@@ -675,7 +733,8 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> Criti
         gb, sb = _g_and_slope(lb, db, zeta_min)
         hmax, hmin, root, dmin = _hermite_extremes(_hermite(ga, gb, h * sa, h * sb))
         finite = np.isfinite(defect) & np.isfinite(hmax) & np.isfinite(hmin)
-        one_crossing = (ga * gb < 0.0) & ~root & (dmin > 4.0 * defect)
+        # (<= 0: a crossing on a scan speed, g = 0 there, is the one root of a monotone H_k)
+        one_crossing = (ga * gb <= 0.0) & ~root & (dmin > 4.0 * defect)
         return bool(np.all(finite & ((hmax + defect < 0.0) | (hmin - defect > 0.0) | one_crossing)))  # (S3)
 
     cap = ADAPTIVE_MAX_FACTOR * n_scan
@@ -712,7 +771,7 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> Criti
 
     def g_of(V: float) -> float:
         count[0] += 1
-        lam = np.linalg.eigvals(family.state_matrix(V))
+        lam = _eigenvalues(family.state_matrix(V), blocks)
         return _growth(lam[_physical(lam, targets(V))], zeta_min)
 
     crossings = []
@@ -720,7 +779,7 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair) -> Criti
         V_star = _refine_crossing(ordered[i], ordered[i + 1], float(growth[i]), float(growth[i + 1]), g_of,
                                   physical, zeta_min, tol)
         crossings.append(_describe(family, V_star, targets(V_star), zeta_min, coordinates, pair,
-                                   direction=1 if unstable[i + 1] else -1))
+                                   direction=1 if unstable[i + 1] else -1, blocks=blocks))
         count[0] += 1  # the eigenvector solve in _describe
 
     status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")

@@ -47,6 +47,7 @@ __all__ = [
     "SpeedFamily",
     "LaurentSpeedFamily",
     "state_matrix",
+    "DECOUPLING_RTOL",
 ]
 
 
@@ -251,6 +252,12 @@ class SpeedFamily(Protocol):
         ...
 
 
+#: Relative size (of the largest entry of the state matrix over the speed range) below which an
+#: entry is taken as coupling noise by :meth:`LaurentSpeedFamily.decoupled_blocks`: the
+#: difference-quotient and complex-step linearizations leave 1e-13 to 3e-13 between a laterally
+#: symmetric car's lateral and vertical-longitudinal motions, which do not couple.
+DECOUPLING_RTOL = 1e-10
+
 # Relative tolerance of the fourth-speed consistency check in from_samples. The fit itself is
 # exact up to rounding, amplified by the condition number of the 3x3 speed matrix (about 10
 # for the default speeds), so 1e-9 leaves many digits of margin while catching any V^2 or sqrt(V)
@@ -347,6 +354,53 @@ class LaurentSpeedFamily:
         """Size of the first-order state: 2n plus the internal states."""
         return self._parts[0].shape[0]
 
+    def decoupled_blocks(self, V_min: float, V_max: float, rtol: float = DECOUPLING_RTOL) -> tuple[np.ndarray, ...]:
+        """The state indices in groups that :meth:`state_matrix` does not couple on ``[V_min, V_max]``.
+
+        An entry of ``A(V)`` is bounded on the range by ``B = |A_0| + |A_inv| / V_min + |A_lin| V_max``
+        (the three padded parts); it couples states i and j when ``B_ij`` or ``B_ji`` exceeds
+        ``rtol max B``. The groups are the connected components of that graph, so every entry
+        between two groups is at most ``rtol max B`` in both directions (``docs/vehicle_model.md``,
+        eq. S5: dropping them moves an eigenvalue by the product of the two directions' couplings
+        over its distance to the other group's eigenvalues, second order).
+
+        Parameters
+        ----------
+        V_min, V_max : float
+            Speed range (m/s), ``0 < V_min <= V_max``.
+        rtol : float
+            Relative size below which an entry is coupling noise (default :data:`DECOUPLING_RTOL`).
+
+        Returns
+        -------
+        tuple of int ndarray
+            Sorted state indices per group, the groups ordered by their smallest index; one group
+            holding every state when nothing decouples.
+        """
+        constant, inverse, linear = self._parts
+        bound = np.abs(constant)
+        if inverse is not None:
+            bound = bound + np.abs(inverse) / V_min
+        if linear is not None:
+            bound = bound + np.abs(linear) * V_max
+        coupled = bound > rtol * float(np.max(bound))
+        coupled |= coupled.T
+        N = bound.shape[0]
+        label = np.full(N, -1)
+        groups = []
+        for start in range(N):  # connected components by breadth-first search (N ~ 100)
+            if label[start] >= 0:
+                continue
+            label[start] = len(groups)
+            members, frontier = [start], [start]
+            while frontier:
+                reach = np.flatnonzero(np.any(coupled[frontier], axis=0) & (label < 0))
+                label[reach] = len(groups)
+                members.extend(reach.tolist())
+                frontier = reach.tolist()
+            groups.append(np.array(sorted(members)))
+        return tuple(groups)
+
     def state_matrix(self, V: float) -> np.ndarray:
         """State matrix ``A(V)`` for the state ``[q; q']`` (``[q; q'; s]`` with internal states),
         shape (2n, 2n) (or 2n + m).
@@ -375,6 +429,7 @@ class LaurentSpeedFamily:
         *,
         check_speed: float | None = None,
         rtol: float = _FROM_SAMPLES_RTOL,
+        check: Callable[["LaurentSpeedFamily", float], float] | None = None,
     ) -> "LaurentSpeedFamily":
         """Recover the six Laurent matrices from linearisations at three speeds.
 
@@ -389,6 +444,11 @@ class LaurentSpeedFamily:
             ``linearize``. Default: the geometric mean of the two largest sample speeds.
         rtol : float
             Relative tolerance of that comparison (default 1e-9).
+        check : callable, optional
+            ``check(family, check_speed) -> relative misfit``: the fourth-speed comparison made
+            by the caller instead of a whole linearization at ``check_speed`` (e.g. the state
+            matrix's action on a probe direction against its own differences there); the family
+            is refused when the misfit exceeds ``rtol``.
 
         Returns
         -------
@@ -466,6 +526,14 @@ class LaurentSpeedFamily:
             first_order=ref.first_order,
         )
 
+        if check is not None:
+            misfit = float(check(family, check_speed))
+            if not misfit <= rtol:
+                raise ValueError(
+                    f"the linear system is not of the form X0 + X_inv/V + X_lin*V: at the check speed "
+                    f"{check_speed:g} m/s the relative misfit is {misfit:.3e} > {rtol:.1e}"
+                )
+            return family
         check = linearize(check_speed)
         if check.coordinates != ref.coordinates or check.M.shape != ref.M.shape:
             raise ValueError("the check sample has different coordinates or size")

@@ -65,8 +65,9 @@ def test_close_crossings_the_grid_misses_are_found(V1, V2):
 
 
 def test_unresolvable_crossings_are_named():
-    # 0.1 m/s apart, below the scan's width floor (145 m/s / 1024): a RuntimeWarning names the interval
-    with pytest.warns(RuntimeWarning, match=r"not resolved .*\[39\.9"):
+    # 0.1 m/s apart, below the scan's width floor (145 m/s / 1024): a RuntimeWarning names the interval,
+    # one that holds both (its ends depend on the initial grid: [39.89, 40.12] from 6 speeds)
+    with pytest.warns(RuntimeWarning, match=r"not resolved .*\[39\.\d+, 40\.1\d*\]"):
         find_critical_speeds(restabilizing_family(40.0, 40.1), 5.0, 150.0, scan="adaptive")
 
 

@@ -31,6 +31,7 @@ The model is separate from the workspace (Pinocchio/RBDL style):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,12 +43,6 @@ JOINT_TYPES = ("revolute", "prismatic")
 _AXIS_UNIT_TOL = 1e-9
 _INERTIA_SYM_TOL = 1e-9
 _INERTIA_PSD_TOL = 1e-9
-
-
-def _readonly(a):
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,6 +84,10 @@ class Link:
     inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
     def __post_init__(self):
+        # cheap checks (a car builds some forty links per model): the inertia's symmetric and
+        # positive semi-definite tests without an eigensolver where it is exactly symmetric and
+        # diagonal (its eigenvalues are then its diagonal); the stored values are those of the
+        # general checks, bit for bit
         who = f"link {self.name!r}"
         if self.joint not in JOINT_TYPES:
             raise ValueError(
@@ -102,9 +101,10 @@ class Link:
                 raise ValueError(f"{who}: {key} must be a real array of shape {shape}") from exc
             if value.shape != shape:
                 raise ValueError(f"{who}: {key} must have shape {shape}, got {value.shape}")
-            if not np.all(np.isfinite(value)):
-                raise ValueError(f"{who}: {key} contains non-finite values")
             arrays[key] = value
+        for key, value in arrays.items():
+            if not np.isfinite(value).all():
+                raise ValueError(f"{who}: {key} contains non-finite values")
         axis_norm = np.linalg.norm(arrays["axis"])
         if abs(axis_norm - 1.0) > _AXIS_UNIT_TOL:
             raise ValueError(f"{who}: axis must be a unit vector, |axis| = {axis_norm!r}")
@@ -112,24 +112,32 @@ class Link:
             mass = float(self.mass)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{who}: mass must be a real number") from exc
-        if not np.isfinite(mass) or mass < 0.0:
+        if not math.isfinite(mass) or mass < 0.0:
             raise ValueError(f"{who}: mass must be finite and >= 0, got {mass!r}")
         J = arrays["inertia"]
-        scale = max(1.0, float(np.max(np.abs(J))))
-        if np.max(np.abs(J - J.T)) > _INERTIA_SYM_TOL * scale:
-            raise ValueError(f"{who}: inertia tensor is not symmetric")
-        J = 0.5 * (J + J.T)
-        min_eig = float(np.min(np.linalg.eigvalsh(J)))
+        scale = max(1.0, float(np.abs(J).max()))
+        if not (J == J.T).all():
+            if np.max(np.abs(J - J.T)) > _INERTIA_SYM_TOL * scale:
+                raise ValueError(f"{who}: inertia tensor is not symmetric")
+            J = 0.5 * (J + J.T)  # (an exactly symmetric J is its own symmetric part, bit for bit)
+        diagonal = np.diag(J)
+        if np.count_nonzero(J) == np.count_nonzero(diagonal):
+            min_eig = float(diagonal.min())
+        else:
+            min_eig = float(np.min(np.linalg.eigvalsh(J)))
         if min_eig < -_INERTIA_PSD_TOL * scale:
             raise ValueError(
                 f"{who}: inertia tensor is not positive semi-definite "
                 f"(smallest eigenvalue {min_eig!r})"
             )
         # exact unit length so Rodrigues stays orthogonal to round-off
-        arrays["axis"] = arrays["axis"] / axis_norm
+        if axis_norm != 1.0:
+            arrays["axis"] = arrays["axis"] / axis_norm
+        arrays["inertia"] = J
         object.__setattr__(self, "mass", mass)
-        for key, value in arrays.items():
-            object.__setattr__(self, key, _readonly(J if key == "inertia" else value))
+        for name, value in arrays.items():
+            value.setflags(write=False)  # fresh arrays of their own: read-only, no second copy
+            object.__setattr__(self, name, value)
 
     @property
     def is_revolute(self) -> bool:

@@ -32,13 +32,14 @@ from .extended_matrices import link_mass_matrices
 from .twist_propagation import joint_motion_propagation_vectors
 
 
-def generalized_inertia(chain, data):
+def generalized_inertia(chain, data, N=None):
     """Generalized inertia ``I = N^T M N`` (n x n) from the DeNOC matrices.
 
-    Requires :func:`forward_kinematics` positions in ``data``.
+    Requires :func:`forward_kinematics` positions in ``data``. ``N``: the natural orthogonal
+    complement (6n x n) of these positions if the caller has it already.
     """
     n = chain.n
-    N = natural_orthogonal_complement(chain, data).reshape(n, 6, n)
+    N = (natural_orthogonal_complement(chain, data) if N is None else np.asarray(N)).reshape(n, 6, n)
     Mk = link_mass_matrices(chain, data)
     return np.einsum("kai,kab,kbj->ij", N, Mk, N)
 

@@ -65,18 +65,26 @@ from native_model.vehicle.steady_state import EQUILIBRIUM_RTOL, equilibrium_tole
 from railcore.errors import ModelError
 from railcore.linear_system import FirstOrderStates, LaurentSpeedFamily, LinearSystem
 
-#: position step h of (V9), m or rad
+#: position step h of (V9), m or rad: the sixth-order difference of a wheelset's lateral y
 POSITION_STEP = 3e-5
+#: step of the fourth-order difference (V9a) of the angles: a wheelset's yaw, a frame's or the
+#: carbody's yaw, pitch and roll (rad)
+ANGLE_STEP = 3e-4
 #: step of the exact two-point differences: velocities (m/s or rad/s) and dashpot elongations (m)
 VELOCITY_STEP = 1.0
 STATE_STEP = 1e-3
-#: (V9): offsets s and weights w_s of the sixth-order central difference
-_OFFSETS = (1.0, 2.0, 3.0)
-_WEIGHTS = (3.0 / 4.0, -3.0 / 20.0, 1.0 / 60.0)
+# the central differences f' ~ sum_s w_s (f(x + s h) - f(x - s h)) / h: exact two points (for a
+# function of degree <= 2 along the direction), fourth order (V9a), sixth order (V9)
+_EXACT, _FOURTH, _SIXTH = 0, 1, 2
+_STENCILS = {_EXACT: ((1.0,), (0.5,)), _FOURTH: ((1.0, 2.0), (2.0 / 3.0, -1.0 / 12.0)),
+             _SIXTH: ((1.0, 2.0, 3.0), (3.0 / 4.0, -3.0 / 20.0, 1.0 / 60.0))}
+_POSITION_STEPS = {_EXACT: POSITION_STEP, _FOURTH: ANGLE_STEP, _SIXTH: POSITION_STEP}
 # the packed model's arrays that map a wheelset's region to its table intervals
 # (native_model.vehicle.compiled_kernels' layout: bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, ...)
 _WI, _WR, _REG_INTERVAL, _EDGES = 2, 5, 9, 11
 _POSITION, _VELOCITY, _STATE = 0, 1, 2
+#: the probe of the fourth-speed check (V11a): fixed pseudo-random weights, one per state
+_PROBE_SEED = 20261217
 
 
 def compiled_refusal(model: VehicleModel) -> str | None:
@@ -135,46 +143,57 @@ def _neighbourhoods(model: VehicleModel) -> list[set]:
     return near
 
 
-def _colouring(near: list[set]) -> list[list[int]]:
-    """(V10): bodies in groups whose closed neighbourhoods are pairwise disjoint, greedily in body
-    order."""
+def _colouring(near: list[set], sizes) -> list[list[int]]:
+    """(V10): bodies in groups whose closed neighbourhoods are pairwise disjoint, greedily, the
+    bodies with the most coordinates first (a car: {b1, w3}, {b2, w1}, {c}, {w2, w4}: a frame's
+    directions carry a wheelset of the other bogie)."""
     groups: list[list[int]] = []
     covered: list[set] = []
-    for b, nb in enumerate(near):
+    for b in sorted(range(len(near)), key=lambda b: (-sizes[b], b)):
         for g, rows in zip(groups, covered):
-            if not rows & nb:
+            if not rows & near[b]:
                 g.append(b)
-                rows |= nb
+                rows |= near[b]
                 break
         else:
             groups.append([b])
-            covered.append(set(nb))
-    return groups
+            covered.append(set(near[b]))
+    return [sorted(g) for g in groups]
 
 
-def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray, kind: int,
-                step: float | None = None) -> np.ndarray:
-    """d f / d(direction) at x0: (V9) along positions, the exact two points along velocities or
-    dashpot elongations (or along a direction in which f is linear or quadratic, with ``step``)."""
-    if kind != _POSITION:
-        h = step if step is not None else (VELOCITY_STEP if kind == _VELOCITY else STATE_STEP)
-        return (kernel(x0 + h * direction, V) - kernel(x0 - h * direction, V)) / (2.0 * h)
-    h = POSITION_STEP
+def _position_class(part, k: int) -> int:
+    """The difference a body's k-th position column takes (module docstring, V9-V9b): exact two
+    points for a translation that enters linearly (a floating body's x, y, z; a wheelset's x),
+    fourth order for an angle (a wheelset's yaw, a floating body's yaw, pitch, roll), sixth order
+    for a wheelset's y (the contact tables)."""
+    joint = part.free[k]
+    if part.is_wheelset:  # linkage coordinates x, y, psi = 0, 1, 2
+        return (_EXACT, _SIXTH, _FOURTH)[joint]
+    return _EXACT if joint < 3 else _FOURTH
+
+
+def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray, stencil: int,
+                step: float) -> np.ndarray:
+    """d f / d(direction) at x0 by the central difference ``stencil`` with step ``step``."""
+    offsets, weights = _STENCILS[stencil]
     out = np.zeros(kernel.n + kernel.m)
-    for s, w in zip(_OFFSETS, _WEIGHTS):
-        out += w * (kernel(x0 + s * h * direction, V) - kernel(x0 - s * h * direction, V))
-    return out / h
+    for s, w in zip(offsets, weights):
+        out += w * (kernel(x0 + s * step * direction, V) - kernel(x0 - s * step * direction, V))
+    return out / step
 
 
 class _Jacobians:
     """J = d[q''; s']/d[q; q'; s] ((n + m) x (2n + m)) of the compiled vehicle about x0, speed by
-    speed: every column at the first speed, the wheelsets' own blocks at the others (V10, V11)."""
+    speed: every column at the first speed (V10), then only what depends on V (V11): the wheelsets'
+    own velocity blocks, or with ``speed_positions`` their position blocks too."""
 
-    def __init__(self, model: VehicleModel, x0: np.ndarray, kernel: _Kernel | None = None):
+    def __init__(self, model: VehicleModel, x0: np.ndarray, kernel: _Kernel | None = None,
+                 speed_positions: bool = False):
         n, m = model.n_dof, len(model.dampers)
         self.n, self.m = n, m
         self.kernel = _Kernel(model, x0[:n]) if kernel is None else kernel
         self.x0 = x0
+        self.speed_positions = speed_positions
         self.index = [np.arange(s.start, s.stop) for s in model.slices().values()]
         near = _neighbourhoods(model)
         # the s' rows a body's coordinates enter: those of the dampers attached to it
@@ -182,10 +201,9 @@ class _Jacobians:
                      or (d.upper is not None and model.index(d.upper) == b)] for b in range(len(model.parts))]
         self.rows = [np.concatenate([self.index[c] for c in sorted(near[b])] + [np.array(attached[b], int)])
                      for b in range(len(model.parts))]
-        self.groups = _colouring(near)
+        self.groups = _colouring(near, [i.size for i in self.index])
+        self.parts = model.parts
         self.wheelsets = [b for b, p in enumerate(model.parts) if p.is_wheelset]
-        self.floating = {b for b, p in enumerate(model.parts) if not p.is_wheelset}
-        self.free = [tuple(p.free) for p in model.parts]  # a floating chain's joints: x, y, z = 0, 1, 2
         self.damper_rows = [np.concatenate([self.index[model.index(d.lower)]]
                                            + ([] if d.upper is None else [self.index[model.index(d.upper)]])
                                            + [np.array([n + i])]) for i, d in enumerate(model.dampers)]
@@ -193,24 +211,36 @@ class _Jacobians:
         self.evaluations = 0
         self.directions = 0
 
-    def _columns(self, V: float, bodies, J, rows_of) -> None:
+    def _directions(self, bodies, kind):
+        """(stencil, [(body, column), ...]) per direction of ``bodies`` (one colour group, or the
+        wheelsets at the other speeds): the k-th direction takes each body's k-th column, the
+        columns of a body in decreasing stencil order, so that the expensive ones share calls."""
+        columns = {}
+        for b in bodies:
+            size = self.index[b].size
+            classes = [(_position_class(self.parts[b], k) if kind == _POSITION else _EXACT) for k in range(size)]
+            columns[b] = sorted(range(size), key=lambda k: -classes[k])
+            columns[b] = [(classes[k], k) for k in columns[b]]
+        out = []
+        for k in range(max(len(c) for c in columns.values())):
+            members = [(b, columns[b][k][1]) for b in bodies if len(columns[b]) > k]
+            out.append((max(columns[b][k][0] for b in bodies if len(columns[b]) > k), members))
+        return out
+
+    def _columns(self, V: float, bodies, J, rows_of, kind) -> None:
         n = self.n
-        for k in range(max(self.index[b].size for b in bodies)):
-            members = [b for b in bodies if self.index[b].size > k]
-            # a floating body's translation enters only u = dc + R a - a and its CG, linearly (V4,
-            # V5): the exact two-point difference, as for the velocities
-            linear = all(b in self.floating and self.free[b][k] < 3 for b in members)
-            for kind in (_POSITION, _VELOCITY):
-                d = np.zeros(2 * n + self.m)
-                for b in members:
-                    d[self.index[b][k] + (0 if kind == _POSITION else n)] = 1.0
-                how = _VELOCITY if kind == _POSITION and linear else kind
-                col = _difference(self.kernel, self.x0, V, d, how, POSITION_STEP if how != kind else None)
-                self.evaluations += 2 * len(_OFFSETS) if how == _POSITION else 2
-                self.directions += 1
-                for b in members:
-                    r = rows_of(b)
-                    J[r, self.index[b][k] + (0 if kind == _POSITION else n)] = col[r]
+        shift = 0 if kind == _POSITION else n
+        for stencil, members in self._directions(bodies, kind):
+            d = np.zeros(2 * n + self.m)
+            for b, k in members:
+                d[self.index[b][k] + shift] = 1.0
+            step = _POSITION_STEPS[stencil] if kind == _POSITION else VELOCITY_STEP
+            col = _difference(self.kernel, self.x0, V, d, stencil, step)
+            self.evaluations += 2 * len(_STENCILS[stencil][0])
+            self.directions += 1
+            for b, k in members:
+                r = rows_of(b)
+                J[r, self.index[b][k] + shift] = col[r]
 
     def at(self, V: float) -> np.ndarray:
         """J at speed V (m/s)."""
@@ -218,11 +248,12 @@ class _Jacobians:
         if self.full is None:
             J = np.zeros((n + m, 2 * n + m))
             for group in self.groups:
-                self._columns(V, group, J, lambda b: self.rows[b])
+                for kind in (_POSITION, _VELOCITY):
+                    self._columns(V, group, J, lambda b: self.rows[b], kind)
             for i in range(m):  # each dashpot on its own: 2 m evaluations
                 d = np.zeros(2 * n + m)
                 d[2 * n + i] = 1.0
-                col = _difference(self.kernel, self.x0, V, d, _STATE)
+                col = _difference(self.kernel, self.x0, V, d, _EXACT, STATE_STEP)
                 self.evaluations += 2
                 self.directions += 1
                 J[self.damper_rows[i], 2 * n + i] = col[self.damper_rows[i]]
@@ -230,8 +261,31 @@ class _Jacobians:
             return J.copy()
         J = self.full.copy()
         if self.wheelsets:
-            self._columns(V, self.wheelsets, J, lambda b: self.index[b])
+            for kind in ((_POSITION, _VELOCITY) if self.speed_positions else (_VELOCITY,)):
+                self._columns(V, self.wheelsets, J, lambda b: self.index[b], kind)
         return J
+
+    def probe_misfit(self, family: LaurentSpeedFamily, V: float) -> float:
+        """(V11a): the family's state matrix at V against the kernel's own differences there, along a
+        pseudo-random position direction (sixth order) and a velocity-and-dashpot direction (exact),
+        relative to the sum of the terms' magnitudes: any entry of J that is not of the family's
+        form shows unless the row's errors cancel along these directions."""
+        n, m = self.n, self.m
+        rng = np.random.default_rng(_PROBE_SEED)
+        weights = rng.uniform(0.5, 1.5, 2 * n + m) * rng.choice((-1.0, 1.0), 2 * n + m)
+        predicted = family.state_matrix(V)[n:]
+        worst = 0.0
+        for lo, hi, stencil, step in ((0, n, _SIXTH, POSITION_STEP), (n, 2 * n + m, _EXACT, VELOCITY_STEP)):
+            d = np.zeros(2 * n + m)
+            d[lo:hi] = weights[lo:hi]
+            if hi > 2 * n:  # the dashpots' elongations at their own step
+                d[2 * n:] *= STATE_STEP / VELOCITY_STEP
+            measured = _difference(self.kernel, self.x0, V, d, stencil, step)
+            self.evaluations += 2 * len(_STENCILS[stencil][0])
+            self.directions += 1
+            scale = np.linalg.norm(np.abs(predicted) @ np.abs(d))
+            worst = max(worst, float(np.linalg.norm(measured - predicted @ d) / scale) if scale > 0 else 0.0)
+        return worst
 
 
 def _reference_state(model: VehicleModel, reference, V: float, kernel_check):
@@ -283,16 +337,22 @@ def _prepare(model: VehicleModel, reference, V: float):
         raise ModelError(why)
     n = model.n_dof
     M0 = mass_matrix(model)
-    centred_kernel = []  # built once, kept when the reference is the centred pose
+    centred = []  # (kernel, f at the centred state): built once, kept when the reference is the centred pose
 
     def centred_verdict(x):
-        centred_kernel.append(_Kernel(model, x[:n]))
-        return _equilibrium_verdict(model, M0, centred_kernel[0](x, V), V)
+        kernel = _Kernel(model, x[:n])
+        centred.append((kernel, kernel(x, V)))
+        return _equilibrium_verdict(model, M0, centred[0][1], V)
 
     x0, q0, steady = _reference_state(model, reference, V, centred_verdict)
     M = M0 if q0 is None else mass_matrix(model, q0)
-    jac = _Jacobians(model, x0, centred_kernel[0] if centred_kernel and q0 is None else None)
-    f0 = jac.kernel(x0, V)
+    if centred and q0 is None:
+        jac = _Jacobians(model, x0, centred[0][0])
+        f0 = centred[0][1]
+    else:
+        jac = _Jacobians(model, x0)
+        f0 = jac.kernel(x0, V)
+    jac.evaluations += 1  # f0
     why = _equilibrium_verdict(model, M, f0, V)
     if why is not None:
         raise ModelError(why)
@@ -333,12 +393,16 @@ class CompiledFamilyInfo:
         The largest |M q''| at the reference state, N or N m.
     steady : SteadyState or None
         The reference when it is not the centred pose.
+    positions_per_speed : bool
+        True when the probe of the fourth speed (V11a) refused the speed-independent stiffness and
+        the wheelsets' position columns were differenced at every speed (with the whole check).
     """
 
     evaluations: int
     directions: int
     equilibrium_residual: float
     steady: object = None
+    positions_per_speed: bool = False
 
 
 def compiled_speed_family(case_or_model, reference=None, speeds=None, *, info: bool = False):
@@ -388,12 +452,19 @@ def compiled_speed_family(case_or_model, reference=None, speeds=None, *, info: b
     def linearize(V: float) -> LinearSystem:
         return _system(model, M, jac.at(V), V)
 
-    family = LaurentSpeedFamily.from_samples(linearize, speeds=tuple(speeds))
+    try:  # (V11): K from the first speed, C's wheelset blocks at all three; the probe checks (V11a)
+        family = LaurentSpeedFamily.from_samples(linearize, speeds=tuple(speeds), check=jac.probe_misfit)
+    except ValueError:
+        # not of that form (a stiffness that depends on V): every wheelset column at every speed,
+        # and the whole fourth-speed comparison of from_samples
+        jac.speed_positions = True
+        family = LaurentSpeedFamily.from_samples(linearize, speeds=tuple(speeds))
     if not info:
         return family
-    return family, CompiledFamilyInfo(jac.evaluations + 1, jac.directions,
-                                      float(np.max(np.abs(M @ f0[:n]))) if n else 0.0, steady)
+    return family, CompiledFamilyInfo(jac.evaluations, jac.directions,
+                                      float(np.max(np.abs(M @ f0[:n]))) if n else 0.0, steady,
+                                      jac.speed_positions)
 
 
-__all__ = ["POSITION_STEP", "STATE_STEP", "VELOCITY_STEP", "CompiledFamilyInfo", "compiled_linearize",
+__all__ = ["ANGLE_STEP", "POSITION_STEP", "STATE_STEP", "VELOCITY_STEP", "CompiledFamilyInfo", "compiled_linearize",
            "compiled_refusal", "compiled_speed_family"]

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from native_model.denoc import generalized_inertia
+from native_model.denoc import forward_kinematics, generalized_inertia
 from native_model.vehicle.equations_of_motion import (
     body_residual,
     body_state,
@@ -23,8 +23,10 @@ from native_model.vehicle.equations_of_motion import (
     element_residual,
     residual,
 )
+from native_model.vehicle.floating_chain import selection
 from native_model.vehicle.maxwell import damper_elongation, damper_rate
 from native_model.vehicle.model import VehicleModel
+from native_model.wheelset.equations_of_motion import joint_map
 from railcore.linear_system import FirstOrderStates
 
 _H = 1e-30
@@ -52,15 +54,47 @@ def _base(model: VehicleModel, q0) -> np.ndarray:
     return q0
 
 
+def _mass_block(part, x0: np.ndarray) -> np.ndarray:
+    """S^T I S of one body at its pose x0: positions only (the generalized inertia does not depend on
+    the rates), the wheelset's N from its joint map used for I (the same product, not formed twice)."""
+    if part.is_wheelset:
+        free = list(part.free)
+        q3 = np.zeros(3)
+        q3[free] = x0
+        _, data, N, S = joint_map(part.wheelset, q3)
+        S = S[:, free]
+        return S.T @ generalized_inertia(part.chain, data, N) @ S
+    S = selection(part.free)
+    data = part.chain.create_data()
+    forward_kinematics(part.chain, data, S @ x0)
+    return S.T @ generalized_inertia(part.chain, data) @ S
+
+
+def _mass_key(part, x0: np.ndarray):
+    """What a body's mass block depends on: equal keys, equal blocks. A wheelset: its parameters,
+    linkage and pose (:func:`_wheelset_key`); a floating body: its mass, inertia, free joints and
+    pose, not its position (its chain's joints all sit at the CG, so the DeNOC matrix N and the
+    link inertias do not involve the position: the blocks of b1 and b2 are equal bit for bit)."""
+    if part.is_wheelset:
+        return _wheelset_key(part, x0)
+    link = part.chain.links[-1]
+    return ("floating", link.mass, link.inertia.tobytes(), part.free, x0.tobytes())
+
+
 def mass_matrix(model: VehicleModel, q0=None) -> np.ndarray:
-    """M = blockdiag(S_b^T I_b S_b) at the pose ``q0`` (default: the centred reference) (kg, kg m^2)."""
+    """M = blockdiag(S_b^T I_b S_b) at the pose ``q0`` (default: the centred reference) (kg, kg m^2).
+
+    Bodies with equal parameters and pose (:func:`_mass_key`: a car's wheelsets, its two frames)
+    share one evaluation."""
     n = model.n_dof
     q0 = _base(model, q0)
     M = np.zeros((n, n))
+    done: dict = {}
     for part, s in zip(model.parts, model.slices().values()):
-        k = s.stop - s.start
-        st = body_state(part, q0[s], np.zeros(k), 1.0)
-        M[s, s] = st.S.T @ generalized_inertia(part.chain, st.data) @ st.S
+        key = _mass_key(part, q0[s])
+        if key not in done:
+            done[key] = _mass_block(part, q0[s])
+        M[s, s] = done[key]
     return M
 
 
