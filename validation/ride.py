@@ -87,6 +87,10 @@ class RideSettings:
         (R6)'s alpha: 1 passenger, 0.85 freight.
     nmv_limit, wz_limit : float
         Limits of the comfort verdicts.
+    block : float
+        EN 12299's block, s (5 s; another value is not EN 12299's N_MV: :attr:`standard` False).
+    window, step : float
+        EN 14363's sliding window and step, m (100 m, 10 m; likewise).
     """
 
     vertical_weighting: str = "Wb"
@@ -95,6 +99,14 @@ class RideSettings:
     alpha: float = ALPHA
     nmv_limit: float = NMV_LIMIT
     wz_limit: float = WZ_LIMIT
+    block: float = BLOCK
+    window: float = WINDOW
+    step: float = STEP
+
+    @property
+    def standard(self) -> bool:
+        """The standards' windows (5 s blocks, 100 m every 10 m): False for a shortened check."""
+        return (self.block, self.window, self.step) == (BLOCK, WINDOW, STEP)
 
     def __post_init__(self):
         if self.vertical_weighting not in ("Wb", "Wb_env12299"):
@@ -104,7 +116,7 @@ class RideSettings:
         if self.f0 is not None and not (HALF_BAND < self.f0 < 100.0):
             raise ValueError(f"f0: got {self.f0!r} Hz, expected {HALF_BAND:g} < f0 < 100 Hz (the band f0 +- "
                              f"{HALF_BAND:g} Hz must stay above 0)")
-        for name in ("nmv_limit", "wz_limit"):
+        for name in ("nmv_limit", "wz_limit", "block", "window", "step"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: got {v!r}, expected > 0")
@@ -285,7 +297,7 @@ class RunAssessment:
                 "N_MV_max": self.N_MV, "Wz_max": self.wz_max, "comfort": comfort,
                 "stability": crit, "verdicts": self.verdicts(), "missing_series": list(self.missing),
                 "floor_lateral_offset_m": sorted({p.position[1] for p in self.comfort}),
-                "unverified": list(UNVERIFIED)}
+                "standard_windows": self.settings.standard, "unverified": list(UNVERIFIED)}
 
     @classmethod
     def from_json(cls, d: dict, curves: RunCurves | None = None) -> "RunAssessment":
@@ -347,26 +359,29 @@ def spectral_peak(x, fs: float, band=F0_RANGE) -> float:
     return float(f[k])
 
 
-def point_comfort(name: str, position, ax, ay, az, fs: float, vertical: str = "Wb") -> PointComfort:
+def point_comfort(name: str, position, ax, ay, az, fs: float, vertical: str = "Wb",
+                  block: float = BLOCK) -> PointComfort:
     """EN 12299 and Sperling at one floor point from its accelerations (m/s^2, vehicle axes, no
-    gravity) sampled at ``fs`` Hz (>= :data:`railcore.ride.weighting.MIN_SAMPLING_RATE`)."""
-    c = mean_comfort(ax, ay, az, fs, vertical=vertical)
+    gravity) sampled at ``fs`` Hz (>= :data:`railcore.ride.weighting.MIN_SAMPLING_RATE`), on
+    ``block`` s blocks (EN 12299's 5 s)."""
+    c = mean_comfort(ax, ay, az, fs, vertical=vertical, block=block)
     weighted = (weight(ax, fs, "Wd"), weight(ay, fs, "Wd"), weight(az, fs, vertical))
-    cc = tuple(float(np.max(continuous_comfort(w, fs)[1])) for w in weighted)
+    cc = tuple(float(np.max(continuous_comfort(w, fs, step=min(1.0, block), block=block)[1])) for w in weighted)
     rms = tuple(float(np.sqrt(np.mean(np.asarray(a, float) ** 2))) for a in (ax, ay, az))
-    wy, wz = sperling_index(ay, fs, "lateral"), sperling_index(az, fs, "vertical")
+    wy, wz = sperling_index(ay, fs, "lateral", block), sperling_index(az, fs, "vertical", block)
     return PointComfort(name, tuple(float(v) for v in position), c.N_MV, c.scale, c.a95, cc, rms, c.rms,
                         (float(np.mean(wy)), float(np.max(wy))), (float(np.mean(wz)), float(np.max(wz))), c.blocks)
 
 
 def sliding_criterion(method: str, signal_name: str, x, s, fs: float, limit: float, limit_basis: str, unit: str,
-                      f0: float | None = None) -> tuple[SlidingCriterion, tuple[np.ndarray, np.ndarray]]:
+                      f0: float | None = None, window: float = WINDOW,
+                      step: float = STEP) -> tuple[SlidingCriterion, tuple[np.ndarray, np.ndarray]]:
     """A criterion of EN 14363 (R5): ``x`` band-passed to f0 +- 2 Hz (f0 the spectral peak unless
     given), its r.m.s. over 100 m every 10 m of the distance ``s`` (m), against ``limit``.
     Returns the criterion and the curve (window ends, r.m.s.)."""
     source = "given" if f0 is not None else "spectrum peak"
     f0 = spectral_peak(x, fs) if f0 is None else float(f0)
-    ends, rms = sliding_rms(band_pass(x, fs, f0), s, WINDOW, STEP)
+    ends, rms = sliding_rms(band_pass(x, fs, f0), s, window, step)
     k = int(np.argmax(rms))
     return (SlidingCriterion(method, signal_name, f0, source, float(limit), limit_basis, float(rms[k]),
                              float(ends[k] - s[0]), unit), (ends - s[0], rms))
@@ -421,9 +436,9 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
                          "(an output period of at most 2.5 ms)")
     keep = t >= t[0] + settings.t_skip - 1e-9 / fs
     duration = float(t[keep][-1] - t[keep][0]) if keep.sum() > 1 else 0.0
-    if duration < BLOCK or V * duration < WINDOW:
+    if duration < settings.block or V * duration < settings.window:
         raise ValueError(f"a run of {duration:g} s ({V * duration:g} m) after t_skip = {settings.t_skip:g} s: "
-                         f"expected at least one {BLOCK:g} s block and one {WINDOW:g} m window")
+                         f"expected at least one {settings.block:g} s block and one {settings.window:g} m window")
     s = V * t[keep]
     missing = []
     comfort = []
@@ -432,7 +447,7 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
     for p in getattr(response, "floor", ()):
         names = [f"floor.{p.name}.a{a}" for a in "xyz"]
         acc = [np.asarray(response.series(n), float)[keep] for n in names]
-        comfort.append(point_comfort(p.name, p.point, *acc, fs, settings.vertical_weighting))
+        comfort.append(point_comfort(p.name, p.point, *acc, fs, settings.vertical_weighting, settings.block))
         for a, x in zip("xyz", acc):
             f_psd, psd[f"{p.name}.a{a}"] = welch_psd(x, fs)
     normal, simplified = [], []
@@ -444,7 +459,8 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
         Q0 = 0.5 * w.W
         c, curve = sliding_criterion("normal", name, np.asarray(response.series(name), float)[keep], s, fs,
                                      guiding_force_limit(Q0, settings.alpha),
-                                     f"Q0 = {Q0 / 1e3:.2f} kN, alpha = {settings.alpha:g}", "N", settings.f0)
+                                     f"Q0 = {Q0 / 1e3:.2f} kN, alpha = {settings.alpha:g}", "N", settings.f0,
+                                     settings.window, settings.step)
         normal.append(c)
         sliding[name] = curve
     for j, k in enumerate(vehicle.wheelset_bogie, start=1):
@@ -457,7 +473,7 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
         m_b = bogie_mass(vehicle, k)
         c, curve = sliding_criterion("simplified", name, np.asarray(response.series(name), float)[keep], s, fs,
                                      bogie_acceleration_limit(m_b), f"m_b = {m_b / 1e3:.3f} t (frame and wheelsets)",
-                                     "m/s^2", settings.f0)
+                                     "m/s^2", settings.f0, settings.window, settings.step)
         simplified.append(c)
         sliding[name] = curve
     if f_psd is not None:
