@@ -1,0 +1,102 @@
+"""Trainsets at large N (docs/trainsets.md, "Large N"): the block assembly (T11-T13) against the
+dense whole-trainset linearization entry by entry, and the least-damped search (T7-T10) against the
+dense search: the same g(V) at every scan speed and the same crossings to 1e-6 relative."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from railcore.critical_speed import find_critical_speeds
+from railcore.errors import ModelError
+from tests.test_trainset import CAR, SOFT, trainset
+
+
+class _Dense:
+    """The sparse family's A(V) densely: the dense search's input (the same matrices)."""
+
+    def __init__(self, family):
+        self.family, self.coordinates, self.n_states = family, family.coordinates, family.n_states
+
+    def state_matrix(self, V):
+        return self.family.dense_state_matrix(V)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_block_assembly_equals_the_dense_trainset_linearization(n):
+    """A(V) of (T11)-(T13) equals the compiled family of the whole trainset (one forest, every
+    coupler element and inter-car damper differenced with the cars) entry by entry, to 1e-9 of
+    max|A| (both are differences of the same kernel, each 1e-11 of ||K|| from the complex step);
+    and the couplers' blocks alone (T13) equal the dense K, C minus the cars' own, to 1e-8 of the
+    coupler's largest entry (what a wrong arm or sign would change by O(1))."""
+    from native_model.vehicle.compiled_linearization import compiled_speed_family
+    from native_model.vehicle.model import vehicle_model
+    from native_model.vehicle.trainset_linearization import coupler_blocks, trainset_sparse_family
+    from railcore.vehicle_assembly import assemble_trainset
+
+    case = trainset(n, **SOFT, c_yd=5e4)  # lateral, yaw pair and inter-car yaw dampers
+    sparse, info = trainset_sparse_family(case, info=True)
+    assert info.distinct_cars == 1 and info.car_of == (0,) * n
+    dense = compiled_speed_family(vehicle_model(case), reference="centred")
+    assert sparse.n_states == dense.n_states and sparse.coordinates == dense.coordinates
+    for V in (20.0, 108.0):
+        As, Ad = sparse.dense_state_matrix(V), dense.state_matrix(V)
+        assert np.max(np.abs(As - Ad)) <= 1e-9 * np.max(np.abs(Ad))
+    # the couplers' K, C against the dense ones less the cars' own blocks (T13), and that they are
+    # not trivially zero
+    cpl = coupler_blocks(assemble_trainset(case.vehicle, case.kinematics))
+    car = info.families[0]
+    k = car.n_dof
+    V = 60.0
+    for X, Xd, Xcar in ((cpl.K, dense.stiffness(V), car.stiffness(V)), (cpl.C, dense.damping(V), car.damping(V))):
+        rest = Xd.copy()
+        for i in range(n):
+            rest[i * k:(i + 1) * k, i * k:(i + 1) * k] -= Xcar
+        X = X.toarray()
+        assert np.max(np.abs(X)) >= 1e5  # k_y l^2 and k_psi scale
+        assert np.max(np.abs(X - rest)) <= 1e-8 * np.max(np.abs(X))
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_sparse_search_equals_the_dense_search(n):
+    """The least-damped search (seeded shift-invert) finds g(V) = max Re lambda of the dense
+    eigenvalues at every scan speed (1e-9 1/s: both are the same eigenvalue to ARPACK's and
+    LAPACK's rounding, measured 1.6e-13) and the same crossings to 1e-6 relative (both refined to
+    1e-9 m/s; measured 1e-12 relative on manchester_trainset_3's cars, N = 2, 5, 10)."""
+    from native_model.vehicle.trainset_linearization import trainset_seeds, trainset_sparse_family
+    from railcore.sparse_critical_speed import find_critical_speeds_sparse
+
+    case = trainset(n, **SOFT)
+    family, info = trainset_sparse_family(case, info=True)
+    pair = ("c1.w1.y", "c1.w1.psi")
+    s = case.speed
+    sparse = find_critical_speeds_sparse(family, s.V_min, s.V_max, seeds=trainset_seeds(case, info), n_scan=8,
+                                         tol=1e-9, coordinate_pair=pair)
+    dense = find_critical_speeds(_Dense(family), s.V_min, s.V_max, n_scan=8, tol=1e-9, coordinate_pair=pair)
+    assert np.max(np.abs(sparse.scan_growth - dense.scan_growth)) <= 1e-9
+    assert len(sparse.crossings) == len(dense.crossings) >= 1
+    for a, b in zip(sparse.crossings, dense.crossings):
+        assert a.direction == b.direction
+        assert a.speed == pytest.approx(b.speed, rel=1e-6)
+        assert a.frequency_hz == pytest.approx(b.frequency_hz, rel=1e-6)
+
+
+def test_distinct_cars_share_nothing_and_a_car_case_is_refused():
+    """Cars that differ (a steeper wheelset on c2) get their own linearization (two families, and
+    the assembly still equals the dense one); a case that is not a trainset is refused by name."""
+    import copy
+
+    from native_model.vehicle.compiled_linearization import compiled_speed_family
+    from native_model.vehicle.model import vehicle_model
+    from native_model.vehicle.trainset_linearization import trainset_sparse_family
+    from tests.test_trainset import single_car
+
+    car = copy.deepcopy(CAR)
+    car["c2"] = {"wheelset": {"w1": {"gamma": 0.2}}}
+    case = trainset(3, car, **SOFT)
+    family, info = trainset_sparse_family(case, info=True)
+    assert info.distinct_cars == 2 and info.car_of == (0, 1, 0)
+    Ad = compiled_speed_family(vehicle_model(case), reference="centred").state_matrix(80.0)
+    assert np.max(np.abs(family.dense_state_matrix(80.0) - Ad)) <= 1e-9 * np.max(np.abs(Ad))
+    with pytest.raises(ModelError, match="block assembly is for trainsets"):
+        trainset_sparse_family(single_car())
