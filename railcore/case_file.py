@@ -373,8 +373,10 @@ def _read_profile(source: str, key: str, value: str, kind: str, base_dir: Path, 
 
 
 def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
-              wheel_name: str | None = None, wheel_where: str | None = None) -> WheelRailProfiles:
-    """The profile pair of [profiles]; ``wheel_name`` (given at ``wheel_where``) replaces its wheel."""
+              wheel_name: str | None = None, wheel_where: str | None = None,
+              hollow: tuple = (0.0, 0.0, 0.0), hollow_where: str = "") -> WheelRailProfiles:
+    """The profile pair of [profiles]; ``wheel_name`` (given at ``wheel_where``) replaces its wheel,
+    worn by ``hollow`` = (depth, half-width, shoulder), m (:func:`railcore.profile_wear.hollowed_wheel`)."""
     from railcore.profiles import TrackLayout
 
     p = dict(_read_section(source, data, "profiles"))
@@ -384,6 +386,14 @@ def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
     if wheel_name is not None:
         p["wheel"] = wheel_name
     wheel, wheel_path = _read_profile(source, "wheel", p["wheel"], "wheel", base_dir, where=wheel_where)
+    if hollow[0] > 0.0:
+        from railcore.profile_wear import hollow_suffix, hollowed_wheel
+
+        try:
+            wheel = hollowed_wheel(wheel, *hollow)
+        except CaseError as exc:
+            raise CaseError(source, hollow_where, exc.detail) from None
+        p["wheel"] = p["wheel"] + hollow_suffix(*hollow)  # the pair's name tells the worn wheel apart
     rail, rail_path = _read_profile(source, "rail", p["rail"], "rail", base_dir)
     layout = TrackLayout(gauge=p["gauge"], gauge_depth=p["gauge_depth"], rail_inclination=p["rail_inclination"],
                          flange_back_distance=p["flange_back_distance"], r0=r_0)
@@ -653,6 +663,9 @@ def builtin_case_header(name: str) -> CaseHeader:
 #: by the tables of :data:`SCHEMA`.
 VEHICLE_MODELS = ("bogie", "car")
 
+#: The wheel's tread-hollowing keys (railcore.profile_wear), given per kind, wheelset or side.
+HOLLOW_KEYS = ("hollow_depth", "hollow_half_width", "hollow_shoulder")
+
 #: Keys of the component kinds of a vehicle case: the defaults of every component of that kind
 #: (``[wheelset]``), overridden per component (``[wheelset.w3]``) and, where it matters, per side
 #: (``[primary.w2.left]``); see :func:`vehicle_schema` and ``docs/case_files.md``, "Vehicles".
@@ -670,6 +683,13 @@ VEHICLE_KEYS: dict[str, dict[str, Key]] = {
                      doc="conicity gamma^wj (conical only)"),
         "wheel": Key("str", None, doc="wheel profile of both wheels (profiles only; default profiles.wheel): a "
                                       "built-in name or a .prw path; per side in [wheelset.wJ.left]/[.right]"),
+        # tread hollowing of the wheel profile (railcore.profile_wear, eq. W1), per side too
+        "hollow_depth": Key("float", 0.0, low=0.0, high=0.003, unit="m",
+                            doc="tread hollowing depth d of the wheel (profiles only; railcore.profile_wear)"),
+        "hollow_half_width": Key("float", 0.012, low=0.0, high=0.04, low_open=True, unit="m",
+                                 doc="half-width a of the hollow band's bottom, about the tape circle"),
+        "hollow_shoulder": Key("float", 0.010, low=0.0, high=0.04, low_open=True, unit="m",
+                               doc="width b of each C2 shoulder of the hollow band"),
     },
     "bogie": {
         "m_b": _pos("kg", "bogie frame mass m^bk"),
@@ -742,7 +762,7 @@ def _components(model: str, kind: str) -> tuple[tuple[str, ...], tuple[str, ...]
     n_w, n_b = _topology(model)
     wheelsets = tuple(f"w{j}" for j in range(1, n_w + 1))
     bogies = tuple(f"b{k}" for k in range(1, n_b + 1))
-    return {"wheelset": (wheelsets, ("left", "right"), ("wheel",)),
+    return {"wheelset": (wheelsets, ("left", "right"), ("wheel", *HOLLOW_KEYS)),
             "bogie": (bogies, (), ()),
             "carbody": ((), (), ()),
             "primary": (wheelsets, ("left", "right"), tuple(VEHICLE_KEYS["primary"])),
@@ -956,12 +976,13 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
         raise CaseError(source, "profiles", "missing required table [profiles] (a wheelset has profile = "
                         "'profiles'): give at least wheel and rail")
     c, material = _creep_tables(source, data, any(_value(w, "profile") == "conical" for w in wheel_own))
-    tables: dict[tuple[str, float], WheelRailProfiles] = {}
+    tables: dict[tuple, WheelRailProfiles] = {}
 
-    def pair(wheel: str, where: str, r_0: float) -> WheelRailProfiles:
-        if (wheel, r_0) not in tables:
-            tables[(wheel, r_0)] = _profiles(source, data, r_0, base_dir, wheel_name=wheel, wheel_where=where)
-        return tables[(wheel, r_0)]
+    def pair(wheel: str, where: str, r_0: float, hollow: tuple, hollow_where: str) -> WheelRailProfiles:
+        if (wheel, r_0, hollow) not in tables:
+            tables[(wheel, r_0, hollow)] = _profiles(source, data, r_0, base_dir, wheel_name=wheel, wheel_where=where,
+                                                     hollow=hollow, hollow_where=hollow_where)
+        return tables[(wheel, r_0, hollow)]
 
     wheelsets, creeps = [], []
     for j, (w, W) in enumerate(zip(wheel_own, loads), 1):
@@ -979,6 +1000,11 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
                     bad = sides[s]["wheel"][1] if "wheel" in sides[s] else w["wheel"][1]
                     raise CaseError(source, bad, "a wheel profile is given but the wheelset is conical (profile = "
                                     "'conical'); set profile = \"profiles\" or remove it")
+                depth = sides[s].get("hollow_depth") or w["hollow_depth"]
+                if depth[0] != 0.0:
+                    raise CaseError(source, depth[1], f"got {depth[0]!r}, but tread hollowing deforms a wheel "
+                                    "profile and the wheelset is conical (profile = 'conical'): vary gamma instead, "
+                                    "or set profile = \"profiles\"")
             wheelset = Wheelset(**inertia, a=_value(w, "a"), W=float(W), profile=ConicalProfile(_value(w, "gamma")))
             if wheelset.r_0 * wheelset.gamma >= wheelset.a:
                 raise CaseError(source, f"{path}.gamma",
@@ -996,7 +1022,8 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
             for s in V.SIDES:
                 given = sides[s].get("wheel") or w["wheel"]
                 name, where = (given if given[0] is not None else (default_wheel, "profiles.wheel"))
-                pairs[s] = pair(name, where, inertia["r_0"])
+                wear = [sides[s].get(k) or w[k] for k in HOLLOW_KEYS]  # the side's own, else inherited
+                pairs[s] = pair(name, where, inertia["r_0"], tuple(float(v) for v, _ in wear), wear[0][1])
             profile = pairs["left"] if pairs["left"] == pairs["right"] else V.SidedWheelProfiles(**pairs)
             wheelset = Wheelset(**inertia, a=profile.a, W=float(W), profile=profile)
             side_sets = {s: Wheelset(**inertia, a=pairs[s].a, W=float(W), profile=pairs[s]) for s in V.SIDES}
