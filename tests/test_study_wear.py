@@ -112,7 +112,7 @@ def small_bogie(tmp_path_factory):
     from importlib import resources
 
     text = (resources.files("railcore.cases") / "manchester_bogie.toml").read_text()
-    text = text.replace('rail = "MBench_UIC60_v3"', 'rail = "MBench_UIC60_v3"\nn_table = 21\ny_max = 0.002')
+    text = text.replace('rail = "MBench_UIC60_v3"', 'rail = "MBench_UIC60_v3"\nn_table = 11\ny_max = 0.001')
     path = tmp_path_factory.mktemp("wear") / "bogie.toml"
     path.write_text(text)
     return path
