@@ -2,7 +2,8 @@
 (``docs/vehicle_model.md``, "Time simulation": ride comfort, EN 12299, is measured at floor level
 on the centreline above the bogie centres and at mid-car).
 
-One definition, read from the assembly (:mod:`railcore.vehicle_assembly`), for the native
+The bogie frames' points above each wheelset's centre (:func:`frame_points`, EN 14363's simplified
+method) likewise. One definition, read from the assembly (:mod:`railcore.vehicle_assembly`), for the native
 ``VehicleResponse`` (:mod:`native_model.vehicle.response`) and the Exudyn vehicle's sensors
 (:func:`exudyn_models.vehicle.simulate`).
 """
@@ -64,4 +65,49 @@ def floor_points(assembly, floor_height: float | None = None) -> tuple[FloorPoin
     return tuple(FloorPoint(n, np.array([x, 0.0, z]), np.array([x, 0.0, z]) - c_ref) for n, x in xs)
 
 
-__all__ = ["DEFAULT_FLOOR_HEIGHT", "FloorPoint", "floor_points"]
+@dataclass(frozen=True)
+class FramePoint:
+    """A point of a bogie frame above one of its wheelsets' centres (EN 14363's simplified method
+    measures the frame's lateral acceleration there).
+
+    Attributes
+    ----------
+    name : str
+        ``"b1.w1"``: frame ``b1`` above wheelset ``w1``.
+    body, wheelset : str
+        The frame and the wheelset.
+    point : ndarray (3,)
+        Its reference position in the vehicle frame, m: the wheelset's reference x, y = 0, the
+        frame's reference CG height.
+    arm : ndarray (3,)
+        From the frame's reference CG, frame axes, m.
+    """
+
+    name: str
+    body: str
+    wheelset: str
+    point: np.ndarray
+    arm: np.ndarray
+
+
+def frame_points(assembly) -> tuple[FramePoint, ...]:
+    """The points of every bogie frame above its wheelsets' centres (front first), from the
+    primary suspension of ``assembly`` (:class:`railcore.vehicle_assembly.VehicleAssembly`): a
+    wheelset belongs to the frame its primary springs hang from. None without frames."""
+    bodies = {b.name: b for b in assembly.bodies}
+    pairs = []
+    for e in assembly.elements:
+        lo, up = bodies.get(e.lower), bodies.get(e.upper)
+        if lo is None or up is None or lo.kind != "wheelset" or up.kind != "frame":
+            continue
+        if (up.name, lo.name) not in pairs:
+            pairs.append((up.name, lo.name))
+    out = []
+    for frame, wheelset in sorted(pairs, key=lambda p: [b.name for b in assembly.bodies].index(p[1])):
+        c_ref = np.asarray(bodies[frame].position, dtype=float)
+        point = np.array([float(bodies[wheelset].position[0]), 0.0, c_ref[2]])
+        out.append(FramePoint(f"{frame}.{wheelset}", frame, wheelset, point, point - c_ref))
+    return tuple(out)
+
+
+__all__ = ["DEFAULT_FLOOR_HEIGHT", "FloorPoint", "FramePoint", "floor_points", "frame_points"]

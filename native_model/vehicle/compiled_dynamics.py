@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from native_model.vehicle.compiled_kernels import _vdynamics
+from native_model.vehicle.compiled_kernels import _vdynamics_t
 from native_model.vehicle.dynamics import VehicleDynamics, loads_iterate, static_normal_loads
 from native_model.vehicle.model import VehicleModel
 from native_model.wheelset.compiled_dynamics import _flange_branch, compile_wheelset
@@ -50,6 +50,7 @@ from native_model.wheelset.mechanism import ExactConeKinematics
 from native_model.wheelset.profile_kinematics import TabulatedProfileKinematics
 from railcore.contact_law import LAW_IDS
 from railcore.errors import ContactTableRangeError, ModelError
+from railcore.track_input import wheelset_arms
 
 #: body kinds of the packed model
 WHEELSET_BODY, FLOATING_BODY = 0, 1
@@ -117,8 +118,16 @@ class CompiledVehicle:
                 raise ContactTableRangeError(f"lateral displacement y = {q[i]:.6g} m is outside the contact table "
                                              f"[{lo:.6g}, {hi:.6g}] m")
 
+    def track_arrays(self, track) -> tuple:
+        """The kernels' track argument (coef, grid, arms, on) of a
+        :class:`railcore.track_input.TrackInput` (None: nominal track)."""
+        if track is None:
+            return (np.zeros((4, 1, 4)), np.zeros(7), np.zeros(self.n_wheelsets), np.zeros(1))
+        return (np.ascontiguousarray(track.coef), np.ascontiguousarray(track.grid),
+                np.ascontiguousarray(wheelset_arms(self.model.assembly), dtype=float), np.ones(1))
+
     def dynamics(self, q, q_dot, V: float, normal_loads=None, solve_loads: bool | None = None,
-                 s=None) -> VehicleDynamics:
+                 s=None, track=None, x: float = 0.0, rate: float = 0.0) -> VehicleDynamics:
         """:func:`native_model.vehicle.dynamics.dynamics` on the compiled kernel (same arguments
         and result; the load budget and tolerance are the reference's defaults, 20 and 1e-9).
 
@@ -134,6 +143,8 @@ class CompiledVehicle:
             Default: when the contact law needs them.
         s : array_like (n_dampers,), optional
             The yaw dampers' dashpot elongations, m (default 0).
+        track, x, rate : optional
+            Irregular track, the distance run (m) and dV/dt (m/s^2), as the reference's.
         """
         q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
         s = np.zeros(self.n_dampers) if s is None else np.asarray(s, dtype=float).reshape(self.n_dampers)
@@ -141,13 +152,15 @@ class CompiledVehicle:
         guess = static_normal_loads(self.model) if normal_loads is None else np.array(normal_loads, dtype=float)
         solve = self.loads_iterate if solve_loads is None else bool(solve_loads)
         qdd = np.empty(self.n_dof)
-        wout = np.empty((self.n_wheelsets, 5))
+        wout = np.empty((self.n_wheelsets, 7))
         sdot, force = np.empty(self.n_dampers), np.empty(self.n_dampers)
-        _vdynamics(np.concatenate([q, q_dot, s]), float(V), self.regions(q), self.arrays,
-                   np.ascontiguousarray(guess), solve, qdd, wout, sdot, force)
+        T = self.track_arrays(track)
+        _vdynamics_t(np.concatenate([q, q_dot, s]), float(V), self.regions(q), self.arrays,
+                     np.ascontiguousarray(guess), solve, qdd, wout, sdot, force, T[0], T[1], T[2], float(x),
+                     float(rate), track is not None)
         return VehicleDynamics(q_ddot=qdd, normal_loads=wout[:, :2].copy(), balance=wout[:, 2].copy(),
                                iterations=wout[:, 3].astype(int), converged=bool(np.all(wout[:, 4] != 0.0)),
-                               s_dot=sdot, damper_force=force)
+                               s_dot=sdot, damper_force=force, guiding=wout[:, 5:7].copy() if solve else None)
 
 
 def _cone_regions(flange):

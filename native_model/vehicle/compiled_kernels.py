@@ -53,14 +53,27 @@ import numba
 import numpy as np
 
 from native_model.wheelset import compiled_kernels as _wk
+from native_model.wheelset.compiled_dynamics import _flange_branch as _flange_branch_py
+from railcore import track_input as _track_input
+from railcore.track_input import rail_pose
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
                                                      _cone_linkage, _cross, _dense, _first_exit_at, _interval,
                                                      _linkage_motion, _linkage_solve, _matvec, _ramp, _rk_dense_coefficients,
-                                                     _rk_error_norm, _solve, _table_contacts, _table_linkage)
+                                                     _rk_error_norm, _solve, _table, _table_contacts, _table_linkage)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "28972bf6f28a749bfff20141b42d8a42b258e66cfd119d906e1a8466f8774653"
+WHEELSET_KERNELS_SHA256 = "f854045d23967d31403f06badac4c8e23cd9cccad39d1eac1d5fb50001853691"
+
+
+#: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
+TRACK_INPUT_SHA256 = "857468f8443810d48aaf6eb8d2d24394c9540bb30ae512e3cd2f5992861f9fe0"
+
+
+def track_input_source_hash() -> str:
+    """SHA-256 of the source of :mod:`railcore.track_input` as it is now."""
+    with open(_track_input.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
 
 
 def wheelset_kernels_source_hash() -> str:
@@ -70,11 +83,13 @@ def wheelset_kernels_source_hash() -> str:
 
 
 #: the on-disk cache is used only while the wheelset pieces (and the law in them) are the ones on disk
-CACHE = _wk.CACHE and wheelset_kernels_source_hash() == WHEELSET_KERNELS_SHA256
+CACHE = (_wk.CACHE and wheelset_kernels_source_hash() == WHEELSET_KERNELS_SHA256
+         and track_input_source_hash() == TRACK_INPUT_SHA256)
 if _wk.CACHE and not CACHE:
-    warnings.warn("native_model/wheelset/compiled_kernels.py does not match WHEELSET_KERNELS_SHA256 in "
-                  "native_model/vehicle/compiled_kernels.py: the vehicle kernels are not cached (compiled in "
-                  "every process) until the stamp is updated", RuntimeWarning, stacklevel=2)
+    warnings.warn("native_model/wheelset/compiled_kernels.py or railcore/track_input.py does not match its stamp "
+                  "(WHEELSET_KERNELS_SHA256, TRACK_INPUT_SHA256) in native_model/vehicle/compiled_kernels.py: the "
+                  "vehicle kernels are not cached (compiled in every process) until the stamp is updated",
+                  RuntimeWarning, stacklevel=2)
 
 #: a run stopped at the flange-climb limit of a cone's dead-band flange spring
 CLIMBED = 3
@@ -85,6 +100,14 @@ MAX_ITER = 20
 CONE_TOL, CONE_MAX_ITER = 1e-14, 30
 
 _jit = numba.njit(cache=CACHE, nogil=True, error_model="numpy")
+
+#: the one evaluator of the rails (railcore.track_input.rail_pose), compiled into these kernels
+_rail_pose = _jit(rail_pose)
+#: the flange's branch at x (native_model.wheelset.compiled_dynamics._flange_branch), compiled
+_flange_branch = _jit(_flange_branch_py)
+#: a track input of nothing, for the kernels' nominal-track entry points
+_NO_COEF = np.zeros((4, 1, 4))
+_NO_GRID = np.zeros(7)
 
 
 @_jit
@@ -148,13 +171,43 @@ def _floating_pose(th, thd):
 
 @_jit
 def _vkinematics(state, V, regions, M):
+    """:func:`_vkinematics_t` on nominal track (its first 11 results)."""
+    out = _vkinematics_t(state, V, regions, M, _NO_COEF, _NO_GRID, np.zeros(M[2].shape[0]), 0.0, 0.0, False)
+    return out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9], out[10]
+
+
+@_jit
+def _rail(tc, tg, s, V, a):
+    """The rails at distance s (railcore.track_input.rail_pose, T5-T6) and their motion (T8):
+    [y_t, z_t, y_t', z_t' (times V: rates), y_t'', z_t'' (accelerations), phi_t, phi_t', phi_t'',
+    psi_t, psi_t', g], for a vehicle at V (m/s) accelerating at a (m/s^2)."""
+    P = np.empty((4, 3))
+    _rail_pose(tc, tg, s, P)
+    out = np.empty(12)
+    for c in range(2):
+        out[c] = P[c, 0]
+        out[2 + c] = V * P[c, 1]
+        out[4 + c] = V * V * P[c, 2] + a * P[c, 1]
+    out[6], out[7], out[8] = P[2, 0], V * P[2, 1], V * V * P[2, 2] + a * P[2, 1]
+    out[9], out[10], out[11] = P[0, 1], V * P[0, 2], P[3, 0]
+    return out
+
+
+@_jit
+def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     """Every body's carrying link at ``state`` = (q, q') and speed V (m/s).
 
     Returns per body the CG displacement from its reference (m), R (3 x 3), omega (rad/s), CG
     velocity (m/s), and per wheelset the linkage pieces its solve needs: S (6 x 3), S' q' (6),
     joint axes (6 x 3), vectors [e_phi, e_s, e_3, G, v_G, omega_f, omega_r], scalars
-    [phi', psi', Omega, flange force (N)], contacts [points, t_y, normals] (2 x 3 each) and the
-    per-contact creep coefficients of the table (2 x 4; zero when frozen)."""
+    [phi', psi', Omega, flange force (N)], contacts [points, t_y, normals] (2 x 3 each), the
+    per-contact creep coefficients of the table (2 x 4; zero when frozen), the contacts' t_x
+    (2 x 3), the track plane's lateral axis (3) and the flange force of each side (2, N).
+
+    ``track``: the wheelsets on the displaced rails of the track input (tc, tg) = (coef, grid) of
+    :class:`railcore.track_input.TrackInput`, wheelset j at s0 + x + ta[j] (T7), the vehicle
+    accelerating at ``a`` (m/s^2): eqs. (T9)-(T13), as
+    :func:`native_model.vehicle.wheelset_linkage.linkage_on_track`."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = _n_dof(bi)
     nb, nw = bi.shape[0], wi.shape[0]
@@ -169,16 +222,42 @@ def _vkinematics(state, V, regions, M):
     Wsc = np.zeros((nw, 4))
     Wpts = np.zeros((nw, 3, 2, 3))
     Whz = np.zeros((nw, 2, 4))
+    Wtx = np.zeros((nw, 2, 3))
+    Wlat = np.zeros((nw, 3))
+    Wfl = np.zeros((nw, 2))
     for j in range(nw):
         b = wi[j, 0]
         off = bi[b, 1]
         q = state[off:off + 3].copy()  # x, y, psi: a wheelset carries all three (compile_vehicle checks)
         qd = state[n + off:n + off + 3].copy()
         Omega = V / wf[j, 0]
+        Wtx[j, 0, 0], Wtx[j, 1, 0], Wlat[j, 1] = 1.0, 1.0, 1.0
+        rl = np.zeros(12)
+        if track:  # the pose relative to the rails: yaw against the track's (T10)
+            rl = _rail(tc, tg, tg[4] + x + ta[j], V, a)
+            q[2] -= rl[9]
+            qd[2] -= rl[10]
+        g_t = rl[11]
         if wi[j, 1] == 0:
             iv = _interval(q[1], wr[j, 2] + regions[j], reg_interval, edges)
             z, phi, S, sdot, gt = _table_linkage(q[1], qd[1], iv, origin, coef)
-            pts, t_y, nrm = _table_contacts(q[0], q[1], q[2], gt)
+            if g_t == 0.0:
+                pts, t_y, nrm = _table_contacts(q[0], q[1], q[2], gt)
+            else:  # each wheel on its own rail moved out by g / 2: that side's table at y -+ g / 2 (T13)
+                pts, t_y, nrm = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3))
+                lo_i = reg_interval[wr[j, 2], 0]
+                hi_i = reg_interval[wr[j, 2] + wr[j, 1], 1]
+                for k in range(2):
+                    side = 1.0 if k == 0 else -1.0
+                    y_s = q[1] - side * 0.5 * g_t
+                    iv_s = min(lo_i + np.searchsorted(edges[lo_i:hi_i], y_s), hi_i)
+                    g_s = _table(y_s + 0j, iv_s, origin, coef).real
+                    p_s, ty_s, n_s = _table_contacts(q[0], y_s, q[2], g_s)
+                    pts[k], t_y[k], nrm[k] = p_s[k], ty_s[k], n_s[k]
+                    pts[k, 1] += side * 0.5 * g_t
+                    if wi[j, 3] != 0:
+                        for i in range(4):
+                            gt[12 + 4 * k + i] = g_s[12 + 4 * k + i]
             if wi[j, 3] != 0:
                 for s in range(2):
                     for i in range(4):
@@ -186,7 +265,57 @@ def _vkinematics(state, V, regions, M):
         else:
             z, phi, S, sdot, pts, t_y, nrm = _cone_linkage(q, qd, wf[j, 1], wf[j, 2], wf[j, 3], CONE_TOL,
                                                            CONE_MAX_ITER)
-        G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
+            if g_t != 0.0:
+                for k in range(2):
+                    side = 1.0 if k == 0 else -1.0
+                    q_s = q.copy()
+                    q_s[1] -= side * 0.5 * g_t
+                    _, _, _, _, p_s, ty_s, n_s = _cone_linkage(q_s, qd, wf[j, 1], wf[j, 2], wf[j, 3], CONE_TOL,
+                                                               CONE_MAX_ITER)
+                    pts[k], t_y[k], nrm[k] = p_s[k], ty_s[k], n_s[k]
+                    pts[k, 1] += side * 0.5 * g_t
+        if track:
+            # the chain in the vehicle axes: (y, z) turned by the rails' roll and moved with them,
+            # roll and yaw added (T9); the rheonomic rates and accelerations (T10, T11)
+            c, sn = np.cos(rl[6]), np.sin(rl[6])
+            phd, phdd = rl[7], rl[8]
+            th_r = _matvec(S, qd)
+            y_r, z_r, yd_r, zd_r = q[1], z, th_r[1], th_r[2]
+            G_y = rl[0] + c * y_r - sn * z_r
+            G_z = rl[1] + sn * y_r + c * z_r
+            S_a = np.empty((6, 4))
+            for col in range(3):
+                S_a[0, col], S_a[3, col], S_a[4, col], S_a[5, col] = S[0, col], S[3, col], S[4, col], S[5, col]
+                S_a[1, col] = c * S[1, col] - sn * S[2, col]
+                S_a[2, col] = sn * S[1, col] + c * S[2, col]
+            S_a[0, 3], S_a[5, 3] = 0.0, 0.0
+            S_a[1, 3] = rl[2] + phd * (-sn * y_r - c * z_r)
+            S_a[2, 3] = rl[3] + phd * (c * y_r - sn * z_r)
+            S_a[3, 3], S_a[4, 3] = rl[10], phd
+            sd = sdot.copy()
+            sd[1] = c * sdot[1] - sn * sdot[2] + rl[4] + 2.0 * phd * (-sn * yd_r - c * zd_r) \
+                + phdd * (-sn * y_r - c * z_r) - phd * phd * (c * y_r - sn * z_r)
+            sd[2] = sn * sdot[1] + c * sdot[2] + rl[5] + 2.0 * phd * (c * yd_r - sn * zd_r) \
+                + phdd * (c * y_r - sn * z_r) - phd * phd * (sn * y_r + c * z_r)
+            sd[4] = sdot[4] + phdd
+            S = np.ascontiguousarray(S_a[:, :3])
+            sdot = sd
+            qa = np.array([q[0], G_y, q[2] + rl[9]])
+            qda = np.array([qd[0], qd[1], qd[2], 1.0])
+            G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(qa, qda, S_a, G_z, phi + rl[6],
+                                                                                  Omega)
+            # the contacts carried by R = R_z(psi_t) R_x(phi_t) about the wheelset's centre (T12)
+            cps, sps = np.cos(rl[9]), np.sin(rl[9])
+            RT = np.array([[cps, -sps * c, sps * sn], [sps, cps * c, -cps * sn], [0.0, sn, c]])
+            G_r = np.array([q[0], y_r, z_r])
+            for k in range(2):
+                pts[k] = G + _matvec(RT, pts[k] - G_r)
+                t_y[k] = _matvec(RT, t_y[k])
+                nrm[k] = _matvec(RT, nrm[k])
+                Wtx[j, k] = RT[:, 0]
+            Wlat[j] = RT[:, 1]
+        else:
+            G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
         WS[j] = S
         Wsd[j] = sdot
         Wax[j] = axes
@@ -195,9 +324,22 @@ def _vkinematics(state, V, regions, M):
         Wpts[j, 0], Wpts[j, 1], Wpts[j, 2] = pts, t_y, nrm
         Wsc[j, 0], Wsc[j, 1], Wsc[j, 2] = phid, psid, Omega
         if wf[j, 6] != 0.0:  # the dead-band flange spring of railcore.flange on the frame link
-            reg = wr[j, 2] + regions[j]
             dlt, kf, wfl = wf[j, 7], wf[j, 8], wf[j, 9]
-            Wsc[j, 3] = -kf * (_ramp(q[1] - dlt, wfl, reg_flange[reg, 0]) - _ramp(-q[1] - dlt, wfl, reg_flange[reg, 1]))
+            if track:  # each flange against its own rail, its branch where it is
+                y_l, y_rr = q[1] - 0.5 * g_t, q[1] + 0.5 * g_t
+                Wfl[j, 0] = -kf * _ramp(y_l - dlt, wfl, _flange_branch(y_l - dlt, wfl)) if y_l > 0.0 else 0.0
+                Wfl[j, 1] = kf * _ramp(-y_rr - dlt, wfl, _flange_branch(-y_rr - dlt, wfl)) if y_rr < 0.0 else 0.0
+            else:
+                reg = wr[j, 2] + regions[j]
+                Wfl[j, 0] = -kf * _ramp(q[1] - dlt, wfl, reg_flange[reg, 0])
+                Wfl[j, 1] = kf * _ramp(-q[1] - dlt, wfl, reg_flange[reg, 1])
+                if q[1] > 0.0:
+                    Wfl[j, 0], Wfl[j, 1] = Wfl[j, 0] + Wfl[j, 1], 0.0
+                else:
+                    Wfl[j, 0], Wfl[j, 1] = 0.0, Wfl[j, 0] + Wfl[j, 1]
+            Wsc[j, 3] = -kf * (_ramp(q[1] - dlt, wfl, reg_flange[wr[j, 2] + regions[j], 0])
+                               - _ramp(-q[1] - dlt, wfl, reg_flange[wr[j, 2] + regions[j], 1])) if not track \
+                else Wfl[j, 0] + Wfl[j, 1]
         for i in range(3):
             dc[b, i] = G[i] - bf[b, 4 + i]
             R[b, i, 0], R[b, i, 1], R[b, i, 2] = e_phi[i], e_s[i], e_3[i]  # R_z(psi) R_x(phi)
@@ -221,7 +363,7 @@ def _vkinematics(state, V, regions, M):
             # primary turns into 1e-11 m/s^2 of the wheelsets' x'' otherwise)
             dc[b, i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
             cd[b, i] = thd[i]
-    return dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz
+    return dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl
 
 
 @_jit
@@ -273,18 +415,28 @@ def _vloads(M, dc, R, om, cd, sd, sdot, dforce):
 
 @_jit
 def _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce):
+    """:func:`_vdynamics_t` on nominal track."""
+    _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, _NO_COEF, _NO_GRID,
+                 np.zeros(M[2].shape[0]), 0.0, 0.0, False)
+
+
+@_jit
+def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc, tg, ta, x, a, track):
     """The vehicle's forward dynamics at ``state`` = [q; q'; s]: q'' into ``qdd`` (n), and per
-    wheelset into ``wout`` (n_w x 5) its normal loads (left, right; N), the balance residual of
-    (D2) (N), the load passes and whether they converged (1/0); per yaw damper s' (m/s) into
-    ``sdot`` and its axial force (N) into ``dforce``.
+    wheelset into ``wout`` (n_w x 5, or 7) its normal loads (left, right; N), the balance residual of
+    (D2) (N), the load passes and whether they converged (1/0) (and, with 7 columns, its guiding
+    forces Y_left, Y_right, N, eq. T14); per yaw damper s' (m/s) into ``sdot`` and its axial force
+    (N) into ``dforce``.
 
     ``regions`` (n_w): each wheelset's region (its table interval and flange branches);
     ``guess`` (n_w x 2) starts the load iteration; ``solve``: solve the loads (iterated with a
-    load-dependent law, once otherwise; else they stay at ``guess``)."""
+    load-dependent law, once otherwise; else they stay at ``guess``). ``track``, (tc, tg, ta), x,
+    a: the displaced rails (:func:`_vkinematics_t`)."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
-    dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz = _vkinematics(state, V, regions, M)
+    dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl = _vkinematics_t(state, V, regions, M, tc, tg,
+                                                                                   ta, x, a, track)
     Mw, Fw = _vloads(M, dc, R, om, cd, state[2 * _n_dof(bi):], sdot, dforce)
-    tmp = np.empty(8)
+    tmp = np.empty(14)
     for j in range(wi.shape[0]):
         b = wi[j, 0]
         off = bi[b, 1]
@@ -292,11 +444,17 @@ def _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce):
         F_f[1] += Wsc[j, 3]
         _linkage_solve(bf[b, 0], bf[b, 1], bf[b, 2], bf[b, 3], Wsc[j, 2], V, WS[j], Wsd[j], Wax[j],
                        Wvec[j, 0], Wvec[j, 1], Wvec[j, 2], Wvec[j, 3], Wvec[j, 4], Wvec[j, 5], Wvec[j, 6],
-                       Wsc[j, 0], Wsc[j, 1], Wpts[j, 0], Wpts[j, 1], Wpts[j, 2], wcf[j], wi[j, 3] != 0, Whz[j],
+                       Wsc[j, 0], Wsc[j, 1], Wpts[j, 0], Wtx[j], Wpts[j, 1], Wpts[j, 2], wcf[j], wi[j, 3] != 0, Whz[j],
                        wf[j, 5], wi[j, 2], wf[j, 4], Mw[b], F_f, guess[j], MAX_ITER, solve, tmp)
         qdd[off], qdd[off + 1], qdd[off + 2] = tmp[0], tmp[1], tmp[2]
         for i in range(5):
             wout[j, i] = tmp[3 + i]
+        if wout.shape[1] >= 7:  # (T14): each wheel's rail force along the track plane's lateral axis
+            for k in range(2):
+                Y = Wfl[j, k] * Wlat[j, 1]
+                for i in range(3):
+                    Y += (tmp[3 + k] * Wpts[j, 2, k, i] + tmp[8 + 3 * k + i]) * Wlat[j, i]
+                wout[j, 5 + k] = Y
     n = _n_dof(bi)
     for b in range(bi.shape[0]):
         if bi[b, 0] != 1:
@@ -341,9 +499,10 @@ def _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce):
 
 
 @_jit
-def _vrhs(state, V, regions, M, guess, solve, out):
+def _vrhs(state, V, regions, M, guess, solve, out, T, x, a):
     """d/dt [q; q'; s] into ``out`` (2 n + n_d); with ``solve`` the converged normal loads replace
-    ``guess`` (the next evaluation starts from them)."""
+    ``guess`` (the next evaluation starts from them). ``T`` = (coef, grid, arms, on): the track
+    input (on: a 1-array, 1.0 with irregular track), ``x`` the distance run (m), ``a`` dV/dt."""
     n = _n_dof(M[0])
     nw = M[2].shape[0]
     nd = M[15].shape[0]
@@ -351,7 +510,7 @@ def _vrhs(state, V, regions, M, guess, solve, out):
     wout = np.empty((nw, 5))
     sdot = np.empty(nd)
     dforce = np.empty(nd)
-    _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce)
+    _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, T[0], T[1], T[2], x, a, T[3][0] != 0.0)
     if solve:
         for j in range(nw):
             guess[j, 0], guess[j, 1] = wout[j, 0], wout[j, 1]
@@ -364,7 +523,7 @@ def _vrhs(state, V, regions, M, guess, solve, out):
 
 
 @_jit
-def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C):
+def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T):
     """Stages 2..6 of one step from K[0] = f(t, s) (K[6] is left for f at the end)."""
     n = s.size
     tmp = np.empty(n)
@@ -375,13 +534,14 @@ def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C):
             if a != 0.0:
                 for i in range(n):
                     ys[i] += h * a * K[j, i]
-        _vrhs(ys, V0 + rate * (t + C[st] * h), regions, M, guess, solve, tmp)
+        ts = t + C[st] * h
+        _vrhs(ys, V0 + rate * ts, regions, M, guess, solve, tmp, T, V0 * ts + 0.5 * rate * ts * ts, rate)
         K[st] = tmp
 
 
 @_jit
 def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
-                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where):
+                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps:
     the suspended wheelset's integrator (native_model.wheelset.compiled_kernels._integrate) with
     one region per wheelset.
@@ -394,7 +554,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     the wheelset of a LEFT_TABLE or stop. ``counters`` accumulates [evaluations, accepted,
     rejected, crossings, cut-backs, load passes]; ``carry`` = [error norm, last trial rejected, f0
     valid], ``guess`` (n_w x 2), ``f0`` (2n) and ``regions`` go from one call to the next (the
-    results do not depend on the chunking)."""
+    results do not depend on the chunking). ``T``: the track input (:func:`_vrhs`)."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = state.size
     nw = wi.shape[0]
@@ -408,7 +568,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     err_old = carry[0]
     rejected = carry[1] != 0.0
     if carry[2] == 0.0:
-        _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0)
+        _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
         counters[0] += 1
     steps = 0
     landing = False  # the current h was cut to reach a crossing of wheelset tj in direction tk
@@ -429,13 +589,14 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if t + h > t_end:
             h = t_end - t
         K[0] = f0
-        _vstages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C)
+        _vstages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C, T)
         for i in range(n):
             acc = 0.0
             for j in range(6):
                 acc += B[j] * K[j, i]
             s_new[i] = state[i] + h * acc
-        wo = _vrhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp)
+        wo = _vrhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp, T, V0 * (t + h) + 0.5 * rate * (t + h) ** 2,
+                   rate)
         K[6] = tmp
         counters[0] += 6
         for j in range(nw):
@@ -471,7 +632,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if kind_ev == 1 or kind_ev == -1:
             if x_ev * h < h_min:  # on its boundary already (to rounding): switch now, redo
                 regions[j_ev] += kind_ev
-                _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0)
+                _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
                 counters[0] += 1
                 continue
             if not landing:
@@ -514,7 +675,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if switched:
             regions[tj] += tk
             counters[3] += 1
-            _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0)  # the new polynomials
+            _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)  # the new polynomials
             counters[0] += 1
             h = h_pre
         else:
@@ -536,4 +697,4 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
 
 
 __all__ = ["CHUNK_END", "CLIMBED", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED",
-           "WHEELSET_KERNELS_SHA256", "wheelset_kernels_source_hash"]
+           "TRACK_INPUT_SHA256", "WHEELSET_KERNELS_SHA256", "track_input_source_hash", "wheelset_kernels_source_hash"]

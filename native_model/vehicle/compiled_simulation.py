@@ -26,8 +26,9 @@ from native_model.vehicle.compiled_dynamics import CompiledVehicle, compile_vehi
 from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE, STOPPED,
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
-from native_model.vehicle.response import (VehicleResponse, VehicleSimulationError, _cone_climb_limit, _left_table,
-                                           derived_outputs, floor_points, full_state, initial_state)
+from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_limit, _left_table, check_track,
+                                           derived_outputs, floor_points, frame_points, full_state, initial_state,
+                                           response)
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError
 
@@ -52,7 +53,7 @@ def compiled(model: VehicleModel) -> CompiledVehicle:
 def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,
                       offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, progress=None, derived: bool = True,
-                      floor_height: float | None = None, chunk_steps: int = 500):
+                      floor_height: float | None = None, chunk_steps: int = 500, track=None):
     """:func:`native_model.vehicle.simulation.simulate` on the compiled path.
 
     Parameters
@@ -85,6 +86,8 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         Floor height above the top of rail, m.
     chunk_steps : int
         Accepted steps per call of the compiled integrator (the result does not depend on it).
+    track : railcore.track_input.TrackInput, optional
+        Irregular track, as the reference's (the kernels call the same evaluator, compiled).
 
     Returns
     -------
@@ -107,6 +110,8 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         raise ValueError(f"t_end, output_period and chunk_steps must be positive, got {t_end!r}, {output_period!r}, "
                          f"{chunk_steps!r}")
     V0 = float(V)
+    check_track(track, V0, rate, t_end)
+    T = cv.track_arrays(track)
 
     def speed(t):
         return V0 + rate * t
@@ -132,7 +137,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         code, t, h, n_done = _vintegrate(
             state, t, float(t_end), h, regions, V0, float(rate), float(rtol), float(atol), t_out, out, n_done,
             -1.0 if y_stop is None else float(y_stop), -1.0 if climb is None else float(climb), int(chunk_steps),
-            cv.arrays, cv.loads_iterate, _A, _B, _C, _E, _P, counters, carry, guess, f0, where)
+            cv.arrays, cv.loads_iterate, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T)
         if code != CHUNK_END:
             break
         if progress is not None and t - reported >= 0.01 * t_end:
@@ -151,12 +156,13 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     qs = out[:n_done].T
     # as the reference's solve_ivp, the output grid ends at the last grid time before an event
     speeds = speed(tt)
-    loads = acc = forces = None
-    points = floor_points(model, floor_height)
+    der = None
+    points, frame = floor_points(model, floor_height), frame_points(model)
     wall_derived = time.perf_counter()
     if derived:
-        loads, acc, forces = derived_outputs(model, points, qs, speeds, lambda q, qd, s, V, warm: cv.dynamics(
-            q, qd, V, normal_loads=warm, solve_loads=True, s=s))
+        der = derived_outputs(model, points, qs, speeds, lambda q, qd, s, V, warm, tk: cv.dynamics(
+            q, qd, V, normal_loads=warm, solve_loads=True, s=s, track=track, x=V0 * tk + 0.5 * rate * tk * tk,
+            rate=rate), times=tt, frame=frame)
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
@@ -169,11 +175,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
                                                                                         + counters[4]), 1),
              "wall_time_s": wall, "derived_wall_time_s": wall_derived if derived else 0.0,
              "s_per_simulated_s": wall / simulated if simulated > 0 else float("nan")}
-    return VehicleResponse(t=tt, coordinates=model.coordinates, q=qs[:n], q_dot=qs[n:2 * n], speed=speeds,
-                           wheelsets=tuple(p.body.name for p in model.parts if p.is_wheelset),
-                           normal_loads=loads, floor=points, floor_acceleration=acc if points else None,
-                           event=event, stats=stats, dampers=tuple(d.name for d in model.dampers), s=qs[2 * n:],
-                           damper_force=forces)
+    return response(model, tt, qs, speeds, points, frame, der, event, stats, track)
 
 
 __all__ = ["compiled", "simulate_compiled"]

@@ -47,10 +47,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from native_model.denoc import convective_inertia, generalized_forces, generalized_inertia
-from native_model.vehicle.equations_of_motion import body_state, element_sides, states
+from native_model.vehicle.equations_of_motion import BodyState, body_state, element_sides, states
 from native_model.vehicle.force_elements import element_wrenches, gravity_wrench
 from native_model.vehicle.maxwell import add_damper_wrenches, damper_forces, damper_rates
 from native_model.vehicle.model import VehicleModel
+from native_model.vehicle.wheelset_linkage import linkage_on_track, rail_frame
+from railcore.track_input import rail_pose, wheelset_arms, wheelset_distance
 from native_model.wheelset.equations_of_motion import (
     contact_wrenches,
     convective_joint_acceleration,
@@ -96,6 +98,9 @@ class VehicleDynamics:
     converged: bool
     s_dot: np.ndarray = field(default_factory=lambda: np.zeros(0))
     damper_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: (n_wheelsets, 2): the lateral forces of the rails on the wheels (left, right) in the track
+    #: plane, Y_left and Y_right, N, +y left (eq. T14; None unless the loads were solved)
+    guiding: np.ndarray | None = None
 
 
 def static_normal_loads(model: VehicleModel) -> np.ndarray:
@@ -118,6 +123,37 @@ def _padded(part, q, q_dot):
     return q3, qd3
 
 
+def track_frames(model: VehicleModel, track, x: float, V: float, rate: float = 0.0) -> list:
+    """The :class:`~native_model.vehicle.wheelset_linkage.RailFrame` under every wheelset (front
+    first) when the vehicle reference has run ``x`` m along ``track`` (a
+    :class:`railcore.track_input.TrackInput`) at speed V (m/s) and acceleration ``rate`` (m/s^2):
+    wheelset j at s_j = s0 + x + (a_j - a_lead), eq. (T7)."""
+    out = np.empty((4, 3))
+    frames = []
+    for arm in wheelset_arms(model.assembly):
+        rail_pose(track.coef, track.grid, wheelset_distance(track, x, arm), out)
+        frames.append(rail_frame(out, V, rate))
+    return frames
+
+
+def _track_states(model: VehicleModel, q, q_dot, V: float, frames):
+    """:func:`~native_model.vehicle.equations_of_motion.states` with every wheelset's linkage on
+    its rails (:func:`~native_model.vehicle.wheelset_linkage.linkage_on_track`); the
+    :class:`TrackLinkage` of each wheelset by part index."""
+    sl = model.slices()
+    sts, links, j = [], {}, 0
+    for i, p in enumerate(model.parts):
+        s = sl[p.body.name]
+        if p.is_wheelset:
+            tl = linkage_on_track(p.wheelset, p.free, q[s], q_dot[s], V, frames[j])
+            sts.append(BodyState(tl.mechanism.data, tl.S, tl.mechanism))
+            links[i] = tl
+            j += 1
+        else:
+            sts.append(body_state(p, q[s], q_dot[s], V))
+    return sts, links
+
+
 def _non_contact_wrenches(model: VehicleModel, sts, s=None) -> list[np.ndarray]:
     """Link wrenches (n_links x 6) of gravity, every force element and every yaw damper (at its
     dashpot elongation ``s``, m) on each body."""
@@ -134,7 +170,8 @@ def _non_contact_wrenches(model: VehicleModel, sts, s=None) -> list[np.ndarray]:
 
 
 def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_iter: int = MAX_ITER,
-             tol: float = TOL, solve_loads: bool | None = None, s=None) -> VehicleDynamics:
+             tol: float = TOL, solve_loads: bool | None = None, s=None, track=None, x: float = 0.0,
+             rate: float = 0.0) -> VehicleDynamics:
     """Forward dynamics of (V2) with the wheelsets' normal loads (module docstring, D1-D2).
 
     Parameters
@@ -160,16 +197,26 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
     s : array_like (n_dampers,), optional
         Dashpot elongations of the Maxwell yaw dampers, m, ``model.dampers`` order (default 0,
         the reference's).
+    track : railcore.track_input.TrackInput, optional
+        Irregular track: every wheelset's contact on its displaced rails (eqs. T8-T13 of
+        ``docs/track_irregularities.md``). None: the nominal rails (the equations as before).
+    x : float
+        Distance run by the vehicle reference, m (with ``track``; T7).
+    rate : float
+        dV/dt, m/s^2 (with ``track``: the rails' rheonomic acceleration, T8).
 
     Returns
     -------
     VehicleDynamics
-        With the dampers' rates ``s_dot`` and forces.
+        With the dampers' rates ``s_dot`` and forces; with the loads solved, the guiding forces.
     """
     q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
     s_d = None if s is None else np.asarray(s, dtype=float)  # (``s`` names each body's slice below)
     sl = model.slices()
-    sts = states(model, q, q_dot, V)
+    if track is None:
+        sts, links = states(model, q, q_dot, V), {}
+    else:
+        sts, links = _track_states(model, q, q_dot, V, track_frames(model, track, x, V, rate))
     wrenches = _non_contact_wrenches(model, sts, s_d)
     loads0 = static_normal_loads(model) if normal_loads is None else np.asarray(normal_loads, dtype=float)
     needs = model.forces.needs_normal_loads
@@ -178,6 +225,8 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
     n_w = loads0.shape[0]
     loads_out = static_normal_loads(model) if textbook else loads0.copy()
     balance, passes = np.zeros(n_w), np.ones(n_w, dtype=int)
+    guiding = np.zeros((n_w, 2)) if solve else None
+    tangential = np.zeros((2, 3))
     converged = True
     q_ddot = np.zeros_like(q)
     j = 0
@@ -191,13 +240,19 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
             q_ddot[s] = np.linalg.solve(M, st.S.T @ (tau - h))
             continue
         wm, mech = p.wheelset, st.mechanism
-        sdot = convective_joint_acceleration(wm, *_padded(p, q[s], q_dot[s]), V)
+        tl = links.get(i)
+        contacts = lateral = None
+        if tl is None:
+            sdot = convective_joint_acceleration(wm, *_padded(p, q[s], q_dot[s]), V)
+        else:
+            sdot, contacts, lateral = tl.sdot, tl.contacts, tl.lateral
         loads = loads_out[j].copy()
         if solve:
             locked = [k for k in range(3) if k not in p.free]
-            A = np.column_stack([reaction_matrix(wm, mech), mech.S[:, locked]])  # fixed during the passes
+            A = np.column_stack([reaction_matrix(wm, mech, contacts), mech.S[:, locked]])  # fixed during the passes
         for n in range(1, (max_iter if solve and needs else 1) + 1):
-            w = contact_wrenches(wm, mech, V, loads if needs else None, out=wrenches[i].copy())
+            w = contact_wrenches(wm, mech, V, loads if needs else None, out=wrenches[i].copy(), contacts=contacts,
+                                 lateral=lateral, forces_out=tangential)
             tau = generalized_forces(p.chain, st.data, w)
             qdd = np.linalg.solve(M, st.S.T @ (tau - h - I @ sdot))
             if not solve:
@@ -216,11 +271,29 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
         # at most tol relative, and so do the creep forces
         q_ddot[s] = qdd
         loads_out[j], passes[j] = loads, n
+        if solve:
+            guiding[j] = guiding_forces(wm, mech, loads, tangential, contacts, tl)
         j += 1
     if not model.dampers:
-        return VehicleDynamics(q_ddot, loads_out, balance, passes, converged)
+        return VehicleDynamics(q_ddot, loads_out, balance, passes, converged, guiding=guiding)
     return VehicleDynamics(q_ddot, loads_out, balance, passes, converged, damper_rates(model, sts, s_d),
-                           damper_forces(model, sts, s_d))
+                           damper_forces(model, sts, s_d), guiding=guiding)
+
+
+def guiding_forces(wm, mech, loads, tangential, contacts=None, link=None) -> np.ndarray:
+    """Y_left, Y_right of one wheelset (N, +y left), eq. (T14): each wheel's rail force, its
+    normal load along its contact normal plus its tangential force (``tangential``, 2 x 3, from
+    :func:`~native_model.wheelset.equations_of_motion.contact_wrenches`), along the track plane's
+    lateral axis R e_y (e_y on nominal rails)."""
+    if contacts is None:
+        contacts = wm.kinematics.contacts(_padded_theta(mech), mech.theta)
+    e_lat = np.array([0.0, 1.0, 0.0]) if link is None else link.R[:, 1]
+    return np.array([float((loads[k] * c.normal + tangential[k]) @ e_lat) for k, c in enumerate(contacts)])
+
+
+def _padded_theta(mech):
+    """(x, y, psi) of the chain's joints."""
+    return np.array([mech.theta[0], mech.theta[1], mech.theta[3]])
 
 
 def rail_forces(model: VehicleModel, q, q_dot, V: float, normal_loads) -> np.ndarray:
@@ -250,5 +323,5 @@ def rail_forces(model: VehicleModel, q, q_dot, V: float, normal_loads) -> np.nda
     return np.array(out)
 
 
-__all__ = ["MAX_ITER", "TOL", "VehicleDynamics", "dynamics", "loads_iterate", "rail_forces",
-           "static_normal_loads"]
+__all__ = ["MAX_ITER", "TOL", "VehicleDynamics", "dynamics", "guiding_forces", "loads_iterate", "rail_forces",
+           "static_normal_loads", "track_frames"]

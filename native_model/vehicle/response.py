@@ -16,6 +16,7 @@ from native_model.vehicle.model import VehicleModel
 from railcore.errors import SimulationError
 from railcore.floor_points import DEFAULT_FLOOR_HEIGHT, FloorPoint  # noqa: F401 - re-exported
 from railcore.floor_points import floor_points as assembly_floor_points
+from railcore.floor_points import frame_points as assembly_frame_points
 
 
 _EX, _EY, _EZ = np.eye(3)
@@ -52,15 +53,30 @@ def _rx(a):
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def _carbody_joints(model: VehicleModel, v) -> np.ndarray:
-    """The carbody's six floating-chain joints (x, y, z, psi, chi, phi) from a vehicle vector."""
-    part = model.part("c")
+def _carbody_joints(model: VehicleModel, v, body: str = "c") -> np.ndarray:
+    """A floating body's six chain joints (x, y, z, psi, chi, phi) from a vehicle vector."""
+    part = model.part(body)
     out = np.zeros(6)
-    out[list(part.free)] = np.asarray(v)[model.slices()["c"]]
+    out[list(part.free)] = np.asarray(v)[model.slices()[body]]
     return out
 
 
-def floor_motion(model: VehicleModel, points, q, q_dot, q_ddot) -> tuple[np.ndarray, np.ndarray]:
+def frame_points(model: VehicleModel):
+    """The bogie frames' points above their wheelsets' centres
+    (:func:`railcore.floor_points.frame_points` of the model's assembly)."""
+    return assembly_frame_points(model.assembly)
+
+
+def frame_motion(model: VehicleModel, points, q, q_dot, q_ddot) -> np.ndarray:
+    """Accelerations (m/s^2, vehicle axes, no gravity) of bogie-frame points (``points``:
+    :func:`frame_points`), by :func:`floor_motion`'s rigid-body kinematics on each frame: (n_points, 3)."""
+    out = np.empty((len(points), 3))
+    for k, p in enumerate(points):
+        out[k] = floor_motion(model, (p,), q, q_dot, q_ddot, body=p.body)[1][0]
+    return out
+
+
+def floor_motion(model: VehicleModel, points, q, q_dot, q_ddot, body: str = "c") -> tuple[np.ndarray, np.ndarray]:
     """Positions (m) and accelerations (m/s^2) of carbody points, vehicle axes, by rigid-body
     kinematics.
 
@@ -78,18 +94,20 @@ def floor_motion(model: VehicleModel, points, q, q_dot, q_ddot) -> tuple[np.ndar
 
     Parameters
     ----------
-    points : sequence of FloorPoint
+    points : sequence of FloorPoint (or FramePoint)
     q, q_dot, q_ddot : array_like (n_dof,)
         Vehicle coordinates, rates and accelerations.
+    body : str
+        The floating body the points are fixed in (default the carbody).
 
     Returns
     -------
     positions, accelerations : ndarray (n_points, 3)
     """
-    x, y, z, psi, chi, phi = _carbody_joints(model, q)
-    _, vy, vz, dpsi, dchi, dphi = _carbody_joints(model, q_dot)
-    ax, ay, az, ddpsi, ddchi, ddphi = _carbody_joints(model, q_ddot)
-    c = np.asarray(model.part("c").body.position, dtype=float) + np.array([x, y, z])
+    x, y, z, psi, chi, phi = _carbody_joints(model, q, body)
+    _, vy, vz, dpsi, dchi, dphi = _carbody_joints(model, q_dot, body)
+    ax, ay, az, ddpsi, ddchi, ddphi = _carbody_joints(model, q_ddot, body)
+    c = np.asarray(model.part(body).body.position, dtype=float) + np.array([x, y, z])
     Rz, Rzy = _rz(psi), _rz(psi) @ _ry(chi)
     R = Rzy @ _rx(phi)
     e_y1, e_x2 = Rz @ _EY, Rzy @ _EX
@@ -148,6 +166,16 @@ class VehicleResponse:
         Their dashpot elongations (the state's last part), m.
     damper_force : ndarray (n, n_dampers) or None
         Their axial forces on the frames, -k (d - s), N (None without derived outputs).
+    guiding : ndarray (n, n_wheelsets, 2) or None
+        Y_left, Y_right: the lateral forces of the rails on the wheels in the track plane, N, +y
+        left (``docs/track_irregularities.md``, T14; None without derived outputs).
+    frame : tuple of FramePoint
+        The bogie frames' points above their wheelsets (empty without frames).
+    frame_acceleration : ndarray (n, n_frame_points, 3) or None
+        Their accelerations (vehicle axes, no gravity), m/s^2.
+    track : str
+        The track input's source ("" on nominal track); on irregular track the wheelsets' y is
+        relative to their rails (T9).
     event : str or None
         Why the run ended early: ``"y_stop"`` (|w1.y| reached ``y_stop``), ``"flange_climb"``
         (a wheelset reached the flange-climb limit of a cone's flange spring), or None.
@@ -169,6 +197,10 @@ class VehicleResponse:
     dampers: tuple[str, ...] = ()
     s: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     damper_force: np.ndarray | None = None
+    guiding: np.ndarray | None = None
+    frame: tuple = ()
+    frame_acceleration: np.ndarray | None = None
+    track: str = ""
 
     @property
     def state(self) -> np.ndarray:
@@ -200,8 +232,10 @@ class VehicleResponse:
 
     def series(self, name: str) -> np.ndarray:
         """Any output by name (:meth:`names`): ``"w1.y"`` (coordinate), ``"w1.y_dot"`` (rate),
-        ``"w1.N_left"``, ``"w1.N_right"`` (normal loads, N), ``"floor.mid.ay"`` (floor
-        acceleration along y, m/s^2), ``"yaw_damper.b1.left"`` (a yaw damper's axial force on
+        ``"w1.N_left"``, ``"w1.N_right"`` (normal loads, N), ``"w1.Y_left"``, ``"w1.Y_right"``,
+        ``"w1.sum_Y"`` (the rails' lateral forces on the wheels in the track plane and their sum, N),
+        ``"floor.mid.ay"`` (floor acceleration along y, m/s^2), ``"b1.w1.ay"`` (frame b1's
+        acceleration above w1's centre, m/s^2), ``"yaw_damper.b1.left"`` (a yaw damper's axial force on
         its frame, N), ``"yaw_damper.b1.left.s"`` (its dashpot elongation, m), ``"speed"``."""
         if name == "speed":
             return self.speed
@@ -218,6 +252,14 @@ class VehicleResponse:
         if len(parts) == 2 and parts[0] in self.wheelsets and parts[1] in ("N_left", "N_right"):
             self._require(self.normal_loads, name)
             return self.normal_loads[:, self.wheelsets.index(parts[0]), 0 if parts[1] == "N_left" else 1]
+        if len(parts) == 2 and parts[0] in self.wheelsets and parts[1] in ("Y_left", "Y_right", "sum_Y"):
+            self._require(self.guiding, name)
+            Y = self.guiding[:, self.wheelsets.index(parts[0])]
+            return Y.sum(axis=1) if parts[1] == "sum_Y" else Y[:, 0 if parts[1] == "Y_left" else 1]
+        frames = [p.name for p in self.frame]
+        if len(parts) == 3 and ".".join(parts[:2]) in frames and parts[2] in ("ax", "ay", "az"):
+            self._require(self.frame_acceleration, name)
+            return self.frame_acceleration[:, frames.index(".".join(parts[:2])), "xyz".index(parts[2][1])]
         floor = [p.name for p in self.floor]
         if len(parts) == 3 and parts[0] == "floor" and parts[1] in floor and parts[2] in ("ax", "ay", "az"):
             self._require(self.floor_acceleration, name)
@@ -229,8 +271,12 @@ class VehicleResponse:
         out = ["speed", *self.coordinates, *(f"{c}_dot" for c in self.coordinates)]
         if self.normal_loads is not None:
             out += [f"{w}.{s}" for w in self.wheelsets for s in ("N_left", "N_right")]
+        if self.guiding is not None:
+            out += [f"{w}.{s}" for w in self.wheelsets for s in ("Y_left", "Y_right", "sum_Y")]
         if self.floor_acceleration is not None:
             out += [f"floor.{p.name}.a{a}" for p in self.floor for a in "xyz"]
+        if self.frame_acceleration is not None:
+            out += [f"{p.name}.a{a}" for p in self.frame for a in "xyz"]
         out += [f"{d}.s" for d in self.dampers]
         if self.damper_force is not None:
             out += list(self.dampers)
@@ -313,31 +359,69 @@ def _left_table(model: VehicleModel, state, V, t) -> VehicleSimulationError:
         wheelset=name, reason="left_table", y=y)
 
 
-def derived_outputs(model: VehicleModel, points, states, speeds, dynamics_of):
-    """Normal loads (n, n_wheelsets, 2), floor accelerations (n, n_points, 3) and yaw-damper
-    forces (n, n_dampers; N) along a run.
+@dataclass(frozen=True)
+class DerivedOutputs:
+    """What :func:`derived_outputs` gives along a run (n output samples)."""
 
-    ``states`` ([q; q_dot; s], n) and ``speeds`` (n,) are the output samples; ``dynamics_of(q,
-    q_dot, s, V, normal_loads)`` is the engine's forward dynamics with the loads solved (the
-    reference :func:`native_model.vehicle.dynamics.dynamics` or the compiled one), warm-started
-    from the previous sample's loads.
+    normal_loads: np.ndarray        #: (n, n_wheelsets, 2), N
+    floor_acceleration: np.ndarray  #: (n, n_floor_points, 3), m/s^2
+    damper_force: np.ndarray        #: (n, n_dampers), N
+    guiding: np.ndarray             #: (n, n_wheelsets, 2): Y_left, Y_right, N
+    frame_acceleration: np.ndarray  #: (n, n_frame_points, 3), m/s^2
+
+
+def derived_outputs(model: VehicleModel, points, states, speeds, dynamics_of, times=None,
+                    frame=()) -> DerivedOutputs:
+    """Normal loads, guiding forces, floor and frame accelerations and yaw-damper forces along a run.
+
+    ``states`` ([q; q_dot; s], n), ``speeds`` (n,) and ``times`` (n,) are the output samples;
+    ``dynamics_of(q, q_dot, s, V, normal_loads, t)`` is the engine's forward dynamics with the
+    loads solved (the reference :func:`native_model.vehicle.dynamics.dynamics` or the compiled
+    one), warm-started from the previous sample's loads. ``points``: floor points, ``frame``:
+    frame points (:func:`frame_points`).
     """
     n = model.n_dof
     n_t = states.shape[1]
-    loads = np.empty((n_t, len(_wheelset_y_indices(model)), 2))
-    acc = np.empty((n_t, len(points), 3))
-    forces = np.empty((n_t, len(model.dampers)))
+    n_w = len(_wheelset_y_indices(model))
+    times = np.zeros(n_t) if times is None else times
+    out = DerivedOutputs(np.empty((n_t, n_w, 2)), np.empty((n_t, len(points), 3)),
+                         np.empty((n_t, len(model.dampers))), np.empty((n_t, n_w, 2)), np.empty((n_t, len(frame), 3)))
     warm = None
     for k in range(n_t):
         q, qd, s = states[:n, k], states[n:2 * n, k], states[2 * n:, k]
-        d = dynamics_of(q, qd, s, speeds[k], warm)
+        d = dynamics_of(q, qd, s, speeds[k], warm, times[k])
         warm = d.normal_loads
-        loads[k] = d.normal_loads
+        out.normal_loads[k] = d.normal_loads
+        out.guiding[k] = d.guiding
         if model.dampers:
-            forces[k] = d.damper_force
+            out.damper_force[k] = d.damper_force
         if points:
-            acc[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
-    return loads, acc, forces
+            out.floor_acceleration[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
+        if frame:
+            out.frame_acceleration[k] = frame_motion(model, frame, q, qd, d.q_ddot)
+    return out
 
 
-__all__ = ['DEFAULT_FLOOR_HEIGHT', 'derived_outputs', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'full_state', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']
+def check_track(track, V: float, rate: float, t_end: float) -> None:
+    """Refuse a run that would leave a measured track (the leading wheelset's s0 + x(t_end); a
+    realization is periodic)."""
+    if track is not None:
+        track.check_covers(track.s0 + V * t_end + 0.5 * rate * t_end ** 2, what="the leading wheelset")
+
+
+def response(model: VehicleModel, t, states, speeds, points, frame, der, event, stats, track) -> VehicleResponse:
+    """The :class:`VehicleResponse` of a run (either engine) from its output samples and
+    :func:`derived_outputs` (``der``, None without derived outputs)."""
+    n = model.n_dof
+    return VehicleResponse(t=t, coordinates=model.coordinates, q=states[:n], q_dot=states[n:2 * n], speed=speeds,
+                           wheelsets=tuple(p.body.name for p in model.parts if p.is_wheelset),
+                           normal_loads=None if der is None else der.normal_loads, floor=points,
+                           floor_acceleration=der.floor_acceleration if der is not None and points else None,
+                           event=event, stats=stats, dampers=tuple(d.name for d in model.dampers),
+                           s=states[2 * n:], damper_force=None if der is None else der.damper_force,
+                           guiding=None if der is None else der.guiding, frame=frame,
+                           frame_acceleration=der.frame_acceleration if der is not None and frame else None,
+                           track="" if track is None else track.source)
+
+
+__all__ = ['DEFAULT_FLOOR_HEIGHT', 'DerivedOutputs', 'check_track', 'response', 'derived_outputs', 'frame_motion', 'frame_points', 'FloorPoint', 'floor_points', 'floor_motion', 'VehicleSimulationError', 'VehicleResponse', 'full_state', 'initial_state', '_wheelset_y_indices', '_cone_climb_limit', '_left_table']

@@ -16,7 +16,7 @@ elements see only displacements from the reference pose, which the shift does no
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -72,3 +72,153 @@ def linkage_state(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: floa
 
 
 __all__ = ["free_coordinates", "linkage_state", "wheelset_submodel"]
+
+
+# --------------------------------------------------------------------------------------------------
+# the linkage on its displaced rails (docs/track_irregularities.md, "The contact on the displaced
+# rails", eqs. T8-T12)
+# --------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RailFrame:
+    """The rails under one wheelset at one instant (T8).
+
+    Attributes
+    ----------
+    O, O_dot, O_ddot : ndarray (2,)
+        Lateral and vertical position of the rails' centre at the top of rail (y_t, z_t), m, and
+        its first and second time derivatives.
+    phi, phi_dot, phi_ddot : float
+        The rails' roll phi_t (rad, + left rail up) and its rates.
+    psi, psi_dot : float
+        The track's yaw psi_t = y_t' (rad) and its rate.
+    R : ndarray (3, 3)
+        R_z(psi_t) R_x(phi_t): the rails' axes in the vehicle axes (R e_y the lateral axis of the
+        track plane).
+    gauge : float
+        Gauge change g, m (each rail g/2 outwards).
+    """
+
+    O: np.ndarray
+    O_dot: np.ndarray
+    O_ddot: np.ndarray
+    phi: float
+    phi_dot: float
+    phi_ddot: float
+    psi: float
+    psi_dot: float
+    R: np.ndarray
+    gauge: float
+
+
+def rail_frame(pose, v: float, a: float = 0.0) -> RailFrame:
+    """The :class:`RailFrame` of ``pose`` (:func:`railcore.track_input.rail_pose`, 4 x 3: values,
+    d/ds, d2/ds2 of y_t, z_t, phi_t, g) for a vehicle running at ``v`` (m/s) with acceleration
+    ``a`` (m/s^2): d/dt = v d/ds, d2/dt2 = v^2 d2/ds2 + a d/ds, eq. (T8)."""
+    from native_model.wheelset.mechanism import rot_x, rot_z
+
+    p = np.asarray(pose, dtype=float)
+    (y, dy, ddy), (z, dz, ddz), (phi, dphi, ddphi), (g, _, _) = p
+    return RailFrame(np.array([y, z]), v * np.array([dy, dz]), v * v * np.array([ddy, ddz]) + a * np.array([dy, dz]),
+                     phi, v * dphi, v * v * ddphi + a * dphi, dy, v * ddy, rot_z(dy) @ rot_x(phi), float(g))
+
+
+@dataclass(frozen=True)
+class TrackLinkage:
+    """A wheelset's linkage on its displaced rails (T9-T13).
+
+    Attributes
+    ----------
+    mechanism : MechanismState
+        The chain in the vehicle axes (joints, rates, DeNOC matrices, twists; ``S`` the full
+        6 x 3 coupling in the vehicle's joints, T10).
+    S : ndarray (6, n_free)
+        Restricted to the body's coordinates.
+    sdot : ndarray (6,)
+        The joint accelerations at q'' = 0, eq. (T11).
+    contacts : tuple of ContactKinematics
+        Left, right, in the vehicle axes (T12).
+    lateral : (float, float)
+        Each wheel's lateral displacement against its own rail, y_r -+ g/2, m.
+    relative : MechanismState
+        The linkage relative to the rails (its pose on nominal rails).
+    R : ndarray (3, 3)
+        The rails' axes (:attr:`RailFrame.R`).
+    """
+
+    mechanism: MechanismState
+    S: np.ndarray
+    sdot: np.ndarray
+    contacts: tuple
+    lateral: tuple
+    relative: MechanismState
+    R: np.ndarray
+
+
+def linkage_on_track(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: float,
+                     frame: RailFrame) -> TrackLinkage:
+    """The linkage of a wheelset on the rails ``frame``, eqs. (T9)-(T13).
+
+    On irregular track a wheelset's coordinates are (x, y_r, psi): its lateral displacement y_r
+    is measured in the rails' rolled plane from their centre (the contact's own coordinate),
+    x and the yaw psi in the vehicle axes. Its pose relative to the rails, (x, y_r,
+    psi - psi_t) with rates (x', y_r', psi' - psi_t'), is the linkage on nominal rails
+    (contact geometry, coupling, contact frames); the chain in the vehicle axes carries it by the
+    rails' displacement O and roll phi_t (T9), and the contact frames by R (T12). The creepages
+    are then taken, as everywhere, from the wheel's material velocity in the vehicle axes against
+    the rails' -V e_x: the rails are fixed in space, only their shape varies along the track.
+    """
+    from native_model.denoc import forward_kinematics, natural_orthogonal_complement
+    from native_model.wheelset.equations_of_motion import convective_joint_acceleration
+    from native_model.wheelset.mechanism import PHI, PSI, ContactKinematics, Y, Z
+
+    q3, qd3 = np.zeros(3), np.zeros(3)
+    q3[list(free)] = q
+    qd3[list(free)] = q_dot
+    q_r = q3 - np.array([0.0, 0.0, frame.psi])
+    qd_r = qd3 - np.array([0.0, 0.0, frame.psi_dot])
+    rel = mechanism_state(model, q_r, qd_r, V)
+    c, s = np.cos(frame.phi), np.sin(frame.phi)
+    B = np.eye(6)  # the roll of the rails turns the joints' (y, z) (T9)
+    B[1:3, 1:3] = [[c, -s], [s, c]]
+    dB = np.zeros((6, 6))
+    dB[1:3, 1:3] = [[-s, -c], [c, -s]]
+    off = np.zeros(6)
+    off[1:3], off[PSI], off[PHI] = frame.O, frame.psi, frame.phi
+    off_dot = np.zeros(6)
+    off_dot[1:3], off_dot[PSI], off_dot[PHI] = frame.O_dot, frame.psi_dot, frame.phi_dot
+    theta = B @ rel.theta + off
+    theta_dot = B @ rel.theta_dot + frame.phi_dot * (dB @ rel.theta) + off_dot
+    S = B @ rel.S
+    rheo = np.zeros(6)  # (T11): the rails' acceleration terms
+    rheo[1:3] = frame.O_ddot
+    rheo += 2.0 * frame.phi_dot * (dB @ rel.theta_dot) + frame.phi_ddot * (dB @ rel.theta) \
+        - frame.phi_dot ** 2 * ((B - np.diag([1.0, 0.0, 0.0, 1.0, 1.0, 1.0])) @ rel.theta)
+    rheo[PHI] += frame.phi_ddot
+    sdot = B @ convective_joint_acceleration(model, q_r, qd_r, V) + rheo
+    data = model.chain.create_data()
+    forward_kinematics(model.chain, data, theta)
+    N = natural_orthogonal_complement(model.chain, data)
+    forward_kinematics(model.chain, data, theta, theta_dot)
+    mech = MechanismState(theta, theta_dot, S, N, data, (N @ theta_dot).reshape(-1, 6))
+    g = frame.gauge
+    if g == 0.0:
+        pairs = model.kinematics.contacts(q_r, rel.theta)
+    else:  # each wheel on its own rail, moved out by g / 2: the side's contact at y_r -+ g / 2 (T13)
+        pairs = []
+        for k, side in enumerate((1.0, -1.0)):
+            q_s, th_s = q_r.copy(), rel.theta.copy()
+            q_s[1] -= side * 0.5 * g
+            th_s[Y] = q_s[1]
+            th_s[Z], th_s[PHI] = model.kinematics.dependent(q_s)  # the whole wheelset at y_r -+ g / 2
+            cs = model.kinematics.contacts(q_s, th_s)[k]
+            pairs.append(ContactKinematics(cs.point + np.array([0.0, side * 0.5 * g, 0.0]), cs.t_x, cs.t_y, cs.normal,
+                                           cs.spin_normal))
+    R, G_r, G = frame.R, rel.theta[:3], theta[:3]
+    contacts = tuple(ContactKinematics(G + R @ (k.point - G_r), R @ k.t_x, R @ k.t_y, R @ k.normal,
+                                       R @ k.spin_normal) for k in pairs)
+    lateral = (q_r[1] - 0.5 * g, q_r[1] + 0.5 * g)
+    return TrackLinkage(mech, S[:, list(free)], sdot, contacts, lateral, rel, R)
+
+
+__all__ += ["RailFrame", "TrackLinkage", "linkage_on_track", "rail_frame"]

@@ -372,15 +372,16 @@ def _linkage_motion(q, qd, S, z, phi, Omega):
 
 @_jit
 def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
-                   pts, t_y, nrm, cf, hertz, hz, N_ref, law, mu, M_f, F_f, guess, max_iter, solve, out):
+                   pts, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, M_f, F_f, guess, max_iter, solve, out):
     """(C1-C3) of the linkage for the frame-link wrench (M_f about G, F_f) and the rails' creep:
     out = [q'' (3), normal loads (2), balance residual, passes, converged (1/0)].
 
     ``cf`` (2 x 4): frozen (f11, f12, f22, f33) per contact (left, right); with ``hertz`` they
     follow the contact, ``hz`` (2 x 4) the table's coefficients at the reference load N_ref (H1).
     ``solve``: solve the loads (in ``max_iter`` passes with a load-dependent law, one otherwise);
-    else they stay at ``guess`` and the balance residual is 0."""
-    e_x = np.array([1.0, 0.0, 0.0])
+    else they stay at ``guess`` and the balance residual is 0. ``t_x`` (2 x 3): the contacts'
+    rolling directions (e_x on nominal rails). An ``out`` of 14 entries also gets each contact's
+    tangential force of the last pass (out[8:11] left, out[11:14] right; N)."""
     e_z = np.array([0.0, 0.0, 1.0])
     # creepages (they do not depend on the loads; the coefficients may): railcore.contact_law (L1)
     creepage = np.empty((2, 3))
@@ -389,7 +390,7 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
         arms[j] = pts[j] - G
         slip = v_G + _cross(w_r, arms[j])
         slip[0] += V
-        creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_r, e_x, t_y[j], nrm[j], V)
+        creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_r, t_x[j], t_y[j], nrm[j], V)
 
     # ---- inertia: I S (6 x 3) by (C1) on the q''-parts of (C2), and the velocity part of (C2)
     If = Ix * np.outer(e_phi, e_phi) + Iz * np.outer(e_3, e_3)   # R_f diag(I_x, 0, I_z) R_f^T
@@ -450,9 +451,12 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
             # railcore.contact_law: Kalker's linear law and the saturation (L2, L3), the wrench (L4)
             Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1],
                                        creepage[j, 2], loads[j], mu, law)
-            Fc, Mc = _contact_wrench(arms[j], e_x, t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
+            Fc, Mc = _contact_wrench(arms[j], t_x[j], t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
             M_r += Mc
             F_r += Fc
+            if out.shape[0] >= 14:
+                for i in range(3):
+                    out[8 + 3 * j + i] = Fc[i]
         # bias residual at q'' = 0, joint by joint (C1)
         Fsum = m * a_b - F_f - F_r
         Msum = Mb_f + Mb_r - M_f - M_r
@@ -529,8 +533,10 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
     hertz = prm[24] != 0.0
     iterate = law != 0 or hertz
     tmp = np.empty(8)
+    t_x = np.zeros((2, 3))
+    t_x[0, 0], t_x[1, 0] = 1.0, 1.0  # along the nominal rails
     _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
-                   pts, t_y, nrm, cf, hertz, hz, prm[25], law, mu, M_f, F_f, guess, 8, iterate, tmp)
+                   pts, t_x, t_y, nrm, cf, hertz, hz, prm[25], law, mu, M_f, F_f, guess, 8, iterate, tmp)
     for i in range(6):
         out[i] = tmp[i]
 

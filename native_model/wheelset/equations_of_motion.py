@@ -246,7 +246,7 @@ def suspension_wrenches(model: WheelsetModel, st: MechanismState) -> np.ndarray:
 
 
 def contact_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal_loads=None,
-                     out=None) -> np.ndarray:
+                     out=None, contacts=None, lateral=None, forces_out=None) -> np.ndarray:
     """Link wrenches (6 x 6) of the rails on the linkage: the flange spring on the frame link and
     the creep forces and spin moments at the contacts on the rotor link.
 
@@ -260,14 +260,37 @@ def contact_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal_
         Only a saturating law or load-dependent coefficients need them.
     out : ndarray (6, 6), optional
         Wrenches to add to (returned); default zeros.
+    contacts : (ContactKinematics, ContactKinematics), optional
+        The two contacts in the chain's axes (default: the kinematics' at ``st``); a vehicle on
+        irregular track passes its contacts on the displaced rails (``docs/track_irregularities.md``).
+    lateral : (float, float), optional
+        Each wheel's lateral displacement against its own rail (left, right), m, for the flange
+        spring and the contact-following creep coefficients (default: both ``st.theta[1]``).
+    forces_out : ndarray (2, 3), optional
+        Filled with each wheel's tangential force of the rail (left, right; N, chain axes): its
+        creep force plus its flange's share of the flange spring.
     """
     theta, tw = st.theta, st.twists
     w = np.zeros((6, 6), dtype=np.result_type(theta, tw, float)) if out is None else out
     G = theta[:3]
 
     # dead-band flange spring, a lateral force on the wheelset (Cooperrider's model)
+    if forces_out is not None:
+        forces_out[:] = 0.0
     if model.forces.flange is not None:
-        w[FRAME_LINK, 4] += model.forces.flange.force(theta[1])
+        if lateral is None:
+            f_flange = model.forces.flange.force(theta[1])
+            w[FRAME_LINK, 4] += f_flange
+            if forces_out is not None:
+                forces_out[0 if np.real(theta[1]) > 0 else 1, 1] += f_flange
+        else:  # each flange against its own rail: the left one at y > 0, the right one at y < 0
+            y_l, y_r = lateral
+            f_l = model.forces.flange.force(y_l) if np.real(y_l) > 0 else 0.0
+            f_r = model.forces.flange.force(y_r) if np.real(y_r) < 0 else 0.0
+            w[FRAME_LINK, 4] += f_l + f_r
+            if forces_out is not None:
+                forces_out[0, 1] += f_l
+                forces_out[1, 1] += f_r
 
     # creep forces at the contacts, from the material velocity of the wheel: the one per-contact
     # law of railcore.contact_law (creepages L1, Kalker L2, saturation L3, wrench L4)
@@ -279,19 +302,24 @@ def contact_wrenches(model: WheelsetModel, st: MechanismState, V: float, normal_
     law, mu = law_of(model.forces)
     omega_r, v_G = tw[ROTOR_LINK, :3], tw[ROTOR_LINK, 3:]
     rail_velocity = np.array([-V, 0.0, 0.0])  # the rails run backwards in the moving frame
-    for k_side, ck in enumerate(model.kinematics.contacts(_q_of(theta), theta)):
+    if contacts is None:
+        contacts = model.kinematics.contacts(_q_of(theta), theta)
+    for k_side, ck in enumerate(contacts):
         arm = ck.point - G
         slip = v_G + cross3(omega_r, arm) - rail_velocity
         xi_x, xi_y, phi_sp = creepages(slip, omega_r, ck.t_x, ck.t_y, ck.spin_normal, V)
         coeff = sides[k_side]
         if model.creep_table is not None:  # Hertz at this contact's curvatures and load (H1)
-            coeff = model.creep_table.at(theta[1], 1 if k_side == 0 else -1, normal_loads[k_side])
+            y_k = theta[1] if lateral is None else lateral[k_side]
+            coeff = model.creep_table.at(y_k, 1 if k_side == 0 else -1, normal_loads[k_side])
         N_k = normal_loads[k_side] if saturate else 0.0
         F_x, F_y, M_z = creep_forces(coeff.f11, coeff.f12, coeff.f22, coeff.f33, xi_x, xi_y, phi_sp,
                                      N_k, mu, law)
         F, M = contact_wrench(arm, ck.t_x, ck.t_y, ck.normal, 0.0, F_x, F_y, M_z)
         w[ROTOR_LINK, :3] += M
         w[ROTOR_LINK, 3:] += F
+        if forces_out is not None:
+            forces_out[k_side] += F
     return w
 
 
@@ -335,10 +363,13 @@ def convective_joint_acceleration(model: WheelsetModel, q, q_dot, V: float) -> n
     return (S.imag / step) @ q_dot
 
 
-def reaction_matrix(model: WheelsetModel, st: MechanismState) -> np.ndarray:
-    """[J_c^T, s0] (6 x 3): joint-space directions of the two normal loads and the spin torque."""
+def reaction_matrix(model: WheelsetModel, st: MechanismState, contacts=None) -> np.ndarray:
+    """[J_c^T, s0] (6 x 3): joint-space directions of the two normal loads and the spin torque
+    (``contacts`` as in :func:`contact_wrenches`)."""
     rotor_rows = st.N[6 * ROTOR_LINK:6 * ROTOR_LINK + 6]
-    Jc = constraint_jacobian(model.kinematics.contacts(_q_of(st.theta), st.theta), st.theta[:3], rotor_rows)
+    if contacts is None:
+        contacts = model.kinematics.contacts(_q_of(st.theta), st.theta)
+    Jc = constraint_jacobian(contacts, st.theta[:3], rotor_rows)
     return np.column_stack([Jc.T, np.eye(6)[:, THETA]])
 
 
