@@ -55,8 +55,11 @@ class PoseProfileContact:
         self.contact_angle = 0.5 * float(c0.left.delta + c0.right.delta)
 
 
-def pose_wrench(contact: PoseProfileContact, coeffs, normal_force, V: float, forces, q, z_ref: float, v_G, omega):
-    """Both sides' contact (:class:`TableSide`) of the body-pose law (module docstring)."""
+def pose_wrench(contact: PoseProfileContact, coeffs, normal_force, V: float, forces, q, z_ref: float, v_G, omega,
+                creep_state=None):
+    """Both sides' contact (:class:`TableSide`) of the body-pose law (module docstring); ``creep_state``
+    as in :func:`exudyn_models.profile_contact.table_wrench`."""
+    v_c, omega_c = (v_G, omega) if creep_state is None else creep_state
     x_G, y, z = float(q[0]), float(q[1]), z_ref + float(q[2])
     roll, psi = float(q[3]), -float(q[4])
     G = np.array([x_G, y, z])
@@ -75,7 +78,8 @@ def pose_wrench(contact: PoseProfileContact, coeffs, normal_force, V: float, for
             out.append(TableSide(s, gap, P, n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, zero, creep_point=P.copy()))
             continue
         N = normal_force(gap, gap_t)
-        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(coeffs, forces, N, V, v, omega, s,
+        v = v if creep_state is None else v_c + np.cross(omega_c, rc)
+        xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(coeffs, forces, N, V, v, omega_c, s,
                                                                       side.delta, rc)
         force = N * n + creep
         moment = np.cross(rc, N * n) + m_creep

@@ -172,12 +172,15 @@ def creep_at(coeffs, forces, N: float, V: float, v, omega, s: int, delta: float,
 
 
 def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z_ref: float, v_G, omega,
-                 q_t=None):
+                 q_t=None, creep_state=None):
     """Both sides' contact (:class:`TableSide`) of the tabulated law (module docstring).
 
     ``normal_force(gap, gap_t) -> N``; ``forces`` a ContactForceModel; ``q`` the node
-    coordinates (6, no reference); ``v_G``, ``omega`` in track axes.
+    coordinates (6, no reference); ``v_G``, ``omega`` in track axes. ``creep_state``: None, or
+    the (v_G, omega) the creepages are taken from where they differ from the pose's rates (the
+    material velocities on moving rails, :mod:`exudyn_models.track_contact`).
     """
+    v_c, omega_c = (v_G, omega) if creep_state is None else creep_state
     x_G, y, z = float(q[0]), float(q[1]), z_ref + float(q[2])
     phi_t_rate = 0.0 if q_t is None else float(q_t[3])
     roll, psi = float(q[3]), -float(q[4])
@@ -208,7 +211,7 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
         else:
             coeffs_s = coeffs
         xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(
-            coeffs_s, forces, N, V, v_G + np.cross(omega, rc), omega, s, delta, rc)
+            coeffs_s, forces, N, V, v_c + np.cross(omega_c, rc), omega_c, s, delta, rc)
         force = N * n + creep
         moment = np.cross(r0, N * n) + m_creep
         out.append(TableSide(s, gap, P, n, N, xi_x, xi_y, phi_sp, F_x, F_y, M_z, force, moment, creep_point=C))

@@ -194,6 +194,10 @@ class VehicleWheelset:
     user_function: object = field(repr=False)
     #: the recorded SymbolicContact (symbolic user functions; keep alive with the model) or None
     symbolic: object = field(default=None, repr=False)
+    #: its displaced rails (:class:`exudyn_models.track_contact.TrackRails`) or None (perfect track)
+    rails: object = field(default=None, repr=False)
+    #: which velocities its creepages are taken from (:data:`exudyn_models.track_contact.CREEP_VELOCITIES`)
+    creep_velocity: str = "material"
 
     @property
     def z_ref(self) -> float:
@@ -209,9 +213,22 @@ class VehicleWheelset:
 
     def sides(self, q, q_t):
         """Both wheels' contact states (left, right) at node state (q, q_t) (6 each, no reference)."""
+        return self._sides_of(q, q_t)[0]
+
+    def _sides_of(self, q, q_t, creep_state=None):
         s = self.setup
-        return contact_sides(self.case, self.contact, self.params.V, q, q_t, s.k_h, s.forces, s.table,
-                             s.z_ref)[0]
+        return contact_sides(self.case, self.contact, self.params.V, q, q_t, s.k_h, s.forces, s.table, s.z_ref,
+                             creep_state)
+
+    def track_forces(self, t: float, q, q_t):
+        """(Q, (Y_left, Y_right), (left, right), y_rel) of the contact user function at time ``t``
+        (s) and node state (q, q_t): :func:`exudyn_models.track_contact.track_generalized_forces`
+        against the wheelset's rails (perfect track without them)."""
+        from exudyn_models.track_contact import track_generalized_forces
+
+        rails = None if self.rails is None else self.rails(t)
+        return track_generalized_forces(self._sides_of, q, q_t, self.setup.z_ref, rails, self.setup.forces.flange,
+                                        self.creep_velocity)
 
 
 @dataclass
@@ -277,6 +294,13 @@ class VehicleModel:
             if w.symbolic is not None:
                 w.symbolic.set_speed(V)
             self.mbs.SetObjectParameter(w.spin_constraint, "offset", w.Omega)
+
+    def set_track_active(self, active: bool) -> None:
+        """Switch every wheelset's displaced rails on (the run) or off (perfect track: the steady
+        state); no effect without a track."""
+        for w in self.wheelsets:
+            if w.rails is not None:
+                w.rails.active = bool(active)
 
     def spin_rates(self) -> np.ndarray:
         """ODE2 rates of the centred run: every spin at V / r_c, everything else at rest."""
@@ -388,7 +412,8 @@ def _local_arm(kind: str, arm, name: str) -> list[float]:
 
 
 def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
-                  forces: ContactForceModel | None = None, user_functions: str = "python") -> VehicleModel:
+                  forces: ContactForceModel | None = None, user_functions: str = "python",
+                  track=None, creep_velocity: str = "material") -> VehicleModel:
     """Build the Exudyn model of a vehicle case at forward speed ``V`` (m/s), in its reference pose.
 
     Parameters
@@ -404,6 +429,13 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     user_functions : {"python", "symbolic"}
         The contact user function of each wheelset (symbolic: cones only), as in
         :func:`exudyn_models.wheelset.build_wheelset`.
+    track : railcore.track_input.TrackInput or None
+        Track irregularities: each wheelset's contact against its rails displaced at
+        s_j = s0 + V t + (a_j - a_lead) (:mod:`exudyn_models.track_contact`; Python user functions).
+        The rails start inactive (perfect track) until ``set_track_active(True)``.
+    creep_velocity : {"material", "rail_geometry"}
+        Which velocities the creepages are taken from on the displaced rails, eq. (X3) of
+        :mod:`exudyn_models.track_contact` ("material": the native model's).
 
     Returns
     -------
@@ -422,6 +454,13 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
     mbs = SC.AddSystem()
     ground = mbs.AddObject(eii.ObjectGround())
     params = _Params(V=V)
+    if track is not None:
+        from exudyn_models.track_contact import CREEP_VELOCITIES, TrackRails
+        from railcore.track_input import wheelset_arms
+
+        if creep_velocity not in CREEP_VELOCITIES:
+            raise ModelError(f"creep_velocity must be one of {CREEP_VELOCITIES}, got {creep_velocity!r}")
+        arms = wheelset_arms(assembly)
     tables: dict = {}  # one contact table per distinct profile pair (equal wheelsets share it)
     nodes, bodies, reference, wheelsets = {}, {}, {}, []
     for b in assembly.bodies:
@@ -435,9 +474,12 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
             position = np.array([b.position[0], b.position[1], setup.z_ref])
             Omega = V / setup.rolling_radius
             node, body = add_wheelset_body(mbs, wc.wheelset, position, Omega)
-            obj, uf, symbolic = add_contact_object(mbs, node, wc, contact, setup, params, user_functions)
+            rails = None if track is None else TrackRails(track, arms[len(wheelsets)], params)
+            obj, uf, symbolic = add_contact_object(mbs, node, wc, contact, setup, params, user_functions, rails,
+                                                   creep_velocity)
             spin = add_spin_constraint(mbs, node, Omega)
-            vw = VehicleWheelset(b.name, wc, contact, setup, params, node, body, obj, spin, uf, symbolic)
+            vw = VehicleWheelset(b.name, wc, contact, setup, params, node, body, obj, spin, uf, symbolic, rails,
+                                 creep_velocity)
             wheelsets.append(vw)
         else:
             position = np.asarray(b.position, dtype=float)
@@ -761,7 +803,9 @@ class VehicleResponse:
     t : numpy.ndarray
         s.
     y, psi : dict of str to numpy.ndarray
-        Per wheelset (``"w1"`` ..): lateral displacement of the centre (m) and yaw (rad).
+        Per wheelset (``"w1"`` ..): lateral displacement of the centre (m) and yaw (rad), vehicle
+        axes; on irregular track y is relative to the wheelset's rails (in the rail frame of eq.
+        X1, as the native model's coordinate, T9), psi stays the yaw in vehicle axes.
     stats : dict
         Steps, Newton iterations, user-function calls, CPU time, the initial pose of w1.
     damper_force : dict of str to numpy.ndarray
@@ -772,6 +816,14 @@ class VehicleResponse:
     floor_acceleration : numpy.ndarray (n, n_points, 3) or None
         Their accelerations (x, y, z; vehicle axes, no gravity), m/s^2: Exudyn's body-point
         acceleration sensors on the carbody.
+    guiding : dict of str to numpy.ndarray (n, 2)
+        Per wheelset: (Y_left, Y_right), the lateral forces of the rails on its wheels in the track
+        plane (+y left, flange included), N: the contact user function's
+        (:func:`exudyn_models.track_contact.track_generalized_forces`) at the stored states.
+    frame_points : tuple of railcore.floor_points.FramePoint
+        The bogie-frame points above the wheelsets (the native model's, one definition).
+    frame_acceleration : numpy.ndarray (n, n_points, 3) or None
+        Their accelerations (vehicle axes, no gravity), m/s^2: body-point acceleration sensors.
     """
 
     t: np.ndarray
@@ -781,23 +833,47 @@ class VehicleResponse:
     damper_force: dict = field(default_factory=dict)
     floor: tuple = ()
     floor_acceleration: np.ndarray | None = None
+    guiding: dict = field(default_factory=dict)
+    frame_points: tuple = ()
+    frame_acceleration: np.ndarray | None = None
 
     def series(self, name: str) -> np.ndarray:
         """An output by the native :meth:`native_model.vehicle.response.VehicleResponse.series`
-        name: ``"w1.y"``, ``"w1.psi"`` (m, rad), ``"yaw_damper.b1.left"`` (N),
-        ``"floor.mid.ay"`` (m/s^2)."""
+        name (:meth:`names`): ``"w1.y"``, ``"w1.psi"`` (m, rad), ``"yaw_damper.b1.left"`` (N),
+        ``"floor.mid.ay"``, ``"b1.w1.ay"`` (m/s^2), ``"w1.Y_left"``, ``"w1.Y_right"``,
+        ``"w1.sum_Y"`` (N)."""
         parts = name.split(".")
         if len(parts) == 2 and parts[1] in ("y", "psi") and parts[0] in self.y:
             return (self.y if parts[1] == "y" else self.psi)[parts[0]]
+        if len(parts) == 2 and parts[0] in self.guiding and parts[1] in _GUIDING:
+            Y = self.guiding[parts[0]]
+            return Y[:, 0] + Y[:, 1] if parts[1] == "sum_Y" else Y[:, _GUIDING.index(parts[1])]
         if name in self.damper_force:
             return self.damper_force[name]
         points = [p.name for p in self.floor]
         if (len(parts) == 3 and parts[0] == "floor" and parts[1] in points and parts[2] in ("ax", "ay", "az")
                 and self.floor_acceleration is not None):
             return self.floor_acceleration[:, points.index(parts[1]), "xyz".index(parts[2][1])]
-        names = [f"{w}.{c}" for w in self.y for c in ("y", "psi")] + list(self.damper_force) + \
-            [f"floor.{p}.a{a}" for p in points for a in "xyz"]
-        raise KeyError(f"no output {name!r}; the outputs are {names}")
+        frame = [p.name for p in self.frame_points]
+        if (len(parts) == 3 and ".".join(parts[:2]) in frame and parts[2] in ("ax", "ay", "az")
+                and self.frame_acceleration is not None):
+            return self.frame_acceleration[:, frame.index(".".join(parts[:2])), "xyz".index(parts[2][1])]
+        raise KeyError(f"no output {name!r}; the outputs are {self.names()}")
+
+    def names(self) -> list[str]:
+        """Every name :meth:`series` takes."""
+        out = [f"{w}.{c}" for w in self.y for c in ("y", "psi")]
+        out += [f"{w}.{c}" for w in self.guiding for c in _GUIDING]
+        out += list(self.damper_force)
+        if self.floor_acceleration is not None:
+            out += [f"floor.{p.name}.a{a}" for p in self.floor for a in "xyz"]
+        if self.frame_acceleration is not None:
+            out += [f"{p.name}.a{a}" for p in self.frame_points for a in "xyz"]
+        return out
+
+
+#: The guiding-force outputs per wheelset (``"w1.Y_left"``, ...).
+_GUIDING = ("Y_left", "Y_right", "sum_Y")
 
 
 def _body_of(mbs, node: int) -> int:
@@ -874,7 +950,7 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
              step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
              newton_abs_tol: float = 1e-5, modified_newton: bool = True, verbose: int = 0,
              forces: ContactForceModel | None = None, progress=None,
-             floor_height: float | None = None) -> VehicleResponse:
+             floor_height: float | None = None, track=None, creep_velocity: str = "material") -> VehicleResponse:
     """Time response of the vehicle from a lateral offset ``y0`` (m) of the leading wheelset w1.
 
     Starts from the centred steady run at ``V`` (m/s) with w1 moved to y0 on its contact manifold
@@ -886,17 +962,34 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     dampers the massless junctions are integrated as they are (module docstring) from
     :func:`consistent_accelerations`. A car also reports the carbody floor accelerations at
     :func:`railcore.floor_points.floor_points` (``floor_height`` m above the top of rail, default
-    1.2 m), as the native model does.
+    1.2 m), as the native model does, and every bogie frame's accelerations at the points above
+    its wheelsets (:func:`railcore.floor_points.frame_points`).
+
+    ``track`` (a :class:`railcore.track_input.TrackInput`): the run on irregular track, each
+    wheelset's contact against its rails displaced at s_j = s0 + V t + (a_j - a_lead)
+    (:mod:`exudyn_models.track_contact`, ``creep_velocity`` there), from the steady state on perfect
+    track (the fade-in of the track input starts every wheelset on it). Every run reports the
+    guiding forces ``"wJ.Y_left"``, ``"wJ.Y_right"``, ``"wJ.sum_Y"`` (N), the rails' lateral forces
+    on the wheels in the track plane, from the contact user function at the stored states.
 
     Raises
     ------
     SimulationError
         If the solver fails.
+    railcore.errors.CaseError
+        A measured track that the run would leave (``TrackInput.check_covers``).
     """
     if not (t_end > 0 and step > 0 and output_period > 0):
         raise ValueError(f"t_end, step and output_period must be positive, got {t_end!r}, {step!r}, {output_period!r}")
-    model = build_vehicle(case, V, contact, forces=forces)
-    q_eq, *_ = _solve_equilibrium(model)  # the junctions too: each dashpot at rest
+    if track is not None:
+        from railcore.track_input import TrackInput
+
+        if not isinstance(track, TrackInput):
+            raise ModelError(f"track must be a railcore.track_input.TrackInput (track_input(irregularity)), "
+                             f"got {type(track).__name__}")
+        track.check_covers(track.s0 + float(V) * float(t_end), f"a {t_end:g} s run at {V:g} m/s")
+    model = build_vehicle(case, V, contact, forces=forces, track=track, creep_velocity=creep_velocity)
+    q_eq, *_ = _solve_equilibrium(model)  # the junctions too, on perfect track: each dashpot at rest
     qt = model.spin_rates()
     mbs = model.mbs
     w1 = model.wheelsets[0]
@@ -908,13 +1001,17 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     q0 = q_eq.copy()
     q0[i1 + 1], q0[i1 + 2], q0[i1 + 3] = y0, z0 - w1.z_ref, phi0
 
-    sensors = {}
+    sensors, states = {}, {}
     for w in model.wheelsets:
         sensors[w.name] = (
             mbs.AddSensor(eii.SensorNode(nodeNumber=w.node, storeInternal=True, writeToFile=False,
                                          outputVariableType=exu.OutputVariableType.Position)),
             mbs.AddSensor(eii.SensorNode(nodeNumber=w.node, storeInternal=True, writeToFile=False,
                                          outputVariableType=exu.OutputVariableType.RotationMatrix)))
+        # the node state, for the guiding forces of its contact function at the stored times
+        states[w.name] = tuple(mbs.AddSensor(eii.SensorNode(nodeNumber=w.node, storeInternal=True, writeToFile=False,
+                                                            outputVariableType=kind))
+                               for kind in (exu.OutputVariableType.Coordinates, exu.OutputVariableType.Coordinates_t))
     # the series spring's Force output, k (p_1 - p_0 - offset), acts on its marker 0 (the junction);
     # the frame's point (marker 1) gets minus it, whose e-component is the native damper force
     damper_sensors = {name: mbs.AddSensor(eii.SensorObject(objectNumber=spring, storeInternal=True, writeToFile=False,
@@ -928,10 +1025,18 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
                                                       storeInternal=True, writeToFile=False,
                                                       outputVariableType=exu.OutputVariableType.Acceleration))
                          for p in points]
+    from railcore.floor_points import frame_points
+
+    frames = frame_points(model.assembly)
+    frame_sensors = [mbs.AddSensor(eii.SensorBody(bodyNumber=_body_of(mbs, model.nodes[p.body]),
+                                                  localPosition=p.arm.tolist(), storeInternal=True, writeToFile=False,
+                                                  outputVariableType=exu.OutputVariableType.Acceleration))
+                     for p in frames]  # frames have no reference rotation: local axes = vehicle axes
     if model.dampers:
         _hold_junctions(model)
     mbs.Assemble()
     model.set_state(q0, qt)
+    model.set_track_active(True)
     if model.dampers:
         a0 = consistent_accelerations(model, q0, qt)
         for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
@@ -958,6 +1063,8 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         "cpu_time_s": cpu,
         "cpu_per_simulated_s": cpu / float(t_end),
         "initial": {"w1.y": float(y0), "w1.z": z0, "w1.phi": phi0, "penetration": penetration},
+        "track": None if track is None else {"source": track.source, "s0": track.s0, "fade_in": track.fade_in,
+                                             "creep_velocity": creep_velocity},
     }
     forces_out = {}
     for d, (name, sensor) in zip(model.assembly.dampers, damper_sensors.items()):
@@ -966,5 +1073,16 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     acc = None
     if floor_sensors:
         acc = np.stack([np.asarray(mbs.GetSensorStoredData(s))[:, 1:4] for s in floor_sensors], axis=1)
+    frame_acc = None
+    if frame_sensors:
+        frame_acc = np.stack([np.asarray(mbs.GetSensorStoredData(s))[:, 1:4] for s in frame_sensors], axis=1)
+    guiding = {}
+    for w in model.wheelsets:
+        qs, qts = (np.asarray(mbs.GetSensorStoredData(k))[:, 1:] for k in states[w.name])
+        out = [w.track_forces(tk, qk, qtk) for tk, qk, qtk in zip(t, qs, qts)]
+        guiding[w.name] = np.array([o[1] for o in out])
+        if track is not None:  # the native model's coordinate on irregular track (T9)
+            y[w.name] = np.array([o[3] for o in out])
     return VehicleResponse(t=t, y=y, psi=psi, stats=stats, damper_force=forces_out, floor=points,
-                           floor_acceleration=acc)
+                           floor_acceleration=acc, guiding=guiding, frame_points=frames,
+                           frame_acceleration=frame_acc)

@@ -299,7 +299,7 @@ def hertz_constant(case, contact: ContactSettings) -> float:
 
 
 def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v_G, omega,
-                   k_h: float | None = None, forces: ContactForceModel | None = None
+                   k_h: float | None = None, forces: ContactForceModel | None = None, creep_state=None
                    ) -> tuple[WheelContact, WheelContact]:
     """Both wheels' contact forces for a wheelset pose and velocity (track axes).
 
@@ -313,6 +313,10 @@ def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v
         Creep saturation (its law and mu, applied with this wheel's own normal force N);
         None or "linear": Kalker's linear law. The flange is not part of this wrench (see
         :func:`generalized_contact_forces`).
+    creep_state : (v_G, omega) or None
+        The centre's velocity and angular velocity the creepages are taken from where they
+        differ from those of the gap rate (the material velocities on moving rails,
+        :mod:`exudyn_models.track_contact`); None: ``v_G``, ``omega``.
     """
     w = case.wheelset
     coeffs: CreepCoefficients = case.creep.coefficients
@@ -321,6 +325,7 @@ def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v
     G = np.asarray(centre, dtype=float)
     v_G = np.asarray(v_G, dtype=float)
     omega = np.asarray(omega, dtype=float)
+    v_c, omega_c = (v_G, omega) if creep_state is None else (np.asarray(v, dtype=float) for v in creep_state)
     law, mu = law_of(forces)
     out = []
     for s in (1, -1):
@@ -334,9 +339,9 @@ def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v
         N = _normal_force(contact, k_h, gap, gap_t)
         t_x = np.array([1.0, 0.0, 0.0])
         t_y = np.cross(n, t_x)
-        v_rel = v_P + np.array([V, 0.0, 0.0])
+        v_rel = (v_P if creep_state is None else v_c + np.cross(omega_c, r)) + np.array([V, 0.0, 0.0])
         # the one per-contact law (railcore.contact_law): creepages, Kalker, saturation, wrench
-        xi_x, xi_y, phi_sp = (float(v) for v in creepages(v_rel, omega, t_x, t_y, n, V))
+        xi_x, xi_y, phi_sp = (float(v) for v in creepages(v_rel, omega_c, t_x, t_y, n, V))
         if gap < 0.0:
             F_x, F_y, M_z = creep_forces(coeffs.f11, coeffs.f12, coeffs.f22, coeffs.f33, xi_x, xi_y, phi_sp,
                                          N, mu, law)
@@ -366,26 +371,29 @@ def node_pose(case, q, q_t, z_ref: float | None = None):
 
 
 def contact_sides(case, contact: ContactSettings, V: float, q, q_t, k_h: float | None = None,
-                  forces: ContactForceModel | None = None, table=None, z_ref: float | None = None):
+                  forces: ContactForceModel | None = None, table=None, z_ref: float | None = None,
+                  creep_state=None):
     """Both wheels' contact states at node state (q, q_t): cone model, or tabulated if ``table``.
 
     ``table``: a :class:`exudyn_models.profile_contact.TableContact` (tabulated contact,
-    ``z_ref`` its centred height) or None (cone on knife edge, z_ref = r_0).
+    ``z_ref`` its centred height) or None (cone on knife edge, z_ref = r_0). ``creep_state``:
+    (v_G, omega) for the creepages where they differ from the rates of q_t (see
+    :func:`contact_wrench`).
     """
     if k_h is None and contact.law == "hertz":
         k_h = hertz_constant(case, contact)
     centre, R, v_G, omega, _, Gm = node_pose(case, q, q_t, z_ref)
     if table is None:
-        return contact_wrench(case, contact, V, centre, R, v_G, omega, k_h, forces), Gm
+        return contact_wrench(case, contact, V, centre, R, v_G, omega, k_h, forces, creep_state), Gm
 
     def normal_force(gap, gap_t):
         return _normal_force(contact, k_h, gap, gap_t)
 
     if isinstance(table, PoseProfileContact):
         return pose_wrench(table, case.creep.coefficients, normal_force, V, forces, q,
-                           table.z_centred if z_ref is None else z_ref, v_G, omega), Gm
+                           table.z_centred if z_ref is None else z_ref, v_G, omega, creep_state), Gm
     return table_wrench(table, case.creep.coefficients, normal_force, V, forces, q,
-                        table.z_centred if z_ref is None else z_ref, v_G, omega, q_t), Gm
+                        table.z_centred if z_ref is None else z_ref, v_G, omega, q_t, creep_state), Gm
 
 
 def generalized_contact_forces(case, contact: ContactSettings, V: float, q, q_t,
@@ -666,12 +674,16 @@ def add_wheelset_body(mbs, wheelset, reference_position, Omega: float):
 
 
 def add_contact_object(mbs, node: int, case, contact: ContactSettings, setup: WheelsetContactSetup,
-                       params: "_Params", user_functions: str = "python"):
+                       params: "_Params", user_functions: str = "python", rails=None, creep_velocity: str = "material"):
     """Add the wheel-rail contact of one wheelset node as an ``ObjectGenericODE2`` force user function.
 
     The user function reads the speed from ``params.V`` (and counts its calls there); its ``q``
     are the node's coordinates without reference values, so the contact sees the centre's
     displacement from its reference (the knife edges and the tables do not depend on x).
+    ``rails``: None (perfect track), or ``rails(t)`` giving the wheelset's displaced rails at time
+    t (a :class:`exudyn_models.track_contact.RailPose`, or None for perfect track): the contact
+    against them (:func:`exudyn_models.track_contact.track_generalized_forces`, ``creep_velocity``
+    there; Python user functions only).
 
     Returns
     -------
@@ -681,9 +693,22 @@ def add_contact_object(mbs, node: int, case, contact: ContactSettings, setup: Wh
     """
     forces, tab, z_ref, k_h = setup.forces, setup.table, setup.z_ref, setup.k_h
 
-    def contact_force(mbs_, t, itemNumber, q, q_t):
-        params.calls += 1
-        return generalized_contact_forces(case, contact, params.V, q, q_t, k_h, forces, tab, z_ref).tolist()
+    if rails is None:
+        def contact_force(mbs_, t, itemNumber, q, q_t):
+            params.calls += 1
+            return generalized_contact_forces(case, contact, params.V, q, q_t, k_h, forces, tab, z_ref).tolist()
+    else:
+        if user_functions != "python":
+            raise ModelError(f"case {case.name!r}: track irregularities need the Python contact user function "
+                             f"(user_functions='python'), got {user_functions!r}")
+        from exudyn_models.track_contact import track_generalized_forces
+
+        def sides_of(q, q_t, creep_state=None):
+            return contact_sides(case, contact, params.V, q, q_t, k_h, forces, tab, z_ref, creep_state)
+
+        def contact_force(mbs_, t, itemNumber, q, q_t):
+            params.calls += 1
+            return track_generalized_forces(sides_of, q, q_t, z_ref, rails(t), forces.flange, creep_velocity)[0].tolist()
 
     symbolic = None
     contact_object = mbs.AddObject(eii.ObjectGenericODE2(
