@@ -54,10 +54,14 @@ class CaseDocument:
         null: the key is then not given, as if left out of the file). The path is not
         checked here (:func:`railcore.case_file.with_parameters` checks it against the schema).
         """
-        tables = self.to_dict()
+        # only the tables on the way are copied, the others shared: a document is never changed in
+        # place (readers copy it, to_dict copies it), and a study sets some thirty keys per sample
+        tables = dict(self.tables)
         node = tables
         for name in path[:-1]:
-            node = node.setdefault(name, {})
+            child = node.get(name)
+            node[name] = child = {} if child is None else (dict(child) if isinstance(child, Mapping) else child)
+            node = child
         if value is None:
             node.pop(path[-1], None)
         else:

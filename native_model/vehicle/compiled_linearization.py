@@ -128,7 +128,7 @@ class _Kernel:
     def __call__(self, x: np.ndarray, V: float) -> np.ndarray:
         # linear creep: one pass, the loads (guess) are not used
         _vdynamics(x, V, self.regions, self.arrays, self.guess, False, self._qdd, self._wout, self._sdot, self._force)
-        return np.concatenate([self._qdd, self._sdot])
+        return np.concatenate([self._qdd, self._sdot]) if self.m else self._qdd.copy()
 
 
 def _neighbourhoods(model: VehicleModel) -> list[set]:
@@ -178,7 +178,8 @@ def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray
     offsets, weights = _STENCILS[stencil]
     out = np.zeros(kernel.n + kernel.m)
     for s, w in zip(offsets, weights):
-        out += w * (kernel(x0 + s * step * direction, V) - kernel(x0 - s * step * direction, V))
+        dx = (s * step) * direction
+        out += w * (kernel(x0 + dx, V) - kernel(x0 - dx, V))
     return out / step
 
 
