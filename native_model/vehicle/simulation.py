@@ -38,6 +38,7 @@ import numpy as np
 
 from native_model.vehicle.dynamics import dynamics
 from native_model.vehicle.model import VehicleModel
+from native_model.vehicle.steady_state import run_steady_state
 from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run's results live there
     DEFAULT_FLOOR_HEIGHT,
     derived_outputs,
@@ -233,6 +234,10 @@ def vehicle_fingerprint(model: VehicleModel, **settings) -> str:
     return "native-vehicle:" + hashlib.sha256("|".join(parts).encode()).hexdigest()[:16]
 
 
+#: The speed at which :func:`vehicle_simulator` finds the rest pose, m/s (any: it does not depend on V).
+STEADY_SPEED = 30.0
+
+
 @dataclass(frozen=True, eq=False)
 class VehicleSimulator:
     """A :class:`railcore.nonlinear_speed.Simulator` for the native vehicle.
@@ -242,6 +247,13 @@ class VehicleSimulator:
     the yaw dampers' dashpot states included). The history's
     ``y`` is the leading wheelset's lateral displacement (the hunting coordinate). Build it with
     :func:`vehicle_simulator`.
+
+    An uneven vehicle runs about its steady state: ``steady`` is the rest pose of the run's own
+    contact forces (:func:`native_model.vehicle.steady_state.run_steady_state`), a float ``y0``
+    displaces ``offset`` from it (every other body at its steady pose, the dashpots at rest), and
+    the history's ``y`` is w1.y minus its steady value, so that the verdict's amplitudes and zero
+    crossings are those of the oscillation about the steady run. None: the centred pose (a
+    symmetric vehicle; the runs as before).
     """
 
     model: VehicleModel
@@ -256,13 +268,25 @@ class VehicleSimulator:
     max_disturbance: float = 0.02
     #: ``"reference"`` or ``"compiled"`` (:func:`simulate`'s engine)
     engine: str = "reference"
+    #: the steady run the runs start from and ``y`` is measured about (None: centred)
+    steady: object = None
+
+    @property
+    def y_steady(self) -> float:
+        """w1's lateral position in the steady run, m (0 when centred)."""
+        return 0.0 if self.steady is None else float(self.steady.pose["w1.y"])
 
     def _state0(self, y0):
         from railcore.nonlinear_speed import History
 
         if isinstance(y0, History):
             return full_state(self.model, y0.final_state)
-        return initial_state(self.model, float(y0), self.offset)
+        state = initial_state(self.model, float(y0), self.offset)
+        if self.steady is not None:  # the disturbance from the steady pose, dashpots at rest there
+            n = self.model.n_dof
+            state[:n] += self.steady.q
+            state[2 * n:] = self.steady.s
+        return state
 
     def simulate(self, V, y0, t_end, *, ramp=None, progress=None):
         from railcore.nonlinear_speed import History, SimulationFailure, fraction_progress
@@ -282,7 +306,7 @@ class VehicleSimulator:
             raise SimulationFailure(f"native vehicle simulation stopped at V = {r.speed[-1]:g} m/s, t = {t_f:.4f} s: "
                                     "a wheelset's |y| reached the flange-climb limit", float(r.speed[-1]), t_f,
                                     kind="flange_climb")
-        return History(t=r.t, y=r.lateral("w1"), speed=r.speed,
+        return History(t=r.t, y=r.lateral("w1") - self.y_steady, speed=r.speed,
                        final_state=r.state[:, -1],
                        stopped=r.event == "y_stop", stats=r.stats)
 
@@ -308,7 +332,8 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
     offset : str
         Which wheelset a float ``y0`` displaces (``"w1"``, ``"all"``).
     fingerprint : str, optional
-        Default: :func:`vehicle_fingerprint` of the model and these settings.
+        Default: :func:`vehicle_fingerprint` of the model and these settings (and the steady
+        pose, for an uneven vehicle).
     engine : {"compiled", "reference"}, optional
         Default: ``"compiled"`` when the model runs on it
         (:func:`native_model.vehicle.compiled_dynamics.compiled_path_refusal` is None: exact
@@ -330,6 +355,13 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         settings = {**settings, "method": "RK45-breakpoints", "engine": "compiled"}
     climb = _cone_climb_limit(model)
     keyed = settings if climb is None else {**settings, "flange_climb_at": climb}
+    # the rest pose does not depend on V (steady_state's eq. U4 holds for any creep law of the
+    # creepages: at rest they are slip velocities over V), so one speed serves every run
+    steady = run_steady_state(model, STEADY_SPEED)
+    if steady.centred:
+        steady = None
+    else:
+        keyed = {**keyed, "steady_start": steady.q.tolist()}
     fp = fingerprint if fingerprint is not None else vehicle_fingerprint(model, **keyed)
     kins = [p.wheelset.kinematics for p in model.parts if p.is_wheelset]
     if all(hasattr(k, "y_min") for k in kins):
@@ -337,7 +369,8 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
     else:
         limit = 0.02 if climb is None else min(0.02, climb)
     settings.pop("engine", None)
-    return VehicleSimulator(model=model, fingerprint=fp, max_disturbance=limit, engine=engine, **settings)
+    return VehicleSimulator(model=model, fingerprint=fp, max_disturbance=limit, engine=engine, steady=steady,
+                            **settings)
 
 
 __all__ = ["DEFAULT_FLOOR_HEIGHT", "FloorPoint", "VehicleResponse", "VehicleSimulationError", "VehicleSimulator",
