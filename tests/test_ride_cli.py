@@ -105,7 +105,10 @@ def test_sweep_store_resume_failures_and_exit_code(cone_car_file, tmp_path, monk
     assert main([*again, "--seed", "5"]) == 1 and calls == [40.0, 60.0, 70.0]
 
 
-def test_failing_speed_without_a_passing_speed_below():
-    a = _response  # noqa: F841 - the module's synthetic responses are used above
-    r = [rc.SpeedResult(50.0, None, rc.RunFailure("numerical", 50.0, None, "x"), False, 0.0, 0.0)]
-    assert rc.failing_speed(r, "stability_normal") == (None, None)
+def test_a_flange_climb_fails_the_stability_criteria_and_a_numerical_failure_nothing():
+    def failed(V, kind):
+        return rc.SpeedResult(V, None, rc.RunFailure(kind, V, None, "x"), False, 0.0, 0.0)
+
+    assert rc.failing_speed([failed(50.0, "numerical")], "stability_normal") == (None, None)
+    assert rc.failing_speed([failed(50.0, "flange_climb")], "stability_normal") == (50.0, None)
+    assert rc.failing_speed([failed(50.0, "flange_climb")], "comfort_N_MV") == (None, None)

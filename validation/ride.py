@@ -490,15 +490,25 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
 
 def failing_speed(results, criterion: str):
     """(first failing speed, the speed where value / limit crosses 1 by linear interpolation
-    between the last passing and the first failing speed of the sweep), m/s, or (None, None)."""
+    between the last passing and the first failing speed of the sweep), m/s, or (None, None).
+
+    ``results`` have ``speed``, ``assessment`` (None for a failed run) and ``failure`` (with its
+    ``kind``). A run that climbed its flange fails the EN 14363 criteria (a derailment is the
+    end of running stability; no crossing is interpolated towards it); it says nothing of the
+    comfort criteria, nor does a numerical failure of any."""
     pts = []
-    for r in sorted((r for r in results if r.assessment is not None), key=lambda r: r.speed):
-        ratio = criterion_ratio(r.assessment, criterion)
+    for r in sorted(results, key=lambda r: r.speed):
+        if r.assessment is not None:
+            ratio = criterion_ratio(r.assessment, criterion)
+        elif criterion.startswith("stability") and getattr(r.failure, "kind", "") == "flange_climb":
+            ratio = math.inf
+        else:
+            ratio = None
         if ratio is not None:
             pts.append((r.speed, ratio))
     for (v0, q0), (v1, q1) in zip([(None, None)] + pts[:-1], pts):
         if q1 > 1.0:
-            if v0 is None or q0 > 1.0:
+            if v0 is None or q0 > 1.0 or math.isinf(q1):
                 return v1, None
             return v1, v0 + (1.0 - q0) * (v1 - v0) / (q1 - q0)
     return None, None
