@@ -127,7 +127,7 @@ class CompiledVehicle:
                 np.ascontiguousarray(wheelset_arms(self.model.assembly), dtype=float), np.ones(1))
 
     def dynamics(self, q, q_dot, V: float, normal_loads=None, solve_loads: bool | None = None,
-                 s=None, track=None, x: float = 0.0, rate: float = 0.0) -> VehicleDynamics:
+                 s=None, track=None, x: float = 0.0, rate: float = 0.0, track_arrays=None) -> VehicleDynamics:
         """:func:`native_model.vehicle.dynamics.dynamics` on the compiled kernel (same arguments
         and result; the load budget and tolerance are the reference's defaults, 20 and 1e-9).
 
@@ -145,6 +145,8 @@ class CompiledVehicle:
             The yaw dampers' dashpot elongations, m (default 0).
         track, x, rate : optional
             Irregular track, the distance run (m) and dV/dt (m/s^2), as the reference's.
+        track_arrays : tuple, optional
+            :meth:`track_arrays` of ``track``, when the caller evaluates many samples.
         """
         q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
         s = np.zeros(self.n_dampers) if s is None else np.asarray(s, dtype=float).reshape(self.n_dampers)
@@ -154,7 +156,7 @@ class CompiledVehicle:
         qdd = np.empty(self.n_dof)
         wout = np.empty((self.n_wheelsets, 7))
         sdot, force = np.empty(self.n_dampers), np.empty(self.n_dampers)
-        T = self.track_arrays(track)
+        T = self.track_arrays(track) if track_arrays is None else track_arrays
         _vdynamics_t(np.concatenate([q, q_dot, s]), float(V), self.regions(q), self.arrays,
                      np.ascontiguousarray(guess), solve, qdd, wout, sdot, force, T[0], T[1], T[2], float(x),
                      float(rate), track is not None)

@@ -162,7 +162,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     if derived:
         der = derived_outputs(model, points, qs, speeds, lambda q, qd, s, V, warm, tk: cv.dynamics(
             q, qd, V, normal_loads=warm, solve_loads=True, s=s, track=track, x=V0 * tk + 0.5 * rate * tk * tk,
-            rate=rate), times=tt, frame=frame)
+            rate=rate, track_arrays=T), times=tt, frame=frame)
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)

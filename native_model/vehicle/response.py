@@ -38,26 +38,37 @@ def floor_points(model: VehicleModel, floor_height: float | None = None) -> tupl
     return assembly_floor_points(model.assembly, floor_height)
 
 
-def _rz(a):
+def _rot(a, i, j, sign):
+    """Rotation about the axis other than i, j by ``a`` (scalar: 3 x 3; array: (..., 3, 3))."""
+    a = np.asarray(a, dtype=float)
     c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    R = np.zeros(a.shape + (3, 3))
+    k = 3 - i - j
+    R[..., k, k] = 1.0
+    R[..., i, i], R[..., j, j] = c, c
+    R[..., i, j], R[..., j, i] = -sign * s, sign * s
+    return R
+
+
+def _rz(a):
+    return _rot(a, 0, 1, 1.0)
 
 
 def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return _rot(a, 0, 2, -1.0)
 
 
 def _rx(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    return _rot(a, 1, 2, 1.0)
 
 
 def _carbody_joints(model: VehicleModel, v, body: str = "c") -> np.ndarray:
-    """A floating body's six chain joints (x, y, z, psi, chi, phi) from a vehicle vector."""
+    """A floating body's six chain joints (x, y, z, psi, chi, phi) from a vehicle vector (n_dof,)
+    or vectors (n_dof, n): (6,) or (6, n)."""
     part = model.part(body)
-    out = np.zeros(6)
-    out[list(part.free)] = np.asarray(v)[model.slices()[body]]
+    v = np.asarray(v)
+    out = np.zeros((6,) + v.shape[1:])
+    out[list(part.free)] = v[model.slices()[body]]
     return out
 
 
@@ -73,6 +84,14 @@ def frame_motion(model: VehicleModel, points, q, q_dot, q_ddot) -> np.ndarray:
     out = np.empty((len(points), 3))
     for k, p in enumerate(points):
         out[k] = floor_motion(model, (p,), q, q_dot, q_ddot, body=p.body)[1][0]
+    return out
+
+
+def _frame_motion_run(model, points, Q, Qd, Qdd) -> np.ndarray:
+    """:func:`frame_motion` along a run (n, n_points, 3)."""
+    out = np.empty((Q.shape[1], len(points), 3))
+    for k, p in enumerate(points):
+        out[:, k] = point_motion(model, (p,), Q, Qd, Qdd, body=p.body)[1][:, 0]
     return out
 
 
@@ -104,23 +123,31 @@ def floor_motion(model: VehicleModel, points, q, q_dot, q_ddot, body: str = "c")
     -------
     positions, accelerations : ndarray (n_points, 3)
     """
+    pos, acc = point_motion(model, points, np.asarray(q)[:, None], np.asarray(q_dot)[:, None],
+                            np.asarray(q_ddot)[:, None], body)
+    return pos[0], acc[0]
+
+
+def point_motion(model: VehicleModel, points, q, q_dot, q_ddot, body: str = "c") -> tuple[np.ndarray, np.ndarray]:
+    """:func:`floor_motion` along a run: q, q_dot, q_ddot (n_dof, n) give positions and
+    accelerations (n, n_points, 3), vectorized over the samples."""
     x, y, z, psi, chi, phi = _carbody_joints(model, q, body)
     _, vy, vz, dpsi, dchi, dphi = _carbody_joints(model, q_dot, body)
     ax, ay, az, ddpsi, ddchi, ddphi = _carbody_joints(model, q_ddot, body)
-    c = np.asarray(model.part(body).body.position, dtype=float) + np.array([x, y, z])
-    Rz, Rzy = _rz(psi), _rz(psi) @ _ry(chi)
+    c = np.asarray(model.part(body).body.position, dtype=float) + np.stack([x, y, z], axis=-1)
+    Rz = _rz(psi)
+    Rzy = Rz @ _ry(chi)
     R = Rzy @ _rx(phi)
-    e_y1, e_x2 = Rz @ _EY, Rzy @ _EX
-    omega = dpsi * _EZ + dchi * e_y1 + dphi * e_x2
-    alpha = (ddpsi * _EZ + ddchi * e_y1 + ddphi * e_x2 + dchi * np.cross(dpsi * _EZ, e_y1)
-             + dphi * np.cross(dpsi * _EZ + dchi * e_y1, e_x2))
-    c_ddot = np.array([ax, ay, az])
-    pos, acc = [], []
-    for p in points:
-        r = R @ p.arm
-        pos.append(c + r)
-        acc.append(c_ddot + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r)))
-    return np.array(pos).reshape(-1, 3), np.array(acc).reshape(-1, 3)
+    e_y1, e_x2 = Rz[..., :, 1], Rzy[..., :, 0]
+    w_z = dpsi[:, None] * _EZ
+    omega = w_z + dchi[:, None] * e_y1 + dphi[:, None] * e_x2
+    alpha = (ddpsi[:, None] * _EZ + ddchi[:, None] * e_y1 + ddphi[:, None] * e_x2
+             + dchi[:, None] * np.cross(w_z, e_y1) + dphi[:, None] * np.cross(w_z + dchi[:, None] * e_y1, e_x2))
+    c_ddot = np.stack([ax, ay, az], axis=-1)
+    arms = np.array([p.arm for p in points], dtype=float).reshape(-1, 3)
+    r = np.einsum("nij,pj->npi", R, arms)
+    om, al = omega[:, None, :], alpha[:, None, :]
+    return c[:, None, :] + r, c_ddot[:, None, :] + np.cross(al, r) + np.cross(om, np.cross(om, r))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -387,18 +414,20 @@ def derived_outputs(model: VehicleModel, points, states, speeds, dynamics_of, ti
     out = DerivedOutputs(np.empty((n_t, n_w, 2)), np.empty((n_t, len(points), 3)),
                          np.empty((n_t, len(model.dampers))), np.empty((n_t, n_w, 2)), np.empty((n_t, len(frame), 3)))
     warm = None
+    Qdd = np.empty((n, n_t))
     for k in range(n_t):
         q, qd, s = states[:n, k], states[n:2 * n, k], states[2 * n:, k]
         d = dynamics_of(q, qd, s, speeds[k], warm, times[k])
         warm = d.normal_loads
         out.normal_loads[k] = d.normal_loads
         out.guiding[k] = d.guiding
+        Qdd[:, k] = d.q_ddot
         if model.dampers:
             out.damper_force[k] = d.damper_force
-        if points:
-            out.floor_acceleration[k] = floor_motion(model, points, q, qd, d.q_ddot)[1]
-        if frame:
-            out.frame_acceleration[k] = frame_motion(model, frame, q, qd, d.q_ddot)
+    if points and n_t:
+        out.floor_acceleration[:] = point_motion(model, points, states[:n], states[n:2 * n], Qdd)[1]
+    if frame and n_t:
+        out.frame_acceleration[:] = _frame_motion_run(model, frame, states[:n], states[n:2 * n], Qdd)
     return out
 
 
