@@ -397,3 +397,23 @@ def test_exudyn_simulator_runs_an_uneven_vehicle_about_its_steady_state():
     assert h.y[0] == 0.0 and np.max(np.abs(h.y)) < 1e-9 and h.stats["steady_w1_y"] == y_ss
     symmetric = cone_bogie_case()
     assert exudyn_vehicle_simulator(symmetric, symmetric.contact_forces).steady_lateral(20.0) == 0.0
+
+
+def test_native_simulator_judges_an_uneven_bogie_about_its_steady_run():
+    # Far below its critical speed (~98 m/s) the uneven bogie is stable. Its runs start at the rest
+    # pose of the saturating law (w1.y -1.270 mm) and y is read from there: from y0 = 0 it stays
+    # (measured 3e-12 m over 0.5 s; 1e-9 m allowed for the integrator), and a 3 mm disturbance at
+    # 20 m/s decays below the 5 % floor. (Judged about 0, as before, this run read "persisting"
+    # with an amplitude of 1.3 mm: the steady offset.) The symmetric bogie has no steady shift.
+    from native_model.vehicle.simulation import vehicle_simulator
+    from railcore.nonlinear_speed import run_speed
+
+    case = uneven_bogie()
+    sim = vehicle_simulator(vehicle_model(case, forces=case.contact_forces))
+    assert sim.y_steady == pytest.approx(-1.2701e-3, rel=1e-3)
+    h = sim.simulate(20.0, 0.0, 0.5)
+    assert np.max(np.abs(h.y)) < 1e-9
+    v = run_speed(sim, 20.0, 3e-3, 2.0, 0.5)
+    assert v.verdict == "decaying" and v.amplitude < 0.05 * 3e-3
+    symmetric = cone_bogie_case()
+    assert vehicle_simulator(vehicle_model(symmetric, forces=symmetric.contact_forces)).steady is None
