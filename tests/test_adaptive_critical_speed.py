@@ -106,3 +106,58 @@ def test_random_families_same_crossings_as_a_fine_grid():
         assert [c.direction for c in fast.crossings] == [c.direction for c in grid.crossings]
         compared += len(grid.crossings)
     assert compared >= 10  # the draws do cross (13 crossings in these 12)
+
+
+def _two_groups(rng, coupling):
+    """Two random hunting families interleaved in one (coordinates a0, b0, a1, b1, ...), joined by
+    stiffness entries of relative size ``coupling`` in both directions."""
+    a, b = _random_hunting_family(rng), _random_hunting_family(rng)
+    n = a.n_dof + b.n_dof
+    order = np.argsort(np.r_[2 * np.arange(a.n_dof), 2 * np.arange(b.n_dof) + 1])  # position of each old index
+    parts = {}
+    for name in ("M", "C0", "C_inv", "C_lin", "K0", "K_inv", "K_lin"):
+        X = np.zeros((n, n))
+        X[np.ix_(order[:a.n_dof], order[:a.n_dof])] = getattr(a, name)
+        X[np.ix_(order[a.n_dof:], order[a.n_dof:])] = getattr(b, name)
+        parts[name] = X
+    E = rng.normal(size=(n, n)) * coupling * np.max(np.abs(parts["K0"]))
+    same = np.add.outer(order < a.n_dof, order < a.n_dof) != 1  # entries within one group
+    parts["K0"] = parts["K0"] + np.where(same, 0.0, E)
+    return LaurentSpeedFamily(coordinates=tuple(f"q{i}" for i in range(n)), **parts), order[:a.n_dof]
+
+
+def test_decoupled_groups_solved_apart_equal_the_whole_matrix():
+    # eq. S5: couplings of 1e-14 (below DECOUPLING_RTOL of the largest entry) are noise: two groups,
+    # every eigenvalue of the groups equal to the whole matrix's to ~1e-13 (second order in the
+    # couplings), the adaptive scan's crossings equal to those of the dense twin (decouple=False)
+    from railcore.critical_speed import _eigenvalues
+
+    rng = np.random.default_rng(7)
+    compared = 0
+    for _ in range(4):
+        family, first = _two_groups(rng, 1e-14)
+        groups = family.decoupled_blocks(5.0, 150.0)
+        assert len(groups) == 2
+        states = np.r_[first, first + family.n_dof]
+        assert sorted(groups[0].tolist() + groups[1].tolist()) == list(range(2 * family.n_dof))
+        assert any(set(g.tolist()) == set(states.tolist()) for g in groups)
+        for V in (5.0, 61.0, 150.0):
+            A = family.state_matrix(V)
+            dense = np.sort_complex(np.linalg.eigvals(A))
+            split = np.sort_complex(_eigenvalues(A, groups))
+            assert np.max(np.abs(split - dense)) <= 1e-11 * np.max(np.abs(dense))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            fast = find_critical_speeds(family, 5.0, 150.0, scan="adaptive")
+            twin = find_critical_speeds(family, 5.0, 150.0, scan="adaptive", decouple=False)
+        assert fast.status == twin.status
+        assert [c.speed for c in fast.crossings] == pytest.approx([c.speed for c in twin.crossings], abs=1e-9)
+        assert [c.frequency_hz for c in fast.crossings] == pytest.approx([c.frequency_hz for c in twin.crossings],
+                                                                         rel=1e-9)
+        for c, d in zip(fast.crossings, twin.crossings):  # the same mode shape (normalised alike)
+            assert np.allclose(c.mode, d.mode, rtol=0.0, atol=1e-8)
+        compared += len(fast.crossings)
+    assert compared >= 2
+    # a coupling of 1e-6 is physics, not noise: one group, the whole matrix
+    coupled, _ = _two_groups(rng, 1e-6)
+    assert len(coupled.decoupled_blocks(5.0, 150.0)) == 1

@@ -65,12 +65,24 @@ def test_compiled_family_equals_the_complex_step_family(name):
     # and the state matrices, with the first-order states, at a speed that was not sampled
     A, B = fast.state_matrix(0.77 * V_mid), ref.state_matrix(0.77 * V_mid)
     assert np.linalg.norm(A - B) <= RTOL * np.linalg.norm(B)
+    assert not info.positions_per_speed  # the probe (V11a) accepted the speed-independent K
     if name == "manchester_car":  # here, not in a test of its own: one worker builds the S1002 tables
+        # the difference plan (V9-V11): 108 calls at the first speed, 6 at each other, 8 for the
+        # probe, 1 for f0 (225 before the per-column stencils and the speed-independent K)
+        assert info.evaluations == 129
         s = model.speed
         speeds = [find_critical_speeds(f, s.V_min, s.V_max, coordinate_pair=COORDINATE_PAIR).critical_speed.speed
                   for f in (fast, ref)]
         # matrices equal to ~1e-11 move the crossing by ~1e-9 m/s; Brent refines to 1e-6 m/s
         assert speeds[0] == pytest.approx(speeds[1], abs=2e-6)
+        # the adaptive scan on the decoupled groups (eq. S5: lateral 34 states, vertical and
+        # longitudinal 24) against its dense twin: the same crossing (measured 4e-13 m/s)
+        assert [g.size for g in fast.decoupled_blocks(s.V_min, s.V_max)] == [24, 34]
+        split, dense = (find_critical_speeds(fast, s.V_min, s.V_max, coordinate_pair=COORDINATE_PAIR, scan="adaptive",
+                                             decouple=d) for d in (True, False))
+        assert split.critical_speed.speed == pytest.approx(dense.critical_speed.speed, abs=1e-9)
+        assert split.critical_speed.speed == pytest.approx(speeds[1], abs=2e-6)
+        assert np.allclose(split.critical_speed.mode, dense.critical_speed.mode, rtol=0.0, atol=1e-8)
 
 
 def test_uneven_bogie_about_its_steady_state():
@@ -142,3 +154,46 @@ def test_vehicle_critical_speed_fast_and_twin_agree():
     assert [c.direction for c in fast.result.crossings] == [c.direction for c in twin.result.crossings]
     assert [m.label for m in fast.modes] == [m.label for m in twin.modes]
     assert fast.result.n_evaluations < twin.result.n_evaluations
+
+
+def _direct_mass_matrix(model, q0):
+    """blockdiag(S^T I S) body by body from the full body state, none shared (the formula before
+    mass_matrix shared equal bodies and dropped the rates)."""
+    from native_model.denoc import generalized_inertia
+    from native_model.vehicle.equations_of_motion import body_state
+
+    M = np.zeros((model.n_dof, model.n_dof))
+    for part, s in zip(model.parts, model.slices().values()):
+        st = body_state(part, q0[s], np.zeros(s.stop - s.start), 1.0)
+        M[s, s] = st.S.T @ generalized_inertia(part.chain, st.data) @ st.S
+    return M
+
+
+def test_mass_matrix_shared_bodies_bit_for_bit():
+    from native_model.vehicle.part_jacobians import mass_matrix
+
+    model = _model("manchester_car")
+    q = np.random.default_rng(3).normal(size=model.n_dof) * 1e-3
+    for q0 in (np.zeros(model.n_dof), q):
+        assert np.array_equal(mass_matrix(model, q0), _direct_mass_matrix(model, q0))
+
+
+def test_probe_refuses_a_speed_dependent_stiffness_and_the_fallback_is_exact(monkeypatch):
+    from native_model.vehicle import compiled_linearization as cl
+
+    model = _model("cone_bogie")
+    ref = speed_family(model, steady="centred")
+    fast, info = compiled_speed_family(model, info=True)
+    V = 0.5 * (model.speed.V_min + model.speed.V_max)
+    # the probe (V11a) sees a stiffness that grows with V by 1e-7 of K0 at the check speed
+    n = model.n_dof
+    jac = cl._Jacobians(model, np.zeros(2 * n))
+    jac.at(V)
+    wrong = dataclasses.replace(fast, K_lin=fast.K_lin + 1e-7 * fast.K0 / V)
+    assert jac.probe_misfit(fast, 1.3 * V) <= 1e-10
+    assert jac.probe_misfit(wrong, 1.3 * V) > 1e-8
+    # refused: every wheelset column at every speed, from_samples' whole check, the same family
+    monkeypatch.setattr(cl._Jacobians, "probe_misfit", lambda self, family, V: 1.0)
+    slow, slow_info = compiled_speed_family(model, info=True)
+    assert slow_info.positions_per_speed and slow_info.evaluations > info.evaluations
+    _assert_same_family(slow, ref, V)
