@@ -73,7 +73,9 @@ def test_proposals_against_brute_force_recomputation(study):
         # the stated check: the recomputed change after the step equals V_cr(p + h) - V_cr(p)
         assert q.check_recomputed_m_s == pytest.approx(v_cr(with_parameters(case, {q.path: q.base + q.check_step}))
                                                        - v0, abs=1e-9)
-        assert q.confirmed and q.check_rel_error <= CHECK_RTOL
+        assert q.check_opposite_m_s == pytest.approx(v_cr(with_parameters(case, {q.path: q.base - q.check_step}))
+                                                     - v0, abs=1e-9)
+        assert q.confirmed and q.check_rel_error <= CHECK_RTOL and q.check_opposite_m_s * q.check_recomputed_m_s < 0
         assert q.recomputed_gain_m_s > 0.0
     assert [abs(q.elasticity) for q in dp.proposals] == sorted((abs(q.elasticity) for q in dp.proposals), reverse=True)
     top = dp.proposals[:2]

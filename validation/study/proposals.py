@@ -11,8 +11,9 @@ case:
    range in that direction (a normal distribution: the mean +- 2 sd), eq. (D1);
 3. a check by recomputation: the critical speed recomputed at ``p + h``, ``h`` a step of
    :data:`CHECK_REL_STEP` of ``|p|`` in the favourable direction (at most to the range end),
-   against the first-order prediction ``dV_cr/dp h``, eq. (D2); a proposal is *confirmed*
-   when they agree within :data:`CHECK_RTOL`;
+   against the first-order prediction ``dV_cr/dp h``, eq. (D2), and at ``p - h``; a proposal is
+   *confirmed* when the first agrees within :data:`CHECK_RTOL` and the second changes V_cr the
+   other way (V_cr has a slope at the base, not a minimum);
 4. the critical speed recomputed with the parameter alone at its proposed value.
 
 The proposals are ranked by ``|e|`` (the rise of V_cr per unit relative change; among the
@@ -70,8 +71,13 @@ class Proposal:
         dV_cr/dp h, and V_cr(p + h) - V_cr(p) recomputed (m/s).
     check_rel_error : float
         |recomputed - predicted| / |predicted| (-).
+    check_opposite_m_s : float
+        V_cr(p - h) - V_cr(p), recomputed (m/s): of the opposite sign for a slope; of the same sign
+        as ``check_recomputed_m_s`` where V_cr has a minimum at the base (a kink: e.g. two modes of
+        nearly equal frequency, a nearly double eigenvalue, whose first-order derivative does not
+        hold over a finite step).
     confirmed : bool
-        ``check_rel_error <= CHECK_RTOL``.
+        ``check_rel_error <= CHECK_RTOL`` and the opposite step changes V_cr the other way.
     recomputed_gain_m_s : float
         V_cr with this parameter alone at ``target`` minus the base V_cr, recomputed (m/s; NaN
         if that case has no critical speed).
@@ -93,6 +99,7 @@ class Proposal:
     check_predicted_m_s: float
     check_recomputed_m_s: float
     check_rel_error: float
+    check_opposite_m_s: float
     confirmed: bool
     recomputed_gain_m_s: float
     target_mode_class: str | None
@@ -242,15 +249,17 @@ def design_proposals(study, n_apply: int = N_APPLY, *, progress: Callable[[str],
         h = direction * min(CHECK_REL_STEP * abs(p.base), abs(target - p.base))
         say(f"proposals: check {i} of {len(params)}: {p.path}")
         r_step = v_cr({p.path: p.base + h})
+        r_back = v_cr({p.path: p.base - h})
         r_end = v_cr({p.path: target})
         predicted = dV * h
         recomputed = float(r_step["V_cr_m_s"]) - v0
         rel = abs(recomputed - predicted) / abs(predicted) if predicted else math.inf
+        opposite = float(r_back["V_cr_m_s"]) - v0
         found.append(dict(path=p.path, component=p.component, base=p.base, dV_dp=dV, elasticity=el,
                           direction=direction, target=float(target), target_how=how,
                           predicted_gain_m_s=dV * (target - p.base), check_step=h, check_predicted_m_s=predicted,
-                          check_recomputed_m_s=recomputed, check_rel_error=rel,
-                          confirmed=bool(math.isfinite(rel) and rel <= CHECK_RTOL),
+                          check_recomputed_m_s=recomputed, check_rel_error=rel, check_opposite_m_s=opposite,
+                          confirmed=bool(math.isfinite(rel) and rel <= CHECK_RTOL and opposite * recomputed < 0),
                           recomputed_gain_m_s=float(r_end["V_cr_m_s"]) - v0,
                           target_mode_class=r_end["mode_class"]))
     # confirmed first, then by |elasticity| (stable: ties keep the study's order)
@@ -315,14 +324,15 @@ def proposals_markdown(d: dict) -> list[str]:
              f"From the eigenvalue sensitivities at the base case (V_cr = {d['base_V_cr_m_s']:.3f} m/s, "
              f"{d['base_mode_class']}); each checked by recomputing V_cr after a step of "
              f"{d['check_rel_step'] * 100:g} % of the parameter in its favourable direction (confirmed: recomputed "
-             f"and predicted change within {d['check_rtol'] * 100:g} %). Proposed value: the end of the study's range "
+             f"and predicted change within {d['check_rtol'] * 100:g} %, and the opposite step changing V_cr the "
+             "other way). Proposed value: the end of the study's range "
              "in the direction that raises V_cr.", "",
              "| rank | parameter | change | base | proposed | elasticity | dV_cr/dp | check: predicted / recomputed "
              "(m/s) | gain at proposed, first order / recomputed (m/s) | class there |",
              "|---:|---|---|---:|---:|---:|---:|---|---|---|"]
     for q in d["proposals"][:15]:
         check = f"{q['check_predicted_m_s']:+.4g} / {q['check_recomputed_m_s']:+.4g}" + (
-            "" if q["confirmed"] else " **not confirmed**")
+            "" if q["confirmed"] else f" **not confirmed** (at p - h: {q['check_opposite_m_s']:+.4g})")
         lines.append(f"| {q['rank']} | {q['path']} | {'raise' if q['direction'] > 0 else 'lower'} | {q['base']:.6g} | "
                      f"{q['target']:.6g} | {q['elasticity']:+.4f} | {q['dV_dp']:+.4g} | {check} | "
                      f"{q['predicted_gain_m_s']:+.3f} / {q['recomputed_gain_m_s']:+.3f} | {q['target_mode_class']} |")
