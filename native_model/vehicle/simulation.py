@@ -272,9 +272,14 @@ class VehicleSimulator:
     steady: object = None
 
     @property
+    def lead(self) -> str:
+        """The leading wheelset's name (``"w1"``; ``"c1.w1"`` in a trainset): the history's y."""
+        return next(p.body.name for p in self.model.parts if p.is_wheelset)
+
+    @property
     def y_steady(self) -> float:
-        """w1's lateral position in the steady run, m (0 when centred)."""
-        return 0.0 if self.steady is None else float(self.steady.pose["w1.y"])
+        """The leading wheelset's lateral position in the steady run, m (0 when centred)."""
+        return 0.0 if self.steady is None else float(self.steady.pose[f"{self.lead}.y"])
 
     def _state0(self, y0):
         from railcore.nonlinear_speed import History
@@ -306,14 +311,14 @@ class VehicleSimulator:
             raise SimulationFailure(f"native vehicle simulation stopped at V = {r.speed[-1]:g} m/s, t = {t_f:.4f} s: "
                                     "a wheelset's |y| reached the flange-climb limit", float(r.speed[-1]), t_f,
                                     kind="flange_climb")
-        return History(t=r.t, y=r.lateral("w1") - self.y_steady, speed=r.speed,
+        return History(t=r.t, y=r.lateral(self.lead) - self.y_steady, speed=r.speed,
                        final_state=r.state[:, -1],
                        stopped=r.event == "y_stop", stats=r.stats)
 
 
 def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, method: str = "DOP853",
-                      offset: str = "w1", fingerprint: str | None = None,
+                      offset: str | None = None, fingerprint: str | None = None,
                       engine: str | None = None) -> VehicleSimulator:
     """A :class:`railcore.nonlinear_speed.Simulator` for the native DeNOC vehicle.
 
@@ -329,8 +334,9 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         End a constant-speed run when |w1.y| reaches it, m (verdict "growing").
     method : str
         ``solve_ivp`` method.
-    offset : str
-        Which wheelset a float ``y0`` displaces (``"w1"``, ``"all"``).
+    offset : str, optional
+        Which wheelset a float ``y0`` displaces (a wheelset's name or ``"all"``; default the
+        leading one, ``"w1"`` or a trainset's ``"c1.w1"``).
     fingerprint : str, optional
         Default: :func:`vehicle_fingerprint` of the model and these settings (and the steady
         pose, for an uneven vehicle).
@@ -349,6 +355,8 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         raise ModelError(refusal)
     if engine not in ("compiled", "reference"):
         raise ValueError(f"engine must be 'reference' or 'compiled', got {engine!r}")
+    if offset is None:
+        offset = next(p.body.name for p in model.parts if p.is_wheelset)
     settings = dict(output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop, method=method, offset=offset)
     if engine == "compiled":
         # the compiled integrator is RK45 with breakpoint restarts whatever ``method`` says
