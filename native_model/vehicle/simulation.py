@@ -163,7 +163,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     events = []
     y_idx = _wheelset_y_indices(model)
     if y_stop is not None:
-        i1 = model.coordinates.index("w1.y")
+        i1 = y_idx[0]  # the leading wheelset's y (w1; c1.w1 in a trainset)
 
         def reach(t, s):
             return abs(s[i1]) - y_stop
