@@ -52,6 +52,8 @@ DEFAULT_K = 24
 DEFAULT_SEED_DEPTH = 0.25
 #: seeds closer than this (rad/s) share one shift
 DEFAULT_MERGE = 0.5
+#: ARPACK's tolerance of the runs that only locate a cluster's rightmost member (T7)
+LOCATE_TOL = 1e-6
 #: the refinement follows the rightmost eigenvalue within this fraction of the crossing mode's
 #: frequency (its cluster; the frequency moves ~1 rad/s over a 20 m/s bracket)
 WINDOW = 0.1
@@ -161,17 +163,11 @@ class LeastDamped:
         """g = max Re lambda over the found eigenvalues (1/s); -inf if none (T9)."""
         return float(self.eigenvalues[0].real) if self.eigenvalues.size else -math.inf
 
-    def coverage(self, omega) -> np.ndarray:
-        """d(omega) of (T8): every eigenvalue with |Re lambda| < d(omega) at Im lambda = omega (rad/s)
-        was found (1/s)."""
-        omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        gap = omega[:, None] - self.shifts.imag[None, :]
-        return np.sqrt(np.maximum(self.radii[None, :] ** 2 - gap ** 2, 0.0)).max(axis=1, initial=0.0)
 
-
-def _shift_invert(A, sigma: complex, k: int, vectors: bool):
+def _shift_invert(A, sigma: complex, k: int, vectors: bool, tol: float = 1e-12, v0=None):
     """The k eigenvalues of A nearest sigma (and vectors, else None), by ARPACK in shift-invert mode
-    on one sparse LU of A - sigma I; what did not converge is left out."""
+    on one sparse LU of A - sigma I (``v0``: a start vector, e.g. the mode followed); what did not
+    converge is left out."""
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs, splu
 
     N = A.shape[0]
@@ -179,8 +175,8 @@ def _shift_invert(A, sigma: complex, k: int, vectors: bool):
     lu = splu((A - sigma * sp.eye(N, format="csc")).tocsc())
     op = LinearOperator((N, N), matvec=lu.solve, dtype=complex)
     try:
-        out = eigs(op, k=k, which="LM", tol=1e-12, return_eigenvectors=vectors, ncv=min(N - 1, max(2 * k + 1, 20)),
-                   maxiter=50 * N)
+        out = eigs(op, k=k, which="LM", tol=tol, return_eigenvectors=vectors, ncv=min(N - 1, max(2 * k + 1, 20)),
+                   maxiter=50 * N, v0=v0)
     except ArpackNoConvergence as exc:
         out = (exc.eigenvalues, exc.eigenvectors) if vectors else exc.eigenvalues
     theta, vec = out if vectors else (out, None)
@@ -203,16 +199,46 @@ def merged_frequencies(eigenvalues, *, depth: float = DEFAULT_SEED_DEPTH, merge:
     return [float(np.mean(g)) for g in groups]
 
 
-def least_damped(A, seeds, *, k: int = DEFAULT_K, vectors: bool = False, recentre: int = 3) -> LeastDamped:
-    """The eigenvalues of the sparse real ``A`` near the imaginary axis at the seed frequencies (T7).
+def _climb(A, omega: float, k: int, *, window: float = math.inf, vectors: bool = False, v0=None, steps: int = 5):
+    """Shift-invert runs that climb to the rightmost eigenvalue near the frequency ``omega`` (T7):
+    the first at sigma = i omega (loose, to locate), then each at sigma = lambda_r + r / 2 (the
+    rightmost eigenvalue found within ``window`` of omega in frequency, pushed right by half the
+    last disc's radius r), until lambda_r stops moving (1e-9 of |lambda_r|). The last disc
+    |lambda - sigma| < r then holds lambda_r and nothing to its right (T8).
 
-    At each seed omega_s, shift-invert Arnoldi at sigma = i omega_s returns the k eigenvalues nearest
-    sigma; the shift is moved to i Im(lambda_r) of the rightmost of them and the run repeated (at
-    most ``recentre`` times) until lambda_r lies within a quarter of the disc's radius of the centre
-    in frequency: then lambda_r is the rightmost eigenvalue of the window
-    |Im lambda - Im sigma| < sqrt(r^2 - Re(lambda_r)^2), every eigenvalue of the disc being found
-    (T8). A cluster of nearly equal eigenvalues (N equal cars weakly coupled hunt in N nearly equal
-    modes) is thus searched from its rightmost member outward.
+    Returns
+    -------
+    (eigenvalues, vectors or None, index of lambda_r, sigma, r, runs)
+    """
+    s = complex(1e-7, float(omega))  # a hair off the axis: an eigenvalue at the shift would be singular
+    prev = None
+    runs = 0
+    for it in range(steps + 1):
+        final = it == steps
+        lam, vec = _shift_invert(A, s, k, vectors, tol=LOCATE_TOL if it == 0 else 1e-12, v0=v0)
+        runs += 1
+        near = np.flatnonzero(np.abs(np.abs(lam.imag) - abs(omega)) <= window)
+        if near.size == 0:
+            return lam, vec, None, s, 0.0, runs
+        j = int(near[np.argmax(lam[near].real)])
+        r = float(np.max(np.abs(lam - s)))
+        top = complex(lam[j].real, abs(lam[j].imag))
+        if final or (it > 0 and prev is not None and abs(top - prev) <= 1e-9 * max(1.0, abs(top))):
+            return lam, vec, j, s, r, runs
+        prev = top
+        s = complex(top.real + 0.5 * r, top.imag)
+    return lam, vec, j, s, r, runs
+
+
+def least_damped(A, seeds, *, k: int = DEFAULT_K, vectors: bool = False) -> LeastDamped:
+    """The rightmost eigenvalues of the sparse real ``A`` near each seed frequency (T7, T8).
+
+    At each seed omega_s, shift-invert Arnoldi climbs from sigma = i omega_s to the rightmost
+    eigenvalue near it (:func:`_climb`): each run returns the k eigenvalues nearest its shift, and
+    the next shift is the rightmost of them pushed right by half the disc's radius. A cluster of
+    nearly equal eigenvalues (N equal cars weakly coupled hunt in N nearly equal modes) is thus
+    searched from its rightmost member, also when that member is unstable and others are nearer
+    the axis.
 
     Parameters
     ----------
@@ -230,24 +256,11 @@ def least_damped(A, seeds, *, k: int = DEFAULT_K, vectors: bool = False, recentr
     LeastDamped
     """
     A = sp.csr_matrix(A)
-    # an eigenvalue exactly at a shift would make A - sigma I singular: the shifts sit a hair right
-    # of the axis
-    offset = 1e-7
     found_l, found_v, sig, rad = [], [], [], []
     solves = 0
     for w in seeds:
-        s = complex(offset, float(w))
-        for _ in range(recentre + 1):
-            lam, vec = _shift_invert(A, s, k, vectors)
-            solves += 1
-            if lam.size == 0:
-                break
-            r = float(np.max(np.abs(lam - s)))
-            up = lam[lam.imag >= -1e-9 * np.maximum(1.0, np.abs(lam))]
-            top = up[np.argmax(up.real)] if up.size else lam[np.argmax(lam.real)]
-            if abs(abs(top.imag) - s.imag) <= 0.25 * r:
-                break
-            s = complex(offset, abs(top.imag))
+        lam, vec, j, s, r, runs = _climb(A, float(w), k, vectors=vectors)
+        solves += runs
         if lam.size == 0:
             continue
         sig.append(s)
@@ -326,25 +339,20 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
     growth = np.array([s.growth for s in scans])
     unstable = growth >= 0.0
 
-    def local(V: float, z: complex, vectors: bool = False):
-        """The crossing mode's cluster alone (T10): shift-invert at its frequency, re-centred on the
-        rightmost eigenvalue within WINDOW of it in frequency as :func:`least_damped` does
-        (eigenvalue, vector or None)."""
-        A = family.state_matrix(V)
+    last = [None]
+
+    def local(V: float, z: complex):
+        """The crossing mode's cluster alone (T10): the climb from its frequency, the eigenvalues
+        within WINDOW of it in frequency (eigenvalue, vector)."""
         window = max(DEFAULT_MERGE, WINDOW * abs(z.imag))
-        s = complex(1e-7, abs(z.imag))
-        for _ in range(4):
-            count[0] += 1
-            lam, vec = _shift_invert(A, s, k, vectors)
-            near = np.flatnonzero(np.abs(np.abs(lam.imag) - abs(z.imag)) <= window)
-            if near.size == 0:
-                raise RuntimeError(f"sparse critical-speed search: no eigenvalue near Im = {abs(z.imag):.6g} 1/s "
-                                   f"at {V:.6g} m/s: the crossing mode was lost")
-            j = near[np.argmax(lam[near].real)]
-            if abs(abs(lam[j].imag) - s.imag) <= 0.25 * float(np.max(np.abs(lam - s))):
-                break
-            s = complex(1e-7, abs(lam[j].imag))
-        return complex(lam[j]), (vec[:, j] if vec is not None else None)
+        lam, vec, j, _, _, runs = _climb(family.state_matrix(V), abs(z.imag), k, window=window, vectors=True,
+                                         v0=last[0])
+        count[0] += runs
+        if j is None:
+            raise RuntimeError(f"sparse critical-speed search: no eigenvalue near Im = {abs(z.imag):.6g} 1/s "
+                               f"at {V:.6g} m/s: the crossing mode was lost")
+        last[0] = vec[:, j]  # the next speed starts from this mode
+        return complex(lam[j]), vec[:, j]
 
     crossings = []
     for i in np.flatnonzero(unstable[:-1] != unstable[1:]):
@@ -357,7 +365,7 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
             z[0] = local(V, z[0])[0]  # follow the crossing mode's frequency
             return z[0].real
         V_star = float(brentq(g, lo, hi, xtol=tol, rtol=4.0 * np.finfo(float).eps, maxiter=200))
-        lam, vec = local(V_star, z[0], vectors=True)
+        lam, vec = local(V_star, z[0])
         crossings.append(_describe(family, V_star, lam, vec, coordinate_pair, direction=1 if unstable[i + 1] else -1))
     status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")
     width = max((s.eigenvalues.size for s in scans), default=0)
