@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from railcore.geometry.cone_knife_edge import cross3
 from railcore.geometry.yawed_contact import PoseContact
 
 from exudyn_models.profile_contact import TableSide, creep_at
@@ -71,18 +72,18 @@ def pose_wrench(contact: PoseProfileContact, coeffs, normal_force, V: float, for
         gap = cd * (z + side.gap_vertical)                                                  # (P3D-1)
         P = np.array([x_G + side.x, side.Y, side.Z_rail])
         rc = P - G
-        v = v_G + np.cross(omega, rc)
+        v = v_G + cross3(omega, rc)
         gap_t = float(n @ v)                                                                # (P3D-2)
         if gap >= 0.0:
             zero = np.zeros(3)
             out.append(TableSide(s, gap, P, n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, zero, creep_point=P.copy()))
             continue
         N = normal_force(gap, gap_t)
-        v = v if creep_state is None else v_c + np.cross(omega_c, rc)
+        v = v if creep_state is None else v_c + cross3(omega_c, rc)
         xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(coeffs, forces, N, V, v, omega_c, s,
                                                                       side.delta, rc)
         force = N * n + creep
-        moment = np.cross(rc, N * n) + m_creep
+        moment = cross3(rc, N * n) + m_creep
         out.append(TableSide(s, gap, P, n, N, xi_x, xi_y, phi_sp, F_x, F_y, M_z, force, moment, creep_point=P))
     return out[0], out[1]
 

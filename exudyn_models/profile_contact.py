@@ -71,6 +71,7 @@ import numpy as np
 from railcore.contact_law import contact_wrench, creep_forces, creepages
 from railcore.contact_model import law_of
 from railcore.errors import ContactTableRangeError
+from railcore.geometry.cone_knife_edge import cross3
 from railcore.geometry.profile_contact import refined_contact_table
 from railcore.geometry.table_splines import piecewise_splines, segment_of
 
@@ -197,7 +198,7 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
         gap = float(n @ (Rd @ d - d)) + cd * (z - z_t)                                       # (T1)
         P = np.array([x_G, Y, Z])
         r0 = P - G
-        gap_t = float(n @ (v_G + phi_t_rate * np.cross(_E_X, r0)))                          # (T3)
+        gap_t = float(n @ (v_G + phi_t_rate * cross3(_E_X, r0)))                          # (T3)
         if gap >= 0.0:
             zero = np.zeros(3)
             out.append(TableSide(s, gap, P, n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, zero, zero, creep_point=P.copy()))
@@ -211,8 +212,8 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
         else:
             coeffs_s = coeffs
         xi_x, xi_y, phi_sp, F_x, F_y, M_z, creep, m_creep = creep_at(
-            coeffs_s, forces, N, V, v_c + np.cross(omega_c, rc), omega_c, s, delta, rc)
+            coeffs_s, forces, N, V, v_c + cross3(omega_c, rc), omega_c, s, delta, rc)
         force = N * n + creep
-        moment = np.cross(r0, N * n) + m_creep
+        moment = cross3(r0, N * n) + m_creep
         out.append(TableSide(s, gap, P, n, N, xi_x, xi_y, phi_sp, F_x, F_y, M_z, force, moment, creep_point=C))
     return out[0], out[1]

@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from railcore.errors import ModelError
+from railcore.geometry.cone_knife_edge import cross3
 
 __all__ = ["CREEP_VELOCITIES", "RailPose", "TrackRails", "flange_sides", "rail_frame", "rails_at", "relative_state",
            "track_contact_sides", "track_generalized_forces"]
@@ -119,10 +120,6 @@ def rail_frame(rails: RailPose):
     return O, R, O_dot, rails.V * rails.dphi * Rz[:, 0], rails.V * rails.ddy * _E_Z
 
 
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def _tait_bryan_xyz(R) -> np.ndarray:
     """Angles (a0, a1, a2) with R = R_x(a0) R_y(a1) R_z(a2) (|a1| < pi/2)."""
     a1 = math.asin(max(-1.0, min(1.0, float(R[0, 2]))))
@@ -165,7 +162,7 @@ def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = 
     GO = G - O
     G_r = R_r.T @ GO
     omega_r = omega_roll + omega_yaw
-    v_r = R_r.T @ (q_t[0:3] - O_dot - _cross(omega_r, GO))
+    v_r = R_r.T @ (q_t[0:3] - O_dot - cross3(omega_r, GO))
     angles_rel = _tait_bryan_xyz(R_r.T @ rotation_xyz(angles))
     # the spin angle is not a function of the pose: keep the node's own (the laws do not read it)
     angles_rel[2] = angles[2]
@@ -177,7 +174,7 @@ def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = 
         V_x = np.array([rails.V, 0.0, 0.0])
         creep = (R_r.T @ (q_t[0:3] + V_x) - V_x, R_r.T @ omega)
     else:
-        creep = (R_r.T @ (q_t[0:3] - O_dot - _cross(omega_roll, GO)), R_r.T @ (omega - omega_roll))
+        creep = (R_r.T @ (q_t[0:3] - O_dot - cross3(omega_roll, GO)), R_r.T @ (omega - omega_roll))
     return q_rel, np.concatenate([v_r, rates_rel]), creep, R_r
 
 

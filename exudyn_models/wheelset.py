@@ -124,7 +124,7 @@ from railcore import contact_law
 from railcore.contact_law import creep_forces, creepages
 from railcore.errors import ModelError, SimulationError
 from railcore.parameters import ConicalProfile, WheelRailProfiles
-from railcore.geometry.cone_knife_edge import cone_rail_contact
+from railcore.geometry.cone_knife_edge import cone_rail_contact, cross3
 from railcore.linear_system import LinearSystem
 
 from exudyn_models.pose_contact import PoseProfileContact, pose_wrench
@@ -334,12 +334,12 @@ def contact_wrench(case, contact: ContactSettings, V: float, centre, rotation, v
         P = np.real(c.point)
         n = np.real(c.normal)
         r = P - G
-        v_P = v_G + np.cross(omega, r)
+        v_P = v_G + cross3(omega, r)
         gap_t = float(n @ v_P)
         N = _normal_force(contact, k_h, gap, gap_t)
         t_x = np.array([1.0, 0.0, 0.0])
-        t_y = np.cross(n, t_x)
-        v_rel = (v_P if creep_state is None else v_c + np.cross(omega_c, r)) + np.array([V, 0.0, 0.0])
+        t_y = cross3(n, t_x)
+        v_rel = (v_P if creep_state is None else v_c + cross3(omega_c, r)) + np.array([V, 0.0, 0.0])
         # the one per-contact law (railcore.contact_law): creepages, Kalker, saturation, wrench
         xi_x, xi_y, phi_sp = (float(v) for v in creepages(v_rel, omega_c, t_x, t_y, n, V))
         if gap < 0.0:
