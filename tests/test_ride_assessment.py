@@ -108,9 +108,10 @@ def test_stability_criteria_find_f0_and_flip_at_their_limits(vehicle):
     w1 = a.normal[0]
     assert w1.limit == pytest.approx(guiding_force_limit(0.5 * vehicle.wheelsets[0].W))
     assert a.simplified[0].signal == "b1.w1.ay" and a.simplified[2].signal == "b2.w3.ay"
-    # the sliding windows cover the run after t_skip: 28 s at 50 m/s = 1400 m, ends every 10 m from 100 m
+    # the sliding windows cover the run after t_skip = 2 s (100 m at 50 m/s): ends every 10 m from
+    # 100 + 100 m to the run's end at 30 s, 1500 m
     s, r = a.curves.sliding["w1.sum_Y"]
-    assert s[0] == pytest.approx(100.0) and s[-1] == pytest.approx(1400.0, abs=10.0)
+    assert s[0] == pytest.approx(200.0) and s[-1] == pytest.approx(1500.0, abs=10.0)
 
 
 def test_a_given_f0_is_used_and_a_wrong_one_misses_the_hunting(vehicle):

@@ -183,7 +183,7 @@ class SlidingCriterion:
     rms_max : float
         Largest sliding r.m.s., same unit.
     s_at_max : float
-        Distance of that window's end from the start of the run, m.
+        Distance run (V t from the run's start) at that window's end, m.
     unit : str
     """
 
@@ -218,7 +218,7 @@ class RunCurves:
     psd : dict of str to ndarray
         One-sided PSD of each floor acceleration (``"mid.ay"``), (m/s^2)^2/Hz.
     sliding : dict of str to (ndarray, ndarray)
-        Per criterion signal: the window ends (m from the start of the run) and the sliding r.m.s.
+        Per criterion signal: the window ends (distance run V t, m) and the sliding r.m.s.
     """
 
     psd_f: np.ndarray
@@ -384,7 +384,7 @@ def sliding_criterion(method: str, signal_name: str, x, s, fs: float, limit: flo
     ends, rms = sliding_rms(band_pass(x, fs, f0), s, window, step)
     k = int(np.argmax(rms))
     return (SlidingCriterion(method, signal_name, f0, source, float(limit), limit_basis, float(rms[k]),
-                             float(ends[k] - s[0]), unit), (ends - s[0], rms))
+                             float(ends[k]), unit), (ends, rms))
 
 
 def bogie_mass(vehicle, k: int) -> float:

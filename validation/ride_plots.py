@@ -182,7 +182,7 @@ def plot_sliding(results, path, title: str = ""):
         for lim in sorted(limits):
             ax.axhline(lim, color="tab:red", lw=1.3, label=f"limit {lim:.3g} {unit}")
         ax.set_ylim(0.0, 1.1 * top)
-        ax.set_xlabel("track distance run at the 100 m window's end (m)")
+        ax.set_xlabel("distance run V t at the 100 m window's end (m)")
         ax.set_ylabel(f"{what} ({unit}), band f0 $\\pm$ 2 Hz")
         ax.grid(alpha=0.3)
         plain_ticks(ax)
