@@ -46,6 +46,18 @@ change of g is then refined from the root of the crossing mode's H_k by secant s
 Unlike the grid it sees two crossings closer than its speeds are apart (the derivatives show the
 mode turning back), down to the width floor; like the grid it does not see a tangential touch.
 
+The adaptive scan solves each group of states that the family does not couple as its own
+eigenproblem (``decouple=True``, :meth:`railcore.linear_system.LaurentSpeedFamily.decoupled_blocks`):
+every entry between two groups is below ``DECOUPLING_RTOL`` of the state matrix's largest on the
+speed range in both directions, so that an eigenvalue moves by at most the product of the two
+directions' couplings over its distance to the other group's eigenvalues (second order),
+
+    |delta lambda| <~ |E_12| |E_21| kappa^2 / gap                                          (S5)
+
+(a laterally symmetric car: its lateral and its vertical-longitudinal motions, 34 and 24 of 58
+states; ``docs/vehicle_model.md``, "Fast linearization and search"). ``decouple=False`` is the
+exact twin: the whole state matrix at every speed.
+
 Speeds are in m/s (km/h only in the ``speed_kmh`` convenience field), eigenvalues in 1/s.
 """
 
@@ -371,7 +383,7 @@ def find_critical_speeds(
         ``"grid"`` (default): the even grid of ``n_scan`` speeds and Brent's method.
         ``"adaptive"``: an even grid of ``min(n_scan, ADAPTIVE_INITIAL)`` speeds, each with the
         eigenvalues' speed derivatives, bisected where a mode's cubic Hermite interpolant could
-        reach the boundary (eqs. S1-S4 of the module docstring), each crossing refined by a
+        reach the boundary (eqs. S1-S5 of the module docstring), each crossing refined by a
         safeguarded secant from the interpolant's root; the scan arrays then hold the uneven
         speeds it evaluated.
     decouple : bool, optional

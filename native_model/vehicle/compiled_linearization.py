@@ -12,32 +12,49 @@ about a reference state x_0 = (q_0, 0), an equilibrium (a(x_0) = 0), so that
 
 (r = M (q'' - a) with q'' = a = 0 at x_0: the dM/dq terms multiply q'' and drop out).
 
+Each column by the cheapest stencil that is exact or accurate to rounding for it (measured column
+by column against the complex-step family; ``docs/vehicle_model.md``, "Fast linearization and
+search"):
+
 * Velocity columns: at fixed q, a is a polynomial of degree 2 in q' (linear creep: creepages
   linear in the slip velocities; gyroscopic and convective terms at most quadratic), so the
   two-point central difference is exact to rounding for any step; the step is 1 m/s or rad/s.
-* Position columns: the sixth-order central difference
+* Translations that enter linearly take the same exact two points (with the step h): a frame's or
+  the carbody's x, y, z enter only the displacement u = dc + R a - a of its element points and its
+  CG (V4, V5); a wheelset's x only its frame link's position (the contact geometry is invariant
+  along the track, gravity acts along z).
+* Angles (a wheelset's yaw; a frame's or the carbody's yaw, pitch, roll) enter on a scale of
+  radians: the fourth-order central difference
+
+      da/dq_k ~ sum_{s=1,2} w_s (a(q_0 + s h e_k) - a(q_0 - s h e_k)) / h,
+      w = (2/3, -1/12),   h = 3e-4 rad                                                  (V9a)
+
+  (measured <= 1.3e-13 of ||da/dq||).
+* A wheelset's y enters the contact tables: the sixth-order central difference
 
       da/dq_k ~ sum_{s=1..3} w_s (a(q_0 + s h e_k) - a(q_0 - s h e_k)) / h,
-      w = (3/4, -3/20, 1/60),   h = 3e-5 (m or rad)                                     (V9)
+      w = (3/4, -3/20, 1/60),   h = 3e-5 m                                              (V9)
 
-  with truncation O(h^6) and rounding O(eps |a| / h); measured 1.0e-11 of ||K|| on the
-  Manchester car (h from 1e-3 to 3e-6 scanned: 1.4e-4 down to 1.6e-11 near 3e-5, 1.5e-10 at
-  3e-6 where rounding takes over). A contact table is
-  evaluated on the one polynomial that serves y_0 (its interval is pinned for the stencil,
-  which would otherwise straddle knots where the cubic spline's third derivative jumps):
-  the analytic piece the complex step of the reference path continues.
-* Floating translations: a frame's or the carbody's x, y, z enter only the displacement
-  u = dc + R a - a of its element points and its CG (V4, V5), linearly, so their columns take the
-  exact two-point difference too (with the step h).
+  with truncation O(h^6) and rounding O(eps |a| / h) (2e-13 of ||da/dq|| on the Manchester car;
+  K overall 1.0e-11 of ||K||; h from 1e-3 to 1e-5 scanned: 1e-4 down to 2e-13 near 3e-5, 6e-13
+  at 1e-5 where rounding takes over). A contact table is evaluated on the one polynomial that
+  serves y_0 (its interval is pinned for the stencil, which would otherwise straddle knots where
+  the cubic spline's third derivative jumps): the analytic piece the complex step of the
+  reference path continues.
 * Sparsity (V10): body b's coordinates enter only the rows of b and of the bodies joined to it
   by a force element or a yaw damper (the mass matrix is block diagonal), and the s' rows of its
   dampers, so bodies whose closed neighbourhoods do not meet are perturbed together (a greedy
-  distance-2 colouring: a car's 29 position columns in 23 directions, 5 groups).
-* Speed (V11): only a wheelset's own block depends on V (its contact and spin; the elements act
-  on its non-spinning frame link, the frames and carbody do not spin). The first speed takes every
-  column; the other speeds perturb all wheelsets together along each of their coordinates and
-  read only their own rows; :meth:`railcore.linear_system.LaurentSpeedFamily.from_samples` fits
-  the three speeds and checks a fourth, as for the reference path.
+  distance-2 colouring, the bodies with most coordinates first: a car in 4 groups), the k-th
+  direction of a group taking each body's k-th column in decreasing stencil order.
+* Speed (V11): at rest the creepages and the spinning axle's gyroscopic moment do not depend on
+  V, so K is the first speed's; C depends on V only in a wheelset's own block (its contact and
+  spin; the elements act on its non-spinning frame link, the frames and carbody do not spin). The
+  first speed takes every column; the other two perturb all wheelsets together along each of
+  their velocity coordinates and read only their own rows; the fourth speed of
+  :meth:`railcore.linear_system.LaurentSpeedFamily.from_samples` is a probe (V11a): the family's
+  state matrix against the kernel's own differences along a pseudo-random position direction and
+  a velocity-and-dashpot direction, to 1e-9. Refused (a stiffness that depends on V), every
+  wheelset column is differenced at every speed with from_samples' whole check.
 * Maxwell yaw dampers: the kernel's state is [q; q'; s] and it returns s' too, so the dampers'
   first-order blocks (Y4) come from the same differences: F = -M da/ds, G = ds'/dq, H = ds'/dq',
   E = ds'/ds. a and s' are linear in s (law A2), so its columns take the exact two-point
