@@ -59,6 +59,9 @@ OUTPUT_PERIOD = 2e-3
 #: accelerations of a run at 1e-6 and at 1e-8 differ by < 0.1 % in N_MV (docs/ride_quality.md).
 DEFAULT_RTOL = 1e-6
 STORE_VERSION = 1
+#: Version of what a stored speed holds (in each fingerprint): 2 measures the sliding windows'
+#: ends from the run's start.
+RESULTS_VERSION = 2
 
 
 # ----------------------------------------------------------------------------- options
@@ -237,7 +240,7 @@ class RideRunner:
 
     def fingerprint(self, ride_settings) -> str:
         parts = [repr((self.case.name, self.case.vehicle, self.forces, self.settings, self.y0, OUTPUT_PERIOD,
-                       self.track.digest, asdict(ride_settings), STORE_VERSION))]
+                       self.track.digest, asdict(ride_settings), STORE_VERSION, RESULTS_VERSION))]
         from railcore.parameters import WheelRailProfiles
 
         paths = sorted({str(p) for w in self.case.vehicle.wheelsets if isinstance(w.profile, WheelRailProfiles)
