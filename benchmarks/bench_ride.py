@@ -42,6 +42,9 @@ def main(argv=None) -> int:
     p.add_argument("--length", type=float, default=2000.0, help="native track length, m")
     p.add_argument("--exudyn-length", type=float, default=100.0, help="Exudyn stretch, m")
     p.add_argument("--skip-exudyn", action="store_true")
+    p.add_argument("--speed-kmh", type=float, default=200.0, help="speed, km/h (default 200)")
+    p.add_argument("--track", default="german_high", help="spectrum (default german_high)")
+    p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
 
     from native_model.vehicle.model import vehicle_model
@@ -51,10 +54,10 @@ def main(argv=None) -> int:
     from validation.ride import RideSettings, assess_run
     from validation.ride_cli import build_track
 
-    V = 200.0 / 3.6
+    V = args.speed_kmh / 3.6
     case = load_case("manchester_car")
     model = vehicle_model(case, forces=case.contact_forces)
-    track = build_track("german_high", length=args.length)
+    track = build_track(args.track, length=args.length, seed=args.seed)
     t_end = args.length / V
     settings = RideSettings(t_skip=(20.0 + 21.56) / V)
 
