@@ -73,10 +73,16 @@ def main(argv=None) -> int:
     print("(a) native, compiled engine, single-threaded")
     native(1e-6, 0.2)  # warm-up: numba's cache and the contact tables
     rows = {}
+    from native_model.vehicle.simulation import VehicleSimulationError
+
     for rtol in (1e-6, 1e-8):
         walls = []
         for _ in range(args.repeats if rtol == 1e-6 else 1):
-            r, wall = native(rtol)
+            try:
+                r, wall = native(rtol)
+            except VehicleSimulationError as exc:  # the car leaves its table: no benchmark at this speed
+                print(f"  rtol {rtol:g}: FAILED ({exc.kind}): {exc}")
+                return 1
             walls.append(wall)
         a = assess_run(r, V, case.vehicle, settings)
         rows[rtol] = (r, a, walls)
