@@ -233,7 +233,8 @@ def plot_against_parameters(study: Study, frame, path: Path, title: str, base_v:
         else:
             for c in classes.unique():
                 m = (classes == c).to_numpy()
-                ax.plot(ok[p.path].to_numpy()[m], ok[column].to_numpy()[m], ".", ms=2.5, alpha=0.6,
+                ax.plot(ok[p.path].to_numpy()[m], ok[column].to_numpy()[m], ".", ms=2.5 if len(ok) > 200 else 5,
+                        alpha=0.6,
                         color=CLASS_COLOURS.get(c, "tab:grey"), label=str(c) if i == 0 else None)
         if math.isfinite(base_v):
             ax.axhline(base_v, color="k", lw=0.6, ls=":")
@@ -248,8 +249,11 @@ def plot_against_parameters(study: Study, frame, path: Path, title: str, base_v:
         axes[j // cols][j % cols].set_visible(False)
     fig.suptitle(title + f" (dotted: base value{' and base' if math.isfinite(base_v) else ''})", fontsize=9)
     if study.design != "oat":
-        fig.legend(loc="upper right", fontsize=7, markerscale=4)
-    fig.tight_layout()
+        # below the panels: above them it would cover the title of a narrow figure
+        fig.legend(loc="lower center", ncol=4, fontsize=7, markerscale=4 if len(ok) > 200 else 2)
+        fig.tight_layout(rect=(0, 0.06, 1, 1))
+    else:
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
