@@ -149,7 +149,8 @@ class ExudynVehicleSimulator(ExudynSimulator):
         from exudyn_models.vehicle import steady_state
 
         steady = steady_state(self.case, float(V), self.contact, forces=self.forces)
-        return 0.0 if steady.centred else float(steady.wheelset_offsets()["w1"]["y"])
+        # the leading wheelset first (w1; a trainset's c1.w1)
+        return 0.0 if steady.centred else float(next(iter(steady.wheelset_offsets().values()))["y"])
 
     def _run(self, V: float, y0: float, t_end: float, report):
         from exudyn_models.vehicle import simulate as simulate_vehicle
@@ -158,7 +159,8 @@ class ExudynVehicleSimulator(ExudynSimulator):
         r = simulate_vehicle(self.case, V, y_ss + y0, t_end, self.contact, step=self.step,
                              output_period=self.output_period, forces=self.forces, progress=report)
         every = tuple(np.asarray(v) for v in r.y.values())
-        return np.asarray(r.t), np.asarray(r.y["w1"]) - y_ss, every, {**r.stats, "steady_w1_y": y_ss}
+        lead = next(iter(r.y))  # front first: w1, or a trainset's c1.w1
+        return np.asarray(r.t), np.asarray(r.y[lead]) - y_ss, every, {**r.stats, "steady_lead_y": y_ss}
 
 
 def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: ContactSettings | None = None,

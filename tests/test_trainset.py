@@ -256,19 +256,6 @@ def test_coupler_sensitivity_against_central_differences_of_the_search():
     assert d == pytest.approx(fd, rel=0.02)
 
 
-def test_time_simulations_refuse_a_trainset_by_name(tmp_path, capsys):
-    """nonlinear-speed and bifurcation are not built for trainsets: exit 2 naming the model, no
-    traceback (docs/trainsets.md)."""
-    from validation.cli import main
-
-    path = tmp_path / "cone_trainset_2.toml"
-    path.write_text(_toml(trainset(2, **SOFT).document.tables))
-    for command in (["nonlinear-speed", str(path)], ["bifurcation", str(path), "--report", str(tmp_path / "r")]):
-        assert main(command) == 2
-        err = capsys.readouterr().err
-        assert "model 'trainset'" in err and "not built for trainsets" in err and "Traceback" not in err
-
-
 def test_car_shares_of_a_hand_made_mode():
     """modal_energy on a two-car system written by hand: M = diag(m), u chosen so that each
     body's energy is m_i |u_i|^2 / 2 |lambda|^2: car shares by hand, the groups of the bodies

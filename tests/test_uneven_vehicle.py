@@ -394,7 +394,7 @@ def test_exudyn_simulator_runs_an_uneven_vehicle_about_its_steady_state():
     y_ss = sim.steady_lateral(20.0)
     assert y_ss == pytest.approx(-1.2646e-3, rel=1e-3)
     h = sim.simulate(20.0, 0.0, 0.1)
-    assert h.y[0] == 0.0 and np.max(np.abs(h.y)) < 1e-9 and h.stats["steady_w1_y"] == y_ss
+    assert h.y[0] == 0.0 and np.max(np.abs(h.y)) < 1e-9 and h.stats["steady_lead_y"] == y_ss
     symmetric = cone_bogie_case()
     assert exudyn_vehicle_simulator(symmetric, symmetric.contact_forces).steady_lateral(20.0) == 0.0
 

@@ -71,11 +71,12 @@ def test_a_fold_far_below_the_linear_critical_speed_widens_the_bracket(monkeypat
 
 
 def test_what_the_comparison_does_not_run(tmp_path):
-    # a trainset (no time simulation yet) and a cone vehicle are named as not run, with no check
+    # a trainset (its Exudyn runs too dear for validate --full) and a cone vehicle are named as not
+    # run, with no check
     from railcore.case_file import load_case
     from tests.uneven_cases import cone_bogie_case
 
-    for case, why in ((load_case("manchester_trainset_3"), "not built for trainsets"),
+    for case, why in ((load_case("manchester_trainset_3"), "an Exudyn trainset run costs"),
                       (cone_bogie_case(), "cone vehicles")):
         r = vnc.compare_vehicle_nonlinear(case, tmp_path, 100.0, progress=lambda s: None)
         assert why in r["not_run"] and r["checks"] == []

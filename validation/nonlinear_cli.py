@@ -202,9 +202,6 @@ def make_simulator(case, model_name: str, rtol: float, creep_coefficients: str =
 
 
 def _vehicle_simulator(case, model_name: str, rtol: float, forces, creep_coefficients: str):
-    if case.model == "trainset":  # docs/trainsets.md: the linear analysis only, so far
-        raise ModelError(f"{case.origin}: model 'trainset': the time simulations (nonlinear-speed, bifurcation) are "
-                         "not built for trainsets yet; the linear analysis runs them (critical-speed, validate)")
     if creep_coefficients != "frozen":
         raise _usage(f"--creep-coefficients {creep_coefficients}: bogies and cars run with frozen creep coefficients")
     try:

@@ -46,7 +46,8 @@ def applicable(case) -> str | None:
     from railcore.parameters import WheelRailProfiles
 
     if getattr(case, "model", None) == "trainset":
-        return "the time simulations are not built for trainsets (docs/trainsets.md)"
+        return ("trainsets: an Exudyn trainset run costs about N cars' (hours per comparison on real profiles); "
+                "tests/test_nonlinear_trainset.py compares the two simulators on a cone trainset")
     if not all(isinstance(w.profile, WheelRailProfiles) for w in case.vehicle.wheelsets):
         return "cone vehicles: the linear checks and tests/test_vehicle_cross_validation.py cover them"
     return None
