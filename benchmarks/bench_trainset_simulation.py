@@ -1,0 +1,93 @@
+"""Time simulation of trainsets: cost per car per simulated second against the number of cars.
+
+    .venv/bin/python benchmarks/bench_trainset_simulation.py [--case NAME] [--cars 1 2 5 10 20]
+                                                             [--t-end 2] [--rtol 1e-6] [--repeats 3]
+
+The native compiled path (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`) runs
+the trainset as one forest of DeNOC chains whose force elements join the cars; its recursive
+algorithms are O(n) in the bodies, so the cost per car and simulated second should not grow with
+N. For each N the trainset ``--case`` (default ``manchester_trainset_3``: Manchester cars on
+S1002/UIC60 with the built-in couplers) rebuilt with N cars, run at ``--fraction`` (default 0.8)
+of the single car's linear critical speed from a 3 mm lateral disturbance of the leading wheelset,
+saturating contact forces of the case, derived outputs off, one thread. Printed per N: the
+coordinates, right-hand-side evaluations, wall time (best of ``--repeats`` after a warm-up run
+that loads or compiles the numba kernels), cost per car per simulated second and its ratio to
+N = 1 (target: flat within 20 %), the leading wheelset's amplitude at the end (the runs decay:
+a stable speed keeps the step-size control comparable between N).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core: before numpy and numba are imported
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--case", default="manchester_trainset_3")
+    p.add_argument("--cars", type=int, nargs="+", default=[1, 2, 5, 10, 20])
+    p.add_argument("--t-end", type=float, default=2.0, help="simulated time per run, s")
+    p.add_argument("--rtol", type=float, default=1e-6)
+    p.add_argument("--fraction", type=float, default=0.8, help="speed as a fraction of the car's V_cr")
+    p.add_argument("--repeats", type=int, default=3)
+    args = p.parse_args(argv)
+
+    from native_model.vehicle.compiled_simulation import simulate_compiled
+    from native_model.vehicle.model import vehicle_model
+    from railcore.case_file import load_case
+    from validation.trainset_convergence import trainset_of
+    from validation.vehicle_analysis import vehicle_critical_speed
+
+    base = load_case(args.case)
+    single = trainset_of(base, 1)
+    crit = vehicle_critical_speed(single, "native", scan="adaptive").result.critical_speed
+    if crit is None:
+        print(f"{args.case}: the single car has no linear critical speed to place the runs", file=sys.stderr)
+        return 2
+    V = args.fraction * crit.speed
+    print(f"{args.case}: single car V_cr {crit.speed:.3f} m/s; runs at {V:.3f} m/s ({args.fraction:g} V_cr), "
+          f"y0 3 mm on c1.w1, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), compiled, derived off")
+    print(f"python {platform.python_version()}, {platform.machine()}, load average "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"{'N':>4} {'coords':>7} {'evals':>8} {'wall s':>8} {'s/(car sim s)':>14} {'ratio':>6} {'|y| end mm':>11}")
+    rows = []
+    for n in args.cars:
+        case = trainset_of(base, n)
+        model = vehicle_model(case, forces=case.contact_forces)
+
+        def run():
+            return simulate_compiled(model, V, t_end=args.t_end, y0=3e-3, offset="c1.w1", rtol=args.rtol,
+                                     atol=args.rtol * 1e-3, derived=False)
+
+        t0 = time.perf_counter()
+        r = run()
+        warm = time.perf_counter() - t0
+        walls = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            r = run()
+            walls.append(time.perf_counter() - t0)
+        wall = min(walls)
+        per = wall / (n * args.t_end)
+        rows.append((n, per))
+        evals = r.stats.get("rhs_evaluations", r.stats.get("nfev", "-"))
+        print(f"{n:4d} {model.n_dof:7d} {evals!s:>8} {wall:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
+              f"{abs(r.lateral('c1.w1')[-1]) * 1e3:11.4f}   (first run {warm:.2f} s)", flush=True)
+    ratios = [per / rows[0][1] for _, per in rows]
+    spread = max(ratios) / min(ratios) - 1.0
+    print(f"cost per car per simulated second: {min(ratios):.2f} .. {max(ratios):.2f} x N = {rows[0][0]}'s; "
+          f"spread {spread * 100:.0f} % ({'PASS' if spread <= 0.2 else 'MISS'}, target flat within 20 %)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
