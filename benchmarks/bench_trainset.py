@@ -1,0 +1,164 @@
+"""Timing of a trainset's linear critical speed against the number of cars N: the sparse path
+(block assembly T11-T13, least-damped search T7-T10) beside the dense path, and Exudyn.
+
+    .venv/bin/python benchmarks/bench_trainset.py [--sparse 2,5,10,20,40,100] [--dense 5,10,20,40]
+                                                  [--exudyn 2,3] [--case manchester_trainset_3]
+
+One core (BLAS threads 1, as bench_vehicle.py), one run per row (the N = 100 and dense N = 40 rows
+take minutes: medians of repeats would take an hour; the load is printed). Rows:
+
+``sparse N``  case read with N cars, :func:`native_model.vehicle.trainset_linearization.
+              trainset_critical_speed` (each distinct car's compiled family once, the couplers'
+              blocks, the seeded shift-invert search on 8 scan speeds and Brent's refinement);
+``dense N``   case read, the compiled family of the whole trainset (one forest) and the dense
+              grid search on the same 8 speeds with the same tolerance
+              (:func:`railcore.critical_speed.find_critical_speeds`, ``eigvals`` of the dense
+              state matrix);
+``exudyn N``  the Exudyn trainset family and the dense grid search (its own linearization per
+              speed; elastic contact at the validation's k_n).
+
+Printed: wall time, the critical speed, its difference from the dense one where both ran, and the
+dense times' fitted exponent t ~ N^p with the extrapolation to the largest sparse N (the ratio
+dense / sparse there). Target of the trainset issue, printed with PASS/MISS: the 100-car critical
+speed in under 10 s on one core.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+N_SCAN = 8
+TOL = 1e-6
+
+
+def _case(name: str, n: int):
+    from railcore.case_file import load_case
+    from validation.trainset_convergence import trainset_of
+
+    return trainset_of(load_case(name), n)
+
+
+def sparse_row(name: str, n: int) -> dict:
+    from native_model.vehicle.trainset_linearization import trainset_critical_speed
+
+    t0 = time.perf_counter()
+    case = _case(name, n)
+    t1 = time.perf_counter()
+    result, family, info = trainset_critical_speed(case, n_scan=N_SCAN, tol=TOL)
+    t2 = time.perf_counter()
+    crit = result.critical_speed
+    return {"path": "sparse", "n": n, "seconds": t2 - t0, "read": t1 - t0, "cars": info.seconds["cars"],
+            "assembly": info.seconds["assembly"], "search": t2 - t1 - sum(info.seconds.values()),
+            "runs": result.n_evaluations, "states": family.n_states, "V_cr": None if crit is None else crit.speed}
+
+
+def _dense_search(family, case, name):
+    from railcore.critical_speed import find_critical_speeds
+
+    s = case.speed
+    return find_critical_speeds(family, s.V_min, s.V_max, n_scan=N_SCAN, tol=TOL,
+                                coordinate_pair=("c1.w1.y", "c1.w1.psi"))
+
+
+def dense_row(name: str, n: int) -> dict:
+    from native_model.vehicle.compiled_linearization import compiled_speed_family
+    from native_model.vehicle.model import vehicle_model
+
+    t0 = time.perf_counter()
+    case = _case(name, n)
+    t1 = time.perf_counter()
+    family = compiled_speed_family(vehicle_model(case), reference="centred")
+    t2 = time.perf_counter()
+    result = _dense_search(family, case, name)
+    t3 = time.perf_counter()
+    crit = result.critical_speed
+    return {"path": "dense", "n": n, "seconds": t3 - t0, "read": t1 - t0, "cars": t2 - t1, "assembly": 0.0,
+            "search": t3 - t2, "runs": result.n_evaluations, "states": family.n_states,
+            "V_cr": None if crit is None else crit.speed}
+
+
+def exudyn_row(name: str, n: int) -> dict:
+    from validation.vehicle_analysis import vehicle_family
+
+    t0 = time.perf_counter()
+    case = _case(name, n)
+    t1 = time.perf_counter()
+    family = vehicle_family(case, "exudyn")
+    t2 = time.perf_counter()
+    result = _dense_search(family, case, name)
+    t3 = time.perf_counter()
+    crit = result.critical_speed
+    return {"path": "exudyn", "n": n, "seconds": t3 - t0, "read": t1 - t0, "cars": t2 - t1, "assembly": 0.0,
+            "search": t3 - t2, "runs": result.n_evaluations, "states": int(getattr(family, "n_states", 0)),
+            "V_cr": None if crit is None else crit.speed}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default="manchester_trainset_3")
+    ap.add_argument("--sparse", default="2,5,10,20,40,100")
+    ap.add_argument("--dense", default="5,10,20,40")
+    ap.add_argument("--exudyn", default="2,3")
+    args = ap.parse_args(argv)
+    ints = lambda s: [int(x) for x in s.split(",") if x]  # noqa: E731
+    print(f"# bench_trainset: {args.case}, {platform.processor() or platform.machine()}, "
+          f"load average {os.getloadavg()[0]:.2f} at start; one BLAS thread; n_scan {N_SCAN}, tol {TOL:g} m/s")
+    _case(args.case, 2)  # the contact tables and the compiled kernels warm
+    from native_model.vehicle.trainset_linearization import trainset_critical_speed
+
+    trainset_critical_speed(_case(args.case, 2), n_scan=N_SCAN, tol=TOL)
+    rows = []
+    header = (f"{'path':7s} {'N':>4s} {'states':>6s} {'whole (s)':>10s} {'read':>6s} {'lin.':>6s} {'asm.':>6s} "
+              f"{'search':>8s} {'runs':>5s} {'V_cr (m/s)':>14s} {'vs dense':>10s}")
+    print(header, flush=True)
+    dense_v = {}
+    plan = ([("dense", n) for n in ints(args.dense)] + [("sparse", n) for n in ints(args.sparse)]
+            + [("exudyn", n) for n in ints(args.exudyn)])
+    for path, n in plan:
+        try:
+            row = {"dense": dense_row, "sparse": sparse_row, "exudyn": exudyn_row}[path](args.case, n)
+        except KeyboardInterrupt:
+            print(f"{path} N = {n}: interrupted; the rows above are complete")
+            break
+        rows.append(row)
+        if path == "dense":
+            dense_v[n] = row["V_cr"]
+        diff = (f"{row['V_cr'] / dense_v[n] - 1.0:+.1e}" if n in dense_v and row["V_cr"] and path != "dense"
+                else "")
+        print(f"{path:7s} {n:4d} {row['states']:6d} {row['seconds']:10.2f} {row['read']:6.2f} {row['cars']:6.2f} "
+              f"{row['assembly']:6.2f} {row['search']:8.2f} {row['runs']:5d} {row['V_cr']:14.8f} {diff:>10s}",
+              flush=True)
+    dense = [(r["n"], r["seconds"]) for r in rows if r["path"] == "dense"]
+    sparse = {r["n"]: r["seconds"] for r in rows if r["path"] == "sparse"}
+    if len(dense) >= 2 and sparse:
+        n, t = np.log([d[0] for d in dense]), np.log([d[1] for d in dense])
+        p, c = np.polyfit(n, t, 1)
+        big = max(sparse)
+        est = float(np.exp(c) * big ** p)
+        print(f"dense time fitted t ~ N^{p:.2f} over N = {', '.join(str(d[0]) for d in dense)}: N = {big} "
+              f"extrapolated {est:.0f} s, sparse {sparse[big]:.1f} s, ratio {est / sparse[big]:.0f}")
+    native = {r["n"]: r["seconds"] for r in rows if r["path"] == "sparse"}
+    native_dense = {r["n"]: r["seconds"] for r in rows if r["path"] == "dense"}
+    for r in rows:
+        if r["path"] == "exudyn":
+            ref = native.get(r["n"]) or native_dense.get(r["n"])
+            if ref:
+                print(f"exudyn N = {r['n']}: {r['seconds']:.1f} s, {r['seconds'] / ref:.0f} times the native sparse path")
+    if 100 in sparse:
+        verdict = "PASS" if sparse[100] < 10.0 else "MISS"
+        print(f"target: 100-car critical speed < 10 s on one core: {sparse[100]:.1f} s  {verdict}")
+    print(f"# load average {os.getloadavg()[0]:.2f} at the end")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
