@@ -188,7 +188,8 @@ def build_track(spec: str, *, length: float | None = None, seed: int | None = No
 # ----------------------------------------------------------------------------- one run
 @dataclass(frozen=True)
 class RunFailure:
-    """A run that did not finish: ``kind`` "flange_climb" or "numerical", speed (m/s), time (s)."""
+    """A run that did not finish: ``kind`` "flange_climb" or "numerical" (or "assessment": it ran
+    but could not be assessed, e.g. too short), speed (m/s), time (s)."""
 
     kind: str
     speed: float
@@ -196,7 +197,7 @@ class RunFailure:
     message: str
 
     def describe(self) -> str:
-        what = "flange climb" if self.kind == "flange_climb" else "numerical failure"
+        what = {"flange_climb": "flange climb", "assessment": "run not assessable"}.get(self.kind, "numerical failure")
         when = "time unknown" if self.time is None else f"t = {self.time:.4g} s"
         return f"{what} at V = {self.speed:.3f} m/s ({self.speed * KMH_PER_M_S:.1f} km/h), {when}: {self.message}"
 
@@ -478,6 +479,10 @@ def format_table(case, runner: RideRunner, results, crit: dict | None) -> list[s
         else:
             x = "" if crossing is None else f", limit crossed at about {_speed(crossing)} (interpolated)"
             lines.append(f"{label}: fails from {_speed(first)}{x}")
+    failed = [r.failure.kind for r in results if r.failure is not None]
+    if failed:
+        kinds = ", ".join(f"{k.replace('_', ' ')} {failed.count(k)}" for k in sorted(set(failed)))
+        lines.append(f"{len(failed)} of {len(results)} speeds FAILED ({kinds}): exit code 1")
     lines += ["", "Unverified (docs/ride_quality.md): " + "; ".join(UNVERIFIED) + "."]
     return lines
 
