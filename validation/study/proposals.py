@@ -345,7 +345,8 @@ def proposals_markdown(d: dict) -> list[str]:
         gain = "" if c["V_cr_m_s"] is None else (
             f" ({c['gain_m_s']:+.3f} m/s recomputed; first-order sum {c['predicted_gain_m_s']:+.3f} m/s, sum of the "
             f"gains alone {c['sum_of_alone_gains_m_s']:+.3f} m/s)")
-        lines += [f"The top {len(d['applied'])} applied together ({applied}): V_cr before "
+        top = "The top proposal applied" if len(d["applied"]) == 1 else f"The top {len(d['applied'])} applied together"
+        lines += [f"{top} ({applied}): V_cr before "
                   f"{d['base_V_cr_m_s']:.3f} m/s ({d['base_mode_class']}), after {after}{gain}.", ""]
     else:
         lines += ["No confirmed proposal to apply.", ""]

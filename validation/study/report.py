@@ -247,7 +247,8 @@ def plot_against_parameters(study: Study, frame, path: Path, title: str, base_v:
             ax.set_ylabel(label, fontsize=7)
     for j in range(k, rows * cols):
         axes[j // cols][j % cols].set_visible(False)
-    fig.suptitle(title + f" (dotted: base value{' and base' if math.isfinite(base_v) else ''})", fontsize=9)
+    what = label.split()[0]  # "V_cr", "V_nl"
+    fig.suptitle(title + f" (dotted: base value{' and base ' + what if math.isfinite(base_v) else ''})", fontsize=9)
     if study.design != "oat":
         # below the panels: above them it would cover the title of a narrow figure
         fig.legend(loc="lower center", ncol=4, fontsize=7, markerscale=4 if len(ok) > 200 else 2)
