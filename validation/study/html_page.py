@@ -188,7 +188,8 @@ _SCRIPT = r"""
         e = el("circle", {cx: X, cy: Y, r: 4, fill: colour, "class": "pt"}, svg);
       } else {
         var s = p.mark === "up" ? 1 : -1;  // apex up: stable to V_max; down: unstable at V_min
-        var d = "M" + (X - 5) + "," + (Y + 4 * s) + "L" + X + "," + (Y - 5 * s) + "L" + (X + 5) + "," + (Y + 4 * s) + "Z";
+        var d = "M" + (X - 5) + "," + (Y + 4 * s) + "L" + X + "," + (Y - 5 * s) +
+                "L" + (X + 5) + "," + (Y + 4 * s) + "Z";
         e = el("path", {d: d, fill: "none", stroke: colour, "class": "pt"}, svg);
       }
       e.setAttribute("data-sample", String(p.r.sample));
