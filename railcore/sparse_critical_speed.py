@@ -42,7 +42,7 @@ import scipy.sparse as sp
 
 from railcore.critical_speed import CriticalSpeed, CriticalSpeedResult
 
-__all__ = ["DEFAULT_K", "DEFAULT_MERGE", "DEFAULT_SEED_DEPTH", "LeastDamped", "SparseLaurentFamily",
+__all__ = ["DEFAULT_K", "DEFAULT_MERGE", "DEFAULT_SEED_DEPTH", "DEFAULT_SEED_ZETA", "LeastDamped", "SparseLaurentFamily",
            "find_critical_speeds_sparse", "least_damped", "merged_frequencies"]
 
 #: eigenvalues asked per shift (ARPACK's k)
@@ -50,6 +50,10 @@ DEFAULT_K = 24
 #: seeds: the eigenvalues of the small dense systems within DEFAULT_SEED_DEPTH (1/s) of their largest
 #: real part (a trainset's modes near the axis are its sub-trains' moved by less: docs/trainsets.md)
 DEFAULT_SEED_DEPTH = 0.25
+#: seeds: also every eigenvalue of the small systems with a damping ratio below this (a lightly
+#: damped mode whose train version the couplers may move further: stiff yaw couplers make the
+#: carbodies' hunting a collective mode that depends on N, docs/trainsets.md)
+DEFAULT_SEED_ZETA = 0.05
 #: seeds closer than this (rad/s) share one shift
 DEFAULT_MERGE = 0.5
 #: ARPACK's tolerance of the runs that only locate a cluster's rightmost member (T7)
@@ -183,13 +187,16 @@ def _shift_invert(A, sigma: complex, k: int, vectors: bool, tol: float = 1e-12, 
     return sigma + 1.0 / np.asarray(theta), vec
 
 
-def merged_frequencies(eigenvalues, *, depth: float = DEFAULT_SEED_DEPTH, merge: float = DEFAULT_MERGE):
+def merged_frequencies(eigenvalues, *, depth: float = DEFAULT_SEED_DEPTH, zeta: float = DEFAULT_SEED_ZETA,
+                       merge: float = DEFAULT_MERGE):
     """The seed frequencies (rad/s, >= 0) of the eigenvalues within ``depth`` (1/s) of the largest
-    real part, those closer than ``merge`` rad/s in one (their mean): one shift per group (T7)."""
+    real part or with a damping ratio -Re/|lambda| below ``zeta``, those closer than ``merge``
+    rad/s in one (their mean): one shift per group (T7)."""
     lam = np.asarray(eigenvalues)
     if lam.size == 0:
         return []
-    w = np.sort(np.abs(lam[lam.real > np.max(lam.real) - depth].imag))
+    light = -lam.real < zeta * np.abs(lam)
+    w = np.sort(np.abs(lam[(lam.real > np.max(lam.real) - depth) | light].imag))
     groups: list[list[float]] = []
     for x in w:
         if groups and x - groups[-1][-1] <= merge:

@@ -57,16 +57,25 @@ def test_block_assembly_equals_the_dense_trainset_linearization(n):
         assert np.max(np.abs(X - rest)) <= 1e-8 * np.max(np.abs(X))
 
 
-@pytest.mark.parametrize("n", [2, 3, 5])
-def test_sparse_search_equals_the_dense_search(n):
+@pytest.mark.parametrize("n, manchester", [(2, False), (5, False), (5, True)])
+def test_sparse_search_equals_the_dense_search(n, manchester):
     """The least-damped search (seeded shift-invert) finds g(V) = max Re lambda of the dense
     eigenvalues at every scan speed (1e-9 1/s: both are the same eigenvalue to ARPACK's and
     LAPACK's rounding, measured 1.6e-13) and the same crossings to 1e-6 relative (both refined to
-    1e-9 m/s; measured 1e-12 relative on manchester_trainset_3's cars, N = 2, 5, 10)."""
+    1e-9 m/s; measured 1e-12 relative on manchester_trainset_3's cars, N = 2, 5, 10). The
+    Manchester cars with yaw couplers 2000 times stiffer (k_psi 1e9 N m/rad): their carbodies hunt
+    collectively (85.51 m/s at N = 5 against 96.70 for the chosen couplers), a mode that the 3-car
+    sub-train has well inside the seed depth, found only through its light damping (the seeding
+    by damping ratio; without it the search gave 90.22 m/s)."""
     from native_model.vehicle.trainset_linearization import trainset_seeds, trainset_sparse_family
     from railcore.sparse_critical_speed import find_critical_speeds_sparse
 
-    case = trainset(n, **SOFT)
+    if manchester:
+        from validation.trainset_studies import _trainset
+
+        case = _trainset(n, {"coupler.k_psi": 1e9})
+    else:
+        case = trainset(n, **SOFT)
     family, info = trainset_sparse_family(case, info=True)
     pair = ("c1.w1.y", "c1.w1.psi")
     s = case.speed
