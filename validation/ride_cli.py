@@ -319,7 +319,18 @@ class RideStore:
         self.data["runs"][self.key(fingerprint, V)] = entry
         self._write()
 
+    def _merge_file(self) -> None:
+        # another command on the same store may have added speeds since this one read it: keep them
+        try:
+            on_disk = json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return
+        if isinstance(on_disk, dict) and on_disk.get("version") == STORE_VERSION:
+            for part in ("runs", "critical_speeds"):
+                self.data[part] = {**on_disk.get(part, {}), **self.data[part]}
+
     def _write(self) -> None:
+        self._merge_file()
         tmp = self.path.with_suffix(self.path.suffix + ".tmp")
         tmp.write_text(json.dumps(self.data))
         os.replace(tmp, self.path)
