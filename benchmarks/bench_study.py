@@ -1,27 +1,30 @@
-"""Throughput of ``railhunt study``: an N-sample Monte Carlo of the built-in car's linear critical
-speed on Dask (1 and 2 workers) against a plain loop over the same samples.
+"""Throughput of ``railhunt study``: a Monte Carlo of the built-in car's linear critical speed on
+Dask (1 and 2 workers) against a plain loop over the same samples.
 
-    .venv/bin/python benchmarks/bench_study.py [--samples N] [--workers 1 2] [--repeats R] [--study NAME]
+    .venv/bin/python benchmarks/bench_study.py [--samples N] [--small N0] [--workers 1 2] [--repeats R]
+    .venv/bin/python benchmarks/bench_study.py --quick      # N = 120, N0 = 40 (smoke test)
 
 The study is the built-in one's 32 parameters and ranges with its design replaced by a Latin
-hypercube of N samples (default 60). Printed:
+hypercube of N samples (default 400), and a second one of N0 samples (default N / 4). Printed:
 
 (a) the plain loop: the N samples one after the other in this process
     (:func:`validation.study.engine.run_plain`: ``with_parameters`` and the classified critical
     speed per sample; the base case built once, not timed), wall time and samples per second;
-(b) per worker count: the whole study from the folder's creation to the last batch written
-    (``run_study`` into a new folder: the LocalCluster's start, the workers' imports, the
-    batches, the Parquet files), wall time, samples per second, the speed-up against 1 worker,
-    and the overhead per sample against the plain loop, with and without the cluster's start
-    (timed alone: a LocalCluster of that size started and closed);
+(b) per worker count: the whole N0- and N-sample studies from the folder's creation to the last
+    batch written (``run_study`` into a new folder: the LocalCluster's start, the workers'
+    imports, base case and kernels, the batches, the Parquet files). Their difference over
+    N - N0 samples is the **marginal** wall time per sample (what a sample costs once the
+    workers run), the rest the **fixed** start of a study; the speed-up is the ratio of the
+    marginal costs, the overhead per sample the marginal cost times the workers less the plain
+    loop's per sample (scheduling, serialization, storage, the client's share of the cores);
 (c) the per-sample cost against its eigenvalue floor: one ``numpy.linalg.eigvals`` of the base
     car's state matrix times the search's eigenvalue evaluations.
 
 Targets of the study issue, printed with PASS/MISS: 10 000 samples in under 2 minutes on 2 cores
-(extrapolated from the 2-worker rate), 1 -> 2 workers speed-up >= 1.7, overhead <= 10 % of
-the plain loop per sample. "busy" is the share of the workers' wall time spent in samples (the
-rest: the cluster's start, the workers' imports and base case, scheduling, storage, idling), a
-ratio that the machine's other load inflates less than the walls.
+(fixed + 10 000 x marginal of 2 workers), 1 -> 2 workers speed-up >= 1.7 (marginal), overhead per
+sample <= 10 % of the plain loop's (1 worker, marginal). "busy" is the share of the workers'
+wall time spent in samples (the sum of the rows' ``elapsed_s`` over wall x workers), a ratio that
+the machine's other load distorts less than the walls.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import argparse  # noqa: E402
 import io  # noqa: E402
 import platform  # noqa: E402
 import re  # noqa: E402
+import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from importlib import resources  # noqa: E402
@@ -92,67 +96,80 @@ def eigenvalue_floor(study) -> tuple[float, int]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--samples", type=int, default=60)
+    ap.add_argument("--samples", type=int, default=400)
+    ap.add_argument("--small", type=int, default=None, help="samples of the second study (default N / 4)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--repeats", type=int, default=3, help="runs of each configuration, interleaved (medians)")
+    ap.add_argument("--repeats", type=int, default=1, help="runs of each configuration, interleaved (medians)")
     ap.add_argument("--study", default="uneven_wear_car")
+    ap.add_argument("--quick", action="store_true", help="N = 120, N0 = 40")
     args = ap.parse_args()
+    if args.quick:
+        args.samples, args.small = 120, 40
     from validation.study.engine import run_plain, run_study
-    from validation.study.evaluate import BaseRecipe, base_case_of
+    from validation.study.evaluate import base_case_of, recipe_of
 
-    tmp = Path(tempfile.mkdtemp(prefix="bench_study-"))
-    study = lhs_study(args.study, args.samples, tmp)
     n = args.samples
-    print(f"railhunt study benchmark: {args.study} as a {n}-sample Latin hypercube of {len(study.parameters)} "
-          f"parameters on {study.case}; medians of {args.repeats} interleaved runs; Python "
+    n0 = args.small or max(1, n // 4)
+    if not 0 < n0 < n:
+        raise SystemExit(f"--small: got {n0}, expected 0 < N0 < N = {n}")
+    tmp = Path(tempfile.mkdtemp(prefix="bench_study-"))
+    study, small = lhs_study(args.study, n, tmp), lhs_study(args.study, n0, tmp)
+    print(f"railhunt study benchmark: {args.study} as Latin hypercubes of {n} and {n0} samples of "
+          f"{len(study.parameters)} parameters on {study.case}; medians of {args.repeats} interleaved runs; Python "
           f"{platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores; load average at start "
-          f"{os.getloadavg()[0]:.2f}")
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())} ({time.strftime('%H:%M:%S')})", flush=True)
     # the base case (its contact tables) built before any timing, as the workers' caches would
-    base_case_of(BaseRecipe(study.case, tuple(sorted(study.speed.items())), study.digest))
+    base_case_of(recipe_of(study))
     floor, evals = eigenvalue_floor(study)
-    plain_walls, plain_cost, walls, starts, busy, same = [], [], {w: [] for w in args.workers}, \
-        {w: [] for w in args.workers}, {w: [] for w in args.workers}, True
+    run_plain(study, samples=range(3))  # the kernels loaded, the first sample's imports done
+    med = lambda xs: float(np.median(xs))  # noqa: E731
+    plain_walls, plain_cost, same = [], [], True
+    walls = {(w, m): [] for w in args.workers for m in (n0, n)}
+    busy = {w: [] for w in args.workers}
     for _ in range(args.repeats):  # interleaved, so that every configuration sees the same machine load
         t0 = time.perf_counter()
         plain = run_plain(study)
         plain_walls.append(time.perf_counter() - t0)
         plain_cost.append(float(plain["elapsed_s"].median()))
         for w in args.workers:
-            starts[w].append(cluster_start(w))
-            t0 = time.perf_counter()
-            r = run_study(study, tmp / f"w{w}.study", workers=w, new=True, stream=io.StringIO())
-            walls[w].append(time.perf_counter() - t0)
-            assert r.complete, "incomplete study"
+            for m, st in ((n0, small), (n, study)):
+                t0 = time.perf_counter()
+                r = run_study(st, tmp / f"w{w}-{m}.study", workers=w, new=True, stream=io.StringIO())
+                walls[(w, m)].append(time.perf_counter() - t0)
+                assert r.complete, "incomplete study"
             # the workers' share of the wall time spent in samples (the rest: start, scheduling, storage, idling)
-            busy[w].append(float(r.frame["elapsed_s"].sum()) / (walls[w][-1] * w))
+            busy[w].append(float(r.frame["elapsed_s"].sum()) / (walls[(w, n)][-1] * w))
             same &= bool(np.array_equal(r.frame["V_cr_m_s"].to_numpy(), plain["V_cr_m_s"].to_numpy(), equal_nan=True))
-    med = lambda xs: float(np.median(xs))  # noqa: E731
+            print(f"  {w} worker(s): {n0} samples {walls[(w, n0)][-1]:.1f} s, {n} samples {walls[(w, n)][-1]:.1f} s",
+                  file=sys.stderr, flush=True)
     t_plain = med(plain_walls)
     per = t_plain / n
     print(f"\n(a) plain loop: {t_plain:.2f} s, {n / t_plain:.3g} samples/s, {per * 1e3:.1f} ms per sample "
           f"(median sample {med(plain_cost) * 1e3:.1f} ms); runs {', '.join(f'{x:.1f}' for x in plain_walls)} s")
     print(f"(c) eigenvalue floor: {evals} evaluations x {floor * 1e6:.0f} us = {evals * floor * 1e3:.2f} ms; "
           f"a sample costs {per / (evals * floor):.1f} x the floor")
-    print(f"\n(b) {'workers':>7s} {'wall (s)':>9s} {'start (s)':>9s} {'samples/s':>10s} {'speed-up':>9s} "
-          f"{'overhead/sample':>16s} {'excl. start':>12s} {'busy':>6s}  runs (s)")
-    w0 = args.workers[0]
+    print(f"\n(b) {'workers':>7s} {f'wall {n0}':>9s} {f'wall {n}':>9s} {'fixed':>7s} {'marginal':>9s} {'samples/s':>10s} "
+          f"{'speed-up':>9s} {'overhead/sample':>16s} {'busy':>6s}")
+    marginal, fixed = {}, {}
     for w in args.workers:
-        wall, start = med(walls[w]), med(starts[w])
-        ov, ov_run = (wall * w - t_plain) / n, (max(wall - start, 0.0) * w - t_plain) / n
-        up = med(walls[w0]) / wall if w0 == 1 else float("nan")
-        print(f"    {w:7d} {wall:9.2f} {start:9.2f} {n / wall:10.3g} {up:9.2f} {ov * 1e3:9.1f} ms "
-              f"{100 * ov / per:4.0f} % "
-              f"{ov_run * 1e3:6.1f} ms {100 * ov_run / per:3.0f} % {med(busy[w]):6.2f}  "
-              + ", ".join(f"{x:.1f}" for x in walls[w]))
+        W0, W1 = med(walls[(w, n0)]), med(walls[(w, n)])
+        marginal[w] = (W1 - W0) / (n - n0)
+        fixed[w] = W1 - n * marginal[w]
+        ov = marginal[w] * w - per
+        up = marginal[1] / marginal[w] if 1 in marginal else float("nan")
+        print(f"    {w:7d} {W0:8.2f}s {W1:8.2f}s {fixed[w]:6.2f}s {marginal[w] * 1e3:7.2f}ms {1 / marginal[w]:10.3g} "
+              f"{up:9.2f} {ov * 1e3:9.2f} ms {100 * ov / per:4.0f} % {med(busy[w]):6.2f}")
     print(f"results of every run == plain loop: {same}")
-    if 1 in walls and 2 in walls:
-        w1, w2 = med(walls[1]), med(walls[2])
-        ov1 = (w1 - t_plain) / n
-        print(f"\ntargets: 10 000 samples in < 120 s on 2 workers: {10_000 * w2 / n:.0f} s extrapolated  "
-              f"{pf(10_000 * w2 / n < 120)}; speed-up 1 -> 2 workers {w1 / w2:.2f} >= 1.7  {pf(w1 / w2 >= 1.7)}; "
-              f"overhead per sample (1 worker, start included) {100 * ov1 / per:.0f} % <= 10 %  "
-              f"{pf(ov1 / per <= 0.10)}")
-    print(f"load average at end {os.getloadavg()[0]:.2f}")
+    if 1 in marginal and 2 in marginal:
+        total = fixed[2] + 10_000 * marginal[2]
+        up = marginal[1] / marginal[2]
+        ov1 = (marginal[1] - per) / per
+        print(f"\ntargets: 10 000 samples in < 120 s on 2 workers: {total:.0f} s extrapolated "
+              f"(fixed {fixed[2]:.1f} s + 10 000 x {marginal[2] * 1e3:.2f} ms)  {pf(total < 120)}; speed-up 1 -> 2 "
+              f"workers {up:.2f} >= 1.7  {pf(up >= 1.7)}; overhead per sample (1 worker) {100 * ov1:.0f} % <= 10 %  "
+              f"{pf(ov1 <= 0.10)}")
+    print(f"load average at end {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({time.strftime('%H:%M:%S')})")
+    raise SystemExit(0 if same else 1)
 
 
 if __name__ == "__main__":

@@ -106,7 +106,22 @@ def assert_rows_equal_reference(frame, reference):
         a, b = frame[c].tolist(), reference[c].tolist()
         if c.startswith("crossing_"):
             a, b = [list(x) for x in a], [list(x) for x in b]
-        assert a == b or (c in ("mode_class", "error") and all(x is None or x != x for x in a + b)), c
+        assert len(a) == len(b) and all(map(_same, a, b)) or (
+            c in ("mode_class", "error") and all(x is None or x != x for x in a + b)), c
+
+
+def _missing(x) -> bool:
+    return x is None or (isinstance(x, float) and x != x)
+
+
+def _same(x, y) -> bool:
+    """Equal values, missing equal to missing (None or NaN, as Parquet and pandas give a column
+    that is not computed, e.g. the nonlinear columns of a linear study)."""
+    if _missing(x) or _missing(y):
+        return _missing(x) and _missing(y)
+    if hasattr(x, "__len__") and hasattr(y, "__len__") and not isinstance(x, str):
+        return len(x) == len(y) and all(map(_same, list(x), list(y)))
+    return x == y
 
 
 def test_study_on_dask_killed_worker_killed_and_interrupted_client_resume_refusal(scheduler, tmp_path, capsys):

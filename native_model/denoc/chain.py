@@ -45,6 +45,11 @@ _INERTIA_SYM_TOL = 1e-9
 _INERTIA_PSD_TOL = 1e-9
 
 
+#: links checked so far: (joint, mass, axis, origin, com, inertia bytes) -> (mass, read-only arrays)
+_CHECKED: dict = {}
+_CHECKED_MAX = 4096
+
+
 @dataclass(frozen=True, eq=False)
 class Link:
     """One body of a serial chain and the joint that connects it to its parent.
@@ -102,6 +107,18 @@ class Link:
             if value.shape != shape:
                 raise ValueError(f"{who}: {key} must have shape {shape}, got {value.shape}")
             arrays[key] = value
+        # a link with the same values was checked already (the virtual links of every wheelset and
+        # floating chain a vehicle builds): its read-only arrays are shared
+        try:
+            known = (self.joint, float(self.mass), *(a.tobytes() for a in arrays.values()))
+        except (TypeError, ValueError):
+            known = None
+        if known in _CHECKED:
+            mass, checked = _CHECKED[known]
+            object.__setattr__(self, "mass", mass)
+            for name, value in checked.items():
+                object.__setattr__(self, name, value)
+            return
         for key, value in arrays.items():
             if not np.isfinite(value).all():
                 raise ValueError(f"{who}: {key} contains non-finite values")
@@ -138,6 +155,10 @@ class Link:
         for name, value in arrays.items():
             value.setflags(write=False)  # fresh arrays of their own: read-only, no second copy
             object.__setattr__(self, name, value)
+        if known is not None:
+            if len(_CHECKED) >= _CHECKED_MAX:
+                _CHECKED.clear()
+            _CHECKED[known] = (mass, arrays)
 
     @property
     def is_revolute(self) -> bool:

@@ -68,9 +68,17 @@ def default_folder(study: Study) -> Path:
     return Path.cwd() / f"{study.name}.study"
 
 
-def auto_batch_size(n_missing: int, n_workers: int) -> int:
-    """About eight tasks per worker, at most :data:`MAX_AUTO_BATCH` samples each."""
-    return max(1, min(MAX_AUTO_BATCH, math.ceil(n_missing / (8 * max(n_workers, 1)))))
+#: Largest automatic batch of a linear study: its samples cost ~20-50 ms, so that 128 of them are a
+#: few seconds of work against the client's ~25 ms of Parquet per batch (1 % instead of 4 % of a
+#: 2-core machine at 32 per batch); a nonlinear sample costs seconds, its batches stay at
+#: :data:`MAX_AUTO_BATCH`.
+MAX_AUTO_BATCH_LINEAR = 128
+
+
+def auto_batch_size(n_missing: int, n_workers: int, largest: int = MAX_AUTO_BATCH) -> int:
+    """About eight tasks per worker, at most ``largest`` samples each (:data:`MAX_AUTO_BATCH`,
+    :data:`MAX_AUTO_BATCH_LINEAR` for a linear study)."""
+    return max(1, min(largest, math.ceil(n_missing / (8 * max(n_workers, 1)))))
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -426,7 +434,8 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
     try:
         client, cluster = _connect(scheduler, workers)
         n_workers = _n_threads(client)
-        size = study.batch_size or auto_batch_size(len(missing), n_workers)
+        size = study.batch_size or auto_batch_size(
+            len(missing), n_workers, MAX_AUTO_BATCH_LINEAR if study.compute == "linear" else MAX_AUTO_BATCH)
         meta.setdefault("runs", []).append({"run": run, "started_utc": _now(), "command": prov.get("command"),
                                             "railhunt": prov.get("railhunt"), "git_commit": prov.get("git_commit"),
                                             "scheduler": scheduler or "LocalCluster", "threads": n_workers,
@@ -501,5 +510,5 @@ def _allowed_failures() -> int:
     return int(dask.config.get("distributed.scheduler.allowed-failures", 3))
 
 
-__all__ = ["MAX_AUTO_BATCH", "RUN_COLUMNS", "StudyFolder", "StudyProgress", "StudyRun", "auto_batch_size",
+__all__ = ["MAX_AUTO_BATCH", "MAX_AUTO_BATCH_LINEAR", "RUN_COLUMNS", "StudyFolder", "StudyProgress", "StudyRun", "auto_batch_size",
            "default_folder", "run_plain", "run_study"]
