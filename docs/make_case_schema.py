@@ -53,7 +53,7 @@ _VEHICLE_DEFAULTS = {
 #: Which components override a kind's table, per kind.
 _OVERRIDES = {
     "wheelset": "`[wheelset.wJ]` (J = 1, 2 for a bogie, 1 .. 4 for a car; all keys); `[wheelset.wJ.left]`, "
-                "`[wheelset.wJ.right]` (`wheel` only)",
+                "`[wheelset.wJ.right]` (`wheel` and `hollow_*` only)",
     "bogie": "`[bogie.bK]` (K = 1 for a bogie, 1, 2 for a car)",
     "carbody": "none (one body); model `\"car\"`: `m_c` .. `dx_c`; model `\"bogie\"` (the fixed body): "
                "`l_y_c`, `W_c` only",
