@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from native_model.vehicle.compiled_kernels import _vdynamics_t
+from native_model.vehicle.compiled_kernels import _vderived, _vdynamics_t
 from native_model.vehicle.dynamics import VehicleDynamics, loads_iterate, static_normal_loads
 from native_model.vehicle.model import VehicleModel
 from native_model.wheelset.compiled_dynamics import _flange_branch, compile_wheelset
@@ -163,6 +163,28 @@ class CompiledVehicle:
         return VehicleDynamics(q_ddot=qdd, normal_loads=wout[:, :2].copy(), balance=wout[:, 2].copy(),
                                iterations=wout[:, 3].astype(int), converged=bool(np.all(wout[:, 4] != 0.0)),
                                s_dot=sdot, damper_force=force, guiding=wout[:, 5:7].copy() if solve else None)
+
+
+    def derived(self, states, speeds, xs, rate: float = 0.0, track=None) -> list:
+        """:meth:`dynamics` with the loads solved at every sample of a run, in one compiled loop:
+        ``states`` ([q; q_dot; s], n_t columns), ``speeds`` (m/s), ``xs`` (distances run, m); the
+        loads warm-started from sample to sample (as the reference's derived outputs). A list of
+        :class:`VehicleDynamics`."""
+        X = np.ascontiguousarray(np.asarray(states, dtype=float).T)
+        n_t, n, nw, nd = X.shape[0], self.n_dof, self.n_wheelsets, self.n_dampers
+        for k in range(n_t):
+            self.check_range(X[k, :n])
+        regions = np.ascontiguousarray(np.array([[int(np.searchsorted(b, X[k, i])) for b, i in
+                                                  zip(self.breakpoints, self.y_index)] for k in range(n_t)],
+                                                np.int64).reshape(n_t, nw))
+        qdd, wout = np.empty((n_t, n)), np.empty((n_t, nw, 7))
+        sdot, force = np.empty((n_t, nd)), np.empty((n_t, nd))
+        guess = np.ascontiguousarray(static_normal_loads(self.model))
+        _vderived(X, np.ascontiguousarray(speeds, dtype=float), np.ascontiguousarray(xs, dtype=float), float(rate),
+                  regions, self.arrays, guess, self.track_arrays(track), qdd, wout, sdot, force)
+        return [VehicleDynamics(q_ddot=qdd[k], normal_loads=wout[k, :, :2], balance=wout[k, :, 2],
+                                iterations=wout[k, :, 3].astype(int), converged=bool(np.all(wout[k, :, 4] != 0.0)),
+                                s_dot=sdot[k], damper_force=force[k], guiding=wout[k, :, 5:7]) for k in range(n_t)]
 
 
 def _cone_regions(flange):

@@ -499,6 +499,19 @@ def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc
 
 
 @_jit
+def _vderived(states, speeds, xs, rate, regions, M, guess, T, qdd, wout, sdot, dforce):
+    """:func:`_vdynamics_t` with the loads solved at every output sample (a run's derived outputs):
+    ``states`` (n_t x n_s), ``speeds``, ``xs`` (distances run, m), ``regions`` (n_t x n_w); into
+    ``qdd`` (n_t x n), ``wout`` (n_t x n_w x 7), ``sdot``, ``dforce`` (n_t x n_d). Each sample's
+    load iteration starts from the previous one's (``guess``, updated)."""
+    for k in range(states.shape[0]):
+        _vdynamics_t(states[k], speeds[k], regions[k], M, guess, True, qdd[k], wout[k], sdot[k], dforce[k],
+                     T[0], T[1], T[2], xs[k], rate, T[3][0] != 0.0)
+        for j in range(guess.shape[0]):
+            guess[j, 0], guess[j, 1] = wout[k, j, 0], wout[k, j, 1]
+
+
+@_jit
 def _vrhs(state, V, regions, M, guess, solve, out, T, x, a):
     """d/dt [q; q'; s] into ``out`` (2 n + n_d); with ``solve`` the converged normal loads replace
     ``guess`` (the next evaluation starts from them). ``T`` = (coef, grid, arms, on): the track

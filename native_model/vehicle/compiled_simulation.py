@@ -160,9 +160,9 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     points, frame = floor_points(model, floor_height), frame_points(model)
     wall_derived = time.perf_counter()
     if derived:
-        der = derived_outputs(model, points, qs, speeds, lambda q, qd, s, V, warm, tk: cv.dynamics(
-            q, qd, V, normal_loads=warm, solve_loads=True, s=s, track=track, x=V0 * tk + 0.5 * rate * tk * tk,
-            rate=rate, track_arrays=T), times=tt, frame=frame)
+        # one compiled loop over the samples (the reference's per-sample solve, warm-started alike)
+        batch = iter(cv.derived(qs, speeds, V0 * tt + 0.5 * rate * tt * tt, rate, track))
+        der = derived_outputs(model, points, qs, speeds, lambda *args: next(batch), times=tt, frame=frame)
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
