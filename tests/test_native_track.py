@@ -224,3 +224,24 @@ def test_a_run_beyond_a_measured_track_is_refused(bogie):
     for engine in ("reference", "compiled"):
         with pytest.raises(CaseError, match=r"short.csv: length: the leading wheelset reaches s = 80.0 m"):
             simulate(bogie, 40.0, t_end=2.0, track=measured, engine=engine)
+
+
+def test_cross_level_is_carried_by_the_guiding_forces():
+    """A constant cross level phi_t (faded in over 20 m): on the rolled rails gravity pulls every
+    body towards the low rail with m g sin(phi_t) along the track plane, which only the rails can
+    hold: in the steady run the guiding forces of the car's four wheelsets sum to M g phi_t (M the
+    car's mass; a closed form independent of the contact model), here within 3 % averaged over
+    the last 3 s (the carbody's sway, excited by the fade-in, still decays; measured 0.3 %); the
+    wheelsets stay centred on their rails (they crab: 7 urad of yaw carries the load as lateral
+    creep)."""
+    car = vehicle_model(case_from_mapping(copy.deepcopy(CONE_CAR), "cone_car.toml"))
+    phi = 2e-3
+    s = np.arange(0.0, 400.0, 0.5)
+    cant = track_input(TrackIrregularity(s, {"cross_level": np.full_like(s, phi)}, "cant", periodic=True),
+                       fade_in=20.0)
+    r = simulate_compiled(car, 20.0, t_end=8.0, output_period=0.01, rtol=1e-5, atol=1e-8, track=cant)
+    M = sum(p.body.mass for p in car.parts)
+    late = r.t >= 5.0
+    total = sum(r.series(f"w{j}.sum_Y") for j in (1, 2, 3, 4))
+    assert total[late].mean() == pytest.approx(M * 9.81 * phi, rel=0.03)
+    assert np.abs(r.series("w1.y")[late]).max() < 1e-4
