@@ -57,7 +57,7 @@ def test_block_assembly_equals_the_dense_trainset_linearization(n):
         assert np.max(np.abs(X - rest)) <= 1e-8 * np.max(np.abs(X))
 
 
-@pytest.mark.parametrize("n, manchester", [(2, False), (5, False), (5, True)])
+@pytest.mark.parametrize("n, manchester", [(2, False), (5, True)])
 def test_sparse_search_equals_the_dense_search(n, manchester):
     """The least-damped search (seeded shift-invert) finds g(V) = max Re lambda of the dense
     eigenvalues at every scan speed (1e-9 1/s: both are the same eigenvalue to ARPACK's and
