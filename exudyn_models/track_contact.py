@@ -8,11 +8,11 @@ cross level phi_t and gauge change g with their derivatives along s. The existin
 (cone on knife edge, tabulated profiles, body pose: :func:`exudyn_models.wheelset.contact_sides`)
 are evaluated unchanged on the wheelset's pose and velocity *relative to its rails*, and their
 forces are turned back into vehicle axes. Derivation: ``docs/track_irregularities.md``, "The
-Exudyn model on the displaced rails" (eqs. X1-X4).
+Exudyn model on the displaced rails" (eqs. X1-X3).
 
 The rail frame (vehicle axes; origin on the track centre line at the top of rail)
 
-    O = (0, y_t, z_t),   R_r = R_z(psi_t) R_x(phi_t),   psi_t = y_t'                       (X1)
+    O = (0, y_t, z_t),   R_r = R_z(psi_t) R_x(phi_t),   psi_t = y_t'                       (T8)
 
 (phi_t about the centre line at rail level: the rails' tops move to z_t +- b phi_t). As the vehicle
 runs at V it moves with O_dot = V (0, y_t', z_t') and turns with omega_r = V phi_t' R_z e_x
@@ -20,13 +20,13 @@ runs at V it moves with O_dot = V (0, y_t', z_t') and turns with omega_r = V phi
 its velocities, vehicle axes):
 
     G_r = R_r^T (G - O),   R_rel = R_r^T R,
-    v_r = R_r^T (v_G - O_dot - omega_r x (G - O)),   omega_rel = R_r^T (omega - omega_r)       (X2)
+    v_r = R_r^T (v_G - O_dot - omega_r x (G - O)),   omega_rel = R_r^T (omega - omega_r)       (X1)
 
 goes into the law as on perfect track: the node coordinates (G_r, the Tait-Bryan angles of R_rel)
 and rates (v_r, the angle rates of omega_rel) give the contact geometry, the gaps and the gap
 rates. The creepages (``creep_velocity``) are taken from
 
-    "material":       v_c = R_r^T (v_G + V e_x) - V e_x,   omega_c = R_r^T omega                (X3)
+    "material":       v_c = R_r^T (v_G + V e_x) - V e_x,   omega_c = R_r^T omega                (X2)
     "rail_geometry":  v_c = R_r^T (v_G - O_dot - omega_roll x (G - O)),  omega_c = R_r^T (omega - omega_roll)
 
 with v_c + omega_c x r at the contact against the rails' -V e_x. "material" is the native model's
@@ -38,10 +38,10 @@ longitudinal creepages of a yawing axle). The two differ by the rails' vertical 
 the wheel, V (z_t' +- b phi_t'), which the material law projects onto the lateral tangent as
 s sin(delta) (z_t' +- b phi_t'): with the contact point below the centre (the contact geometry
 has no rail pitch) the wheel rolling up a rising rail reads it as lateral slip. The gap rates
-are always the geometric ones of (X2): the material normal velocity would add d_n V z_t' cos(delta)
+are always the geometric ones of (X1): the material normal velocity would add d_n V z_t' cos(delta)
 of damping force.
 
-Forces: F = R_r F_r, moments about G M = R_r M_r; Q = (F, Gm^T M) (X4).
+Forces: F = R_r F_r, moments about G M = R_r M_r; Q = (F, Gm^T M) (X3).
 
 Gauge: each wheel against its own rail. Rail s (+1 left, -1 right) lies s g/2 further out, so
 wheel s is evaluated with the wheelset shifted by -s g/2 (and its lateral rate by -s V g'/2) in
@@ -63,7 +63,7 @@ from railcore.geometry.cone_knife_edge import cross3
 __all__ = ["CREEP_VELOCITIES", "RailPose", "TrackRails", "flange_sides", "rail_frame", "rails_at", "relative_state",
            "track_contact_sides", "track_generalized_forces"]
 
-#: Which velocities the creepages are taken from, eq. (X3) (module docstring).
+#: Which velocities the creepages are taken from, eq. (X2) (module docstring).
 CREEP_VELOCITIES = ("material", "rail_geometry")
 
 _E_X = np.array([1.0, 0.0, 0.0])
@@ -110,7 +110,7 @@ def _rx(a):
 
 
 def rail_frame(rails: RailPose):
-    """(O, R_r, O_dot, omega_roll, omega_yaw) of eq. (X1), vehicle axes (m, -, m/s, rad/s): the
+    """(O, R_r, O_dot, omega_roll, omega_yaw) of eq. (T8), vehicle axes (m, -, m/s, rad/s): the
     frame's origin, rotation (rail axes -> vehicle axes), origin velocity and the two parts of its
     angular velocity, V phi_t' about the rolled x axis and V y_t'' about z."""
     O = np.array([0.0, rails.y, rails.z])
@@ -127,8 +127,8 @@ def _tait_bryan_xyz(R) -> np.ndarray:
 
 
 def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = "material"):
-    """The wheelset node's coordinates and rates relative to its rails, eq. (X2), and the
-    velocities its creepages are taken from, eq. (X3).
+    """The wheelset node's coordinates and rates relative to its rails, eq. (X1), and the
+    velocities its creepages are taken from, eq. (X2).
 
     Parameters
     ----------
@@ -138,7 +138,7 @@ def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = 
     z_ref : float
         Reference height of the centre, m.
     creep_velocity : {"material", "rail_geometry"}
-        (X3), module docstring.
+        (X2), module docstring.
 
     Returns
     -------
@@ -203,7 +203,7 @@ def track_contact_sides(sides_of, q, q_t, z_ref: float, rails: RailPose | None, 
     rails : RailPose or None
         None: perfect track (the law as it is).
     creep_velocity : {"material", "rail_geometry"}
-        Eq. (X3).
+        Eq. (X2).
 
     Returns
     -------

@@ -434,7 +434,7 @@ def build_vehicle(case, V: float, contact: ContactSettings | None = None, *,
         s_j = s0 + V t + (a_j - a_lead) (:mod:`exudyn_models.track_contact`; Python user functions).
         The rails start inactive (perfect track) until ``set_track_active(True)``.
     creep_velocity : {"material", "rail_geometry"}
-        Which velocities the creepages are taken from on the displaced rails, eq. (X3) of
+        Which velocities the creepages are taken from on the displaced rails, eq. (X2) of
         :mod:`exudyn_models.track_contact` ("material": the native model's).
 
     Returns
@@ -805,7 +805,7 @@ class VehicleResponse:
     y, psi : dict of str to numpy.ndarray
         Per wheelset (``"w1"`` ..): lateral displacement of the centre (m) and yaw (rad), vehicle
         axes; on irregular track y is relative to the wheelset's rails (in the rail frame of eq.
-        X1, as the native model's coordinate, T9), psi stays the yaw in vehicle axes.
+        T8, as the native model's coordinate, T9), psi stays the yaw in vehicle axes.
     stats : dict
         Steps, Newton iterations, user-function calls, CPU time, the initial pose of w1.
     damper_force : dict of str to numpy.ndarray

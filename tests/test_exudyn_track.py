@@ -1,4 +1,4 @@
-"""The Exudyn wheelset's contact on displaced rails (``exudyn_models/track_contact.py``, eqs. X1-X4
+"""The Exudyn wheelset's contact on displaced rails (``exudyn_models/track_contact.py``, eqs. X1-X3
 of ``docs/track_irregularities.md``), checked at the contact function, without a time run:
 
 - perfect rails (every channel 0) give the perfect-track law (the same function; the node angles'
@@ -11,9 +11,9 @@ of ``docs/track_irregularities.md``), checked at the contact function, without a
 - gauge on cones (knife edges): each wheel against its own rail, the rails g/2 further out, equals
   the perfect-track law of a wheelset whose cones meet knife edges at a + g/2 (the same cones:
   a' = a + g/2, r_0' = r_0 - gamma g/2), an independent closed form of the wider gauge, 1e-9;
-- the relative rates of (X2) are the time derivatives of the relative coordinates along a moving
+- the relative rates of (X1) are the time derivatives of the relative coordinates along a moving
   state on moving rails (central differences, 1e-6 of the rates);
-- closed forms of the creepages (X3) on cones: a wheelset that follows a wavy alignment exactly
+- closed forms of the creepages (X2) on cones: a wheelset that follows a wavy alignment exactly
   (y = y_t, psi = y_t', with their rates) has the lateral creepages of the perfect track and the
   longitudinal ones -+ a y_t'' of its yaw rate in both definitions; one that rides up a rising
   level (z_dot = V z_t') has xi_y = s sin(delta) z_t' in the material one (the native model's)
@@ -166,7 +166,7 @@ def test_gauge_on_cones_is_the_closed_form_of_the_wider_knife_edges(cone_wheelse
 
 
 def test_relative_rates_are_the_derivatives_of_the_relative_coordinates(cone_wheelset):
-    # a moving state q(t) on rails moving as V d/ds of smooth channels: (X2)'s q_t_rel against
+    # a moving state q(t) on rails moving as V d/ds of smooth channels: (X1)'s q_t_rel against
     # central differences of q_rel(t) (the spin angle is carried along, its rate is the node's)
     z_ref = cone_wheelset.z_ref
     k = 2 * math.pi / 15.0
