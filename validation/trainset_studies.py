@@ -2,7 +2,7 @@
 of cars N, against the couplers' stiffness and damping, and with one car different from the others
 at the front, middle or rear, with the crossing mode's share per car along the train.
 
-    python -m validation.trainset_studies [--out docs/figures] [--only n,coupler,different] [--new]
+    python -m validation.trainset_studies [--out docs/figures] [--only n,yaw,coupler,different] [--new]
 
 Every result is appended to ``trainset_studies.json`` in OUT as it finishes (one line of progress
 each); a second run skips what the JSON holds (resumable after Ctrl-C; ``--new`` starts again).
@@ -26,6 +26,10 @@ CASE = "manchester_trainset_3"
 CARS = (1, 2, 3, 5, 10, 20, 50, 100)
 #: the coupler series: the case's chosen couplers and couplers 100 times stiffer (trainset_convergence's)
 SERIES = {"chosen couplers": {}, "couplers 100x stiffer": {"coupler.k_y": 1e7, "coupler.k_psi": 5e7}}
+#: the series whose critical mode is the carbodies' collective hunting (yaw couplers 2000 times the
+#: case's), to N = 20 (``--only yaw``)
+YAW_SERIES = {"yaw couplers 2000x stiffer": {"coupler.k_psi": 1e9}}
+YAW_CARS = (1, 2, 3, 5, 10, 20)
 #: the sweeps over decades (N = 5), each one coupler value with the others at the case's
 SWEEPS = {"coupler.k_y": (1e3, 1e4, 1e5, 1e6, 1e7, 1e8), "coupler.k_psi": (1e4, 1e5, 1e6, 1e7, 1e8, 1e9),
           "coupler.c_y": (0.0, 1e3, 1e4, 1e5, 1e6), "coupler.c_psi": (0.0, 1e4, 1e5, 1e6, 1e7)}
@@ -88,6 +92,9 @@ def plan(only) -> list[tuple[str, dict]]:
     if "n" in only:
         for label, ch in SERIES.items():
             jobs += [(f"n|{label}|{n}", {"n": n, "changes": ch}) for n in CARS]
+    if "yaw" in only:
+        for label, ch in YAW_SERIES.items():
+            jobs += [(f"n|{label}|{n}", {"n": n, "changes": ch}) for n in YAW_CARS]
     if "coupler" in only:
         for path, values in SWEEPS.items():
             jobs += [(f"coupler|{path}|{v:g}", {"n": SWEEP_CARS, "changes": {path: v}}) for v in values]
@@ -100,9 +107,11 @@ def plan(only) -> list[tuple[str, dict]]:
     return jobs
 
 
-def run(out: Path, only, new: bool = False) -> tuple[dict, list[str]]:
+def run(out: Path, only, new: bool = False, merge=()) -> tuple[dict, list[str]]:
     path = out / "trainset_studies.json"
     record = {} if new or not path.exists() else json.loads(path.read_text())
+    for other in merge:  # the JSON of runs made elsewhere (parallel processes), theirs where both have a key
+        record.update(json.loads(Path(other).read_text()))
     failed = []
     for key, job in plan(only):
         if key in record and "error" not in record[key]:
@@ -143,27 +152,33 @@ def _save(fig, path: Path) -> Path:
 
 
 def plot_vcr_vs_n(record: dict, out: Path) -> Path | None:
+    """V_cr(N) / V_cr(1) - 1 of the coupler series (left) and of the stiff yaw couplers' collective
+    carbody hunting (right: a hundred times larger scale)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.6, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.2))
     v1 = None
-    for (label, _), marker in zip(SERIES.items(), "os"):
-        pts = [(n, record[f"n|{label}|{n}"]["V_cr_m_s"]) for n in CARS
-               if f"n|{label}|{n}" in record and record[f"n|{label}|{n}"].get("V_cr_m_s")]
-        if not pts:
-            continue
-        v1 = dict(pts).get(1, v1)
-        ax.semilogx([p[0] for p in pts], [100.0 * (p[1] / v1 - 1.0) for p in pts], marker=marker, label=label)
+    for ax, series, markers in ((axes[0], SERIES, "os"), (axes[1], YAW_SERIES, "^")):
+        for (label, _), marker in zip(series.items(), markers):
+            pts = [(n, record[f"n|{label}|{n}"]["V_cr_m_s"]) for n in CARS
+                   if record.get(f"n|{label}|{n}", {}).get("V_cr_m_s")]
+            if not pts or 1 not in dict(pts):
+                continue
+            v1 = dict(pts)[1]
+            ax.semilogx([p[0] for p in pts], [100.0 * (p[1] / v1 - 1.0) for p in pts], marker=marker, label=label)
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.set_xticks(CARS, [str(n) for n in CARS])
+        ax.set_xlabel("number of cars N")
+        ax.set_ylabel("V_cr(N) / V_cr(1) - 1 (%)")
+        ax.grid(True, which="both", alpha=0.3)
+        if ax.lines[1:]:
+            ax.legend(fontsize=8)
     if v1 is None:
         plt.close(fig)
         return None
-    ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_xticks(CARS, [str(n) for n in CARS])
-    ax.set_xlabel("number of cars N")
-    ax.set_ylabel("V_cr(N) / V_cr(1) - 1 (%)")
-    ax.set_title(f"{CASE} cars: V_cr against N (native, sparse path)\n"
-                 f"single car V_cr(1) = {v1:.4f} m/s = {3.6 * v1:.2f} km/h", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    axes[0].set_title("bogie hunting (the case's couplers, and k_y, k_psi x 100)", fontsize=9)
+    axes[1].set_title("k_psi = 1e9 N m/rad: the carbodies hunt together", fontsize=9)
+    fig.suptitle(f"{CASE} cars: V_cr against N (native, sparse path); single car V_cr(1) = {v1:.4f} m/s "
+                 f"= {3.6 * v1:.2f} km/h", fontsize=10)
     return _save(fig, out / "trainset_vcr_vs_n_large.png")
 
 
@@ -194,8 +209,8 @@ def plot_coupler_sweep(record: dict, out: Path) -> Path | None:
     if not drawn:
         plt.close(fig)
         return None
-    fig.suptitle(f"{CASE} cars, N = {SWEEP_CARS}: V_cr against one coupler value "
-                 "(the others at the case's: k_y 1e5, k_psi 5e5, c_y 0, c_psi 5e4)", fontsize=10)
+    fig.suptitle(f"{CASE} cars, N = {SWEEP_CARS}: V_cr against one coupler value\n"
+                 "(the others at the case's: k_y 1e5 N/m, k_psi 5e5 N m/rad, c_y 0, c_psi 5e4 N m s/rad)", fontsize=10)
     return _save(fig, out / "trainset_coupler_sweep.png")
 
 
@@ -207,8 +222,8 @@ def plot_one_car_different(record: dict, out: Path) -> Path | None:
         return None
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(10.0, 4.2), gridspec_kw={"width_ratios": [1, 1.3]})
     (path, value), = DIFFERENT.items()
-    labels = [f"{DIFFERENT_CARS} equal cars", "the different\ncar alone", "different car\nat the front (c1)",
-              "... middle (c3)", "... rear (c5)"]
+    labels = [f"{DIFFERENT_CARS} equal\ncars", "the different\ncar alone", "different car\nat front (c1)",
+              "different car\nin middle (c3)", "different car\nat rear (c5)"]
     v = [got[k]["V_cr_m_s"] for k in keys]
     ax.bar(range(5), v, color=["tab:gray", "tab:red", "tab:blue", "tab:blue", "tab:blue"])
     lo = min(v)
@@ -263,18 +278,19 @@ def plot_mode_along_train(record: dict, out: Path) -> Path | None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/figures")
-    ap.add_argument("--only", default="n,coupler,different", help="comma list of: n, coupler, different")
+    ap.add_argument("--only", default="n,yaw,coupler,different", help="comma list of: n, yaw, coupler, different")
     ap.add_argument("--new", action="store_true", help="ignore the JSON of an earlier run")
+    ap.add_argument("--merge", nargs="*", default=(), help="JSON files of other runs to take results from")
     args = ap.parse_args(argv)
     only = {s.strip() for s in args.only.split(",") if s.strip()}
-    unknown = only - {"n", "coupler", "different"}
+    unknown = only - {"n", "yaw", "coupler", "different"}
     if unknown:
-        print(f"--only: unknown {', '.join(sorted(unknown))}; allowed: n, coupler, different", file=sys.stderr)
+        print(f"--only: unknown {', '.join(sorted(unknown))}; allowed: n, yaw, coupler, different", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
-        record, failed = run(out, only, args.new)
+        record, failed = run(out, only, args.new, args.merge)
     except KeyboardInterrupt:
         print("interrupted: the finished evaluations are in trainset_studies.json; run again to resume",
               file=sys.stderr)
