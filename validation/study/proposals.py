@@ -327,9 +327,11 @@ def proposals_markdown(d: dict) -> list[str]:
              f"and predicted change within {d['check_rtol'] * 100:g} %, and the opposite step changing V_cr the "
              "other way). Proposed value: the end of the study's range "
              "in the direction that raises V_cr.", "",
-             "| rank | parameter | change | base | proposed | elasticity | dV_cr/dp | check: predicted / recomputed "
-             "(m/s) | gain at proposed, first order / recomputed (m/s) | class there |",
-             "|---:|---|---|---:|---:|---:|---:|---|---|---|"]
+             ]
+    if d["proposals"]:
+        lines += ["| rank | parameter | change | base | proposed | elasticity | dV_cr/dp | check: predicted / "
+                  "recomputed (m/s) | gain at proposed, first order / recomputed (m/s) | class there |",
+                  "|---:|---|---|---:|---:|---:|---:|---|---|---|"]
     for q in d["proposals"][:15]:
         check = f"{q['check_predicted_m_s']:+.4g} / {q['check_recomputed_m_s']:+.4g}" + (
             "" if q["confirmed"] else f" **not confirmed** (at p - h: {q['check_opposite_m_s']:+.4g})")
