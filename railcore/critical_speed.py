@@ -529,7 +529,7 @@ def _describe(family, V, targets, zeta_min, coordinates, pair, direction, blocks
         sizes = np.cumsum([b.size for b in blocks])
         g = int(np.searchsorted(sizes, k, side="right"))
         b = blocks[g]
-        lam_b, vectors_b = np.linalg.eig(A[np.ix_(b, b)])
+        lam_b, vectors_b = np.linalg.eig(A[_grids(blocks)[g]])
         j = int(np.argmin(np.abs(lam_b - lam[k])))
         eigenvalue = complex(lam_b[j])
         shape = np.zeros(n, dtype=complex)
@@ -622,7 +622,7 @@ def _eigen_point(family, V: float, n: int, blocks=None) -> _Point:
         lam, X, dlam = _block_derivatives(A, dA)
         shapes = X[:n]
     else:
-        parts = [_block_derivatives(A[np.ix_(b, b)], dA[np.ix_(b, b)]) for b in blocks]
+        parts = [_block_derivatives(A[ix], dA[ix]) for b, ix in zip(blocks, _grids(blocks))]
         lam = np.concatenate([p[0] for p in parts])
         dlam = np.concatenate([p[2] for p in parts])
         shapes = np.zeros((n, lam.size), dtype=complex)
@@ -638,7 +638,19 @@ def _eigenvalues(A: np.ndarray, blocks=None) -> np.ndarray:
     """Every eigenvalue of A (1/s), block by block when ``blocks`` (eq. S5) are given."""
     if blocks is None:
         return np.linalg.eigvals(A)
-    return np.concatenate([np.linalg.eigvals(A[np.ix_(b, b)]) for b in blocks])
+    return np.concatenate([np.linalg.eigvals(A[ix]) for ix in _grids(blocks)])
+
+
+class _Groups(tuple):
+    """The decoupled state groups (eq. S5) with their index grids, formed once per search."""
+
+    grids: tuple = ()
+
+
+def _grids(blocks) -> tuple:
+    """``np.ix_(b, b)`` of every group (kept on a :class:`_Groups`)."""
+    grids = getattr(blocks, "grids", ())
+    return grids if grids else tuple(np.ix_(b, b) for b in blocks)
 
 
 def _decoupled(family, V_min: float, V_max: float):
@@ -648,7 +660,11 @@ def _decoupled(family, V_min: float, V_max: float):
     if split is None:
         return None
     groups = split(V_min, V_max)
-    return groups if len(groups) > 1 else None
+    if len(groups) < 2:
+        return None
+    out = _Groups(groups)
+    out.grids = tuple(np.ix_(b, b) for b in groups)
+    return out
 
 
 def _g_and_slope(lam: np.ndarray, dlam: np.ndarray, zeta_min: float) -> tuple[np.ndarray, np.ndarray]:
