@@ -68,8 +68,11 @@ class NonlinearSettings:
         return tuple((k, getattr(self, k)) for k in NONLINEAR_KEYS)
 
 
-def check_settings(raw, source: str) -> NonlinearSettings:
+def check_settings(raw, source: str, error) -> NonlinearSettings:
     """The ``[nonlinear]`` table of a study file, checked.
+
+    ``error(source, key, detail)`` makes the exception raised (the reader passes
+    :class:`validation.study.spec.StudyError`: this module does not import the reader).
 
     Raises
     ------
@@ -78,7 +81,7 @@ def check_settings(raw, source: str) -> NonlinearSettings:
     """
     from collections.abc import Mapping
 
-    from validation.study.spec import StudyError
+    StudyError = error  # noqa: N806 - the reader's exception class
 
     if not isinstance(raw, Mapping):
         raise StudyError(source, "nonlinear", f"expected a table [nonlinear] of {', '.join(NONLINEAR_KEYS)}")

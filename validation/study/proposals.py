@@ -281,43 +281,6 @@ def design_proposals(study, n_apply: int = N_APPLY, *, progress: Callable[[str],
                            applied, combined)
 
 
-def plot_proposals(dp: DesignProposals, path, title: str, n: int = 15):
-    """Bars: the elasticities of the ranked proposals (left) and their gains at the proposed
-    values, first order and recomputed, with the top ones together (right)."""
-    import numpy as np
-
-    from validation.study.report import _plt
-
-    plt = _plt()
-    props = list(dp.proposals[:n])[::-1]  # the first rank on top
-    labels = [f"{q.rank}. {'raise' if q.direction > 0 else 'lower'} {q.path} to {q.target:.4g}"
-              + ("" if q.confirmed else " (check failed)") for q in props]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 0.32 * len(props) + 2.2), sharey=True)
-    y = np.arange(len(props))
-    a1.barh(y, [abs(q.elasticity) for q in props], color=["tab:green" if q.confirmed else "tab:grey" for q in props])
-    a1.set_yticks(y, labels, fontsize=8)
-    a1.set_xlabel("|elasticity| (p / V_cr) |dV_cr/dp| (-)")
-    a1.set_title("V_cr rise per unit relative change (eigenvalue sensitivity)", fontsize=9)
-    a2.barh(y - 0.2, [q.predicted_gain_m_s for q in props], 0.4, color="tab:blue",
-            label="first order, dV_cr/dp (end - base)")
-    a2.barh(y + 0.2, [q.recomputed_gain_m_s for q in props], 0.4, color="tab:orange",
-            label="recomputed, parameter alone")
-    if dp.combined:
-        a2.axvline(dp.combined["gain_m_s"], color="tab:red", ls="--", lw=1.2,
-                   label=f"top {len(dp.applied)} together, recomputed: {dp.combined['gain_m_s']:+.2f} m/s")
-    a2.axvline(0.0, color="k", lw=0.8)
-    a2.set_xlabel("V_cr gain at the proposed value (m/s)")
-    a2.set_title(f"gain at the end of its range (base V_cr {dp.base_V_cr_m_s:.2f} m/s)", fontsize=9)
-    a2.legend(fontsize=7, loc="best")
-    for ax in (a1, a2):
-        ax.grid(axis="x", alpha=0.3)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
-
-
 def proposals_markdown(d: dict) -> list[str]:
     """The SUMMARY.md section of :meth:`DesignProposals.to_dict`."""
     lines = ["## Design proposals", "",
@@ -358,4 +321,4 @@ def proposals_markdown(d: dict) -> list[str]:
 
 
 __all__ = ["CHECK_REL_STEP", "CHECK_RTOL", "DesignProposals", "N_APPLY", "Proposal", "design_proposals",
-           "plot_proposals", "proposals_markdown"]
+           "proposals_markdown"]

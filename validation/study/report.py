@@ -186,6 +186,39 @@ def plot_tornado(effects: list[dict], base_v: float, path: Path, title: str) -> 
                         f"V_cr - V_cr,base (m/s); V_cr,base = {base_v:.2f} m/s ({base_v * 3.6:.1f} km/h)", path, title)
 
 
+def plot_proposals(dp: DesignProposals, path, title: str, n: int = 15):
+    """Bars: the elasticities of the ranked proposals (left) and their gains at the proposed
+    values, first order and recomputed, with the top ones together (right)."""
+    plt = _plt()
+    props = list(dp.proposals[:n])[::-1]  # the first rank on top
+    labels = [f"{q.rank}. {'raise' if q.direction > 0 else 'lower'} {q.path} to {q.target:.4g}"
+              + ("" if q.confirmed else " (check failed)") for q in props]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 0.32 * len(props) + 2.2), sharey=True)
+    y = np.arange(len(props))
+    a1.barh(y, [abs(q.elasticity) for q in props], color=["tab:green" if q.confirmed else "tab:grey" for q in props])
+    a1.set_yticks(y, labels, fontsize=8)
+    a1.set_xlabel("|elasticity| (p / V_cr) |dV_cr/dp| (-)")
+    a1.set_title("V_cr rise per unit relative change (eigenvalue sensitivity)", fontsize=9)
+    a2.barh(y - 0.2, [q.predicted_gain_m_s for q in props], 0.4, color="tab:blue",
+            label="first order, dV_cr/dp (end - base)")
+    a2.barh(y + 0.2, [q.recomputed_gain_m_s for q in props], 0.4, color="tab:orange",
+            label="recomputed, parameter alone")
+    if dp.combined:
+        a2.axvline(dp.combined["gain_m_s"], color="tab:red", ls="--", lw=1.2,
+                   label=f"top {len(dp.applied)} together, recomputed: {dp.combined['gain_m_s']:+.2f} m/s")
+    a2.axvline(0.0, color="k", lw=0.8)
+    a2.set_xlabel("V_cr gain at the proposed value (m/s)")
+    a2.set_title(f"gain at the end of its range (base V_cr {dp.base_V_cr_m_s:.2f} m/s)", fontsize=9)
+    a2.legend(fontsize=7, loc="best")
+    for ax in (a1, a2):
+        ax.grid(axis="x", alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def plot_morris(m: dict, path: Path, title: str, n_labels: int = 10) -> Path:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 5.5))
@@ -432,7 +465,7 @@ def write_report(study: Study, frame, out: Path, folder: Path | None = None, *, 
                 study, frame, out / f"{name}_vnl_vs_parameters.png", f"{name}: nonlinear V_nl against each parameter",
                 float(base_nl.iloc[0]) if len(base_nl) else math.nan, column="V_nl_m_s", label="V_nl (m/s)"))
     if proposals and math.isfinite(base_v):
-        from validation.study.proposals import N_APPLY, design_proposals, plot_proposals
+        from validation.study.proposals import N_APPLY, design_proposals
 
         try:
             dp = design_proposals(study, N_APPLY if n_apply is None else n_apply, progress=progress)
@@ -541,4 +574,4 @@ def summary_markdown(s: dict) -> str:
 
 
 __all__ = ["base_result", "component_ranking", "independent_draws", "mode_classes", "nonlinear_summary", "oat_effects",
-           "probability_below", "regression_effects", "summary_markdown", "write_report"]
+           "plot_proposals", "probability_below", "regression_effects", "summary_markdown", "write_report"]

@@ -414,7 +414,7 @@ def read_study(name_or_path: str | Path) -> Study:
                          "[nonlinear])")
     from validation.study.nonlinear import NonlinearSettings, check_settings
 
-    nonlinear = check_settings(data["nonlinear"], source) if "nonlinear" in data else NonlinearSettings()
+    nonlinear = check_settings(data["nonlinear"], source, StudyError) if "nonlinear" in data else NonlinearSettings()
     if compute == "nonlinear" and model != "native":
         raise StudyError(source, "study.model", f"got {model!r} with compute = 'nonlinear': the nonlinear "
                          "critical speed per sample runs on the native model (its compiled engine); use "
