@@ -15,9 +15,14 @@ the compiled path (:mod:`native_model.vehicle.compiled_simulation`), which
 :func:`vehicle_simulator` takes by default when the model allows it.
 
 Outputs (:class:`VehicleResponse`, by name through :meth:`VehicleResponse.series`): every
-coordinate and rate, each wheelset's lateral displacement and normal loads, the carbody floor
-accelerations (:func:`floor_points`, :func:`floor_motion`) above each bogie centre and at mid-car,
-and each yaw damper's force (N) and dashpot elongation (m).
+coordinate and rate, each wheelset's lateral displacement, normal loads and guiding forces
+(Y_left, Y_right, sum_Y), the carbody floor accelerations (:func:`floor_points`,
+:func:`floor_motion`) above each bogie centre and at mid-car, the frames' accelerations above each
+wheelset, and each yaw damper's force (N) and dashpot elongation (m).
+
+``track=`` (a :class:`railcore.track_input.TrackInput`) runs it on irregular track: each
+wheelset's contact on its displaced rails (``docs/track_irregularities.md``, T7-T14), its y then
+relative to the rails.
 
 Failures (:class:`VehicleSimulationError`, ``kind`` as ``railcore.nonlinear_speed``'s verdicts):
 ``"flange_climb"`` when a wheelset leaves its contact table at an end where the leading wheel is
