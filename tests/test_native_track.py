@@ -150,12 +150,12 @@ def test_compiled_equals_reference_on_irregular_track(bogie, rough):
 
 def test_compiled_run_equals_reference_run(bogie, rough):
     """A short run on irregular track (the leading wheelset on rough track from t = 0) by both
-    engines at rtol 1e-8: equal within the integrators' tolerance (1e-9 m; the runs differ in
-    method, DOP853 against RK45 with breakpoints), loads and guiding forces to 1e-5 of the load,
+    engines at rtol 1e-8: equal within the integrators' tolerance (1e-9 m; both Dormand-Prince
+    5(4), SciPy's step control against the compiled PI control), loads and guiding forces to 1e-5 of the load,
     the frame accelerations to 1e-4 of their range. (Short: the reference costs ~20 ms per
     evaluation.)"""
     kw = dict(y0=1e-3, t_end=0.006, output_period=2e-3, rtol=1e-8, atol=1e-11, track=rough)
-    ref = simulate(bogie, 45.0, **kw)
+    ref = simulate(bogie, 45.0, method="RK45", **kw)
     com = simulate_compiled(bogie, 45.0, **kw)
     np.testing.assert_allclose(com.q, ref.q, rtol=0, atol=1e-9)
     W = bogie.parts[0].wheelset.case.wheelset.W
