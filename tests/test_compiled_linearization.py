@@ -67,9 +67,10 @@ def test_compiled_family_equals_the_complex_step_family(name):
     assert np.linalg.norm(A - B) <= RTOL * np.linalg.norm(B)
     assert not info.positions_per_speed  # the probe (V11a) accepted the speed-independent K
     if name == "manchester_car":  # here, not in a test of its own: one worker builds the S1002 tables
-        # the difference plan (V9-V11): 108 calls at the first speed, 6 at each other, 8 for the
-        # probe, 1 for f0 (225 before the per-column stencils and the speed-independent K)
-        assert info.evaluations == 129
+        # the difference plan (V9-V11): 91 calls at the first speed and its f(x0), 6 at each other,
+        # 8 for the probe, 1 for the equilibrium (225 before the per-column stencils, the
+        # one-sided affine columns and the speed-independent K)
+        assert info.evaluations == 113
         s = model.speed
         speeds = [find_critical_speeds(f, s.V_min, s.V_max, coordinate_pair=COORDINATE_PAIR).critical_speed.speed
                   for f in (fast, ref)]

@@ -19,10 +19,11 @@ search"):
 * Velocity columns: at fixed q, a is a polynomial of degree 2 in q' (linear creep: creepages
   linear in the slip velocities; gyroscopic and convective terms at most quadratic), so the
   two-point central difference is exact to rounding for any step; the step is 1 m/s or rad/s.
-* Translations that enter linearly take the same exact two points (with the step h): a frame's or
-  the carbody's x, y, z enter only the displacement u = dc + R a - a of its element points and its
-  CG (V4, V5); a wheelset's x only its frame link's position (the contact geometry is invariant
-  along the track, gravity acts along z).
+* Columns along which a is affine take the one-sided difference from f(x_0) (V9b; one call, exact
+  to rounding): a frame's or the carbody's x, y, z enter only the displacement u = dc + R a - a of
+  its element points and its CG (V4, V5); a wheelset's x only its frame link's position (the
+  contact geometry is invariant along the track, gravity acts along z); a floating body's
+  translational velocities only the dampers' forces and its m x'' = F; the dashpots' s (law A2).
 * Angles (a wheelset's yaw; a frame's or the carbody's yaw, pitch, roll) enter on a scale of
   radians: the fourth-order central difference
 
@@ -57,8 +58,9 @@ search"):
   wheelset column is differenced at every speed with from_samples' whole check.
 * Maxwell yaw dampers: the kernel's state is [q; q'; s] and it returns s' too, so the dampers'
   first-order blocks (Y4) come from the same differences: F = -M da/ds, G = ds'/dq, H = ds'/dq',
-  E = ds'/ds. a and s' are linear in s (law A2), so its columns take the exact two-point
-  difference; a damper's state enters the rows of its two bodies and its own s' row only.
+  E = ds'/ds. a and s' are linear in s (law A2), so its columns take the exact
+  (one-sided, V9b) difference; a damper's state enters the rows of its two bodies and its own s'
+  row only.
 
 M is the reference path's :func:`native_model.vehicle.linearization.mass_matrix` at the
 reference pose. The reference is the centred pose, or a steady state
@@ -90,12 +92,13 @@ ANGLE_STEP = 3e-4
 #: step of the exact two-point differences: velocities (m/s or rad/s) and dashpot elongations (m)
 VELOCITY_STEP = 1.0
 STATE_STEP = 1e-3
-# the central differences f' ~ sum_s w_s (f(x + s h) - f(x - s h)) / h: exact two points (for a
-# function of degree <= 2 along the direction), fourth order (V9a), sixth order (V9)
-_EXACT, _FOURTH, _SIXTH = 0, 1, 2
-_STENCILS = {_EXACT: ((1.0,), (0.5,)), _FOURTH: ((1.0, 2.0), (2.0 / 3.0, -1.0 / 12.0)),
+# the differences, cheapest first: one-sided from f(x0) for a function affine along the direction
+# (V9b), the central ones f' ~ sum_s w_s (f(x + s h) - f(x - s h)) / h, exact for degree <= 2, fourth
+# order (V9a), sixth order (V9)
+_AFFINE, _EXACT, _FOURTH, _SIXTH = -1, 0, 1, 2
+_STENCILS = {_AFFINE: ((1.0,), (1.0,)), _EXACT: ((1.0,), (0.5,)), _FOURTH: ((1.0, 2.0), (2.0 / 3.0, -1.0 / 12.0)),
              _SIXTH: ((1.0, 2.0, 3.0), (3.0 / 4.0, -3.0 / 20.0, 1.0 / 60.0))}
-_POSITION_STEPS = {_EXACT: POSITION_STEP, _FOURTH: ANGLE_STEP, _SIXTH: POSITION_STEP}
+_POSITION_STEPS = {_AFFINE: POSITION_STEP, _EXACT: POSITION_STEP, _FOURTH: ANGLE_STEP, _SIXTH: POSITION_STEP}
 # the packed model's arrays that map a wheelset's region to its table intervals
 # (native_model.vehicle.compiled_kernels' layout: bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, ...)
 _WI, _WR, _REG_INTERVAL, _EDGES = 2, 5, 9, 11
@@ -179,25 +182,40 @@ def _colouring(near: list[set], sizes) -> list[list[int]]:
 
 
 def _position_class(part, k: int) -> int:
-    """The difference a body's k-th position column takes (module docstring, V9-V9b): exact two
-    points for a translation that enters linearly (a floating body's x, y, z; a wheelset's x),
-    fourth order for an angle (a wheelset's yaw, a floating body's yaw, pitch, roll), sixth order
-    for a wheelset's y (the contact tables)."""
+    """The difference a body's k-th position column takes (module docstring, V9-V9b): one-sided for
+    a translation that enters linearly (a floating body's x, y, z; a wheelset's x), fourth order
+    for an angle (a wheelset's yaw, a floating body's yaw, pitch, roll), sixth order for a
+    wheelset's y (the contact tables)."""
     joint = part.free[k]
     if part.is_wheelset:  # linkage coordinates x, y, psi = 0, 1, 2
-        return (_EXACT, _SIXTH, _FOURTH)[joint]
-    return _EXACT if joint < 3 else _FOURTH
+        return (_AFFINE, _SIXTH, _FOURTH)[joint]
+    return _AFFINE if joint < 3 else _FOURTH
+
+
+def _velocity_class(part, k: int) -> int:
+    """The difference a body's k-th velocity column takes: one-sided for a floating body's
+    translational velocity (it enters the dampers' forces and its own m x'' = F only, linearly:
+    its Newton-Euler rows have no convective term in it), the exact two points otherwise."""
+    return _AFFINE if not part.is_wheelset and part.free[k] < 3 else _EXACT
 
 
 def _difference(kernel: _Kernel, x0: np.ndarray, V: float, direction: np.ndarray, stencil: int,
-                step: float) -> np.ndarray:
-    """d f / d(direction) at x0 by the central difference ``stencil`` with step ``step``."""
+                step: float, f0: np.ndarray | None = None) -> np.ndarray:
+    """d f / d(direction) at x0 by the difference ``stencil`` with step ``step`` (``f0`` = f(x0, V)
+    for the one-sided one)."""
+    if stencil == _AFFINE:
+        return (kernel(x0 + step * direction, V) - f0) / step
     offsets, weights = _STENCILS[stencil]
     out = np.zeros(kernel.n + kernel.m)
     for s, w in zip(offsets, weights):
         dx = (s * step) * direction
         out += w * (kernel(x0 + dx, V) - kernel(x0 - dx, V))
     return out / step
+
+
+def _calls(stencil: int) -> int:
+    """Kernel calls of one difference."""
+    return 1 if stencil == _AFFINE else 2 * len(_STENCILS[stencil][0])
 
 
 class _Jacobians:
@@ -228,6 +246,14 @@ class _Jacobians:
         self.full: np.ndarray | None = None
         self.evaluations = 0
         self.directions = 0
+        self._f0_at: dict = {}
+
+    def _f0(self, V: float) -> np.ndarray:
+        """f(x0, V), for the one-sided differences (computed once per speed)."""
+        if V not in self._f0_at:
+            self._f0_at[V] = self.kernel(self.x0, V)
+            self.evaluations += 1
+        return self._f0_at[V]
 
     def _directions(self, bodies, kind):
         """(stencil, [(body, column), ...]) per direction of ``bodies`` (one colour group, or the
@@ -236,7 +262,8 @@ class _Jacobians:
         columns = {}
         for b in bodies:
             size = self.index[b].size
-            classes = [(_position_class(self.parts[b], k) if kind == _POSITION else _EXACT) for k in range(size)]
+            classes = [(_position_class if kind == _POSITION else _velocity_class)(self.parts[b], k)
+                       for k in range(size)]
             columns[b] = sorted(range(size), key=lambda k: -classes[k])
             columns[b] = [(classes[k], k) for k in columns[b]]
         out = []
@@ -253,8 +280,8 @@ class _Jacobians:
             for b, k in members:
                 d[self.index[b][k] + shift] = 1.0
             step = _POSITION_STEPS[stencil] if kind == _POSITION else VELOCITY_STEP
-            col = _difference(self.kernel, self.x0, V, d, stencil, step)
-            self.evaluations += 2 * len(_STENCILS[stencil][0])
+            col = _difference(self.kernel, self.x0, V, d, stencil, step, self._f0(V) if stencil == _AFFINE else None)
+            self.evaluations += _calls(stencil)
             self.directions += 1
             for b, k in members:
                 r = rows_of(b)
@@ -268,11 +295,11 @@ class _Jacobians:
             for group in self.groups:
                 for kind in (_POSITION, _VELOCITY):
                     self._columns(V, group, J, lambda b: self.rows[b], kind)
-            for i in range(m):  # each dashpot on its own: 2 m evaluations
+            for i in range(m):  # each dashpot on its own, one-sided: a and s' are linear in s (law A2)
                 d = np.zeros(2 * n + m)
                 d[2 * n + i] = 1.0
-                col = _difference(self.kernel, self.x0, V, d, _EXACT, STATE_STEP)
-                self.evaluations += 2
+                col = _difference(self.kernel, self.x0, V, d, _AFFINE, STATE_STEP, self._f0(V))
+                self.evaluations += 1
                 self.directions += 1
                 J[self.damper_rows[i], 2 * n + i] = col[self.damper_rows[i]]
             self.full = J
@@ -299,7 +326,7 @@ class _Jacobians:
             if hi > 2 * n:  # the dashpots' elongations at their own step
                 d[2 * n:] *= STATE_STEP / VELOCITY_STEP
             measured = _difference(self.kernel, self.x0, V, d, stencil, step)
-            self.evaluations += 2 * len(_STENCILS[stencil][0])
+            self.evaluations += _calls(stencil)
             self.directions += 1
             scale = np.linalg.norm(np.abs(predicted) @ np.abs(d))
             worst = max(worst, float(np.linalg.norm(measured - predicted @ d) / scale) if scale > 0 else 0.0)
