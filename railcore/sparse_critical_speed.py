@@ -369,7 +369,12 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
         def g(V):
             if V in (lo, hi):  # the bracket's ends: the scan's (global) g
                 return float(growth[i] if V == lo else growth[i + 1])
-            z[0] = local(V, z[0])[0]  # follow the crossing mode's frequency
+            try:
+                z[0] = local(V, z[0])[0]  # follow the crossing mode's frequency
+            except RuntimeError:  # the climb lost it (its frequency moved out of the window): all seeds
+                ld = least_damped(family.state_matrix(V), seeds(V), k=k)
+                count[0] += ld.solves
+                z[0] = complex(ld.eigenvalues[0])
             return z[0].real
         V_star = float(brentq(g, lo, hi, xtol=tol, rtol=4.0 * np.finfo(float).eps, maxiter=200))
         lam, vec = local(V_star, z[0])
