@@ -20,6 +20,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.transforms import blended_transform_factory  # noqa: E402
 
 from railcore.parameters import KMH_PER_M_S  # noqa: E402
 from railcore.ride.comfort import COMFORT_SCALE  # noqa: E402
@@ -32,6 +33,8 @@ SPERLING_SCALE = ((1.0, "just noticeable"), (2.0, "clearly noticeable"), (2.5, "
                   (4.0, "extremely unpleasant"))
 _BAND_COLOURS = ("#d8f0d8", "#eaf6d0", "#fbf3c8", "#fbe0c0", "#f6c8c8")
 _FOOT = "limits and scales unverified: docs/ride_quality.md"
+#: One colour per speed; red is kept for the limits.
+_SPEED_COLOURS = ("C0", "C1", "C2", "C4", "C5", "C6", "C7", "C8", "C9")
 
 
 def _foot(fig, text: str = _FOOT) -> None:
@@ -54,7 +57,7 @@ def plot_floor_psd(results, path, title: str = ""):
         for k, r in enumerate(ok):
             c, p = r.assessment.curves, _worst_point(r.assessment)
             pos = c.psd_f > 0
-            ax.loglog(c.psd_f[pos], c.psd[f"{p.point}.a{axis}"][pos], color=f"C{k}", lw=1.1,
+            ax.loglog(c.psd_f[pos], c.psd[f"{p.point}.a{axis}"][pos], color=_SPEED_COLOURS[k % 9], lw=1.1,
                       label=f"{r.speed * KMH_PER_M_S:.0f} km/h, floor {p.point}")
         tops = [float(np.max(r.assessment.curves.psd[f"{_worst_point(r.assessment).point}.a{axis}"])) for r in ok]
         if tops and max(tops) > 0.0:
@@ -139,6 +142,13 @@ def plot_comfort(results, path, crit=None, title: str = ""):
             lo = hi
             if lo >= top:
                 break
+    failed = [r for r in results if r.failure is not None]
+    for ax in axes:  # a failed run has no comfort figure: marked at the top of the frame
+        if failed:
+            top = blended_transform_factory(ax.transData, ax.transAxes)
+            ax.plot([r.speed * KMH_PER_M_S for r in failed], [0.96] * len(failed), "X", color="0.3", ms=8,
+                    transform=top, clip_on=False, ls="none",
+                    label="failed run (" + ", ".join(sorted({r.failure.kind.replace("_", " ") for r in failed})) + ")")
     for k, ax in enumerate(axes):
         _crit_lines(ax, crit, True)
         ax.set_xlabel("V (km/h)")
@@ -175,7 +185,7 @@ def plot_sliding(results, path, title: str = ""):
                 continue
             c = max(crits, key=lambda c: c.ratio)
             s, rms = r.assessment.curves.sliding[c.signal]
-            ax.plot(s, rms * scale, color=f"C{k}", lw=1.1,
+            ax.plot(s, rms * scale, color=_SPEED_COLOURS[k % 9], lw=1.1,
                     label=f"{r.speed * KMH_PER_M_S:.0f} km/h: {c.signal}, f0 {c.f0:.2f} Hz, max {c.ratio:.2f} x limit")
             limits.add(round(c.limit * scale, 6))
             top = max(top, c.limit * scale, float(np.max(rms)) * scale)
@@ -212,8 +222,9 @@ def plot_criteria(results, path, crit=None, title: str = ""):
             ax.plot(V, [np.nan if x is None else x for x in q], marker=m, label=label)
     failed = [r for r in results if r.failure is not None]
     if failed:
-        ax.plot([r.speed * KMH_PER_M_S for r in failed], [1.0] * len(failed), "X", color="0.3", ms=9,
-                label="failed run (" + ", ".join(sorted({r.failure.kind for r in failed})) + ")")
+        ax.plot([r.speed * KMH_PER_M_S for r in failed], [1.0] * len(failed), "X", color="0.3", ms=9, ls="none",
+                label="failed run, drawn at the limit (" + ", ".join(sorted({r.failure.kind.replace("_", " ")
+                                                                              for r in failed})) + ")")
     ax.axhline(1.0, color="tab:red", lw=1.2, label="limit (value / limit = 1)")
     _crit_lines(ax, crit, True)
     ax.set_xlabel("V (km/h)")
