@@ -369,14 +369,14 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
         def g(V):
             if V in (lo, hi):  # the bracket's ends: the scan's (global) g
                 return float(growth[i] if V == lo else growth[i + 1])
-            try:
-                z[0] = local(V, z[0])[0]  # follow the crossing mode's frequency
-            except RuntimeError:  # the climb lost it (its frequency moved out of the window): all seeds
-                ld = least_damped(family.state_matrix(V), seeds(V), k=k)
-                count[0] += ld.solves
-                z[0] = complex(ld.eigenvalues[0])
+            z[0] = local(V, z[0])[0]  # follow the crossing mode's frequency
             return z[0].real
         V_star = float(brentq(g, lo, hi, xtol=tol, rtol=4.0 * np.finfo(float).eps, maxiter=200))
+        if min(V_star - lo, hi - V_star) <= 2.0 * tol:
+            # the followed mode's real part has no root inside: it is not the mode that changes the sign
+            # of g at the scan speeds (a wrong number would otherwise come out as a crossing)
+            raise RuntimeError(f"sparse critical-speed search: the crossing mode followed from Im = "
+                               f"{abs(z[0].imag):.6g} 1/s has no root inside [{lo:.6g}, {hi:.6g}] m/s")
         lam, vec = local(V_star, z[0])
         crossings.append(_describe(family, V_star, lam, vec, coordinate_pair, direction=1 if unstable[i + 1] else -1))
     status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")
