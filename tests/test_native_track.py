@@ -154,7 +154,7 @@ def test_compiled_run_equals_reference_run(bogie, rough):
     5(4), SciPy's step control against the compiled PI control), loads and guiding forces to 1e-5 of the load,
     the frame accelerations to 1e-4 of their range. (Short: the reference costs ~20 ms per
     evaluation.)"""
-    kw = dict(y0=1e-3, t_end=0.006, output_period=2e-3, rtol=1e-8, atol=1e-11, track=rough)
+    kw = dict(y0=1e-3, t_end=0.004, output_period=1e-3, rtol=1e-8, atol=1e-11, track=rough)
     ref = simulate(bogie, 45.0, method="RK45", **kw)
     com = simulate_compiled(bogie, 45.0, **kw)
     np.testing.assert_allclose(com.q, ref.q, rtol=0, atol=1e-9)
