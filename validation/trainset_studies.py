@@ -176,7 +176,7 @@ def plot_vcr_vs_n(record: dict, out: Path) -> Path | None:
         plt.close(fig)
         return None
     axes[0].set_title("bogie hunting (the case's couplers, and k_y, k_psi x 100)", fontsize=9)
-    axes[1].set_title("k_psi = 1e9 N m/rad: the carbodies hunt together", fontsize=9)
+    axes[1].set_title("yaw couplers k_psi = 1e9 N m/rad (N to 20): another critical mode", fontsize=9)
     fig.suptitle(f"{CASE} cars: V_cr against N (native, sparse path); single car V_cr(1) = {v1:.4f} m/s "
                  f"= {3.6 * v1:.2f} km/h", fontsize=10)
     return _save(fig, out / "trainset_vcr_vs_n_large.png")
@@ -251,26 +251,25 @@ def plot_one_car_different(record: dict, out: Path) -> Path | None:
 
 
 def plot_mode_along_train(record: dict, out: Path) -> Path | None:
+    """Each car's share of the crossing mode's kinetic energy against its place from the front."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8.0, 4.0))
     drawn = False
-    for n, marker in zip((10, 20, 50, 100), "o^sd"):
+    for n, marker in zip((5, 10, 20, 50, 100), ".o^sd"):
         r = record.get(f"n|chosen couplers|{n}", {})
         if not r.get("car_shares"):
             continue
         drawn = True
-        shares = np.array(r["car_shares"])
-        ax.plot(np.arange(1, n + 1) / n, shares * n, marker=marker, ms=3, lw=1,
-                label=f"N = {n} (V_cr {r['V_cr_m_s']:.4f} m/s)")
+        ax.semilogx(np.arange(1, n + 1), r["car_shares"], marker=marker, ms=3, lw=1,
+                    label=f"N = {n} (V_cr {r['V_cr_m_s']:.5f} m/s)")
     if not drawn:
         plt.close(fig)
         return None
-    ax.axhline(1.0, color="k", lw=0.6)
-    ax.set_xlabel("car position i / N (front at the left)")
-    ax.set_ylabel("N x share of the crossing mode's kinetic energy")
-    ax.set_title(f"{CASE} cars, chosen couplers: the crossing mode along the train "
-                 "(1 = evenly spread)", fontsize=10)
-    ax.grid(True, alpha=0.3)
+    ax.set_xticks([1, 2, 3, 5, 10, 20, 50, 100], ["1", "2", "3", "5", "10", "20", "50", "100"])
+    ax.set_xlabel("car i from the front (c1 leading)")
+    ax.set_ylabel("share of the crossing mode's kinetic energy")
+    ax.set_title(f"{CASE} cars, chosen couplers: the crossing mode along the train", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, out / "trainset_mode_along_train.png")
 
