@@ -71,6 +71,7 @@ def test_compiled_family_equals_the_complex_step_family(name):
         # 8 for the probe, 1 for the equilibrium (225 before the per-column stencils, the
         # one-sided affine columns and the speed-independent K)
         assert info.evaluations == 113
+        _assert_mass_matrix_bit_for_bit(model)  # four wheelsets and two frames sharing their blocks
         s = model.speed
         speeds = [find_critical_speeds(f, s.V_min, s.V_max, coordinate_pair=COORDINATE_PAIR).critical_speed.speed
                   for f in (fast, ref)]
@@ -170,13 +171,17 @@ def _direct_mass_matrix(model, q0):
     return M
 
 
-def test_mass_matrix_shared_bodies_bit_for_bit():
+def _assert_mass_matrix_bit_for_bit(model):
     from native_model.vehicle.part_jacobians import mass_matrix
 
-    model = _model("manchester_car")
     q = np.random.default_rng(3).normal(size=model.n_dof) * 1e-3
     for q0 in (np.zeros(model.n_dof), q):
         assert np.array_equal(mass_matrix(model, q0), _direct_mass_matrix(model, q0))
+
+
+def test_mass_matrix_shared_bodies_bit_for_bit():
+    # the cone bogie's two wheelsets share one block (the car's four and two frames: in the car test)
+    _assert_mass_matrix_bit_for_bit(_model("cone_bogie"))
 
 
 def test_probe_refuses_a_speed_dependent_stiffness_and_the_fallback_is_exact(monkeypatch):
