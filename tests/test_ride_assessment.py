@@ -53,7 +53,7 @@ def _ramp(t):
     return np.where(t < 2.0, 0.5 * (1 - np.cos(np.pi * np.minimum(t, 2.0) / 2.0)), 1.0)
 
 
-def _response(vehicle, F_scale=1.0, a_scale=1.0, drop=()):
+def _response(vehicle, F_scale=1.0, a_scale=1.0, drop=(), T=T):
     t = np.arange(int(T * FS)) / FS
     r = _ramp(t)
     Ay, Az = 0.3, 0.2  # m/s^2

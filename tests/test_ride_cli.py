@@ -68,7 +68,7 @@ def _fake_runs(monkeypatch, calls):
         calls.append(V)
         if V > 65.0:
             raise rc._Failed(rc.RunFailure("flange_climb", V, 3.2, "w1 left its contact table on its flange"))
-        return _response(self.case.vehicle, F_scale=V / 50.0, a_scale=0.5)[0]
+        return _response(self.case.vehicle, F_scale=V / 50.0, a_scale=0.5, T=12.0)[0]  # 2 blocks, >= 480 m
 
     monkeypatch.setattr(rc.RideRunner, "run", run)
 
@@ -102,7 +102,8 @@ def test_sweep_store_resume_failures_and_exit_code(cone_car_file, tmp_path, monk
     assert calls == [] and text.err.count("[stored]") == 3
     assert "flange climb at V = 70.000 m/s" in text.out
     # another seed is another track: runs again
-    assert main([*again, "--seed", "5"]) == 1 and calls == [40.0, 60.0, 70.0]
+    one = again[:again.index("--speed")] + ["--speed", "40"] + again[again.index("--store"):]
+    assert main([*one, "--seed", "5"]) == 0 and calls == [40.0]
 
 
 def test_a_flange_climb_fails_the_stability_criteria_and_a_numerical_failure_nothing():

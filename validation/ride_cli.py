@@ -55,8 +55,9 @@ DEFAULT_LENGTH = 2000.0
 DEFAULT_FADE_IN = 20.0
 #: Output period of the runs, s: 500 Hz, above the weightings' 400 Hz (railcore.ride.weighting).
 OUTPUT_PERIOD = 2e-3
-#: Native integrator tolerance of the ride runs (the compiled engine's RK45): the floor
-#: accelerations of a run at 1e-6 and at 1e-8 differ by < 0.1 % in N_MV (docs/ride_quality.md).
+#: Native integrator tolerance of the ride runs (the compiled engine's RK45): on the built-in car
+#: at 160 km/h on 600 m of german_high, N_MV and the largest EN 14363 ratio at 1e-6 are within
+#: 2e-6 of those at 1e-8 (benchmarks/bench_ride.py, benchmarks/README.md).
 DEFAULT_RTOL = 1e-6
 STORE_VERSION = 1
 #: Version of what a stored speed holds (in each fingerprint): 2 measures the sliding windows'

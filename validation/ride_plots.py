@@ -20,6 +20,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import NullLocator  # noqa: E402
 from matplotlib.transforms import blended_transform_factory  # noqa: E402
 
 from railcore.parameters import KMH_PER_M_S  # noqa: E402
@@ -64,7 +65,7 @@ def plot_floor_psd(results, path, title: str = ""):
             ax.set_ylim(max(tops) * 1e-7, max(tops) * 3.0)  # seven decades: the weighted band and its tails
         ax.set_xlabel("f (Hz)")
         ax.set_ylabel(f"PSD of a_{axis} ((m/s$^2$)$^2$/Hz)")
-        ax.grid(alpha=0.3, which="both")
+        ax.grid(alpha=0.3)  # major lines only: minor ones on log axes cost seconds to lay out
         ax.set_xlim(0.3, 40.0)
         w_name = (ok[0].assessment.settings.vertical_weighting if ok else "Wb") if axis == "z" else "Wd"
         ax2 = ax.twinx()
@@ -72,6 +73,8 @@ def plot_floor_psd(results, path, title: str = ""):
         ax2.loglog(ff, gain(w_name, ff) ** 2, "k--", lw=1.2, label=f"|{w_name}|$^2$ (right axis)")
         ax2.set_ylabel(f"|{w_name}(f)|$^2$ (weighting, ISO 8041)")
         ax2.set_ylim(1e-4, 3.0)
+        for a in (ax, ax2):  # minor ticks on many decades: seconds of layout for nothing read
+            a.yaxis.set_minor_locator(NullLocator())
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
         ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="lower left")
