@@ -117,10 +117,12 @@ def compare_models(case, V: float, track, *, rtol: float = NMV_RTOL, store=None,
     return compare_assessments(results["native"].assessment, results["exudyn"].assessment, rtol), doc
 
 
-#: ``validate --full``'s ride comparison: the built-in car at 200 km/h on 600 m of ERRI (German)
-#: high-disturbance track, seed 0 (10.8 s simulated: two 5 s blocks after the fade-in; the Exudyn
-#: car runs about 60 times slower than real time, some 11 minutes).
-FULL_CASE, FULL_SPEED, FULL_TRACK, FULL_LENGTH = "manchester_car", 200.0 / 3.6, "german_high", 600.0
+#: ``validate --full``'s ride comparison: the built-in car at 160 km/h on 600 m of ERRI (German)
+#: high-disturbance track, seed 0 (13.5 s simulated: two 5 s blocks after the fade-in; the Exudyn
+#: car runs about 60 times slower than real time on a free core, some 14 minutes). Not 200 km/h:
+#: there the car, above its nonlinear critical speed, climbs its flange on this track
+#: (docs/ride_quality.md).
+FULL_CASE, FULL_SPEED, FULL_TRACK, FULL_LENGTH = "manchester_car", 160.0 / 3.6, "german_high", 600.0
 
 
 def validate_ride(cases, all_metrics: list, out, progress=print) -> None:
