@@ -1,0 +1,77 @@
+"""The widened gauge on S1002/UIC60: the rigid wheelset's height and roll by each model's gauge law
+against the exact per-side contact (measured once; ``docs/track_irregularities.md``, "On real
+profiles").
+
+For a ``manchester_bogie`` wheelset at lateral position y on rails moved apart by g (each g/2
+out), the pose (z, phi) where both wheels touch their rails (zero gaps), three ways:
+
+- the Exudyn per-side table law (``exudyn_models.track_contact``: each wheel's gap T1 from the
+  pair's table at y -+ g/2), solved by Newton;
+- the exact 3-D per-side contact (``railcore.geometry.yawed_contact.PoseContact`` through
+  ``exudyn_models.pose_contact``: each wheel's least gap against its own rail at y -+ g/2, no
+  table), solved by Newton;
+- the native simplification (T13): the pair's tabulated pose at y, as on nominal gauge.
+
+    .venv/bin/python benchmarks/track_gauge_exact.py
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _solve(gaps, z0: float, phi0: float, h: float = 1e-8) -> np.ndarray:
+    u = np.array([z0, phi0])
+    for _ in range(40):
+        f = gaps(*u)
+        if np.max(np.abs(f)) < 1e-13:
+            return u
+        J = np.column_stack([(gaps(u[0] + h, u[1]) - gaps(u[0] - h, u[1])) / (2 * h),
+                             (gaps(u[0], u[1] + h) - gaps(u[0], u[1] - h)) / (2 * h)])
+        u = u - np.linalg.solve(J, f)
+    raise RuntimeError("Newton did not converge")
+
+
+def main() -> int:
+    import exudyn_models.vehicle as ev
+    from exudyn_models.pose_contact import PoseProfileContact
+    from exudyn_models.track_contact import RailPose, track_contact_sides
+    from railcore.case_file import load_case
+
+    V = 40.0
+    w = ev.build_vehicle(load_case("manchester_bogie"), V).wheelsets[0]
+    z_ref, table = w.setup.z_ref, w.setup.table
+    pose = PoseProfileContact(w.case)
+    qt = np.zeros(6)
+    qt[5] = V / w.setup.rolling_radius
+    print("y (mm)  g (mm)   z - z_ref (um): per-side table   exact   native  |  roll (urad): per-side table   exact"
+          "   native")
+    worst = 0.0
+    for y in (0.0, 1e-3, 2e-3, 3e-3, -2e-3):
+        for g in (1e-3, 2e-3):
+            def table_gaps(z, phi):
+                q = np.array([0.0, y, z - z_ref, phi, 0.0, 0.0])
+                (left, right), _, _ = track_contact_sides(w._sides_of, q, qt, z_ref, RailPose(g=g, V=V))
+                return np.array([left.gap, right.gap])
+
+            def exact_gaps(z, phi):
+                out = []
+                for s in (1, -1):
+                    side = pose.geometry.side(s, y - s * 0.5 * g, phi, 0.0)
+                    out.append(math.cos(side.delta) * (z + side.gap_vertical))
+                return np.array(out)
+
+            za, pa = _solve(table_gaps, z_ref, 0.0)
+            zb, pb = _solve(exact_gaps, z_ref, 0.0)
+            zn, pn = table.rigid_pose(y)
+            worst = max(worst, abs(za - zb), 0.75 * abs(pa - pb))
+            print(f"{y * 1e3:6.1f}  {g * 1e3:6.1f}   {1e6 * (za - z_ref):26.2f} {1e6 * (zb - z_ref):8.2f} "
+                  f"{1e6 * (zn - z_ref):8.2f}  |  {1e6 * pa:23.2f} {1e6 * pb:7.2f} {1e6 * pn:8.2f}")
+    print(f"largest difference per-side table vs exact: {worst * 1e9:.1f} nm (height, or roll times 0.75 m)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
