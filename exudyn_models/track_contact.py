@@ -46,8 +46,10 @@ Forces: F = R_r F_r, moments about G M = R_r M_r; Q = (F, Gm^T M) (X3).
 Gauge: each wheel against its own rail. Rail s (+1 left, -1 right) lies s g/2 further out, so
 wheel s is evaluated with the wheelset shifted by -s g/2 (and its lateral rate by -s V g'/2) in
 the rail frame, its own side of the law only, the points shifted back. On cones (knife edges)
-that is exact; on contact tables it is the per-side lateral shift of the pair's table, as the
-native model's (T13).
+that is exact; on contact tables it is the per-side lateral shift of the pair's table (T13), each
+wheel's gap (T1) at its own y -+ g/2, so that the elastic wheelset settles in the pose where both
+balance: on S1002/UIC60 that pose is the exact per-side 3-D contact's to 7 nm
+(``benchmarks/track_gauge_exact.py``), where the native linkage keeps the pair's pose at y.
 """
 
 from __future__ import annotations
