@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     from railcore.case_file import load_case
     from validation.compare import nrms
     from validation.ride import RideSettings, assess_run
-    from validation.ride_cli import build_track
+    from validation.ride_runs import build_track
 
     V = args.speed_kmh / 3.6
     case = load_case("manchester_car")

@@ -91,8 +91,8 @@ def compare_assessments(native, exudyn, rtol: float = NMV_RTOL) -> RideCompariso
 
 def compare_models(case, V: float, track, *, rtol: float = NMV_RTOL, store=None, progress=None, run_progress=None):
     """Both models' runs of ``case`` at ``V`` (m/s) on ``track`` (a
-    :class:`validation.ride_cli.TrackSpec`), assessed alike and compared; each finished run kept
-    in ``store`` (a :class:`validation.ride_cli.RideStore`) and re-used from it.
+    :class:`validation.ride_runs.TrackSpec`), assessed alike and compared; each finished run kept
+    in ``store`` (a :class:`validation.ride_runs.RideStore`) and re-used from it.
 
     Returns
     -------
@@ -100,7 +100,7 @@ def compare_models(case, V: float, track, *, rtol: float = NMV_RTOL, store=None,
         The comparison (None when a run failed) and the JSON of both runs.
     """
     from validation.ride import RideSettings
-    from validation.ride_cli import RideRunner, run_sweep
+    from validation.ride_runs import RideRunner, run_sweep
 
     results = {}
     for model in ("native", "exudyn"):
@@ -132,7 +132,7 @@ def validate_ride(cases, all_metrics: list, out, progress=print) -> None:
     import json
 
     from validation.compare import check
-    from validation.ride_cli import RideStore, build_track
+    from validation.ride_runs import RideStore, build_track
 
     for case, metrics in zip(cases, all_metrics):
         if case.name != FULL_CASE:

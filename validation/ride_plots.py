@@ -50,7 +50,7 @@ def _worst_point(a):
 
 def plot_floor_psd(results, path, title: str = ""):
     """Floor-acceleration PSDs against frequency, lateral and vertical panels, one line per speed
-    (``results``: :class:`validation.ride_cli.SpeedResult` with assessments) at the floor point
+    (``results``: :class:`validation.ride_runs.SpeedResult` with assessments) at the floor point
     of that speed's largest N_MV, and the weightings |Wd|^2, |Wb|^2 on the right axes."""
     ok = [r for r in results if r.assessment is not None and r.assessment.comfort]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), layout="constrained")
