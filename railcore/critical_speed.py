@@ -535,6 +535,16 @@ def _describe(family, V, targets, zeta_min, coordinates, pair, direction, blocks
         shape = np.zeros(n, dtype=complex)
         rows = b < n
         shape[b[rows]] = vectors_b[rows, j]
+    return crossing_description(V, eigenvalue, shape, coordinates, pair, direction)
+
+
+def crossing_description(V: float, eigenvalue: complex, shape, coordinates, pair, direction: int) -> CriticalSpeed:
+    """The CriticalSpeed of a crossing at speed V (m/s) from its eigenvalue and the coordinates'
+    part of its eigenvector: the upper member of the conjugate pair, the mode normalized to 1 on
+    ``pair[0]`` (the largest entry when that one is ~0), the amplitude ratio and phase of
+    ``pair[1]`` to ``pair[0]``, the frequency (Hz) and the wavelength (m). Every search's crossings
+    (dense, adaptive, sparse) are described by it."""
+    eigenvalue, shape = complex(eigenvalue), np.asarray(shape)
     if eigenvalue.imag < 0:
         # For a real matrix the conjugate pair member has the conjugate eigenvector.
         eigenvalue, shape = eigenvalue.conjugate(), np.conj(shape)

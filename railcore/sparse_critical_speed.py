@@ -40,7 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from railcore.critical_speed import CriticalSpeed, CriticalSpeedResult
+from railcore.critical_speed import CriticalSpeed, CriticalSpeedResult, crossing_description
 
 __all__ = ["DEFAULT_K", "DEFAULT_MERGE", "DEFAULT_SEED_DEPTH", "DEFAULT_SEED_ZETA", "LeastDamped", "SparseLaurentFamily",
            "find_critical_speeds_sparse", "least_damped", "merged_frequencies"]
@@ -61,7 +61,6 @@ LOCATE_TOL = 1e-6
 #: the refinement follows the rightmost eigenvalue within this fraction of the crossing mode's
 #: frequency (its cluster; the frequency moves ~1 rad/s over a 20 m/s bracket)
 WINDOW = 0.1
-_MS_TO_KMH = 3.6
 
 
 @dataclass(frozen=True, eq=False)
@@ -391,25 +390,5 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
 
 def _describe(family, V, eigenvalue, vector, pair, direction) -> CriticalSpeed:
     """A CriticalSpeed from the crossing eigenvalue and its eigenvector (as the dense search's)."""
-    n = family.n_dof
-    shape = np.asarray(vector)[:n]
-    if eigenvalue.imag < 0:
-        eigenvalue, shape = eigenvalue.conjugate(), np.conj(shape)
-    coords = family.coordinates
-    ratio = phase = None
-    ref = None
-    if pair[0] in coords and pair[1] in coords:
-        i0, i1 = coords.index(pair[0]), coords.index(pair[1])
-        if abs(shape[i0]) > 1e-12 * np.max(np.abs(shape)):
-            ref = i0
-            r = shape[i1] / shape[i0]
-            ratio, phase = float(abs(r)), float(np.degrees(np.angle(r)))
-    if ref is None:
-        ref = int(np.argmax(np.abs(shape)))
-    shape = shape / shape[ref]
-    shape[ref] = 1.0
-    f = abs(eigenvalue.imag) / (2.0 * math.pi)
-    return CriticalSpeed(speed=V, speed_kmh=_MS_TO_KMH * V, frequency_hz=f,
-                         wavelength_m=V / f if f > 0 else math.inf, eigenvalue=eigenvalue,
-                         mode=tuple(complex(x) for x in shape), amplitude_ratio=ratio, phase_deg=phase,
-                         direction=direction)
+    return crossing_description(V, eigenvalue, np.asarray(vector)[:family.n_dof], family.coordinates, pair,
+                                direction)

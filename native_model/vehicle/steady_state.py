@@ -192,8 +192,7 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILI
         while True:
             worst = int(np.argmax(np.abs(r)))
             if abs(r[worst]) <= tol:
-                return SteadyState(q=q, s=s, coordinates=model.coordinates, speed=V, residual=float(abs(r[worst])),
-                                   iterations=k, tolerance=tol, wheelsets=_wheelset_offsets(model, q))
+                return _steady(model, q, s, V, r, k, tol)
             if k == max_iter:
                 break
             _, K = part_jacobians(model, V, q0=q)
@@ -211,6 +210,12 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILI
                      f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
                      f"{model.coordinates[worst]} (tolerance {tol:.3g} N); last pose "
                      + ", ".join(f"{c} {v:.6g}" for c, v in zip(model.coordinates, q)))
+
+
+def _steady(model: VehicleModel, q, s, V: float, r, k: int, tol: float) -> SteadyState:
+    """The converged Newton pose as a SteadyState (r its residual, k the steps taken)."""
+    return SteadyState(q=q, s=s, coordinates=model.coordinates, speed=V, residual=float(np.max(np.abs(r))),
+                       iterations=k, tolerance=tol, wheelsets=_wheelset_offsets(model, q))
 
 
 def _damped_step(model: VehicleModel, V: float, q, r, dq, k: int):
@@ -340,8 +345,7 @@ def run_steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQ
         while True:
             worst = int(np.argmax(np.abs(r)))
             if abs(r[worst]) <= tol:
-                return SteadyState(q=q, s=s, coordinates=model.coordinates, speed=V, residual=float(abs(r[worst])),
-                                   iterations=k, tolerance=tol, wheelsets=_wheelset_offsets(model, q))
+                return _steady(model, q, s, V, r, k, tol)
             if k == max_iter:
                 break
             J = np.empty((n, n))
