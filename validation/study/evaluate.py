@@ -73,7 +73,7 @@ def base_case_of(recipe: BaseRecipe):
 def sample_scan(model: str) -> str:
     """The critical-speed scan of a vehicle sample in ``model``. A sample needs its crossings, not
     the Re(lambda)-vs-V curves of a plot: the native model's adaptive search finds the same
-    crossings from 12 eigenproblems instead of the grid's 44 (docs/vehicle_model.md, "Fast
+    crossings from 10 eigenproblems instead of the grid's 44 (docs/vehicle_model.md, "Fast
     linearization and search"); the Exudyn family keeps the grid."""
     return "adaptive" if model == "native" else "grid"
 
