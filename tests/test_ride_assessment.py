@@ -153,6 +153,19 @@ def test_bad_inputs_are_named(vehicle):
         RideSettings(vertical_weighting="Wk")
 
 
+def test_a_jittered_output_grid_is_resampled(vehicle):
+    # a fixed-step integrator's sample one 0.25 ms step late here and there: the same N_MV and
+    # EN 14363 ratios as on the even grid (to the linear interpolation's 1e-3)
+    resp = _response(vehicle, T=12.0)[0]
+    t = resp.t.copy()
+    t[7::50] += 2.5e-4
+    jit = FakeResponse(t, {n: np.interp(t, resp.t, v) for n, v in resp._series.items()}, resp.floor)
+    a, b = (assess_run(r, V, vehicle, RideSettings(t_skip=2.0)) for r in (resp, jit))
+    assert b.N_MV == pytest.approx(a.N_MV, rel=1e-3)
+    for x, y in zip(a.normal + a.simplified, b.normal + b.simplified):
+        assert y.ratio == pytest.approx(x.ratio, rel=1e-3)
+
+
 def test_spectral_peak_between_bins():
     t = np.arange(int(40 * FS)) / FS
     assert spectral_peak(np.sin(2 * np.pi * 4.23 * t), FS) == pytest.approx(4.23, abs=0.02)

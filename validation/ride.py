@@ -332,6 +332,26 @@ def sampling_rate(t) -> float:
     return 1.0 / float(dt.mean())
 
 
+def even_grid(t) -> np.ndarray:
+    """``t`` itself when it is an even grid (steps equal to 1e-6), else the even grid of its median
+    step over the same span: a fixed-step integrator's output may land one step early or late
+    (Exudyn writes its sensors at the first step at or after each output time), and the series are
+    then interpolated onto the even grid (linear; at 500 Hz and a 0.25 ms shift the interpolation
+    error is far below the weightings' band). Steps that differ by more than half the median step
+    are not such a jitter: :func:`sampling_rate` refuses them."""
+    t = np.asarray(t, float)
+    if t.ndim != 1 or t.size < 3:
+        return t
+    dt = np.diff(t)
+    if np.all(dt > 0.0) and np.ptp(dt) <= 1e-6 * dt.mean():
+        return t
+    h = float(np.median(dt))
+    if not (h > 0.0 and np.all(np.abs(dt - h) <= 0.5 * h)):
+        return t
+    n = int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1
+    return t[0] + h * np.arange(n)
+
+
 def welch_psd(x, fs: float, segment: float = WELCH_SEGMENT) -> tuple[np.ndarray, np.ndarray]:
     """One-sided Welch PSD of ``x`` (Hann, 50 % overlap, ``segment`` s or the whole record if
     shorter, mean removed); returns (f in Hz, PSD in unit^2/Hz)."""
@@ -429,8 +449,13 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
     """
     if not (math.isfinite(V) and V > 0.0):
         raise ValueError(f"speed: got {V!r} m/s, expected > 0")
-    t = np.asarray(response.t, float)
+    t_given = np.asarray(response.t, float)
+    t = even_grid(t_given)
     fs = sampling_rate(t)
+
+    def series(name):
+        x = np.asarray(response.series(name), float)
+        return x if t is t_given else np.interp(t, t_given, x)
     if fs < MIN_SAMPLING_RATE * (1 - 1e-9):
         raise ValueError(f"the response is sampled at {fs:g} Hz; the weightings need >= {MIN_SAMPLING_RATE:g} Hz "
                          "(an output period of at most 2.5 ms)")
@@ -446,7 +471,7 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
     f_psd = None
     for p in getattr(response, "floor", ()):
         names = [f"floor.{p.name}.a{a}" for a in "xyz"]
-        acc = [np.asarray(response.series(n), float)[keep] for n in names]
+        acc = [series(n)[keep] for n in names]
         comfort.append(point_comfort(p.name, p.point, *acc, fs, settings.vertical_weighting, settings.block))
         for a, x in zip("xyz", acc):
             f_psd, psd[f"{p.name}.a{a}"] = welch_psd(x, fs)
@@ -457,7 +482,7 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
             missing.append(name)
             continue
         Q0 = 0.5 * w.W
-        c, curve = sliding_criterion("normal", name, np.asarray(response.series(name), float)[keep], s, fs,
+        c, curve = sliding_criterion("normal", name, series(name)[keep], s, fs,
                                      guiding_force_limit(Q0, settings.alpha),
                                      f"Q0 = {Q0 / 1e3:.2f} kN, alpha = {settings.alpha:g}", "N", settings.f0,
                                      settings.window, settings.step)
@@ -471,7 +496,7 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
             missing.append(name)
             continue
         m_b = bogie_mass(vehicle, k)
-        c, curve = sliding_criterion("simplified", name, np.asarray(response.series(name), float)[keep], s, fs,
+        c, curve = sliding_criterion("simplified", name, series(name)[keep], s, fs,
                                      bogie_acceleration_limit(m_b), f"m_b = {m_b / 1e3:.3f} t (frame and wheelsets)",
                                      "m/s^2", settings.f0, settings.window, settings.step)
         simplified.append(c)
@@ -530,6 +555,6 @@ def criterion_ratio(a, criterion: str) -> float | None:
     return max((c.ratio for c in crits), default=None)
 
 
-__all__ = ["ALPHA", "CRITERIA", "F0_RANGE", "NMV_LIMIT", "PointComfort", "RideSettings", "RunAssessment", "RunCurves",
+__all__ = ["ALPHA", "CRITERIA", "F0_RANGE", "even_grid", "NMV_LIMIT", "PointComfort", "RideSettings", "RunAssessment", "RunCurves",
            "SlidingCriterion", "UNVERIFIED", "WZ_LIMIT", "assess_run", "bogie_mass", "criterion_ratio", "failing_speed",
            "point_comfort", "sampling_rate", "sliding_criterion", "spectral_peak", "welch_psd"]

@@ -307,7 +307,9 @@ def run_sweep(runner: RideRunner, speeds, ride_settings_of, *, store: RideStore 
             except _Failed as exc:
                 r = SpeedResult(V, None, exc.failure, False, time.perf_counter() - wall, 0.0)
                 entry = {"failure": asdict(exc.failure)}
-            if store is not None:
+            # a run that could not be assessed is a fault of the assessment, not an outcome of the run:
+            # not kept, so that a fixed assessment runs it again
+            if store is not None and not (r.failure is not None and r.failure.kind == "assessment"):
                 store.put(fp, V, entry | {"wall_time_s": r.wall_time, "simulated_s": r.sim_time})
         if progress is not None:
             progress(speed_line(r))
