@@ -328,7 +328,8 @@ def sampling_rate(t) -> float:
         raise ValueError("the response needs at least two output times")
     dt = np.diff(t)
     if not (np.all(dt > 0.0) and np.ptp(dt) <= 1e-6 * dt.mean()):
-        raise ValueError("the response's output times must be evenly spaced (a fixed output period)")
+        raise ValueError(f"the response's output times must be evenly spaced (a fixed output period); its steps "
+                         f"range from {dt.min():.6g} to {dt.max():.6g} s")
     return 1.0 / float(dt.mean())
 
 
@@ -450,12 +451,16 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
     if not (math.isfinite(V) and V > 0.0):
         raise ValueError(f"speed: got {V!r} m/s, expected > 0")
     t_given = np.asarray(response.t, float)
-    t = even_grid(t_given)
+    # a sample repeated at the same time (a solver's last output written twice) is dropped
+    first = np.concatenate([[True], np.diff(t_given) > 0.0]) if t_given.size > 1 else np.ones(t_given.size, bool)
+    t_in = t_given if first.all() else t_given[first]
+    t = even_grid(t_in)
     fs = sampling_rate(t)
 
     def series(name):
         x = np.asarray(response.series(name), float)
-        return x if t is t_given else np.interp(t, t_given, x)
+        x = x if first.all() else x[first]
+        return x if t is t_in else np.interp(t, t_in, x)
     if fs < MIN_SAMPLING_RATE * (1 - 1e-9):
         raise ValueError(f"the response is sampled at {fs:g} Hz; the weightings need >= {MIN_SAMPLING_RATE:g} Hz "
                          "(an output period of at most 2.5 ms)")
