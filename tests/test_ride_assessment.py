@@ -154,12 +154,12 @@ def test_bad_inputs_are_named(vehicle):
 
 
 def test_a_jittered_output_grid_is_resampled(vehicle):
-    # a fixed-step integrator's sample one 0.25 ms step late here and there, the last one twice: the same N_MV and
+    # a fixed-step integrator's sample one 0.25 ms step late here and there, the last one twice, an end time off the grid: the same N_MV and
     # EN 14363 ratios as on the even grid (to the linear interpolation's 1e-3)
     resp = _response(vehicle, T=12.0)[0]
     t = resp.t.copy()
     t[7::50] += 2.5e-4
-    t = np.append(t, t[-1])  # and the last sample written twice
+    t = np.append(t, [t[-1], t[-1] + 1e-3])  # the last sample written twice, and an end off the grid
     jit = FakeResponse(t, {n: np.interp(t, resp.t, v) for n, v in resp._series.items()}, resp.floor)
     a, b = (assess_run(r, V, vehicle, RideSettings(t_skip=2.0)) for r in (resp, jit))
     assert b.N_MV == pytest.approx(a.N_MV, rel=1e-3)

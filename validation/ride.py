@@ -453,6 +453,10 @@ def assess_run(response, V: float, vehicle, settings: RideSettings = RideSetting
     t_given = np.asarray(response.t, float)
     # a sample repeated at the same time (a solver's last output written twice) is dropped
     first = np.concatenate([[True], np.diff(t_given) > 0.0]) if t_given.size > 1 else np.ones(t_given.size, bool)
+    if t_given.size > 3:  # and a last sample at an end time that is not on the output grid
+        dt = np.diff(t_given[first])
+        if dt[-1] < 0.5 * np.median(dt):
+            first[np.nonzero(first)[0][-1]] = False
     t_in = t_given if first.all() else t_given[first]
     t = even_grid(t_in)
     fs = sampling_rate(t)
