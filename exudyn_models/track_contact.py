@@ -62,6 +62,9 @@ import numpy as np
 from railcore.errors import ModelError
 from railcore.geometry.cone_knife_edge import cross3
 
+from exudyn_models.node_rotations import REF_ANGLES as _REF_ANGLES
+from exudyn_models.node_rotations import angular_velocity_matrix, rotation_xyz
+
 __all__ = ["CREEP_VELOCITIES", "RailPose", "TrackRails", "flange_sides", "rail_frame", "rails_at", "relative_state",
            "track_contact_sides", "track_generalized_forces"]
 
@@ -151,8 +154,6 @@ def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = 
     R_r : numpy.ndarray (3, 3)
         Rail axes -> vehicle axes.
     """
-    from exudyn_models.wheelset import _REF_ANGLES, angular_velocity_matrix, rotation_xyz
-
     if creep_velocity not in CREEP_VELOCITIES:
         raise ModelError(f"creep_velocity must be one of {CREEP_VELOCITIES}, got {creep_velocity!r}")
     q = np.asarray(q, dtype=float)
@@ -267,8 +268,6 @@ def track_generalized_forces(sides_of, q, q_t, z_ref: float, rails: RailPose | N
     y_rel : float
         The centre's lateral position relative to its rails (in the rail frame), m.
     """
-    from exudyn_models.wheelset import _REF_ANGLES, angular_velocity_matrix
-
     (left, right), R_r, y_rel = track_contact_sides(sides_of, q, q_t, z_ref, rails, creep_velocity)
     fl_l, fl_r = flange_sides(flange, y_rel, 0.0 if rails is None else rails.g)
     e_y = R_r[:, 1]

@@ -127,6 +127,8 @@ from railcore.parameters import ConicalProfile, WheelRailProfiles
 from railcore.geometry.cone_knife_edge import cone_rail_contact, cross3
 from railcore.linear_system import LinearSystem
 
+from exudyn_models.node_rotations import REF_ANGLES as _REF_ANGLES  # noqa: F401 - re-exported
+from exudyn_models.node_rotations import angular_velocity_matrix, rotation_xyz  # noqa: F401 - re-exported
 from exudyn_models.pose_contact import PoseProfileContact, pose_wrench
 from exudyn_models.profile_contact import TableContact, table_for_case, table_wrench
 from exudyn_models.wheel_contact import WheelContact
@@ -154,8 +156,6 @@ __all__ = [
 #: Coordinates of the returned linear systems (track axes, SI: m and rad).
 COORDINATES = ("x", "y", "z", "phi", "psi")
 
-#: Reference Tait-Bryan angles of the node: axle = local z -> track y.
-_REF_ANGLES = np.array([-0.5 * math.pi, 0.0, 0.0])
 #: Node coordinates kept in the linearization and their signs relative to (x, y, z, phi, psi).
 _KEEP = np.array([0, 1, 2, 3, 4])
 _SIGNS = np.array([1.0, 1.0, 1.0, 1.0, -1.0])
@@ -251,33 +251,9 @@ def check_case(case, *, allow_profiles: bool = False) -> None:
 
 
 # --------------------------------------------------------------------------------------
-# Kinematics helpers (pure numpy, also used by the tests)
+# Kinematics helpers (pure numpy, also used by the tests; the node rotations are in
+# exudyn_models.node_rotations)
 # --------------------------------------------------------------------------------------
-
-def rotation_xyz(angles) -> np.ndarray:
-    """Rotation matrix Rx(a0) Ry(a1) Rz(a2) of Tait-Bryan x-y-z angles (body -> track)."""
-    a0, a1, a2 = angles
-    c0, s0 = math.cos(a0), math.sin(a0)
-    c1, s1 = math.cos(a1), math.sin(a1)
-    c2, s2 = math.cos(a2), math.sin(a2)
-    return np.array([
-        [c1 * c2, -c1 * s2, s1],
-        [s0 * s1 * c2 + c0 * s2, -s0 * s1 * s2 + c0 * c2, -s0 * c1],
-        [-c0 * s1 * c2 + s0 * s2, c0 * s1 * s2 + s0 * c2, c0 * c1],
-    ])
-
-
-def angular_velocity_matrix(angles) -> np.ndarray:
-    """G with omega = G angles_t, omega in TRACK axes: columns e_x, Rx e_y, Rx Ry e_z."""
-    a0, a1, _ = angles
-    c0, s0 = math.cos(a0), math.sin(a0)
-    c1, s1 = math.cos(a1), math.sin(a1)
-    return np.array([
-        [1.0, 0.0, s1],
-        [0.0, c0, -s0 * c1],
-        [0.0, s0, c0 * c1],
-    ])
-
 
 def _normal_force(contact: ContactSettings, k_h: float, gap: float, gap_t: float) -> float:
     if gap >= 0.0:

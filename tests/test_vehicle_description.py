@@ -172,7 +172,7 @@ def test_suspended_wheelset_is_the_one_wheelset_vehicle():
     ({"primary.w2.left.k_xp": 1.0}, r"car.toml: primary.w2.left.k_xp: unknown key; allowed keys in "
                                     r"\[primary.w2.left\]: k_x_p"),
     ({"wheelset.w1.left.gamma": 0.1}, r"car.toml: wheelset.w1.left.gamma: unknown key; allowed keys in "
-                                      r"\[wheelset.w1.left\]: wheel$"),
+                                      r"\[wheelset.w1.left\]: wheel, hollow_depth, hollow_half_width, hollow_shoulder$"),
     ({"wheelset.m_w": None}, r"car.toml: wheelset.w1.m_w: missing required key .*give it in \[wheelset\] or "
                              r"\[wheelset.w1\]"),
     ({"wheelset.W": 1e5}, r"car.toml: wheelset.W: got 100000.0, but W is not given for a vehicle"),
@@ -354,10 +354,10 @@ def test_cli_runs_a_bogie_and_refuses_what_it_cannot_in_one_line(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["vehicle"] == "bogie" and out["labels"][0] == "bogie hunting"
     assert out["crossings"][0]["classification"]["groups"]
-    assert main(["nonlinear-speed", "manchester_trainset_3"]) == 2
+    assert main(["nonlinear-speed", "manchester_bogie", "--creep-coefficients", "hertz"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("railhunt: error: <built-in manchester_trainset_3>: model 'trainset': the time "
-                          "simulations") and "\n" not in err
+    assert err.startswith("railhunt: error: --creep-coefficients hertz: bogies and cars run with frozen")
+    assert "\n" not in err
     assert main(["cases"]) == 0
     out = capsys.readouterr().out
     assert "manchester_car" in out and "manchester_bogie" in out
