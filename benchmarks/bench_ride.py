@@ -5,7 +5,9 @@ native (compiled) against Exudyn (benchmarks/README.md, "bench_ride.py").
     .venv/bin/python benchmarks/bench_ride.py --skip-exudyn        # the native part only
     .venv/bin/python benchmarks/bench_ride.py --exudyn-length 60   # a shorter Exudyn stretch
 
-(a) Native: ``manchester_car`` on ``--length`` m (default 2000 m: 36 s simulated) of
+(a) Native: ``--case`` (default ``manchester_car``; ``high_speed_car`` is the built-in car that runs
+stably at 200 km/h: the Manchester car's nonlinear critical speed is 157 km/h and on this track it
+climbs its flange at 3.86 s) on ``--length`` m (default 2000 m: 36 s simulated) of
 ``german_high`` track, seed 0, 3-70 m, fade-in 20 m, at 200 km/h, the compiled engine as ``railhunt
 ride`` runs it (rtol 1e-6, derived outputs every 2 ms: floor and frame accelerations, guiding
 forces) and at rtol 1e-8 (the reference); median wall time of ``--repeats`` runs after a warm-up
@@ -45,21 +47,24 @@ def main(argv=None) -> int:
     p.add_argument("--speed-kmh", type=float, default=200.0, help="speed, km/h (default 200)")
     p.add_argument("--track", default="german_high", help="spectrum (default german_high)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--case", default="manchester_car", help="built-in car or case file (default manchester_car)")
     args = p.parse_args(argv)
 
     from native_model.vehicle.model import vehicle_model
     from native_model.vehicle.simulation import simulate
     from railcore.case_file import load_case
+    from railcore.track_input import wheelset_arms
     from validation.compare import nrms
     from validation.ride import RideSettings, assess_run
     from validation.ride_runs import build_track
 
     V = args.speed_kmh / 3.6
-    case = load_case("manchester_car")
+    case = load_case(args.case)
     model = vehicle_model(case, forces=case.contact_forces)
     track = build_track(args.track, length=args.length, seed=args.seed)
     t_end = args.length / V
-    settings = RideSettings(t_skip=(20.0 + 21.56) / V)
+    # skip until the last wheelset is past the 20 m fade-in
+    settings = RideSettings(t_skip=(20.0 - float(wheelset_arms(model.assembly).min())) / V)
 
     def native(rtol, length_t=t_end):
         t0 = time.perf_counter()
@@ -67,7 +72,7 @@ def main(argv=None) -> int:
                      track=track.track)
         return r, time.perf_counter() - t0
 
-    print(f"railhunt ride benchmark: manchester_car, {track.irregularity.source}, {args.length:g} m at "
+    print(f"railhunt ride benchmark: {case.name}, {track.irregularity.source}, {args.length:g} m at "
           f"{V:.3f} m/s ({t_end:.2f} s simulated); Python {platform.python_version()}, numpy {np.__version__}, "
           f"{platform.machine()}; load {os.getloadavg()[0]:.2f}", flush=True)
     print("(a) native, compiled engine, single-threaded")
