@@ -197,7 +197,7 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILI
                 break
             _, K = part_jacobians(model, V, q0=q)
             dq = -np.linalg.solve(K, r)
-            q, r, s = _damped_step(model, V, q, r, dq, k)
+            q, (r, s) = _damped_step(model, V, q, r, dq, k)
             k += 1
     except ContactTableRangeError as exc:
         raise ModelError(f"{model.name}: the steady-state Newton search at V = {V:g} m/s left a contact table after "
@@ -218,8 +218,10 @@ def _steady(model: VehicleModel, q, s, V: float, r, k: int, tol: float) -> Stead
                        iterations=k, tolerance=tol, wheelsets=_wheelset_offsets(model, q))
 
 
-def _damped_step(model: VehicleModel, V: float, q, r, dq, k: int):
-    """q + alpha dq with the largest alpha in 1, 1/2, ..., 2^-20 that lowers max |r| (eq. U2).
+def _damped_step(model: VehicleModel, V: float, q, r, dq, k: int, evaluate=_residual):
+    """(q + alpha dq, ``evaluate`` there) with the largest alpha in 1, 1/2, ..., 2^-20 that lowers
+    max |r| (eq. U2); ``evaluate(model, q, V)`` returns a tuple whose second-to-last entry is the
+    residual (:func:`_residual`'s (r, s), :func:`_at_rest`'s (q_ddot, M q_ddot, s)).
 
     The contact tables are smooth between their jumps only: a full step that lands beyond a jump
     meets another branch of the contact and Newton cycles between the two. Halving keeps each step
@@ -231,11 +233,11 @@ def _damped_step(model: VehicleModel, V: float, q, r, dq, k: int):
     for _ in range(21):
         trial = q + alpha * dq
         try:
-            r_t, s_t = _residual(model, trial, V)
+            values = evaluate(model, trial, V)
         except ContactTableRangeError:
-            r_t = None
-        if r_t is not None and float(np.max(np.abs(r_t))) < worst:
-            return trial, r_t, s_t
+            values = None
+        if values is not None and float(np.max(np.abs(values[-2]))) < worst:
+            return trial, values
         alpha *= 0.5
     raise ModelError(f"{model.name}: the steady-state Newton search stalled at V = {V:g} m/s after {k} iterations: "
                      f"no step along the Newton direction lowers the largest residual {worst:.6g} (N or N m, in "
@@ -295,15 +297,21 @@ def speed_independent(model: VehicleModel, steady: SteadyState, speeds) -> float
     return worst
 
 
-def _at_rest(model: VehicleModel, q, V: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(q_ddot, M q_ddot, s) of the forward dynamics at rest at pose q, every dashpot at rest."""
+def _rest_accelerations(model: VehicleModel, q, V: float) -> tuple[np.ndarray, np.ndarray]:
+    """(q_ddot, s) of the forward dynamics at rest at pose q, every dashpot at rest (s = d(q))."""
     from native_model.vehicle.dynamics import dynamics
-    from native_model.vehicle.part_jacobians import mass_matrix
 
     z = np.zeros(model.n_dof)
     s = steady_states(model, states(model, q, z, V)) if model.dampers else None
-    qdd = dynamics(model, q, z, V, s=s).q_ddot
-    return qdd, mass_matrix(model, q0=q) @ qdd, (np.zeros(0) if s is None else s)
+    return dynamics(model, q, z, V, s=s).q_ddot, (np.zeros(0) if s is None else s)
+
+
+def _at_rest(model: VehicleModel, q, V: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q_ddot, M q_ddot, s) at rest at pose q: M q_ddot is the residual in force units (U6)."""
+    from native_model.vehicle.part_jacobians import mass_matrix
+
+    qdd, s = _rest_accelerations(model, q, V)
+    return qdd, mass_matrix(model, q0=q) @ qdd, s
 
 
 def run_steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILIBRIUM_RTOL,
@@ -352,23 +360,9 @@ def run_steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQ
             for i in range(n):
                 e = np.zeros(n)
                 e[i] = h
-                J[:, i] = (_at_rest(model, q + e, V)[0] - _at_rest(model, q - e, V)[0]) / (2.0 * h)
-            dq = -np.linalg.solve(J, qdd)
-            alpha, best = 1.0, float(abs(r[worst]))
-            for _ in range(21):  # (U2): the largest of 1, 1/2, ... that lowers max |M q_ddot|
-                try:
-                    trial = _at_rest(model, q + alpha * dq, V)
-                except ContactTableRangeError:
-                    trial = None
-                if trial is not None and float(np.max(np.abs(trial[1]))) < best:
-                    break
-                alpha *= 0.5
-            else:
-                raise ModelError(f"{model.name}: the run's steady-state Newton search stalled at V = {V:g} m/s after "
-                                 f"{k} iterations (largest residual {best:.6g} N or N m in {model.coordinates[worst]}). "
-                                 f"{_near_jump(model, q)}")
-            q = q + alpha * dq
-            qdd, r, s = trial
+                plus, minus = _rest_accelerations(model, q + e, V)[0], _rest_accelerations(model, q - e, V)[0]
+                J[:, i] = (plus - minus) / (2.0 * h)
+            q, (qdd, r, s) = _damped_step(model, V, q, r, -np.linalg.solve(J, qdd), k, _at_rest)
             k += 1
     except ContactTableRangeError as exc:
         raise ModelError(f"{model.name}: the run's steady-state Newton search at V = {V:g} m/s left a contact table "
