@@ -304,6 +304,15 @@ def test_clear_errors(uneven):
         steady_state(model, V, max_iter=1)
     with pytest.raises(ModelError, match=r"left a contact table after 0 iterations .*y = 0.02 m is outside"):
         steady_state(model, V, start={"w1.y": 0.02})
+    # the run's Newton (U6) shares the loop and words its failures as its own search
+    from native_model.vehicle.steady_state import run_steady_state
+
+    with pytest.raises(ModelError, match=r"the run's steady-state Newton search did not converge at V = 50 m/s: "
+                                         r"after 0 iterations the largest residual is .* \(tolerance [^;]* N\)$"):
+        run_steady_state(model, V, max_iter=0)
+    with pytest.raises(ModelError, match=r"the run's steady-state Newton search at V = 50 m/s left a contact table "
+                                         r"after 0 iterations \(.*y = 0.02 m is outside.*\)$"):
+        run_steady_state(model, V, start={"w1.y": 0.02})
     # a direction along which the residual only grows (the Newton step reversed): the halving finds
     # no lower residual and says so, with where the tabulated wheelsets stand against their jumps
     # (these cone tables have none; on S1002 it names the jump the vehicle sits on, docs)

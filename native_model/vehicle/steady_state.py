@@ -186,30 +186,50 @@ def steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQUILI
         raise ValueError(f"{model.name}: speed must be finite and positive (m/s), got {V!r}")
     q = _start(model, start)
     tol = equilibrium_tolerance(model, rtol)
+
+    def direction(q, values):
+        _, K = part_jacobians(model, V, q0=q)
+        return -np.linalg.solve(K, values[0])
+
+    q, (r, s), k = _newton(model, V, q, tol, max_iter, _residual, direction, "the steady-state Newton search",
+                           "a singular stiffness after {k} iterations (a body without static support?)",
+                           table_hint=": the vehicle has no steady run on its treads, or the start is too far from it",
+                           show_pose=True)
+    return _steady(model, q, s, V, r, k, tol)
+
+
+def _newton(model: VehicleModel, V: float, q, tol: float, max_iter: int, evaluate, direction, what: str,
+            singular: str, table_hint: str = "", show_pose: bool = False):
+    """Newton's loop shared by :func:`steady_state` (U1) and :func:`run_steady_state` (U6).
+
+    ``evaluate(model, q, V)`` returns a tuple whose second-to-last entry is the residual (N or N m),
+    ``direction(q, values)`` the Newton step from it; each step is damped by :func:`_damped_step`.
+    Returns (q, values, iterations) once max |r| <= ``tol``; otherwise ModelError worded with
+    ``what`` (the search's name), ``singular`` (the singular matrix, formatted with ``k``),
+    ``table_hint`` after a contact table is left, and the last pose if ``show_pose``.
+    """
     k = 0
     try:
-        r, s = _residual(model, q, V)
+        values = evaluate(model, q, V)
         while True:
+            r = values[-2]
             worst = int(np.argmax(np.abs(r)))
             if abs(r[worst]) <= tol:
-                return _steady(model, q, s, V, r, k, tol)
+                return q, values, k
             if k == max_iter:
                 break
-            _, K = part_jacobians(model, V, q0=q)
-            dq = -np.linalg.solve(K, r)
-            q, (r, s) = _damped_step(model, V, q, r, dq, k)
+            q, values = _damped_step(model, V, q, r, direction(q, values), k, evaluate)
             k += 1
     except ContactTableRangeError as exc:
-        raise ModelError(f"{model.name}: the steady-state Newton search at V = {V:g} m/s left a contact table after "
-                         f"{k} iterations ({exc}): the vehicle has no steady run on its treads, or the start "
-                         "is too far from it") from None
+        raise ModelError(f"{model.name}: {what} at V = {V:g} m/s left a contact table after {k} iterations "
+                         f"({exc}){table_hint}") from None
     except np.linalg.LinAlgError:
-        raise ModelError(f"{model.name}: the steady-state Newton search at V = {V:g} m/s met a singular stiffness "
-                         f"after {k} iterations (a body without static support?)") from None
-    raise ModelError(f"{model.name}: the steady-state Newton search did not converge at V = {V:g} m/s: after "
-                     f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
-                     f"{model.coordinates[worst]} (tolerance {tol:.3g} N); last pose "
-                     + ", ".join(f"{c} {v:.6g}" for c, v in zip(model.coordinates, q)))
+        raise ModelError(f"{model.name}: {what} at V = {V:g} m/s met " + singular.format(k=k)) from None
+    message = (f"{model.name}: {what} did not converge at V = {V:g} m/s: after {max_iter} iterations the largest "
+               f"residual is {r[worst]:.6g} (N or N m) in {model.coordinates[worst]} (tolerance {tol:.3g} N)")
+    if show_pose:
+        message += "; last pose " + ", ".join(f"{c} {v:.6g}" for c, v in zip(model.coordinates, q))
+    raise ModelError(message)
 
 
 def _steady(model: VehicleModel, q, s, V: float, r, k: int, tol: float) -> SteadyState:
@@ -347,32 +367,19 @@ def run_steady_state(model: VehicleModel, V: float, start=None, rtol: float = EQ
     q = _start(model, start)
     tol = equilibrium_tolerance(model, rtol)
     n, h = model.n_dof, RUN_JACOBIAN_STEP
-    k = 0
-    try:
-        qdd, r, s = _at_rest(model, q, V)
-        while True:
-            worst = int(np.argmax(np.abs(r)))
-            if abs(r[worst]) <= tol:
-                return _steady(model, q, s, V, r, k, tol)
-            if k == max_iter:
-                break
-            J = np.empty((n, n))
-            for i in range(n):
-                e = np.zeros(n)
-                e[i] = h
-                plus, minus = _rest_accelerations(model, q + e, V)[0], _rest_accelerations(model, q - e, V)[0]
-                J[:, i] = (plus - minus) / (2.0 * h)
-            q, (qdd, r, s) = _damped_step(model, V, q, r, -np.linalg.solve(J, qdd), k, _at_rest)
-            k += 1
-    except ContactTableRangeError as exc:
-        raise ModelError(f"{model.name}: the run's steady-state Newton search at V = {V:g} m/s left a contact table "
-                         f"after {k} iterations ({exc})") from None
-    except np.linalg.LinAlgError:
-        raise ModelError(f"{model.name}: the run's steady-state Newton search at V = {V:g} m/s met a singular "
-                         f"Jacobian after {k} iterations") from None
-    raise ModelError(f"{model.name}: the run's steady-state Newton search did not converge at V = {V:g} m/s: after "
-                     f"{max_iter} iterations the largest residual is {r[worst]:.6g} (N or N m) in "
-                     f"{model.coordinates[worst]} (tolerance {tol:.3g} N)")
+
+    def direction(q, values):
+        J = np.empty((n, n))
+        for i in range(n):
+            e = np.zeros(n)
+            e[i] = h
+            plus, minus = _rest_accelerations(model, q + e, V)[0], _rest_accelerations(model, q - e, V)[0]
+            J[:, i] = (plus - minus) / (2.0 * h)
+        return -np.linalg.solve(J, values[0])
+
+    q, (_, r, s), k = _newton(model, V, q, tol, max_iter, _at_rest, direction,
+                              "the run's steady-state Newton search", "a singular Jacobian after {k} iterations")
+    return _steady(model, q, s, V, r, k, tol)
 
 
 __all__ = ["CENTRED_TOL", "equilibrium_tolerance", "MAX_ITERATIONS", "EQUILIBRIUM_RTOL", "SteadyState", "run_steady_state",
