@@ -42,8 +42,9 @@ import scipy.sparse as sp
 
 from railcore.critical_speed import CriticalSpeed, CriticalSpeedResult, crossing_description
 
-__all__ = ["DEFAULT_K", "DEFAULT_MERGE", "DEFAULT_SEED_DEPTH", "DEFAULT_SEED_ZETA", "LeastDamped", "SparseLaurentFamily",
-           "find_critical_speeds_sparse", "least_damped", "merged_frequencies"]
+__all__ = ["DEFAULT_K", "DEFAULT_MERGE", "DEFAULT_SEED_DEPTH", "DEFAULT_SEED_ZETA", "Cluster", "ComponentSpace",
+           "LeastDamped", "SparseLaurentFamily", "check_rightmost", "component_clusters", "find_critical_speeds_cms",
+           "find_critical_speeds_sparse", "least_damped", "least_damped_cms", "merged_frequencies", "refine_block"]
 
 #: eigenvalues asked per shift (ARPACK's k)
 DEFAULT_K = 24
@@ -76,6 +77,10 @@ class SparseLaurentFamily:
         The n generalized coordinates; the state is [q; q'; s] (n + n + m = N).
     mass_blocks : tuple of (slice, ndarray)
         The mass matrix's diagonal blocks (where in q, kg or kg m^2), for kinetic energies.
+    components : tuple of int arrays, optional
+        A partition of the states into components (a trainset's cars: each car's q, q' and s,
+        a coupler's damper states with the car ahead of it), the blocks of the component mode
+        synthesis (T14); empty: no partition known (only the Arnoldi search then).
     """
 
     A0: sp.csr_matrix
@@ -83,6 +88,7 @@ class SparseLaurentFamily:
     A_lin: sp.csr_matrix
     coordinates: tuple[str, ...]
     mass_blocks: tuple = ()
+    components: tuple = ()
     _pattern: sp.csr_matrix = field(init=False, repr=False)
     _data: tuple = field(init=False, repr=False)
 
@@ -113,6 +119,12 @@ class SparseLaurentFamily:
         object.__setattr__(self, "A_inv", parts[1])
         object.__setattr__(self, "A_lin", parts[2])
         object.__setattr__(self, "coordinates", tuple(self.coordinates))
+        comps = tuple(np.asarray(c, dtype=np.int64) for c in self.components)
+        if comps:
+            every = np.sort(np.concatenate(comps))
+            if every.size != N or np.any(every != np.arange(N)):
+                raise ValueError("components must partition the states 0 .. N-1")
+        object.__setattr__(self, "components", comps)
 
     @property
     def n_states(self) -> int:
@@ -392,3 +404,376 @@ def _describe(family, V, eigenvalue, vector, pair, direction) -> CriticalSpeed:
     """A CriticalSpeed from the crossing eigenvalue and its eigenvector (as the dense search's)."""
     return crossing_description(V, eigenvalue, np.asarray(vector)[:family.n_dof], family.coordinates, pair,
                                 direction)
+
+
+# --------------------------------------------------------------------------------------------------
+# Component mode synthesis and the balanced block refinement (T14-T17)
+# --------------------------------------------------------------------------------------------------
+
+#: Ritz vectors of a cluster refined together (the block of the shift-invert subspace iteration, T16)
+CMS_BLOCK = 8
+#: the refinement stops at ||A x - lambda x|| <= CMS_RES_TOL ||A||_1 ||x|| in the balanced coordinates
+#: (measured at N = 100, 96.7 m/s: 9e-11 meant 4e-8 1/s of eigenvalue error, 2.2e-13 3.5e-12 1/s; the
+#: rounding floor is 1e-17 to 1e-14), or when the rightmost Ritz value stops moving (1e-13 relative)
+CMS_RES_TOL = 1e-12
+#: block iterations at most per refinement (measured: 2 to 4)
+CMS_MAXIT = 12
+#: each new shift is the current rightmost Ritz value pushed right by this (1/s): never on an eigenvalue
+CMS_DELTA = 1e-5
+#: clusters whose synthesis estimate lies within this (1/s) of the best one are refined at each scan
+#: speed (the synthesis error measured 3e-5 to 4e-5 1/s, N = 10 and 100)
+CMS_MARGIN = 0.05
+#: the components' modes closer than this (1/s) form one cluster (the end cars' version of a mode lies
+#: within 2e-3 of the inner cars'; the Manchester car's two hunting modes are 0.06 apart)
+CMS_MERGE = 0.02
+#: the check at a crossing (T17): shift-invert Arnoldi at this distance (1/s) right of the crossing
+#: eigenvalue, CMS_CHECK_K eigenvalues
+CMS_CHECK_OFFSET = 0.01
+CMS_CHECK_K = 12
+#: the check fails on an eigenvalue more than this (1/s) right of the followed one (ARPACK's own error
+#: there measured 3e-8 1/s at tol 1e-10; 1e-6 1/s is 7e-6 m/s of V_cr)
+CMS_CHECK_MARGIN = 1e-6
+
+
+class ComponentSpace:
+    """The component structure of a :class:`SparseLaurentFamily` with ``components`` (T14): the
+    family permuted component by component and, for each component, where its diagonal block's
+    entries lie in the permuted CSR data (so that the blocks of A(V) cost one gather per speed)."""
+
+    def __init__(self, family: SparseLaurentFamily):
+        if not family.components:
+            raise ValueError("the component mode synthesis needs the family's components (a trainset's cars)")
+        self.family = family
+        self.perm = np.concatenate(family.components)
+        sizes = np.array([c.size for c in family.components])
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        p = self.perm
+        self.permuted = SparseLaurentFamily(family.A0[p][:, p], family.A_inv[p][:, p], family.A_lin[p][:, p],
+                                            family.coordinates)
+        pat = self.permuted._pattern.tocoo()
+        owner = np.searchsorted(self.offsets, np.arange(p.size), side="right") - 1
+        ro, co = owner[pat.row], owner[pat.col]
+        inside = ro == co  # an entry inside a diagonal block (CSR order: pat.data index = position)
+        self._blocks = []
+        for i in range(sizes.size):
+            where = np.flatnonzero(inside & (ro == i))
+            self._blocks.append((pat.row[where] - self.offsets[i], pat.col[where] - self.offsets[i], where))
+        self.owner = owner
+
+    @property
+    def n_components(self) -> int:
+        return self.offsets.size - 1
+
+    def matrix(self, V: float) -> sp.csr_matrix:
+        """A(V) in the component order (CSR)."""
+        return self.permuted.state_matrix(V)
+
+    def diagonal_blocks(self, Ap: sp.csr_matrix) -> list:
+        """The components' dense diagonal blocks D_i of A (component order)."""
+        out = []
+        for i, (r, c, where) in enumerate(self._blocks):
+            m = int(self.offsets[i + 1] - self.offsets[i])
+            D = np.zeros((m, m))
+            D[r, c] = Ap.data[where]
+            out.append(D)
+        return out
+
+    def original(self, x: np.ndarray) -> np.ndarray:
+        """A vector of the component order in the family's own state order."""
+        out = np.empty_like(x)
+        out[self.perm] = x
+        return out
+
+
+@dataclass
+class Cluster:
+    """One cluster of the synthesis (T15): the components' modes merged, their basis and estimates.
+
+    Attributes
+    ----------
+    theta : ndarray of complex
+        The eigenvalues of the oblique projection B = W^H A Q (1/s): the synthesis estimates.
+    Q : scipy.sparse matrix (n_states, m)
+        The components' right eigenvectors placed in their components (component order).
+    B : ndarray (m, m)
+        The projection W^H A Q.
+    scale : ndarray (n_states,)
+        The balancing s (T16): A is refined as S^-1 A S, S = diag(scale).
+    car_modes : ndarray of complex
+        The components' own eigenvalues that the cluster merges (1/s).
+    """
+
+    theta: np.ndarray
+    Q: sp.spmatrix
+    B: np.ndarray
+    scale: np.ndarray
+    car_modes: np.ndarray
+
+    @property
+    def rightmost(self) -> complex:
+        return complex(self.theta[np.argmax(self.theta.real)])
+
+    def ritz_vectors(self, sigma: complex, count: int) -> np.ndarray:
+        """The ``count`` Ritz vectors Q y of the estimates nearest sigma, in the balanced coordinates
+        (x~ = S^-1 Q y), as columns."""
+        theta, Y = np.linalg.eig(self.B)
+        near = np.argsort(np.abs(theta - sigma))[:count]
+        return (self.Q @ Y[:, near]) / self.scale[:, None]
+
+
+def component_clusters(space: ComponentSpace, Ap, *, depth: float = DEFAULT_SEED_DEPTH,
+                       zeta: float = DEFAULT_SEED_ZETA, merge: float = CMS_MERGE) -> list:
+    """The synthesis (T14, T15) at one speed: each distinct diagonal block's eigenvalues with left
+    and right vectors (equal cars share one), the least-damped of them (within ``depth`` 1/s of the
+    largest real part of all blocks, or damping ratio below ``zeta``; upper half-plane), merged
+    into clusters within ``merge`` (1/s) of each other, and per cluster the oblique projection
+    W^H A Q of the modes placed in their components, its eigenvalues and the balancing (T16)."""
+    import scipy.linalg as sl
+
+    blocks = space.diagonal_blocks(Ap)
+    kinds, cache = [], {}
+    for D in blocks:
+        key = D.tobytes()
+        if key not in cache:
+            mu, W, R = sl.eig(D, left=True, right=True)
+            cache[key] = (mu, W, R)
+        kinds.append(key)
+    top = max(float(np.max(v[0].real)) for v in cache.values())
+    chosen = {}
+    for key, (mu, W, R) in cache.items():
+        j = np.flatnonzero((mu.imag >= 0.0) & ((mu.real > top - depth) | (-mu.real < zeta * np.abs(mu))))
+        chosen[key] = j
+    # the clusters: single linkage of the chosen component eigenvalues within ``merge``
+    keys = list(chosen)
+    modes = np.concatenate([cache[k][0][chosen[k]] for k in keys])
+    where = [(k, int(j)) for k in keys for j in chosen[k]]
+    label = np.arange(modes.size)
+    for a in range(modes.size):
+        for b in range(a):
+            if abs(modes[a] - modes[b]) <= merge and label[a] != label[b]:
+                label[label == label[a]] = label[b]
+    by_label: dict = {}
+    for (key, j), lab in zip(where, label):
+        mu, W, R = cache[key]
+        v, w = R[:, j], W[:, j]
+        by_label.setdefault(int(lab), {}).setdefault(key, []).append((v, w / np.conj(np.vdot(w, v))))  # w^H v = 1
+    N = Ap.shape[0]
+    out = []
+    for lab, per_kind in by_label.items():
+        rows, cols, qv, wv, comp = [], [], [], [], []
+        m = 0
+        for i, key in enumerate(kinds):
+            r = np.arange(space.offsets[i], space.offsets[i + 1])
+            for v, w in per_kind.get(key, ()):
+                rows.append(r)
+                cols.append(np.full(r.size, m))
+                qv.append(v)
+                wv.append(w)
+                comp.append(i)
+                m += 1
+        if m == 0:
+            continue
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        Q = sp.csc_matrix((np.concatenate(qv), (rows, cols)), shape=(N, m))
+        Wm = sp.csc_matrix((np.concatenate(wv), (rows, cols)), shape=(N, m))
+        B = (Wm.conj().T @ (Ap @ Q)).toarray()
+        scale = _balance(B, np.array(comp), space)
+        out.append(Cluster(np.linalg.eigvals(B), Q, B, scale, modes[label == lab]))
+    return out
+
+
+def _balance(B: np.ndarray, comp: np.ndarray, space: ComponentSpace) -> np.ndarray:
+    """The balancing of (T16): per component a scalar s_i with s_i+1 / s_i = sqrt(|B_i+1,i| / |B_i,i+1|)
+    (the coupling between neighbouring components in the projection, Frobenius norms), so that
+    S^-1 A S couples the chain equally both ways; 1 across a link without coupling. ``comp``: each
+    column's component, non-decreasing."""
+    n_c = space.n_components
+    start = np.searchsorted(comp, np.arange(n_c + 1))
+    s = np.ones(n_c)
+    for i in range(n_c - 1):
+        a, b, c = start[i], start[i + 1], start[i + 2]
+        up = np.linalg.norm(B[a:b, b:c]) if a < b < c else 0.0
+        dn = np.linalg.norm(B[b:c, a:b]) if a < b < c else 0.0
+        s[i + 1] = s[i] * (math.sqrt(dn / up) if up > 0.0 and dn > 0.0 else 1.0)
+    s /= np.max(s)
+    return s[space.owner]
+
+
+def _norm1(A) -> float:
+    return float(abs(A).sum(axis=0).max())
+
+
+def refine_block(As, X, sigma: complex, *, tol: float = CMS_RES_TOL, maxit: int = CMS_MAXIT,
+                 delta: float = CMS_DELTA, move: bool = True):
+    """Block shift-invert subspace iteration with Rayleigh-Ritz (T16) on the balanced ``As``: X <-
+    orth((As - sigma I)^-1 X), the Ritz pairs of X^H As X; with ``move`` each iteration shifts to
+    the rightmost Ritz value + ``delta`` (one sparse LU per shift), until that value's residual is
+    below ``tol`` ||As||_1.
+
+    Returns
+    -------
+    (ritz values, ritz vectors (unit columns), index of the rightmost, its residual, iterations, the block X)
+    """
+    from scipy.sparse.linalg import splu
+
+    N = As.shape[0]
+    eye = sp.eye(N, format="csc")
+    norm = _norm1(As)
+    X, _ = np.linalg.qr(np.asarray(X, dtype=complex))
+    lu = None
+    prev = None
+    for it in range(1, maxit + 1):
+        if lu is None or move:
+            lu = splu((As - sigma * eye).tocsc(), permc_spec="MMD_ATA")
+        X, _ = np.linalg.qr(lu.solve(X))
+        AX = As @ X
+        theta, Y = np.linalg.eig(X.conj().T @ AX)
+        Y /= np.linalg.norm(Y, axis=0)
+        res = np.linalg.norm(AX @ Y - (X @ Y) * theta, axis=0) / norm
+        k = int(np.argmax(theta.real))
+        if res[k] <= tol or (prev is not None and abs(theta[k] - prev) <= 1e-13 * max(1.0, abs(prev))
+                             and res[k] <= 1e3 * tol):
+            break
+        prev = complex(theta[k])
+        if move:
+            sigma = complex(theta[k]) + delta
+    return theta, X @ Y, k, float(res[k]), it, X
+
+
+def least_damped_cms(space: ComponentSpace, V: float, *, block: int = CMS_BLOCK, margin: float = CMS_MARGIN,
+                     depth: float = DEFAULT_SEED_DEPTH, zeta: float = DEFAULT_SEED_ZETA,
+                     merge: float = CMS_MERGE):
+    """The least-damped eigenvalues at the speed V by the synthesis (T14, T15) and the balanced
+    block refinement (T16) of every cluster within ``margin`` (1/s) of the best estimate.
+
+    Returns
+    -------
+    (LeastDamped with the refined clusters' converged Ritz values (residual below 1e3 CMS_RES_TOL) and
+    the other clusters' synthesis estimates, the refined state of the rightmost cluster: a dict with
+    ``"block"``, ``"scale"``, ``"cluster"``, ``"vector"`` (its eigenvector, family order))
+    """
+    Ap = space.matrix(V)
+    clusters = component_clusters(space, Ap, depth=depth, zeta=zeta, merge=merge)
+    best = max(c.rightmost.real for c in clusters)
+    found, solves, state, sig, rad = [], 0, None, [], []
+    for c in clusters:
+        if c.rightmost.real < best - margin:
+            found.append(c.theta)
+            continue
+        As = _balanced(Ap, c.scale)
+        sigma = c.rightmost + CMS_DELTA
+        theta, vec, k, res, it, X = refine_block(As, c.ritz_vectors(sigma, block), sigma)
+        solves += it
+        ok = np.abs(np.linalg.norm(As @ vec - vec * theta, axis=0)) <= 1e3 * CMS_RES_TOL * _norm1(As)
+        ok[k] = True
+        found.append(theta[ok])
+        sig.append(sigma)
+        rad.append(float(np.max(np.abs(theta - sigma))))
+        if state is None or theta[k].real > state["eigenvalue"].real:
+            state = {"eigenvalue": complex(theta[k]), "block": X, "scale": c.scale, "cluster": c,
+                     "vector": space.original(c.scale * vec[:, k])}
+    lam = np.concatenate(found)
+    lam = lam[lam.imag >= -1e-9 * np.maximum(1.0, np.abs(lam))]
+    lam = lam[np.argsort(-lam.real, kind="stable")]
+    return LeastDamped(lam, None, np.array(sig), np.array(rad), solves), state
+
+
+def _balanced(Ap, scale):
+    """S^-1 A S (T16), S = diag(scale)."""
+    return (sp.diags(1.0 / scale) @ Ap @ sp.diags(scale)).tocsr()
+
+
+def check_rightmost(space: ComponentSpace, V: float, state: dict, *, offset: float = CMS_CHECK_OFFSET,
+                    k: int = CMS_CHECK_K):
+    """The check at a crossing (T17), independent of the synthesis: shift-invert Arnoldi (ARPACK,
+    random start) on the balanced matrix at sigma = lambda_c + ``offset``, the k eigenvalues
+    nearest sigma. Every eigenvalue in the disc |z - sigma| < r (r: the distance of the farthest
+    found) is among them (as for T8).
+
+    Returns
+    -------
+    (the rightmost found eigenvalue (1/s), r (1/s))
+    """
+    As = _balanced(space.matrix(V), state["scale"])
+    sigma = complex(state["eigenvalue"]) + offset
+    lam, _ = _shift_invert(As, sigma, k, False, tol=1e-10)
+    if lam.size == 0:
+        return None, 0.0
+    return complex(lam[np.argmax(lam.real)]), float(np.max(np.abs(lam - sigma)))
+
+
+def find_critical_speeds_cms(family: SparseLaurentFamily, V_min: float, V_max: float, *, n_scan: int = 8,
+                             tol: float = 1e-6, coordinate_pair: tuple[str, str] = ("y", "psi"),
+                             check: bool = True, progress=None) -> CriticalSpeedResult:
+    """Every sign change of g(V) = max Re lambda (T9) in [V_min, V_max] by the component mode
+    synthesis and the balanced block refinement (T14-T16), each refined to ``tol`` (m/s) by Brent's
+    method on the crossing cluster's rightmost eigenvalue, followed from speed to speed by its
+    block; ``check``: the crossing cluster's whole basis at the crossing (T17), a RuntimeError if it
+    holds an eigenvalue right of the followed one.
+
+    Parameters and result as :func:`find_critical_speeds_sparse` (the family must have
+    ``components``; ``n_evaluations``: block iterations, one sparse LU each).
+    """
+    from scipy.optimize import brentq
+
+    if not (0.0 < V_min < V_max and math.isfinite(V_max)):
+        raise ValueError(f"need 0 < V_min < V_max (m/s), got {V_min!r}, {V_max!r}")
+    if isinstance(n_scan, bool) or not isinstance(n_scan, (int, np.integer)) or n_scan < 2:
+        raise ValueError(f"n_scan must be an integer >= 2, got {n_scan!r}")
+    space = ComponentSpace(family)
+    speeds = np.linspace(V_min, V_max, int(n_scan))
+    count = [0]
+    scans, states = [], []
+    for V in speeds:
+        ld, state = least_damped_cms(space, V)
+        count[0] += ld.solves
+        scans.append(ld)
+        states.append(state)
+        if progress is not None:
+            progress(f"  V = {V:8.3f} m/s: g = {ld.growth:+.6g} 1/s ({ld.solves} block iterations)")
+    growth = np.array([s.growth for s in scans])
+    unstable = growth >= 0.0
+
+    def follow(V: float, st: dict) -> dict:
+        """The followed cluster's rightmost eigenvalue at V from the block of the last speed (T16)."""
+        As = _balanced(space.matrix(V), st["scale"])
+        theta, vec, k, res, it, X = refine_block(As, st["block"], st["eigenvalue"] + CMS_DELTA)
+        count[0] += it
+        return {**st, "eigenvalue": complex(theta[k]), "block": X,
+                "vector": space.original(st["scale"] * vec[:, k])}
+
+    crossings = []
+    for i in np.flatnonzero(unstable[:-1] != unstable[1:]):
+        lo, hi = float(speeds[i]), float(speeds[i + 1])
+        j = i + 1 if unstable[i + 1] else i  # start from the unstable end's rightmost
+        st = [states[j]]
+
+        def g(V):
+            if V in (lo, hi):
+                return float(growth[i] if V == lo else growth[i + 1])
+            st[0] = follow(V, st[0])
+            return st[0]["eigenvalue"].real
+        V_star = float(brentq(g, lo, hi, xtol=tol, rtol=4.0 * np.finfo(float).eps, maxiter=200))
+        if min(V_star - lo, hi - V_star) <= 2.0 * tol:
+            raise RuntimeError(f"component-synthesis critical-speed search: the crossing mode followed from "
+                               f"{states[j]['eigenvalue']:.6g} 1/s has no root inside [{lo:.6g}, {hi:.6g}] m/s")
+        final = follow(V_star, st[0])
+        lam = final["eigenvalue"]
+        if check:
+            top, r = check_rightmost(space, V_star, final)
+            if progress is not None:
+                progress(f"  check at {V_star:.6f} m/s: the {CMS_CHECK_K} eigenvalues within {r:.3g} 1/s of "
+                         f"sigma = lambda_c + {CMS_CHECK_OFFSET:g}, rightmost {top}")
+            if top is None or top.real > lam.real + CMS_CHECK_MARGIN:
+                raise RuntimeError(f"component-synthesis critical-speed search at {V_star:.6g} m/s: the crossing "
+                                   f"cluster has an eigenvalue {top} right of the followed one {lam:.10g}")
+        crossings.append(_describe(family, V_star, lam, final["vector"], coordinate_pair,
+                                   direction=1 if unstable[i + 1] else -1))
+    status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")
+    width = max((s.eigenvalues.size for s in scans), default=0)
+    table = np.full((speeds.size, width), np.nan + 0j)
+    for r_, s in enumerate(scans):
+        table[r_, :s.eigenvalues.size] = s.eigenvalues
+    return CriticalSpeedResult(status=status, crossings=tuple(crossings), V_min=float(V_min), V_max=float(V_max),
+                               zeta_min=0.0, excluded_modes=(), scan_speeds=speeds, scan_growth=growth,
+                               scan_eigenvalues=table, n_evaluations=count[0], coordinates=family.coordinates)

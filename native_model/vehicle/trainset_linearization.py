@@ -49,6 +49,7 @@ from railcore.sparse_critical_speed import (
     DEFAULT_MERGE,
     DEFAULT_SEED_DEPTH,
     SparseLaurentFamily,
+    find_critical_speeds_cms,
     find_critical_speeds_sparse,
     merged_frequencies,
 )
@@ -67,6 +68,12 @@ _TRANSLATION = {"x": 0, "y": 1, "z": 2}
 _ROTATION = {"phi": 0, "chi": 1, "psi": 2}
 
 
+def _unit_cross(axis: int, a) -> np.ndarray:
+    """e_axis x a (written out: np.cross costs 0.4 ms a call, and a 100-car train makes 1800)."""
+    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+    return np.array([(0.0, -az, ay), (az, 0.0, -ax), (-ay, ax, 0.0)][axis])
+
+
 def point_jacobian(body, arm) -> np.ndarray:
     """J_P (3 x n_b) of (T12): the first-order displacement of the point at ``arm`` (m, from the CG,
     vehicle axes) per unit coordinate of the floating ``body`` (:class:`railcore.vehicle_assembly.Body`,
@@ -77,7 +84,7 @@ def point_jacobian(body, arm) -> np.ndarray:
         if c in _TRANSLATION:
             J[_TRANSLATION[c], j] = 1.0
         elif c in _ROTATION:
-            J[:, j] = np.cross(np.eye(3)[_ROTATION[c]], arm)
+            J[:, j] = _unit_cross(_ROTATION[c], arm)
         else:
             raise ModelError(f"body {body.name}: coordinate {c!r} is not a floating body's")
     return J
@@ -97,6 +104,8 @@ class CouplerBlocks:
     G : scipy.sparse.csr_matrix (m_c, n)
     E : ndarray (m_c,)
         The dampers' first-order blocks (H = 0): F in N/m, G and E in 1/s.
+    front_car : tuple of int
+        Each damper state's coupler's front car (1-based): the component it joins (T14).
     """
 
     K: sp.csr_matrix
@@ -105,6 +114,7 @@ class CouplerBlocks:
     F: sp.csr_matrix
     G: sp.csr_matrix
     E: np.ndarray
+    front_car: tuple = ()
 
 
 def coupler_blocks(assembly) -> CouplerBlocks:
@@ -116,6 +126,7 @@ def coupler_blocks(assembly) -> CouplerBlocks:
     bodies = {b.name: b for b in assembly.bodies}
     Kr, Kc, Kv, Cv = [], [], [], []
     F_rows, F_cols, F_vals, G_rows, G_cols, G_vals, E, names = [], [], [], [], [], [], [], []
+    front_car = []
     for c in vehicle.couplers:
         front, rear = bodies[f"c{c.index}.c"], bodies[f"c{c.index + 1}.c"]
         cols = np.concatenate([np.arange(slices[front.name].start, slices[front.name].stop),
@@ -139,6 +150,7 @@ def coupler_blocks(assembly) -> CouplerBlocks:
         for dmp in coupler_dampers(c, front, rear):
             i = len(names)
             names.append(dmp.name)
+            front_car.append(int(c.index))
             D = np.hstack([-point_jacobian(front, dmp.arm_upper), point_jacobian(rear, dmp.arm_lower)])
             dq = dmp.axis @ D  # d = e . D q
             f_d = maxwell_force(dmp, 1.0, 0.0)  # per unit elongation (s = 0)
@@ -163,7 +175,7 @@ def coupler_blocks(assembly) -> CouplerBlocks:
     m = len(names)
     F = sp.csr_matrix((F_vals, (F_rows, F_cols)), shape=(n, m))
     G = sp.csr_matrix((G_vals, (G_rows, G_cols)), shape=(m, n))
-    return CouplerBlocks(K, C, tuple(names), F, G, np.array(E, dtype=float))
+    return CouplerBlocks(K, C, tuple(names), F, G, np.array(E, dtype=float), tuple(front_car))
 
 
 @dataclass(frozen=True)
@@ -304,7 +316,16 @@ def assemble_sparse_family(assembly, families, car_of) -> SparseLaurentFamily:
         A = sp.csr_matrix((v, (r, c)), shape=(N, N))  # duplicates summed: a car's block + its couplers'
         A.eliminate_zeros()
         parts.append(A)
-    return SparseLaurentFamily(parts[0], parts[1], parts[2], assembly.coordinates, tuple(mass_blocks))
+    # the components of the mode synthesis (T14): car i's q, q', s and the dampers of the coupler behind it
+    mc0 = 2 * n + int(s0[-1])
+    components = []
+    for i in range(len(car_of)):
+        rq = np.arange(q0[i], q0[i + 1])
+        own = [rq, n + rq, 2 * n + np.arange(s0[i], s0[i + 1])]
+        own.append(mc0 + np.array([d for d, c in enumerate(cpl.front_car) if c == i + 1], dtype=np.int64))
+        components.append(np.concatenate(own).astype(np.int64))
+    return SparseLaurentFamily(parts[0], parts[1], parts[2], assembly.coordinates, tuple(mass_blocks),
+                               tuple(components))
 
 
 def _sub_train(case, i: int):
@@ -342,18 +363,28 @@ def trainset_seeds(case, info: TrainsetLinearizationInfo, *, depth: float = DEFA
     return seeds
 
 
-def trainset_critical_speed(case, *, n_scan: int = 8, k: int = DEFAULT_K, tol: float = 1e-6, progress=None):
+def trainset_critical_speed(case, *, n_scan: int = 8, k: int = DEFAULT_K, tol: float = 1e-6, progress=None,
+                            method: str = "cms"):
     """The trainset's linear critical speed(s) on the sparse path: (T11)-(T13) and the least-damped
-    search (T7-T10).
+    search, ``method`` "cms" (the component mode synthesis and balanced block refinement, T14-T17)
+    or "arnoldi" (the seeded shift-invert Arnoldi search, T7-T10, its twin; ``k`` its eigenvalues
+    per shift).
 
     Returns
     -------
     (railcore.critical_speed.CriticalSpeedResult, SparseLaurentFamily, TrainsetLinearizationInfo)
     """
+    if method not in ("cms", "arnoldi"):
+        raise ValueError(f"method: got {method!r}, expected 'cms' or 'arnoldi'")
     family, info = trainset_sparse_family(case, info=True)
     s = case.speed
-    result = find_critical_speeds_sparse(family, s.V_min, s.V_max, seeds=trainset_seeds(case, info), n_scan=n_scan,
-                                         k=k, tol=tol, coordinate_pair=("c1.w1.y", "c1.w1.psi"), progress=progress)
+    pair = ("c1.w1.y", "c1.w1.psi")
+    if method == "cms":
+        result = find_critical_speeds_cms(family, s.V_min, s.V_max, n_scan=n_scan, tol=tol, coordinate_pair=pair,
+                                          progress=progress)
+    else:
+        result = find_critical_speeds_sparse(family, s.V_min, s.V_max, seeds=trainset_seeds(case, info),
+                                             n_scan=n_scan, k=k, tol=tol, coordinate_pair=pair, progress=progress)
     return result, family, info
 
 
