@@ -412,10 +412,15 @@ def _describe(family, V, eigenvalue, vector, pair, direction) -> CriticalSpeed:
 
 #: Ritz vectors of a cluster refined together (the block of the shift-invert subspace iteration, T16)
 CMS_BLOCK = 8
-#: the refinement stops at ||A x - lambda x|| <= CMS_RES_TOL ||A||_1 ||x|| in the balanced coordinates
-#: (measured at N = 100, 96.7 m/s: 9e-11 meant 4e-8 1/s of eigenvalue error, 2.2e-13 3.5e-12 1/s; the
-#: rounding floor is 1e-17 to 1e-14), or when the rightmost Ritz value stops moving (1e-13 relative)
-CMS_RES_TOL = 1e-12
+#: the refinement stops when the rightmost Ritz value moves by less than CMS_STEP_TOL max(1, |lambda|)
+#: from one iteration to the next and its residual ||A x - lambda x|| is below CMS_RES_TOL ||A||_1 (x
+#: unit, balanced coordinates). The residual alone is no measure here: ||A||_1 (1e5 to 1e6 1/s) is set
+#: by the wheelsets' contact stiffness, and a residual of 2.8e-14 ||A||_1 still meant 1e-9 1/s of
+#: error on a 3.3 rad/s carbody mode; the iteration converges superlinearly (its shift follows the
+#: Ritz value), so the error after a step below 1e-10 |lambda| is far smaller than that step
+#: (measured: 1e-9, then 1e-14)
+CMS_STEP_TOL = 1e-10
+CMS_RES_TOL = 1e-10
 #: block iterations at most per refinement (measured: 2 to 4)
 CMS_MAXIT = 12
 #: each new shift is the current rightmost Ritz value pushed right by this (1/s): never on an eigenvalue
@@ -603,12 +608,12 @@ def _norm1(A) -> float:
     return float(abs(A).sum(axis=0).max())
 
 
-def refine_block(As, X, sigma: complex, *, tol: float = CMS_RES_TOL, maxit: int = CMS_MAXIT,
+def refine_block(As, X, sigma: complex, *, tol: float = CMS_STEP_TOL, maxit: int = CMS_MAXIT,
                  delta: float = CMS_DELTA, move: bool = True):
     """Block shift-invert subspace iteration with Rayleigh-Ritz (T16) on the balanced ``As``: X <-
     orth((As - sigma I)^-1 X), the Ritz pairs of X^H As X; with ``move`` each iteration shifts to
-    the rightmost Ritz value + ``delta`` (one sparse LU per shift), until that value's residual is
-    below ``tol`` ||As||_1.
+    the rightmost Ritz value + ``delta`` (one sparse LU per shift), until that value moves by less
+    than ``tol`` max(1, |lambda|) in one iteration with a residual below CMS_RES_TOL ||As||_1.
 
     Returns
     -------
@@ -631,9 +636,14 @@ def refine_block(As, X, sigma: complex, *, tol: float = CMS_RES_TOL, maxit: int 
         Y /= np.linalg.norm(Y, axis=0)
         res = np.linalg.norm(AX @ Y - (X @ Y) * theta, axis=0) / norm
         k = int(np.argmax(theta.real))
-        if res[k] <= tol or (prev is not None and abs(theta[k] - prev) <= 1e-13 * max(1.0, abs(prev))
-                             and res[k] <= 1e3 * tol):
+        if prev is not None and abs(theta[k] - prev) <= tol * max(1.0, abs(prev)) and res[k] <= CMS_RES_TOL:
             break
+        if it == maxit and tol > 0.0:
+            import warnings
+
+            warnings.warn(f"block refinement: the rightmost Ritz value {complex(theta[k]):.10g} 1/s still moved by "
+                          f"{abs(theta[k] - prev) if prev is not None else math.inf:.3g} after {maxit} iterations "
+                          f"(residual {res[k]:.3g} of ||A||_1)", RuntimeWarning, stacklevel=2)
         prev = complex(theta[k])
         if move:
             sigma = complex(theta[k]) + delta
@@ -648,7 +658,7 @@ def least_damped_cms(space: ComponentSpace, V: float, *, block: int = CMS_BLOCK,
 
     Returns
     -------
-    (LeastDamped with the refined clusters' converged Ritz values (residual below 1e3 CMS_RES_TOL) and
+    (LeastDamped with the refined clusters' converged Ritz values (residual below CMS_RES_TOL) and
     the other clusters' synthesis estimates, the refined state of the rightmost cluster: a dict with
     ``"block"``, ``"scale"``, ``"cluster"``, ``"vector"`` (its eigenvector, family order))
     """
@@ -664,7 +674,7 @@ def least_damped_cms(space: ComponentSpace, V: float, *, block: int = CMS_BLOCK,
         sigma = c.rightmost + CMS_DELTA
         theta, vec, k, res, it, X = refine_block(As, c.ritz_vectors(sigma, block), sigma)
         solves += it
-        ok = np.abs(np.linalg.norm(As @ vec - vec * theta, axis=0)) <= 1e3 * CMS_RES_TOL * _norm1(As)
+        ok = np.abs(np.linalg.norm(As @ vec - vec * theta, axis=0)) <= CMS_RES_TOL * _norm1(As)
         ok[k] = True
         found.append(theta[ok])
         sig.append(sigma)

@@ -109,3 +109,85 @@ def test_distinct_cars_share_nothing_and_a_car_case_is_refused():
     assert np.max(np.abs(family.dense_state_matrix(80.0) - Ad)) <= 1e-9 * np.max(np.abs(Ad))
     with pytest.raises(ModelError, match="block assembly is for trainsets"):
         trainset_sparse_family(single_car())
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_component_synthesis_search_equals_the_dense_and_the_arnoldi_search(n):
+    """The component mode synthesis search (T14-T17) on manchester_trainset_3's cars finds the same
+    crossings as the dense search on the same matrices and as the seeded Arnoldi search (its twin),
+    to 1e-6 relative (all refined to 1e-9 m/s; measured 1e-11 relative), and g(V) at every scan
+    speed equal to the dense eigenvalues' largest real part to 1e-9 1/s (the refinement stops at a
+    residual 1e-12 of ||A||_1 in the balanced coordinates: 1e-11 1/s or less here)."""
+    from native_model.vehicle.trainset_linearization import trainset_seeds, trainset_sparse_family
+    from railcore.sparse_critical_speed import find_critical_speeds_cms, find_critical_speeds_sparse
+    from validation.trainset_studies import _trainset
+
+    case = _trainset(n)
+    family, info = trainset_sparse_family(case, info=True)
+    pair = ("c1.w1.y", "c1.w1.psi")
+    s = case.speed
+    cms = find_critical_speeds_cms(family, s.V_min, s.V_max, n_scan=8, tol=1e-9, coordinate_pair=pair)
+    dense = find_critical_speeds(_Dense(family), s.V_min, s.V_max, n_scan=8, tol=1e-9, coordinate_pair=pair)
+    arnoldi = find_critical_speeds_sparse(family, s.V_min, s.V_max, seeds=trainset_seeds(case, info), n_scan=8,
+                                          tol=1e-9, coordinate_pair=pair)
+    assert np.max(np.abs(cms.scan_growth - dense.scan_growth)) <= 1e-9
+    assert len(cms.crossings) == len(dense.crossings) == len(arnoldi.crossings) >= 1
+    for a, b, c in zip(cms.crossings, dense.crossings, arnoldi.crossings):
+        assert a.direction == b.direction == c.direction
+        assert a.speed == pytest.approx(b.speed, rel=1e-6)
+        assert a.speed == pytest.approx(c.speed, rel=1e-6)
+        assert a.frequency_hz == pytest.approx(b.frequency_hz, rel=1e-6)
+
+
+def test_component_synthesis_finds_the_carbodies_collective_mode():
+    """Five Manchester cars with yaw couplers 2000 times the case's (k_psi 1e9 N m/rad): the
+    critical mode is the carbodies' collective hunting (85.51 m/s against 96.70 with the chosen
+    couplers), a mode the couplers move far from every car's own; the synthesis takes it through
+    the cars' lightly damped modes (damping ratio below DEFAULT_SEED_ZETA) and finds the dense
+    search's crossings (1e-6 relative)."""
+    from native_model.vehicle.trainset_linearization import trainset_sparse_family
+    from railcore.sparse_critical_speed import find_critical_speeds_cms
+    from validation.trainset_studies import _trainset
+
+    case = _trainset(5, {"coupler.k_psi": 1e9})
+    family = trainset_sparse_family(case)
+    pair = ("c1.w1.y", "c1.w1.psi")
+    s = case.speed
+    cms = find_critical_speeds_cms(family, s.V_min, s.V_max, n_scan=8, tol=1e-9, coordinate_pair=pair)
+    dense = find_critical_speeds(_Dense(family), s.V_min, s.V_max, n_scan=8, tol=1e-9, coordinate_pair=pair)
+    assert len(cms.crossings) == len(dense.crossings) >= 1
+    for a, b in zip(cms.crossings, dense.crossings):
+        assert a.speed == pytest.approx(b.speed, rel=1e-6)
+    assert cms.critical_speed.speed < 90.0
+
+
+def test_balancing_makes_the_cluster_well_conditioned():
+    """The balancing (T16) is a similarity (S^-1 A S has the eigenvalues of A: the rightmost equal to
+    1e-10 of |lambda|), and it is what keeps the hunting cluster well conditioned: the condition
+    number ||w|| ||v|| / |w^H v| of the rightmost eigenvalue grows with N in A (measured 58.5, 91.4
+    and 424 for 5, 10 and 20 cars at 96.7 m/s: the chain's couplings are unequal both ways) and stays
+    at the car's level in S^-1 A S (50.4, 50.3, 50.3). Checked for 5 and 10 cars: A's grows by more
+    than 30 %, the balanced one's changes by less than 5 % and is below A's."""
+    import scipy.linalg as sl
+
+    from native_model.vehicle.trainset_linearization import trainset_sparse_family
+    from railcore.sparse_critical_speed import ComponentSpace, _balanced, component_clusters
+    from validation.trainset_studies import _trainset
+
+    def rightmost_condition(M):
+        lam, W, R = sl.eig(M.toarray(), left=True, right=True)
+        k = int(np.argmax(lam.real))
+        w, v = W[:, k], R[:, k]
+        return lam[k], np.linalg.norm(w) * np.linalg.norm(v) / abs(np.vdot(w, v))
+
+    kappa = {}
+    for n in (5, 10):
+        space = ComponentSpace(trainset_sparse_family(_trainset(n)))
+        Ap = space.matrix(96.7)
+        c = max(component_clusters(space, Ap), key=lambda c: c.rightmost.real)
+        (lam_a, kappa_a), (lam_s, kappa_s) = rightmost_condition(Ap), rightmost_condition(_balanced(Ap, c.scale))
+        assert abs(lam_a - lam_s) <= 1e-10 * abs(lam_a)
+        kappa[n] = (kappa_a, kappa_s)
+    assert kappa[10][0] > 1.3 * kappa[5][0]
+    assert abs(kappa[10][1] / kappa[5][1] - 1.0) < 0.05
+    assert kappa[10][1] < kappa[10][0] and kappa[5][1] < kappa[5][0]
