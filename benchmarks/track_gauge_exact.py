@@ -10,7 +10,11 @@ out), the pose (z, phi) where both wheels touch their rails (zero gaps), three w
 - the exact 3-D per-side contact (``railcore.geometry.yawed_contact.PoseContact`` through
   ``exudyn_models.pose_contact``: each wheel's least gap against its own rail at y -+ g/2, no
   table), solved by Newton;
-- the native simplification (T13): the pair's tabulated pose at y, as on nominal gauge.
+- the native simplification (T13, ``gauge_pose="pair"``): the pair's tabulated pose at y, as on
+  nominal gauge;
+- the native exact twin (T16, ``gauge_pose="per_side"``,
+  :class:`native_model.vehicle.gauge_kinematics.WidenedGaugeKinematics`: both wheels' gaps at
+  their own rails from the native model's table).
 
     .venv/bin/python benchmarks/track_gauge_exact.py
 """
@@ -38,17 +42,21 @@ def main() -> int:
     import exudyn_models.vehicle as ev
     from exudyn_models.pose_contact import PoseProfileContact
     from exudyn_models.track_contact import RailPose, track_contact_sides
+    from native_model.vehicle.gauge_kinematics import WidenedGaugeKinematics
+    from native_model.vehicle.model import vehicle_model
     from railcore.case_file import load_case
 
     V = 40.0
-    w = ev.build_vehicle(load_case("manchester_bogie"), V).wheelsets[0]
+    case = load_case("manchester_bogie")
+    w = ev.build_vehicle(case, V).wheelsets[0]
+    native = next(p for p in vehicle_model(case).parts if p.is_wheelset).wheelset.kinematics
     z_ref, table = w.setup.z_ref, w.setup.table
     pose = PoseProfileContact(w.case)
     qt = np.zeros(6)
     qt[5] = V / w.setup.rolling_radius
-    print("y (mm)  g (mm)   z - z_ref (um): per-side table   exact   native  |  roll (urad): per-side table   exact"
-          "   native")
-    worst = 0.0
+    print("y (mm)  g (mm)   z - z_ref (um): per-side table   exact   native pair  native per-side  |  roll (urad): "
+          "per-side table   exact   native pair  native per-side")
+    worst = worst_native = worst_laws = 0.0
     for y in (0.0, 1e-3, 2e-3, 3e-3, -2e-3):
         for g in (1e-3, 2e-3):
             def table_gaps(z, phi):
@@ -66,10 +74,16 @@ def main() -> int:
             za, pa = _solve(table_gaps, z_ref, 0.0)
             zb, pb = _solve(exact_gaps, z_ref, 0.0)
             zn, pn = table.rigid_pose(y)
+            zs, ps = WidenedGaugeKinematics(native, g).pose(y)[:2]
             worst = max(worst, abs(za - zb), 0.75 * abs(pa - pb))
+            worst_native = max(worst_native, abs(zs - zb), 0.75 * abs(ps - pb))
+            worst_laws = max(worst_laws, abs(zs - za), 0.75 * abs(ps - pa))
             print(f"{y * 1e3:6.1f}  {g * 1e3:6.1f}   {1e6 * (za - z_ref):26.2f} {1e6 * (zb - z_ref):8.2f} "
-                  f"{1e6 * (zn - z_ref):8.2f}  |  {1e6 * pa:23.2f} {1e6 * pb:7.2f} {1e6 * pn:8.2f}")
+                  f"{1e6 * (zn - z_ref):12.2f} {1e6 * (zs - z_ref):16.2f}  |  {1e6 * pa:23.2f} {1e6 * pb:7.2f} "
+                  f"{1e6 * pn:12.2f} {1e6 * ps:16.2f}")
     print(f"largest difference per-side table vs exact: {worst * 1e9:.1f} nm (height, or roll times 0.75 m)")
+    print(f"largest difference native per-side vs exact: {worst_native * 1e9:.1f} nm (height, or roll times 0.75 m)")
+    print(f"largest difference native per-side vs the Exudyn per-side table law: {worst_laws * 1e12:.1f} pm")
     return 0
 
 

@@ -24,22 +24,24 @@ its velocities, vehicle axes):
 
 goes into the law as on perfect track: the node coordinates (G_r, the Tait-Bryan angles of R_rel)
 and rates (v_r, the angle rates of omega_rel) give the contact geometry, the gaps and the gap
-rates. The creepages (``creep_velocity``) are taken from
+rates. The creepages (``creep_velocity``) are taken against the rails' velocity w (at G) and
+angular velocity omega_w of the one law :func:`railcore.rail_velocity.rail_velocity` (T15),
 
-    "material":       v_c = R_r^T (v_G + V e_x) - V e_x,   omega_c = R_r^T omega                (X2)
-    "rail_geometry":  v_c = R_r^T (v_G - O_dot - omega_roll x (G - O)),  omega_c = R_r^T (omega - omega_roll)
+    v_c = R_r^T (v_G - w(G)) - V e_x,   omega_c = R_r^T (omega - omega_w)                      (X2)
 
-with v_c + omega_c x r at the contact against the rails' -V e_x. "material" is the native model's
-(eq. T12: the rails are fixed in space, only their shape varies; the wheel's material velocity in
-the vehicle axes against -V e_x). "rail_geometry" is its twin: the velocities relative to the rails'
-moving shape in translation and roll (the rails do not turn about z: the yaw rate stays the
-material one, so that a wheelset following a wavy alignment keeps the -+ a psi_dot / V
+with v_c + omega_c x r + V e_x at the contact (rail axes) the slip: "material" (w = -V e_x,
+omega_w = 0: v_c = R_r^T (v_G + V e_x) - V e_x, omega_c = R_r^T omega) is the native default
+(T12); "rail_geometry" (w = O_dot + omega_roll x (G - O) - V R_r e_x, omega_w = omega_roll:
+v_c = R_r^T (v_G - O_dot - omega_roll x (G - O))) its twin, the velocities relative to the
+rails' moving shape in translation and roll (the rails do not turn about z: the yaw rate stays
+the material one, so that a wheelset following a wavy alignment keeps the -+ a psi_dot / V
 longitudinal creepages of a yawing axle). The two differ by the rails' vertical velocity under
 the wheel, V (z_t' +- b phi_t'), which the material law projects onto the lateral tangent as
 s sin(delta) (z_t' +- b phi_t'): with the contact point below the centre (the contact geometry
-has no rail pitch) the wheel rolling up a rising rail reads it as lateral slip. The gap rates
-are always the geometric ones of (X1): the material normal velocity would add d_n V z_t' cos(delta)
-of damping force.
+has no rail pitch) the wheel rolling up a rising rail reads it as lateral slip. The gauge rate
+does not enter the creepages (a rail's lateral rate s V g'/2 and its own yaw s g'/2 cancel, T15).
+The gap rates are always the geometric ones of (X1): the material normal velocity would add
+d_n V z_t' cos(delta) of damping force.
 
 Forces: F = R_r F_r, moments about G M = R_r M_r; Q = (F, Gm^T M) (X3).
 
@@ -59,17 +61,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from railcore.errors import ModelError
 from railcore.geometry.cone_knife_edge import cross3
+from railcore.rail_velocity import CREEP_VELOCITIES, creep_velocity_code, rail_velocity
 
 from exudyn_models.node_rotations import REF_ANGLES as _REF_ANGLES
 from exudyn_models.node_rotations import angular_velocity_matrix, rotation_xyz
 
 __all__ = ["CREEP_VELOCITIES", "RailPose", "TrackRails", "flange_sides", "rail_frame", "rails_at", "relative_state",
            "track_contact_sides", "track_generalized_forces"]
-
-#: Which velocities the creepages are taken from, eq. (X2) (module docstring).
-CREEP_VELOCITIES = ("material", "rail_geometry")
 
 _E_X = np.array([1.0, 0.0, 0.0])
 _E_Z = np.array([0.0, 0.0, 1.0])
@@ -154,8 +153,7 @@ def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = 
     R_r : numpy.ndarray (3, 3)
         Rail axes -> vehicle axes.
     """
-    if creep_velocity not in CREEP_VELOCITIES:
-        raise ModelError(f"creep_velocity must be one of {CREEP_VELOCITIES}, got {creep_velocity!r}")
+    mode = creep_velocity_code(creep_velocity)
     q = np.asarray(q, dtype=float)
     q_t = np.asarray(q_t, dtype=float)
     O, R_r, O_dot, omega_roll, omega_yaw = rail_frame(rails)
@@ -171,14 +169,20 @@ def relative_state(q, q_t, z_ref: float, rails: RailPose, creep_velocity: str = 
     angles_rel[2] = angles[2]
     rates_rel = np.linalg.solve(angular_velocity_matrix(angles_rel), R_r.T @ (omega - omega_r))
     q_rel = np.concatenate([[G_r[0], G_r[1], G_r[2] - z_ref], angles_rel - _REF_ANGLES])
-    if creep_velocity == "material":
-        # against the rails' material velocity -V e_x of the vehicle axes; the law adds V e_x of its
-        # own (rail) axes
-        V_x = np.array([rails.V, 0.0, 0.0])
-        creep = (R_r.T @ (q_t[0:3] + V_x) - V_x, R_r.T @ omega)
-    else:
-        creep = (R_r.T @ (q_t[0:3] - O_dot - cross3(omega_roll, GO)), R_r.T @ (omega - omega_roll))
+    # against the rails' velocity w at G and their angular velocity, the one law (T15); the
+    # contact law adds V e_x of its own (rail) axes
+    w = np.empty(6)
+    rail_velocity(mode, _pose_array(rails), rails.V, GO, w)
+    V_x = np.array([rails.V, 0.0, 0.0])
+    creep = (R_r.T @ (q_t[0:3] - w[0:3]) - V_x, R_r.T @ (omega - w[3:6]))
     return q_rel, np.concatenate([v_r, rates_rel]), creep, R_r
+
+
+def _pose_array(rails: RailPose) -> np.ndarray:
+    """The :func:`railcore.track_input.rail_pose` layout (4 x 3) of the slopes ``rails`` keeps
+    (the values and the alignment's curvature too; the other curvatures are not kept: 0)."""
+    return np.array([[rails.y, rails.dy, rails.ddy], [rails.z, rails.dz, 0.0], [rails.phi, rails.dphi, 0.0],
+                     [rails.g, rails.dg, 0.0]])
 
 
 def _to_vehicle(side, R_r, shift):
@@ -224,12 +228,10 @@ def track_contact_sides(sides_of, q, q_t, z_ref: float, rails: RailPose | None, 
     for s in (1, -1):
         shift = s * 0.5 * rails.g  # rail s lies s g/2 further out: the wheel is s g/2 further in
         gauge_rate = s * 0.5 * rails.V * rails.dg
-        qs, qs_t, vs = q_rel.copy(), q_t_rel.copy(), v_c.copy()
+        qs, qs_t = q_rel.copy(), q_t_rel.copy()
         qs[1] -= shift
-        qs_t[1] -= gauge_rate
-        if creep_velocity == "rail_geometry":
-            vs[1] -= gauge_rate
-        (left, right), _ = sides_of(qs, qs_t, (vs, omega_c))
+        qs_t[1] -= gauge_rate  # the gap rates against the moving rail; not the creepages (T15)
+        (left, right), _ = sides_of(qs, qs_t, (v_c, omega_c))
         out.append(_to_vehicle(left if s == 1 else right, R_r, shift))
         if rails.g == 0.0 and rails.dg == 0.0:  # one evaluation serves both sides
             out.append(_to_vehicle(right, R_r, 0.0))

@@ -17,7 +17,8 @@ of ``docs/track_irregularities.md``), checked at the contact function, without a
   (y = y_t, psi = y_t', with their rates) has the lateral creepages of the perfect track and the
   longitudinal ones -+ a y_t'' of its yaw rate in both definitions; one that rides up a rising
   level (z_dot = V z_t') has xi_y = s sin(delta) z_t' in the material one (the native model's)
-  and none in the rail-geometry twin;
+  and none in the rail-geometry twin; a widening gauge leaves the lateral creepage of a wheelset
+  running straight in both (the rail's lateral rate and its own yaw cancel);
 - bad input: an unknown ``creep_velocity``, symbolic user functions with a track, a track that is
   not a TrackInput, a run that leaves a measured file: a ModelError or CaseError naming it.
 """
@@ -223,6 +224,28 @@ def test_creepages_of_a_wheelset_following_its_rails_closed_forms(cone_wheelset)
         assert g.xi_y == pytest.approx(ref.xi_y, abs=1e-12)
         # the gap rate is the geometric one in both: no normal damping from the rising rail
         assert m.normal_force == pytest.approx(ref.normal_force, rel=1e-9)
+
+
+def test_a_widening_gauge_leaves_the_lateral_creepage_of_a_straight_running_wheelset(cone_wheelset):
+    """A wheelset running straight (centred, unyawed, at rest in the vehicle axes) past rails that
+    widen at g' = 2e-3 (g = 1 mm): each rail's lateral rate s V g'/2 comes with its own yaw s g'/2,
+    so the lateral creepage y_r'/V - (psi - psi_rail) = 0/V - 0 is unchanged (T15): rail_geometry's
+    creepages are the material ones, which see no lateral motion of the wheel. A gauge rate taken
+    as lateral slip (without the rail's yaw) would read -+ g'/2 cos(delta) = 1e-3."""
+    w = cone_wheelset
+    g = 1e-3  # the cones meet the wider rails gamma g / 2 lower: the wheelset sits 6 um deeper
+    q = np.array([0.0, 0.0, -6e-6 - 0.5 * g * w.case.wheelset.profile.gamma, 0.0, 0.0, 0.0])
+    qt = np.array([0.0, 0.0, 0.0, 0.0, 0.0, V / w.rolling_radius])
+    rails = RailPose(g=g, dg=2e-3, V=V)
+    (lm, rm), _, _ = track_contact_sides(w._sides_of, q, qt, w.z_ref, rails, "material")
+    (lg, rg), _, _ = track_contact_sides(w._sides_of, q, qt, w.z_ref, rails, "rail_geometry")
+    for m, r in ((lm, lg), (rm, rg)):
+        assert m.normal_force > 1e4  # loaded: the creepages are evaluated
+        for name in ("xi_x", "xi_y", "phi_sp"):
+            assert getattr(r, name) == pytest.approx(getattr(m, name), abs=1e-15), name
+    # the gap rates do see the rails moving out: the normal forces differ from a still gauge's
+    (ls, _), _, _ = track_contact_sides(w._sides_of, q, qt, w.z_ref, RailPose(g=g, V=V), "material")
+    assert abs(lm.normal_force - ls.normal_force) > 1.0
 
 
 def test_bad_input_is_named():

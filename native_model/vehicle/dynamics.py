@@ -52,6 +52,7 @@ from native_model.vehicle.force_elements import element_wrenches, gravity_wrench
 from native_model.vehicle.maxwell import add_damper_wrenches, damper_forces, damper_rates
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.wheelset_linkage import linkage_on_track, rail_frame
+from railcore.rail_velocity import MATERIAL, creep_velocity_code
 from railcore.track_input import rail_pose, wheelset_arms, wheelset_distance
 from native_model.wheelset.equations_of_motion import (
     contact_wrenches,
@@ -136,7 +137,8 @@ def track_frames(model: VehicleModel, track, x: float, V: float, rate: float = 0
     return frames
 
 
-def _track_states(model: VehicleModel, q, q_dot, V: float, frames):
+def _track_states(model: VehicleModel, q, q_dot, V: float, frames, creep_velocity: int = MATERIAL,
+                  gauge_pose: str = "pair"):
     """:func:`~native_model.vehicle.equations_of_motion.states` with every wheelset's linkage on
     its rails (:func:`~native_model.vehicle.wheelset_linkage.linkage_on_track`); the
     :class:`TrackLinkage` of each wheelset by part index."""
@@ -145,7 +147,7 @@ def _track_states(model: VehicleModel, q, q_dot, V: float, frames):
     for i, p in enumerate(model.parts):
         s = sl[p.body.name]
         if p.is_wheelset:
-            tl = linkage_on_track(p.wheelset, p.free, q[s], q_dot[s], V, frames[j])
+            tl = linkage_on_track(p.wheelset, p.free, q[s], q_dot[s], V, frames[j], creep_velocity, gauge_pose)
             sts.append(BodyState(tl.mechanism.data, tl.S, tl.mechanism))
             links[i] = tl
             j += 1
@@ -171,7 +173,7 @@ def _non_contact_wrenches(model: VehicleModel, sts, s=None) -> list[np.ndarray]:
 
 def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_iter: int = MAX_ITER,
              tol: float = TOL, solve_loads: bool | None = None, s=None, track=None, x: float = 0.0,
-             rate: float = 0.0) -> VehicleDynamics:
+             rate: float = 0.0, creep_velocity: str = "material", gauge_pose: str = "pair") -> VehicleDynamics:
     """Forward dynamics of (V2) with the wheelsets' normal loads (module docstring, D1-D2).
 
     Parameters
@@ -204,6 +206,14 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
         Distance run by the vehicle reference, m (with ``track``; T7).
     rate : float
         dV/dt, m/s^2 (with ``track``: the rails' rheonomic acceleration, T8).
+    creep_velocity : {"material", "rail_geometry"}
+        With ``track``: the rails' velocity the creepages are measured against (eq. T15 of
+        ``docs/track_irregularities.md``): their material's -V e_x (default), or their moving
+        shape's, the exact twin to first order.
+    gauge_pose : {"pair", "per_side"}
+        With a gauge change: the pair's pose at y_r with each contact at y_r -+ g/2 (default, the
+        simplification T13), or the pose where both wheels touch their own rails (the exact twin,
+        T16-T18; tabulated kinematics).
 
     Returns
     -------
@@ -213,10 +223,11 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
     q, q_dot = np.asarray(q, dtype=float), np.asarray(q_dot, dtype=float)
     s_d = None if s is None else np.asarray(s, dtype=float)  # (``s`` names each body's slice below)
     sl = model.slices()
+    mode = creep_velocity_code(creep_velocity)
     if track is None:
         sts, links = states(model, q, q_dot, V), {}
     else:
-        sts, links = _track_states(model, q, q_dot, V, track_frames(model, track, x, V, rate))
+        sts, links = _track_states(model, q, q_dot, V, track_frames(model, track, x, V, rate), mode, gauge_pose)
     wrenches = _non_contact_wrenches(model, sts, s_d)
     loads0 = static_normal_loads(model) if normal_loads is None else np.asarray(normal_loads, dtype=float)
     needs = model.forces.needs_normal_loads
@@ -242,16 +253,17 @@ def dynamics(model: VehicleModel, q, q_dot, V: float, normal_loads=None, max_ite
         wm, mech = p.wheelset, st.mechanism
         tl = links.get(i)
         contacts = lateral = None
+        creep_st = mech
         if tl is None:
             sdot = convective_joint_acceleration(wm, *_padded(p, q[s], q_dot[s]), V)
         else:
-            sdot, contacts, lateral = tl.sdot, tl.contacts, tl.lateral
+            sdot, contacts, lateral, creep_st = tl.sdot, tl.contacts, tl.lateral, tl.creep
         loads = loads_out[j].copy()
         if solve:
             locked = [k for k in range(3) if k not in p.free]
             A = np.column_stack([reaction_matrix(wm, mech, contacts), mech.S[:, locked]])  # fixed during the passes
         for n in range(1, (max_iter if solve and needs else 1) + 1):
-            w = contact_wrenches(wm, mech, V, loads if needs else None, out=wrenches[i].copy(), contacts=contacts,
+            w = contact_wrenches(wm, creep_st, V, loads if needs else None, out=wrenches[i].copy(), contacts=contacts,
                                  lateral=lateral, forces_out=tangential)
             tau = generalized_forces(p.chain, st.data, w)
             qdd = np.linalg.solve(M, st.S.T @ (tau - h - I @ sdot))

@@ -44,6 +44,7 @@ import numpy as np
 from native_model.vehicle.dynamics import dynamics
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.steady_state import run_steady_state
+from native_model.vehicle.wheelset_linkage import GAUGE_POSES
 from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run's results live there
     DEFAULT_FLOOR_HEIGHT,
     derived_outputs,
@@ -64,12 +65,14 @@ from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError, ModelError
 from railcore.parameters import WheelRailProfiles
+from railcore.rail_velocity import MATERIAL, creep_velocity_code
 
 def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,
              offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
              atol: float = 1e-11, y_stop: float | None = None, method: str = "DOP853",
              progress: Callable[[float], None] | None = None, derived: bool = True,
-             floor_height: float | None = None, engine: str = "reference", track=None) -> VehicleResponse:
+             floor_height: float | None = None, engine: str = "reference", track=None,
+             creep_velocity: str = "material", gauge_pose: str = "pair") -> VehicleResponse:
     """Integrate the vehicle from ``state0`` (or a lateral offset ``y0``) at speed V.
 
     Parameters
@@ -115,6 +118,12 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         Irregular track (``docs/track_irregularities.md``, T7-T14): wheelset j meets the rails at
         s_j(t) = s0 + x(t) + (a_j - a_lead), x(t) = V t + rate t^2 / 2; its contact is evaluated on
         its displaced rails, and its y is relative to them. None: nominal track.
+    creep_velocity : {"material", "rail_geometry"}
+        With ``track``: the rails' velocity the creepages are taken against (T15): their
+        material's (default) or their moving shape's, the exact twin to first order.
+    gauge_pose : {"pair", "per_side"}
+        With ``track``'s gauge: the pair's pose at y_r (default, the simplification T13) or both
+        wheels' gaps at their own rails (the exact twin, T16-T18; real profiles, reference engine).
 
     Raises
     ------
@@ -129,6 +138,9 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         ``state0`` of the wrong size.
     """
     if engine == "compiled":
+        if creep_velocity_code(creep_velocity) != MATERIAL or gauge_pose != "pair":
+            raise ModelError(f"creep_velocity={creep_velocity!r}, gauge_pose={gauge_pose!r}: the compiled path "
+                             "takes creep_velocity='material' and gauge_pose='pair' only; use engine='reference'")
         from native_model.vehicle.compiled_simulation import simulate_compiled
 
         return simulate_compiled(model, V, state0, t_end, y0=y0, offset=offset, rate=rate,
@@ -139,6 +151,9 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     from scipy.integrate import solve_ivp
 
     check_track(track, V, rate, t_end)
+    creep_velocity_code(creep_velocity)
+    if gauge_pose not in GAUGE_POSES:
+        raise ModelError(f"gauge_pose must be one of {GAUGE_POSES}, got {gauge_pose!r}")
 
     n = model.n_dof
     s0 = initial_state(model, 0.0 if y0 is None else y0, offset) if state0 is None else full_state(model, state0)
@@ -159,7 +174,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
             progress(t / t_end)
         # warm start: the last evaluation's loads, within tol of this one's after one or two passes
         d = dynamics(model, s[:n], s[n:2 * n], speed(t), normal_loads=last["loads"], s=s[2 * n:], track=track,
-                     x=distance(t), rate=rate)
+                     x=distance(t), rate=rate, creep_velocity=creep_velocity, gauge_pose=gauge_pose)
         last["loads"] = d.normal_loads
         last["nfev"] += 1
         last["passes"] += int(d.iterations.max())
@@ -207,7 +222,8 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     wall_derived = time.perf_counter()
     if derived:
         der = derived_outputs(model, points, sol.y, speeds, lambda q, qd, s, V, warm, tk: dynamics(
-            model, q, qd, V, normal_loads=warm, solve_loads=True, s=s, track=track, x=distance(tk), rate=rate),
+            model, q, qd, V, normal_loads=warm, solve_loads=True, s=s, track=track, x=distance(tk), rate=rate,
+            creep_velocity=creep_velocity, gauge_pose=gauge_pose),
             times=t, frame=frame)
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
@@ -215,6 +231,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
     simulated = float(t[-1]) if t.size else 0.0
     stats = {"method": method, "rtol": rtol, "atol": atol, "nfev": int(sol.nfev), "engine": "reference",
              "load_passes_per_evaluation": last["passes"] / max(last["nfev"], 1), "wall_time_s": wall,
+             "creep_velocity": creep_velocity, "gauge_pose": gauge_pose,
              "derived_wall_time_s": wall_derived if derived else 0.0,
              "s_per_simulated_s": wall / simulated if simulated > 0 else float("nan")}
     return response(model, t, sol.y, speeds, points, frame, der, event, stats, track)

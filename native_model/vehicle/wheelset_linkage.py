@@ -22,7 +22,13 @@ import numpy as np
 
 from native_model.wheelset.equations_of_motion import MechanismState, WheelsetModel, mechanism_state, wheelset_model
 from native_model.wheelset.mechanism import COORDINATES
+from railcore.errors import ModelError
 from railcore.parameters import PrimarySuspension, SpeedRange, SuspendedWheelsetCase
+from railcore.rail_velocity import MATERIAL, rail_velocity
+
+#: The wheelset's pose on a gauge change: the pair's at y_r (the simplification, T13, default) or
+#: both wheels' gaps at their own rails (the exact twin, T16-T18; tabulated kinematics only).
+GAUGE_POSES = ("pair", "per_side")
 from railcore.vehicle import Vehicle
 
 
@@ -97,6 +103,13 @@ class RailFrame:
         track plane).
     gauge : float
         Gauge change g, m (each rail g/2 outwards).
+    pose : ndarray (4, 3) or None
+        The :func:`railcore.track_input.rail_pose` it was made of (for the rails' velocity of the
+        creepages, :func:`railcore.rail_velocity.rail_velocity`).
+    V : float
+        Speed, m/s.
+    gauge_dot, gauge_ddot : float
+        The gauge change's rates, m/s and m/s^2.
     """
 
     O: np.ndarray
@@ -109,6 +122,10 @@ class RailFrame:
     psi_dot: float
     R: np.ndarray
     gauge: float
+    pose: np.ndarray | None = None
+    V: float = 0.0
+    gauge_dot: float = 0.0
+    gauge_ddot: float = 0.0
 
 
 def rail_frame(pose, v: float, a: float = 0.0) -> RailFrame:
@@ -117,10 +134,11 @@ def rail_frame(pose, v: float, a: float = 0.0) -> RailFrame:
     ``a`` (m/s^2): d/dt = v d/ds, d2/dt2 = v^2 d2/ds2 + a d/ds, eq. (T8)."""
     from native_model.wheelset.mechanism import rot_x, rot_z
 
-    p = np.asarray(pose, dtype=float)
+    p = np.array(pose, dtype=float)  # a copy: the caller's buffer serves every wheelset
     (y, dy, ddy), (z, dz, ddz), (phi, dphi, ddphi), (g, _, _) = p
     return RailFrame(np.array([y, z]), v * np.array([dy, dz]), v * v * np.array([ddy, ddz]) + a * np.array([dy, dz]),
-                     phi, v * dphi, v * v * ddphi + a * dphi, dy, v * ddy, rot_z(dy) @ rot_x(phi), float(g))
+                     phi, v * dphi, v * v * ddphi + a * dphi, dy, v * ddy, rot_z(dy) @ rot_x(phi), float(g), p,
+                     float(v), v * p[3, 1], v * v * p[3, 2] + a * p[3, 1])
 
 
 @dataclass(frozen=True)
@@ -144,6 +162,9 @@ class TrackLinkage:
         The linkage relative to the rails (its pose on nominal rails).
     R : ndarray (3, 3)
         The rails' axes (:attr:`RailFrame.R`).
+    creep : MechanismState
+        The state the creepages are taken from: ``mechanism`` itself for the material velocity,
+        else with the rotor's twist relative to the rails' velocity field (T15).
     """
 
     mechanism: MechanismState
@@ -153,10 +174,11 @@ class TrackLinkage:
     lateral: tuple
     relative: MechanismState
     R: np.ndarray
+    creep: MechanismState | None = None
 
 
 def linkage_on_track(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: float,
-                     frame: RailFrame) -> TrackLinkage:
+                     frame: RailFrame, creep_velocity: int = MATERIAL, gauge_pose: str = "pair") -> TrackLinkage:
     """The linkage of a wheelset on the rails ``frame``, eqs. (T9)-(T13).
 
     On irregular track a wheelset's coordinates are (x, y_r, psi): its lateral displacement y_r
@@ -165,8 +187,14 @@ def linkage_on_track(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: f
     psi - psi_t) with rates (x', y_r', psi' - psi_t'), is the linkage on nominal rails
     (contact geometry, coupling, contact frames); the chain in the vehicle axes carries it by the
     rails' displacement O and roll phi_t (T9), and the contact frames by R (T12). The creepages
-    are then taken, as everywhere, from the wheel's material velocity in the vehicle axes against
-    the rails' -V e_x: the rails are fixed in space, only their shape varies along the track.
+    are taken from the wheel's material velocity in the vehicle axes against the rails' velocity
+    of ``creep_velocity`` (:data:`railcore.rail_velocity.MATERIAL`: -V e_x, the rails fixed in
+    space; :data:`~railcore.rail_velocity.RAIL_GEOMETRY`: the rails' moving shape, eq. T15).
+
+    ``gauge_pose``: with a gauge change, ``"pair"`` keeps the pair's pose at y_r and takes each
+    contact at y_r -+ g/2 (the simplification, T13); ``"per_side"`` (tabulated kinematics only)
+    the pose where both wheels touch their own rails, z(y_r, g), phi(y_r, g), a rheonomic
+    constraint with its rates (T16-T18), and the same per-side contacts.
     """
     from native_model.denoc import forward_kinematics, natural_orthogonal_complement
     from native_model.wheelset.equations_of_motion import convective_joint_acceleration
@@ -177,7 +205,15 @@ def linkage_on_track(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: f
     qd3[list(free)] = q_dot
     q_r = q3 - np.array([0.0, 0.0, frame.psi])
     qd_r = qd3 - np.array([0.0, 0.0, frame.psi_dot])
-    rel = mechanism_state(model, q_r, qd_r, V)
+    g = frame.gauge
+    per_side = gauge_pose == "per_side" and (g != 0.0 or frame.gauge_dot != 0.0)
+    if per_side:
+        rel, conv, kin = _per_side_state(model, q_r, qd_r, V, frame)
+    else:
+        if gauge_pose not in GAUGE_POSES:
+            raise ModelError(f"gauge_pose must be one of {GAUGE_POSES}, got {gauge_pose!r}")
+        rel = mechanism_state(model, q_r, qd_r, V)
+        conv = convective_joint_acceleration(model, q_r, qd_r, V)
     c, s = np.cos(frame.phi), np.sin(frame.phi)
     B = np.eye(6)  # the roll of the rails turns the joints' (y, z) (T9)
     B[1:3, 1:3] = [[c, -s], [s, c]]
@@ -195,14 +231,15 @@ def linkage_on_track(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: f
     rheo += 2.0 * frame.phi_dot * (dB @ rel.theta_dot) + frame.phi_ddot * (dB @ rel.theta) \
         - frame.phi_dot ** 2 * ((B - np.diag([1.0, 0.0, 0.0, 1.0, 1.0, 1.0])) @ rel.theta)
     rheo[PHI] += frame.phi_ddot
-    sdot = B @ convective_joint_acceleration(model, q_r, qd_r, V) + rheo
+    sdot = B @ conv + rheo
     data = model.chain.create_data()
     forward_kinematics(model.chain, data, theta)
     N = natural_orthogonal_complement(model.chain, data)
     forward_kinematics(model.chain, data, theta, theta_dot)
     mech = MechanismState(theta, theta_dot, S, N, data, (N @ theta_dot).reshape(-1, 6))
-    g = frame.gauge
-    if g == 0.0:
+    if per_side:
+        pairs = kin.contacts(q_r, rel.theta)
+    elif g == 0.0:
         pairs = model.kinematics.contacts(q_r, rel.theta)
     else:  # each wheel on its own rail, moved out by g / 2: the side's contact at y_r -+ g / 2 (T13)
         pairs = []
@@ -218,7 +255,51 @@ def linkage_on_track(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: f
     contacts = tuple(ContactKinematics(G + R @ (k.point - G_r), R @ k.t_x, R @ k.t_y, R @ k.normal,
                                        R @ k.spin_normal) for k in pairs)
     lateral = (q_r[1] - 0.5 * g, q_r[1] + 0.5 * g)
-    return TrackLinkage(mech, S[:, list(free)], sdot, contacts, lateral, rel, R)
+    return TrackLinkage(mech, S[:, list(free)], sdot, contacts, lateral, rel, R,
+                        _creep_state(mech, creep_velocity, frame, V))
 
 
-__all__ += ["RailFrame", "TrackLinkage", "linkage_on_track", "rail_frame"]
+def _per_side_state(model: WheelsetModel, q_r, qd_r, V: float, frame: RailFrame):
+    """The linkage relative to rails ``frame.gauge`` apart with its pose from both wheels' gaps
+    (T16-T18): the relative state (its rates with the rheonomic u_g g'), its convective joint
+    acceleration d/dt(S) q' + d/dt(u_g) g' + u_g g'' (the first two by the complex step along
+    (q', g'), exact to rounding) and the kinematics."""
+    from native_model.denoc import forward_kinematics
+    from native_model.vehicle.gauge_kinematics import WidenedGaugeKinematics
+    from native_model.wheelset.equations_of_motion import joint_map
+
+    g, gd, gdd = frame.gauge, frame.gauge_dot, frame.gauge_ddot
+    kin = WidenedGaugeKinematics(model.kinematics, g)
+    st = mechanism_state(replace(model, kinematics=kin), q_r, qd_r, V)
+    col = kin.gauge_column(q_r)
+    theta_dot = st.theta_dot + col * gd
+    forward_kinematics(model.chain, st.data, st.theta, theta_dot)
+    rel = MechanismState(st.theta, theta_dot, st.S, st.N, st.data, (st.N @ theta_dot).reshape(-1, 6))
+    h = 1e-30
+    kin_c = WidenedGaugeKinematics(model.kinematics, g + 1j * h * gd)
+    q_c = q_r + 1j * h * qd_r
+    S_c = joint_map(replace(model, kinematics=kin_c), q_c)[3]
+    conv = (S_c.imag / h) @ qd_r + (kin_c.gauge_column(q_c).imag / h) * gd + col * gdd
+    return rel, conv, kin
+
+
+def _creep_state(mech: MechanismState, mode: int, frame: RailFrame, V: float) -> MechanismState:
+    """``mech`` with the rotor's twist (omega, v_G) replaced by (omega - omega_w, v_G - w(G) - V e_x),
+    w and omega_w the rails' velocity field of ``mode`` (:func:`railcore.rail_velocity.rail_velocity`,
+    T15): the contact law's slip v_G' + omega' x arm + V e_x is then v_P - w(P) at every contact
+    (w is a rigid field: w(P) = w(G) + omega_w x (P - G)). The material mode is ``mech`` itself."""
+    from native_model.wheelset.mechanism import ROTOR_LINK
+
+    if mode == MATERIAL:
+        return mech
+    w = np.empty(6)
+    G = mech.theta[:3]
+    rail_velocity(mode, frame.pose, V, np.array([G[0], G[1] - frame.O[0], G[2] - frame.O[1]]), w)
+    tw = mech.twists.copy()
+    tw[ROTOR_LINK, :3] -= w[3:6]
+    tw[ROTOR_LINK, 3:] -= w[0:3]
+    tw[ROTOR_LINK, 3] -= V
+    return replace(mech, twists=tw)
+
+
+__all__ += ["GAUGE_POSES", "RailFrame", "TrackLinkage", "linkage_on_track", "rail_frame"]

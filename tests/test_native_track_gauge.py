@@ -1,0 +1,153 @@
+"""The exact twin of the gauge simplification in the native model (``docs/track_irregularities.md``,
+"Gauge: the exact twin", eqs. T16-T18): ``gauge_pose="per_side"`` on S1002/UIC60
+(``manchester_bogie``).
+
+Independent references:
+
+- the pose against the exact 3-D per-side contact (each wheel's least gap against its own rail,
+  ``railcore.geometry.yawed_contact`` through ``exudyn_models.pose_contact``, no table), 1e-8 m
+  (the benchmark measures 7 nm: the table's interpolation), and against the Exudyn model's own
+  per-side table law (its gaps T1 solved by Newton), 1e-12 m;
+- the rheonomic constraint's rates: the chain's joint rates and its convective accelerations
+  against central differences of the joints along a moving state on rails that move in all four
+  channels (the truncation of the 1e-5 s step is ~1e-10 of the rates);
+- the balance residual of (D2), the part of the joint-space residual the normal loads cannot
+  explain: it measures the consistency of the coupling, its rheonomic terms and the contacts.
+  With the simplification a gauge change leaves 12-120 N at random states of ERRI high gauge,
+  with the exact twin the nominal track's level (1.2-3.3 N at the same states on nominal track).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from native_model.vehicle.dynamics import dynamics
+from native_model.vehicle.gauge_kinematics import WidenedGaugeKinematics
+from native_model.vehicle.model import vehicle_model
+from native_model.vehicle.wheelset_linkage import linkage_on_track, rail_frame
+from railcore.case_file import load_case
+from railcore.contact_model import ContactForceModel
+from railcore.errors import ModelError
+
+V = 40.0
+
+
+@pytest.fixture(scope="module")
+def bogie():
+    return vehicle_model(load_case("manchester_bogie"), forces=ContactForceModel())
+
+
+def _wheelset(model):
+    return next(p for p in model.parts if p.is_wheelset)
+
+
+def _solve(gaps, z0, phi0, h=1e-8):
+    u = np.array([z0, phi0])
+    for _ in range(40):
+        f = gaps(*u)
+        if np.max(np.abs(f)) < 1e-14:
+            return u
+        J = np.column_stack([(gaps(u[0] + h, u[1]) - gaps(u[0] - h, u[1])) / (2 * h),
+                             (gaps(u[0], u[1] + h) - gaps(u[0], u[1] - h)) / (2 * h)])
+        u = u - np.linalg.solve(J, f)
+    raise RuntimeError("Newton did not converge")
+
+
+def test_pose_is_the_exact_per_side_contact(bogie):
+    import exudyn_models.vehicle as ev
+    from exudyn_models.pose_contact import PoseProfileContact
+    from exudyn_models.track_contact import RailPose, track_contact_sides
+
+    kin = _wheelset(bogie).wheelset.kinematics
+    w = ev.build_vehicle(load_case("manchester_bogie"), V).wheelsets[0]
+    z_ref = w.setup.z_ref
+    pose = PoseProfileContact(w.case)
+    qt = np.zeros(6)
+    qt[5] = V / w.setup.rolling_radius
+    for y, g in ((1e-3, 2e-3), (-2e-3, 1e-3), (3e-3, -1e-3)):
+        z, phi = WidenedGaugeKinematics(kin, g).pose(y)[:2]
+
+        def table_gaps(z_, phi_):
+            q = np.array([0.0, y, z_ - z_ref, phi_, 0.0, 0.0])
+            (left, right), _, _ = track_contact_sides(w._sides_of, q, qt, z_ref, RailPose(g=g, V=V))
+            return np.array([left.gap, right.gap])
+
+        def exact_gaps(z_, phi_):
+            out = []
+            for s in (1, -1):
+                side = pose.geometry.side(s, y - s * 0.5 * g, phi_, 0.0)
+                out.append(math.cos(side.delta) * (z_ + side.gap_vertical))
+            return np.array(out)
+
+        za, pa = _solve(table_gaps, z, phi)
+        zb, pb = _solve(exact_gaps, z, phi)
+        assert abs(z - za) < 1e-12 and abs(phi - pa) < 1e-12 / 0.75, (y, g)
+        assert abs(z - zb) < 1e-8 and abs(phi - pb) < 1e-8 / 0.75, (y, g)
+        # the simplification's pose, the pair's at y, is tens of micrometres off
+        assert abs(kin._at(y, "z") - zb) > 1e-5 or abs(kin._at(y, "phi") - pb) > 1e-5
+
+
+def _pose(u):
+    """A rail pose (rail_pose layout) along u = s - s_ref: every channel a quadratic in u."""
+    c = np.array([[1e-3, 2e-3, 3e-4], [-5e-4, 1e-3, -2e-4], [1e-3, -2e-4, 5e-5], [1.5e-3, 4e-4, -2e-4]])
+    return np.column_stack([c[:, 0] + c[:, 1] * u + 0.5 * c[:, 2] * u * u, c[:, 1] + c[:, 2] * u, c[:, 2]])
+
+
+def test_rates_and_accelerations_are_the_derivatives_of_the_joints(bogie):
+    """Along q(t) = q0 + q' t (q'' = 0) on rails moving in all four channels: the chain's joint
+    rates and its joint accelerations at q'' = 0 (T11 with T18) against central differences."""
+    p = _wheelset(bogie)
+    q0, qd = np.array([1e-3, 1.5e-3, 2e-3]), np.array([0.01, 0.05, 0.02])
+
+    def link(t):
+        return linkage_on_track(p.wheelset, p.free, (q0 + qd * t)[list(p.free)], qd[list(p.free)], V,
+                                rail_frame(_pose(V * t), V), gauge_pose="per_side")
+
+    h = 1e-5
+    tl, tp, tm = link(0.0), link(h), link(-h)
+    rates = tl.mechanism.theta_dot
+    fd = (tp.mechanism.theta - tm.mechanism.theta) / (2 * h)
+    np.testing.assert_allclose(fd[:5], rates[:5], rtol=0, atol=1e-8 * np.max(np.abs(rates[:5])))
+    acc = (tp.mechanism.theta_dot - tm.mechanism.theta_dot) / (2 * h)
+    np.testing.assert_allclose(acc[:5], tl.sdot[:5], rtol=0, atol=1e-6 * np.max(np.abs(tl.sdot[:5])))
+    # the gauge's own column matters: the pair's pose has other rates
+    pair = linkage_on_track(p.wheelset, p.free, q0[list(p.free)], qd[list(p.free)], V, rail_frame(_pose(0.0), V))
+    assert np.max(np.abs(pair.mechanism.theta_dot[:5] - rates[:5])) > 1e-4 * np.max(np.abs(rates[:5]))
+
+
+def test_balance_residual_falls_to_the_nominal_tracks(bogie):
+    from railcore.track_input import track_input
+    from railcore.track_irregularity import TrackIrregularity, german_spectrum, realize
+
+    rough = realize(german_spectrum("high"), 400.0, seed=5)
+    track = track_input(TrackIrregularity(rough.s, {"gauge": rough.values["gauge"]}, "ERRI high gauge",
+                                          periodic=True), fade_in=0.0)
+    rng = np.random.default_rng(1)
+    m = bogie
+    for _ in range(3):
+        q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
+        for part in m.parts:
+            if part.is_wheelset:
+                q[m.coordinates.index(f"{part.body.name}.y")] = rng.uniform(-3e-3, 3e-3)
+        x = rng.uniform(0.0, 300.0)
+        pair = dynamics(m, q, qd, V, solve_loads=True, track=track, x=x).balance
+        exact = dynamics(m, q, qd, V, solve_loads=True, track=track, x=x, gauge_pose="per_side").balance
+        nominal = dynamics(m, q, qd, V, solve_loads=True).balance
+        assert np.max(exact) < 2.0 * np.max(nominal) + 1.0, (exact, nominal)
+        assert np.max(pair) > 4.0 * np.max(exact), (pair, exact)
+
+
+def test_zero_gauge_is_the_pair_and_bad_input_is_named(bogie):
+    p = _wheelset(bogie)
+    pose = _pose(0.0)
+    pose[3] = 0.0
+    q, qd = np.array([1e-3, 1.5e-3, 2e-3]), np.array([0.01, 0.05, 0.02])
+    a = linkage_on_track(p.wheelset, p.free, q, qd, V, rail_frame(pose, V))
+    b = linkage_on_track(p.wheelset, p.free, q, qd, V, rail_frame(pose, V), gauge_pose="per_side")
+    np.testing.assert_array_equal(a.sdot, b.sdot)
+    np.testing.assert_array_equal(a.mechanism.theta_dot, b.mechanism.theta_dot)
+    with pytest.raises(ModelError, match="gauge_pose must be one of"):
+        linkage_on_track(p.wheelset, p.free, q, qd, V, rail_frame(pose, V), gauge_pose="exact")
