@@ -11,6 +11,12 @@ the frames' and the floor's lateral accelerations on the native 2 ms grid, the r
 writes a figure of w1.y, w1.sum_Y, b1.w1.ay and floor.mid.ay of both models.
 
     python benchmarks/track_native_vs_exudyn.py [--t-end 10] [--step 2.5e-4] [--out DIR]
+        [--forces case|linear] [--fade-in 20] [--creep-velocity material|rail_geometry]
+        [--gauge-pose pair|per_side]
+
+``--creep-velocity`` is given to both models (``docs/track_irregularities.md``, T15);
+``--gauge-pose per_side`` runs the native exact gauge twin (T16-T18), on the reference engine
+(the compiled path has only the simplification).
 
 Each model's run is kept in DIR (``track_<model>.npz``): a second call with the same settings
 reuses it (Ctrl-C during the Exudyn run loses only that run).
@@ -37,6 +43,11 @@ def main(argv=None) -> int:
     ap.add_argument("--t-end", type=float, default=10.0, help="simulated time, s")
     ap.add_argument("--step", type=float, default=2.5e-4, help="Exudyn generalized-alpha step, s")
     ap.add_argument("--out", type=Path, default=Path("track_native_vs_exudyn"), help="output folder")
+    ap.add_argument("--forces", choices=("case", "linear"), default="case",
+                    help="the case's contact forces or linear creep")
+    ap.add_argument("--fade-in", type=float, default=20.0, help="fade-in length, m")
+    ap.add_argument("--creep-velocity", choices=("material", "rail_geometry"), default="material")
+    ap.add_argument("--gauge-pose", choices=("pair", "per_side"), default="pair")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
 
@@ -53,11 +64,17 @@ def main(argv=None) -> int:
     case = load_case("manchester_car")
     V = SPEED_KMH / 3.6
     length = 200.0 * np.ceil((V * args.t_end + 100.0) / 200.0)
-    track = track_input(realize(spectrum("german_low"), length, seed=0), fade_in=20.0)
+    track = track_input(realize(spectrum("german_low"), length, seed=0), fade_in=args.fade_in)
+    from railcore.contact_model import ContactForceModel
+
+    forces = case.contact_forces if args.forces == "case" else ContactForceModel()
+    engine = "compiled" if args.gauge_pose == "pair" and args.creep_velocity == "material" else "reference"
     wheelsets = ["w1", "w2", "w3", "w4"]
     names = [f"{w}.{c}" for w in wheelsets for c in ("y", "psi", "Y_left", "Y_right", "sum_Y")]
     names += ["b1.w1.ay", "b1.w2.ay", "b2.w3.ay", "b2.w4.ay", "floor.b1.ay", "floor.mid.ay", "floor.b2.ay"]
-    settings = {"t_end": args.t_end, "step": args.step, "V": V, "track": track.source, "k_n": CONTACT_STIFFNESS}
+    settings = {"t_end": args.t_end, "step": args.step, "V": V, "track": track.source, "k_n": CONTACT_STIFFNESS,
+                "forces": args.forces, "fade_in": args.fade_in, "creep_velocity": args.creep_velocity,
+                "gauge_pose": args.gauge_pose}
     runs = {}
     for label in ("native", "exudyn"):
         path = args.out / f"track_{label}.npz"
@@ -74,8 +91,9 @@ def main(argv=None) -> int:
             print(f"  {label} {100 * f:5.1f} %  {time.perf_counter() - t0:7.1f} s", flush=True)
 
         if label == "native":
-            r = simulate(vehicle_model(case, forces=case.contact_forces), V, t_end=args.t_end, rtol=1e-8, atol=1e-11,
-                         output_period=2e-3, engine="compiled", track=track)
+            r = simulate(vehicle_model(case, forces=forces), V, t_end=args.t_end, rtol=1e-8, atol=1e-11,
+                         output_period=2e-3, engine=engine, track=track, creep_velocity=args.creep_velocity,
+                         gauge_pose=args.gauge_pose, progress=progress if engine == "reference" else None)
         else:
             step_progress = {"next": 0.0}
 
@@ -85,7 +103,8 @@ def main(argv=None) -> int:
                     progress(f)
 
             r = ev.simulate(case, V, 0.0, args.t_end, ContactSettings(k_n=CONTACT_STIFFNESS), step=args.step,
-                            output_period=2e-3, forces=case.contact_forces, track=track, progress=exudyn_progress)
+                            output_period=2e-3, forces=forces, track=track, progress=exudyn_progress,
+                            creep_velocity=args.creep_velocity)
         wall = time.perf_counter() - t0
         out = _outputs(r, names)
         np.savez(path, t=r.t, wall=wall, settings=json.dumps(settings), **out)
