@@ -27,6 +27,13 @@ depends only on the eigenvalues nearest the imaginary axis. This module is formu
   eigenvalue (T10), and returns a :class:`railcore.critical_speed.CriticalSpeedResult` like the
   dense search.
 
+* :func:`find_critical_speeds_cms` (the default of the trainset path) finds them by component mode
+  synthesis instead (T14-T17): each car's least-damped modes (its dense diagonal block, left and
+  right vectors) placed in the car, the oblique projection W^H A Q per cluster as the estimates,
+  the balancing S^-1 A S of the non-normal chain of car modes, block shift-invert subspace
+  iteration from the Ritz vectors on the sparse LU, Brent on the crossing cluster's rightmost
+  eigenvalue, and an ARPACK check at the crossing; the Arnoldi search above is its twin.
+
 The dense search :func:`railcore.critical_speed.find_critical_speeds` on the same matrices is the
 check (``tests/test_trainset_sparse.py``: the same crossings to 1e-6 relative for N = 2 .. 5).
 Speeds in m/s, eigenvalues in 1/s.
