@@ -133,7 +133,8 @@ class ExudynVehicleSimulator(ExudynSimulator):
     vehicles runs on the same profiles; a wheelset that leaves its table raises the same error).
     Maxwell yaw dampers run as in :func:`exudyn_models.vehicle.simulate` (their massless
     junctions integrated as they are, each dashpot at rest at the start); the fingerprint keys
-    them through the vehicle.
+    them through the vehicle, and the runs' Newton tolerance
+    (:func:`exudyn_models.vehicle.newton_tolerance`).
 
     An uneven vehicle (different wheels or creep per side) runs about its steady state, not the
     centred pose: ``y0`` displaces w1 from its steady lateral position y_ss (the rest pose of the
@@ -167,6 +168,8 @@ def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: Contac
                              step: float | None = None, output_period: float = 2e-3) -> ExudynVehicleSimulator:
     """An :class:`ExudynVehicleSimulator` for a bogie or car ``case`` with ``forces``; the steps
     are the wheelset simulator's (:func:`exudyn_simulator`), from the leading wheelset's profile."""
+    from exudyn_models.vehicle import newton_tolerance
+
     w = case.vehicle.wheelset(1)
     climb = None if forces.flange is None or not w.is_conical else flange_climb_limit(forces.flange)
     if step is None:
@@ -175,6 +178,8 @@ def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: Contac
     parts = [repr((case.name, case.vehicle, forces, contact, step, output_period))]
     if climb is not None:
         parts.append(f"flange_climb_at={climb!r}")
+    # the runs' Newton tolerance (exudyn_models.vehicle.newton_tolerance; 1e-5 N before it scaled)
+    parts.append(f"newton_abs_tol={newton_tolerance(case)!r}")
     profiles = {repr(v.profile): v.profile for v in case.vehicle.wheelsets}.values()
     for profile in profiles:
         if isinstance(profile, WheelRailProfiles):

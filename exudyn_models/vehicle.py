@@ -114,9 +114,14 @@ __all__ = [
     "cartesian_offset",
     "consistent_accelerations",
     "linearize",
+    "newton_tolerance",
     "simulate",
     "steady_state",
 ]
+
+#: Newton's absolute tolerance of the time runs, as a fraction of the largest static axle load
+#: (:func:`newton_tolerance`; docs/vehicle_model.md, "Newton's tolerance in the time runs")
+NEWTON_LOAD_FRACTION = 1e-6
 
 #: Named coordinate -> (node coordinate, sign) per body kind.
 _NODE_COORDINATE = {
@@ -946,9 +951,27 @@ def _hold_junctions(model: VehicleModel) -> None:
                     g, mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=junction, coordinate=a))]))
 
 
+def newton_tolerance(case) -> float:
+    """Newton's absolute tolerance of a time run of ``case`` (a bogie, car or trainset), N:
+    :data:`NEWTON_LOAD_FRACTION` times its largest static axle load W_j.
+
+    Exudyn's Newton stops when the residual's L2 norm r (N and N m) meets r <= r_0 relTol
+    (r_0 the step's first residual, relTol 1e-8) or r <= absTol. The residual has a rounding
+    floor of k_n ulp(z) per contact (the penetration is formed from positions of order r_0:
+    4e10 N/m x 5.6e-17 m = 2e-6 N per wheel), ~1e-5 N over a car's wheels, measured: once a run
+    decays, r_0 falls to 1e2-1e3 N, r_0 relTol below that floor, and the fixed 1e-5 N sat on it, so
+    Newton stalled there (Jacobian updates, restarts, halved steps). A tolerance in proportion to
+    the loads the residual balances (0.11 N for 109 kN) stays four orders above that floor at
+    k_n = 4e10 N/m (two at 1e12 N/m) and costs fewer iterations while the motion is large; its
+    effect on the histories stays orders below the fixed step's own error (measured:
+    docs/vehicle_model.md, "Newton's tolerance in the time runs").
+    """
+    return NEWTON_LOAD_FRACTION * max(float(w.W) for w in case.vehicle.wheelsets)
+
+
 def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,
              step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
-             newton_abs_tol: float = 1e-5, modified_newton: bool = True, verbose: int = 0,
+             newton_abs_tol: float | None = None, modified_newton: bool = True, verbose: int = 0,
              forces: ContactForceModel | None = None, progress=None,
              floor_height: float | None = None, track=None, creep_velocity: str = "material") -> VehicleResponse:
     """Time response of the vehicle from a lateral offset ``y0`` (m) of the leading wheelset w1.
@@ -958,7 +981,8 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     :func:`exudyn_models.wheelset.simulate`); every other body at its steady pose, all rates
     zero except the spins, every yaw damper's dashpot at rest (the steady state's junction).
     Integration: :func:`exudyn_models.wheelset.run_dynamic` (generalized-alpha, fixed ``step`` s;
-    the options are documented there and in :func:`exudyn_models.wheelset.simulate`); with yaw
+    the options are documented there and in :func:`exudyn_models.wheelset.simulate`; Newton's
+    absolute tolerance ``newton_abs_tol`` in N, default :func:`newton_tolerance`); with yaw
     dampers the massless junctions are integrated as they are (module docstring) from
     :func:`consistent_accelerations`. A car also reports the carbody floor accelerations at
     :func:`railcore.floor_points.floor_points` (``floor_height`` m above the top of rail, default
@@ -1042,8 +1066,9 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
             mbs.systemData.SetODE2Coordinates_tt(a0, cfg)
     calls0 = model.params.calls
+    tol = newton_tolerance(model.case) if newton_abs_tol is None else float(newton_abs_tol)
     cpu = run_dynamic(mbs, model.case, V, t_end, step, output_period, spectral_radius=spectral_radius,
-                      newton_abs_tol=newton_abs_tol, modified_newton=modified_newton, verbose=verbose,
+                      newton_abs_tol=tol, modified_newton=modified_newton, verbose=verbose,
                       progress=progress, initial_accelerations=not model.dampers)
     it = mbs.sys["dynamicSolver"].it
     y, psi, t = {}, {}, None
@@ -1059,6 +1084,8 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         "step": float(step),
         "steps": int(it.currentStepIndex),
         "newton_iterations": int(it.newtonStepsCount),
+        "jacobian_updates": int(it.newtonJacobiCount),
+        "newton_abs_tol": tol,
         "user_function_calls": model.params.calls - calls0,
         "cpu_time_s": cpu,
         "cpu_per_simulated_s": cpu / float(t_end),

@@ -306,3 +306,30 @@ def test_nonlinear_speed_command_runs_the_exudyn_bogie(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["model"] == "exudyn" and out["status"] == "stable_at_V_max" and code == 1
     assert [v["verdict"] for v in out["verdicts"]] == ["decaying", "decaying"]
+
+
+def test_newton_tolerance_scales_with_the_axle_load_and_clears_the_rounding_floor():
+    """Newton's absolute tolerance of the time runs (ev.newton_tolerance: 1e-6 of the largest
+    axle load, docs/vehicle_model.md, "Newton's tolerance in the time runs"). The cone car with its
+    four yaw dampers at 100 m/s (below V_cr: the motion decays), 0.3 s at 1 ms from 0.5 mm, linear
+    creep: the residual's rounding floor (~1e-5 N, k_n ulp(z) per wheel) lies at the former fixed
+    tolerance 1e-5 N, where Newton fails after ~0.2 s and halves the step (measured 529 steps for
+    300, 3.7 iterations per step, 5.5 s of CPU: not run here); at the scaled tolerance (0.11 N)
+    every step is taken as given with <= 2.5 iterations (measured 1.87, 0.6 s), and the history
+    equals a run at 1e-3 N (two orders tighter, still above the floor) to 1e-9 m (measured 9e-12
+    m of 0.5 mm)."""
+    from test_yaw_damper import cone_case as cone_case_with_dampers
+
+    case = cone_case_with_dampers("manchester_car")
+    assert ev.newton_tolerance(case) == pytest.approx(1e-6 * max(w.W for w in case.vehicle.wheelsets), rel=1e-15)
+
+    def run(tol):
+        return ev.simulate(case, 100.0, 5e-4, 0.3, ew.ContactSettings(k_n=4e10), step=1e-3, output_period=2e-3,
+                           forces=ContactForceModel(), newton_abs_tol=tol)
+
+    scaled, tight = run(None), run(1e-3)
+    assert scaled.stats["newton_abs_tol"] == ev.newton_tolerance(case)
+    assert scaled.stats["steps"] == tight.stats["steps"] == 301  # Exudyn counts the initial step
+    assert scaled.stats["newton_iterations"] / scaled.stats["steps"] <= 2.5
+    for w in scaled.y:
+        np.testing.assert_allclose(scaled.y[w], tight.y[w], rtol=0.0, atol=1e-9)
