@@ -18,11 +18,14 @@ the zeros are the table's own pose. The pose's derivatives follow from the impli
 
 so that z(y, g), phi(y, g) is a rheonomic constraint: d/dt u = u_y y' + u_g g' (the contacts
 stay closed when the wheelset moves laterally or the rails apart), its second derivatives by the
-complex step of these partials. Plain complex-safe arithmetic throughout (no ``abs``, no
-branching on values), so that a complex y or g goes through.
+complex step of these partials. Plain complex-safe numeric code on arrays (no ``abs``, no
+branching on values but Newton's stop), so that a complex y or g goes through and numba compiles
+the same functions (``numba.njit``) for the compiled native path.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -43,15 +46,15 @@ def side_gap(s: float, z, phi, y_s, v, dv):
         The wheelset's centre height (m, above the top of rail as the table's) and roll (rad).
     y_s : float or complex
         The side's lateral position against its own rail, y - s g/2, m.
-    v, dv : sequence (5,)
+    v, dv : ndarray (5,)
         The table at y_s, (z_t, phi_t, Y, Z, delta) (m, rad, m, m, rad), and its derivatives along y.
 
     Returns
     -------
     (F, F_z, F_phi, F_ys) : gap (m) and its partials (1, m, 1).
     """
-    z_t, phi_t, Y, Z, delta = v
-    dz_t, dphi_t, dY, dZ, ddelta = dv
+    z_t, phi_t, Y, Z, delta = v[0], v[1], v[2], v[3], v[4]
+    dz_t, dphi_t, dY, dZ, ddelta = dv[0], dv[1], dv[2], dv[3], dv[4]
     a = phi - phi_t
     ca, sa = np.cos(a), np.sin(a)
     sd, cd = np.sin(delta), np.cos(delta)
@@ -69,54 +72,53 @@ def side_gap(s: float, z, phi, y_s, v, dv):
     return F, n_z, F_a, F_ys
 
 
-def widened_gauge_pose(side_values, y, g, z0, phi0):
-    """The pose (T16) and its partials (T17) of a wheelset at ``y`` on rails ``g`` apart.
+def widened_gauge_pose(vl, dvl, vr, dvr, y, g, z0, phi0, out):
+    """The pose (T16) and its partials (T17) of a wheelset at ``y`` on rails ``g`` apart: fills
+    ``out``.
+
+    Plain numeric code on arrays (numba compiles it as it is for the compiled native path; real
+    or complex ``y``, ``g`` and values, one specialization each).
 
     Parameters
     ----------
-    side_values : callable
-        ``side_values(y_s, s) -> (v, dv)``: the table's (z_t, phi_t, Y, Z, delta) of side s at y_s
-        and their derivatives along y (:func:`side_gap`).
+    vl, dvl, vr, dvr : ndarray (5,)
+        The table's (z_t, phi_t, Y, Z, delta) of the left side at y_l = y - g/2 and of the right
+        side at y_r = y + g/2, and their derivatives along y (:func:`side_gap`).
     y, g : float or complex
         Lateral displacement from the rails' centre and gauge change, m.
     z0, phi0 : float or complex
         Newton's start (the pair's pose at y), m and rad.
-
-    Returns
-    -------
-    (z, phi, z_y, phi_y, z_g, phi_g) : the pose (m, rad) and its partials along y and g.
-
-    Raises
-    ------
-    ArithmeticError
-        Newton did not converge (a wheel off its table's range would raise there first).
+    out : ndarray (6,)
+        Written: (z, phi, z_y, phi_y, z_g, phi_g), the pose (m, rad) and its partials along y and
+        g; NaN if Newton did not converge in :data:`MAX_ITER` steps.
     """
-    u = [z0, phi0]
+    y_l, y_r = y - 0.5 * g, y + 0.5 * g
+    z, phi = z0, phi0
+    converged = False
     for _ in range(MAX_ITER):
-        rows = [side_gap(s, u[0], u[1], y - 0.5 * s * g, *side_values(y - 0.5 * s * g, s)) for s in (1.0, -1.0)]
-        (fl, jl_z, jl_p, gl), (fr, jr_z, jr_p, gr) = rows
+        fl, jl_z, jl_p, gl = side_gap(1.0, z, phi, y_l, vl, dvl)
+        fr, jr_z, jr_p, gr = side_gap(-1.0, z, phi, y_r, vr, dvr)
         det = jl_z * jr_p - jl_p * jr_z
         dz = (fl * jr_p - jl_p * fr) / det
         dp = (jl_z * fr - fl * jr_z) / det
-        u = [u[0] - dz, u[1] - dp]
-        if np.real(dz) ** 2 + np.real(dp) ** 2 * 1e-2 < TOL ** 2:
+        z, phi = z - dz, phi - dp
+        if (dz.real * dz.real + 1e-2 * dp.real * dp.real) < TOL * TOL:
+            converged = True
             break
-    else:
-        raise ArithmeticError(f"the widened-gauge pose did not converge at y = {np.real(y):.6g} m, "
-                              f"g = {np.real(g):.6g} m")
     # one more step at the converged pose: its partials there (and the imaginary parts converged)
-    rows = [side_gap(s, u[0], u[1], y - 0.5 * s * g, *side_values(y - 0.5 * s * g, s)) for s in (1.0, -1.0)]
-    (fl, jl_z, jl_p, gl), (fr, jr_z, jr_p, gr) = rows
+    fl, jl_z, jl_p, gl = side_gap(1.0, z, phi, y_l, vl, dvl)
+    fr, jr_z, jr_p, gr = side_gap(-1.0, z, phi, y_r, vr, dvr)
     det = jl_z * jr_p - jl_p * jr_z
-    z = u[0] - (fl * jr_p - jl_p * fr) / det
-    phi = u[1] - (jl_z * fr - fl * jr_z) / det
-
-    def solve(bl, br):
-        return (bl * jr_p - jl_p * br) / det, (jl_z * br - bl * jr_z) / det
-
-    z_y, phi_y = solve(-gl, -gr)
-    z_g, phi_g = solve(0.5 * gl, -0.5 * gr)
-    return z, phi, z_y, phi_y, z_g, phi_g
+    out[0] = z - (fl * jr_p - jl_p * fr) / det
+    out[1] = phi - (jl_z * fr - fl * jr_z) / det
+    # (T17): J u_y = -F_ys, J u_g = (s / 2) F_ys
+    out[2] = (-gl * jr_p + jl_p * gr) / det
+    out[3] = (-jl_z * gr + gl * jr_z) / det
+    out[4] = (0.5 * gl * jr_p + 0.5 * jl_p * gr) / det
+    out[5] = (-0.5 * jl_z * gr - 0.5 * gl * jr_z) / det
+    if not converged:
+        for k in range(6):
+            out[k] = math.nan
 
 
 __all__ = ["MAX_ITER", "TOL", "side_gap", "widened_gauge_pose"]

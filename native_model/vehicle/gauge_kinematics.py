@@ -50,12 +50,25 @@ class WidenedGaugeKinematics:
     def _side_values(self, y_s, s):
         b = self.base
         keys = ("z", "phi") + _SIDE_KEYS[s]
-        return tuple(b._at(y_s, k) for k in keys), tuple(b._at(y_s, k, 1) for k in keys)
+        return np.array([b._at(y_s, k) for k in keys]), np.array([b._at(y_s, k, 1) for k in keys])
 
     def pose(self, y):
-        """(z, phi, z_y, phi_y, z_g, phi_g) at lateral displacement ``y`` (T16-T17)."""
-        b = self.base
-        return widened_gauge_pose(self._side_values, y, self.g, b._at(y, "z"), b._at(y, "phi"))
+        """(z, phi, z_y, phi_y, z_g, phi_g) at lateral displacement ``y`` (T16-T17).
+
+        Raises
+        ------
+        ArithmeticError
+            Newton did not converge.
+        """
+        b, g = self.base, self.g
+        vl, dvl = self._side_values(y - 0.5 * g, 1.0)
+        vr, dvr = self._side_values(y + 0.5 * g, -1.0)
+        out = np.empty(6, dtype=np.result_type(y, g, vl, float))
+        widened_gauge_pose(vl, dvl, vr, dvr, y, g, b._at(y, "z"), b._at(y, "phi"), out)
+        if np.isnan(out[0]):
+            raise ArithmeticError(f"the widened-gauge pose did not converge at y = {np.real(y):.6g} m, "
+                                  f"g = {np.real(g):.6g} m")
+        return tuple(out)
 
     def dependent(self, q):
         """(z, phi) where both wheels touch their rails (T16)."""
