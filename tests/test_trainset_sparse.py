@@ -142,9 +142,10 @@ def test_component_synthesis_search_equals_the_dense_and_the_arnoldi_search(n):
 def test_component_synthesis_finds_the_carbodies_collective_mode():
     """Five Manchester cars with yaw couplers 2000 times the case's (k_psi 1e9 N m/rad): the
     critical mode is the carbodies' collective hunting (85.51 m/s against 96.70 with the chosen
-    couplers), a mode the couplers move far from every car's own; the synthesis takes it through
-    the cars' lightly damped modes (damping ratio below DEFAULT_SEED_ZETA) and finds the dense
-    search's crossings (1e-6 relative)."""
+    couplers; the car alone hunts with its bogies at 96.74), a mode the couplers make. The car
+    blocks carry the couplers' own stiffness, so their modes include it; the synthesis finds the
+    dense search's crossings (1e-6 relative) and V_cr below 90 m/s (a search that kept only the
+    bogie-hunting clusters would give about 96.7)."""
     from native_model.vehicle.trainset_linearization import trainset_sparse_family
     from railcore.sparse_critical_speed import find_critical_speeds_cms
     from validation.trainset_studies import _trainset
