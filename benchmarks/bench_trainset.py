@@ -179,8 +179,9 @@ def main(argv=None) -> int:
     for r in rows:
         if r["path"] == "exudyn" and r["n"] in native:
             ref = native[r["n"]]
-            print(f"exudyn N = {r['n']}: {r['seconds']:.1f} s wall, {r['cpu']:.1f} s CPU: {r['seconds'] / ref['seconds']:.0f} "
-                  f"(wall), {r['cpu'] / ref['cpu']:.0f} (CPU) times the native sparse path; V_cr "
+            print(f"exudyn N = {r['n']}: {r['seconds']:.1f} s wall, {r['cpu']:.1f} s CPU: "
+                  f"{r['seconds'] / ref['seconds']:.0f} (wall), {r['cpu'] / ref['cpu']:.0f} (CPU) times the native "
+                  "sparse path; V_cr "
                   f"{r['V_cr'] / ref['V_cr'] - 1:+.2e}")
     if 100 in native:
         w, c = native[100]["seconds"], native[100]["cpu"]
