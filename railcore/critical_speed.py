@@ -73,7 +73,7 @@ import numpy as np
 # this module at start-up, also for `railhunt cases` and `--help`
 
 from railcore.linear_system import SpeedFamily
-from railcore.mode_tracking import track_modes
+from railcore.mode_tracking import assignment, track_modes
 
 __all__ = [
     "ExcludedMode",
@@ -515,26 +515,25 @@ def find_critical_speeds(
 def _describe(family, V, targets, zeta_min, coordinates, pair, direction, blocks=None) -> CriticalSpeed:
     """Eigenvalue, frequency and mode shape of the crossing at speed V (``blocks``: eq. S5)."""
     n = len(coordinates)
-    A = family.state_matrix(V)
     if blocks is None:
-        lam, vectors = np.linalg.eig(A)
+        lam, vectors = np.linalg.eig(family.state_matrix(V))
         candidates = np.flatnonzero(_physical(lam, targets))
         k = candidates[np.argmax(lam[candidates].real + zeta_min * np.abs(lam[candidates]))]
         eigenvalue, shape = complex(lam[k]), vectors[:n, k]
     else:
-        # the crossing mode from every eigenvalue, its vector from its own group only
-        lam = _eigenvalues(A, blocks)
+        # the crossing mode from every group's eigenvalues, its vector from its own group only
+        pairs = [np.linalg.eig(f(V)) for f in _matrices(family, blocks)]
+        lam = np.concatenate([p[0] for p in pairs])
         candidates = np.flatnonzero(_physical(lam, targets))
         k = candidates[np.argmax(lam[candidates].real + zeta_min * np.abs(lam[candidates]))]
         sizes = np.cumsum([b.size for b in blocks])
         g = int(np.searchsorted(sizes, k, side="right"))
         b = blocks[g]
-        lam_b, vectors_b = np.linalg.eig(A[_grids(blocks)[g]])
-        j = int(np.argmin(np.abs(lam_b - lam[k])))
-        eigenvalue = complex(lam_b[j])
+        j = int(k - (sizes[g] - b.size))
+        eigenvalue = complex(pairs[g][0][j])
         shape = np.zeros(n, dtype=complex)
         rows = b < n
-        shape[b[rows]] = vectors_b[rows, j]
+        shape[b[rows]] = pairs[g][1][rows, j]
     return crossing_description(V, eigenvalue, shape, coordinates, pair, direction)
 
 
@@ -625,23 +624,26 @@ def _eigen_point(family, V: float, n: int, blocks=None) -> _Point:
     with or without first-order states). ``blocks``: the family's decoupled state groups (eq. S5),
     each solved on its own (its eigenvectors zero outside it), or None for the whole matrix.
     """
-    A = family.state_matrix(V)
     h = V * _CBRT_EPS
-    dA = (family.state_matrix(V + h) - family.state_matrix(V - h)) / (2.0 * h)
     if blocks is None:
+        A = family.state_matrix(V)
+        dA = (family.state_matrix(V + h) - family.state_matrix(V - h)) / (2.0 * h)
         lam, X, dlam = _block_derivatives(A, dA)
         shapes = X[:n]
-    else:
-        parts = [_block_derivatives(A[ix], dA[ix]) for b, ix in zip(blocks, _grids(blocks))]
-        lam = np.concatenate([p[0] for p in parts])
-        dlam = np.concatenate([p[2] for p in parts])
-        shapes = np.zeros((n, lam.size), dtype=complex)
-        col = 0
-        for b, (_, X, _) in zip(blocks, parts):
-            rows = b < n
-            shapes[b[rows], col:col + b.size] = X[rows]
-            col += b.size
-    return _Point(V, lam, shapes / np.maximum(np.linalg.norm(shapes, axis=0), 1e-300), dlam)
+        return _Point(V, lam, shapes / np.maximum(np.linalg.norm(shapes, axis=0), 1e-300), dlam)
+    parts = [_block_derivatives(f(V), (f(V + h) - f(V - h)) / (2.0 * h)) for f in _matrices(family, blocks)]
+    lam = np.concatenate([p[0] for p in parts])
+    dlam = np.concatenate([p[2] for p in parts])
+    shapes = np.zeros((n, lam.size), dtype=complex)
+    col = 0
+    for b, (_, X, _) in zip(blocks, parts):
+        rows = b < n
+        # a column's norm over its group's displacement rows is its norm over all n (the others are
+        # 0, and the norm sums the rows in order), so each group is scaled on its own
+        Xq = X[rows]
+        shapes[b[rows], col:col + b.size] = Xq / np.maximum(np.linalg.norm(Xq, axis=0), 1e-300)
+        col += b.size
+    return _Point(V, lam, shapes, dlam)
 
 
 def _eigenvalues(A: np.ndarray, blocks=None) -> np.ndarray:
@@ -652,15 +654,32 @@ def _eigenvalues(A: np.ndarray, blocks=None) -> np.ndarray:
 
 
 class _Groups(tuple):
-    """The decoupled state groups (eq. S5) with their index grids, formed once per search."""
+    """The decoupled state groups (eq. S5) with their index grids and the family's state matrix
+    restricted to each (V -> A_g(V)), formed once per search."""
 
     grids: tuple = ()
+    matrices: tuple = ()
 
 
 def _grids(blocks) -> tuple:
     """``np.ix_(b, b)`` of every group (kept on a :class:`_Groups`)."""
     grids = getattr(blocks, "grids", ())
     return grids if grids else tuple(np.ix_(b, b) for b in blocks)
+
+
+def _matrices(family, blocks) -> tuple:
+    """V -> the state matrix of each group, bit for bit ``family.state_matrix(V)[grid]``: the family's
+    own restriction (:meth:`~railcore.linear_system.LaurentSpeedFamily.group_state_matrices`, kept
+    on a :class:`_Groups`) or the whole matrix sliced."""
+    matrices = getattr(blocks, "matrices", ())
+    if matrices:
+        return matrices
+    return tuple((lambda V, ix=ix: family.state_matrix(V)[ix]) for ix in _grids(blocks))
+
+
+def _group_eigenvalues(family, V: float, blocks) -> np.ndarray:
+    """Every eigenvalue of the state matrix at V (1/s), group by group (eq. S5)."""
+    return np.concatenate([np.linalg.eigvals(f(V)) for f in _matrices(family, blocks)])
 
 
 def _decoupled(family, V_min: float, V_max: float):
@@ -674,6 +693,9 @@ def _decoupled(family, V_min: float, V_max: float):
         return None
     out = _Groups(groups)
     out.grids = tuple(np.ix_(b, b) for b in groups)
+    restrict = getattr(family, "group_state_matrices", None)
+    if restrict is not None:
+        out.matrices = tuple(restrict(groups))
     return out
 
 
@@ -718,8 +740,6 @@ def _hermite_extremes(c):
 
 def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair, decouple=True) -> CriticalSpeedResult:
     """find_critical_speeds(scan="adaptive"): docstring of the module, eqs. S1-S5."""
-    from scipy.optimize import linear_sum_assignment
-
     coordinates = tuple(family.coordinates)
     n = len(coordinates)
     expected = int(getattr(family, "n_states", 2 * n))
@@ -747,41 +767,62 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair, decouple
             return excluded0[0]
         return np.array([np.interp(V, initial, c.real) + 1j * np.interp(V, initial, c.imag) for c in excluded0.T])
 
-    def physical(p: _Point) -> np.ndarray:
-        return _physical(p.lam, targets(p.V))
+    ends: dict = {}
 
-    def resolved(pa: _Point, pb: _Point) -> bool:
-        """Eq. S3 for every physical mode of [pa.V, pb.V]."""
-        ia, ib = physical(pa), physical(pb)
-        la, da, lb, db = pa.lam[ia], pa.dlam[ia], pb.lam[ib], pb.dlam[ib]
+    def end(p: _Point) -> tuple:
+        """(lambda, d(lambda)/dV, g, dg/dV, |lambda|, damping ratio) of p's physical modes, once per point."""
+        e = ends.get(p.V)
+        if e is None:
+            i = _physical(p.lam, targets(p.V))
+            lam, dlam = p.lam[i], p.dlam[i]
+            mag = np.abs(lam)
+            e = ends[p.V] = (lam, dlam, *_g_and_slope(lam, dlam, zeta_min), mag,
+                             -lam.real / np.maximum(mag, 1e-300))
+        return e
+
+    def terms(pa: _Point, pb: _Point):
+        """(g_a, g_b, h g'_a, h g'_b, defect) of the paired physical modes of [pa.V, pb.V] that are not
+        damped at both ends, or None when the ends have different numbers of physical modes."""
+        la, da, ga, sa, ma, za = end(pa)
+        lb, db, gb, sb, mb, zb = end(pb)
         if la.size != lb.size:
-            return False
+            return None
         h = pb.V - pa.V
         # pair the modes of the two ends by their first-order predictions of each other (S1)
-        scale = np.abs(la)[:, None] + np.abs(lb)[None, :] + 1e-300
+        scale = ma[:, None] + mb[None, :] + 1e-300
         cost = (np.abs(la[:, None] + h * da[:, None] - lb[None, :])
                 + np.abs(la[:, None] - (lb[None, :] - h * db[None, :]))) / scale
-        rows, cols = linear_sum_assignment(cost)
-        la, da, lb, db = la[rows], da[rows], lb[cols], db[cols]
-        damped = np.minimum(-la.real / np.maximum(np.abs(la), 1e-300),
-                            -lb.real / np.maximum(np.abs(lb), 1e-300)) >= zeta_min + ADAPTIVE_DAMPED
-        la, da, lb, db = la[~damped], da[~damped], lb[~damped], db[~damped]
-        defect = (1.0 + zeta_min) * np.abs(lb - la - 0.5 * h * (da + db))  # (S2)
-        ga, sa = _g_and_slope(la, da, zeta_min)
-        gb, sb = _g_and_slope(lb, db, zeta_min)
-        hmax, hmin, root, dmin = _hermite_extremes(_hermite(ga, gb, h * sa, h * sb))
+        rows, cols = assignment(cost)
+        # g and its slope are elementwise: taken per point, then paired and filtered
+        keep = ~(np.minimum(za[rows], zb[cols]) >= zeta_min + ADAPTIVE_DAMPED)
+        rows, cols = rows[keep], cols[keep]
+        defect = (1.0 + zeta_min) * np.abs(lb[cols] - la[rows] - 0.5 * h * (da[rows] + db[cols]))  # (S2)
+        return ga[rows], gb[cols], h * sa[rows], h * sb[cols], defect
+
+    def resolved_all(intervals) -> list[bool]:
+        """Eq. S3 for every physical mode of each interval (a, b): one elementwise Hermite test of all
+        the intervals' modes together."""
+        found = [terms(points[a], points[b]) for a, b in intervals]
+        given = [t for t in found if t is not None]
+        if not given:
+            return [False] * len(found)
+        ga, gb, ha, hb, defect = (np.concatenate(x) for x in zip(*given))
+        hmax, hmin, root, dmin = _hermite_extremes(_hermite(ga, gb, ha, hb))
         finite = np.isfinite(defect) & np.isfinite(hmax) & np.isfinite(hmin)
         # (<= 0: a crossing on a scan speed, g = 0 there, is the one root of a monotone H_k)
         one_crossing = (ga * gb <= 0.0) & ~root & (dmin > 4.0 * defect)
-        return bool(np.all(finite & ((hmax + defect < 0.0) | (hmin - defect > 0.0) | one_crossing)))  # (S3)
+        ok = finite & ((hmax + defect < 0.0) | (hmin - defect > 0.0) | one_crossing)  # (S3)
+        parts = iter(np.split(ok, np.cumsum([t[0].size for t in given])[:-1]))
+        return [False if t is None else bool(np.all(next(parts))) for t in found]
 
     cap = ADAPTIVE_MAX_FACTOR * n_scan
     width = (V_max - V_min) / ADAPTIVE_MIN_DIVISIONS
     queue = [(float(a), float(b)) for a, b in zip(initial[:-1], initial[1:])]
+    verdicts = dict(zip(queue, resolved_all(queue)))  # the initial intervals' at once
     unresolved = []
     while queue:
         a, b = queue.pop()
-        if resolved(points[a], points[b]):
+        if verdicts.pop((a, b)) if (a, b) in verdicts else resolved_all([(a, b)])[0]:
             continue
         if len(points) >= cap or b - a < 2.0 * width:
             unresolved.append((a, b))
@@ -804,18 +845,18 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair, decouple
     else:
         tracked, tracked_shapes = _track([p.lam for p in ordered], np.array([p.shapes for p in ordered]), speeds)
         rigid, undamped = _classify(tracked)
-    growth = np.array([_growth(p.lam[physical(p)], zeta_min) for p in ordered])
+    growth = np.array([_growth(end(p)[0], zeta_min) for p in ordered])
     unstable = growth >= 0.0
 
     def g_of(V: float) -> float:
         count[0] += 1
-        lam = _eigenvalues(family.state_matrix(V), blocks)
+        lam = np.linalg.eigvals(family.state_matrix(V)) if blocks is None else _group_eigenvalues(family, V, blocks)
         return _growth(lam[_physical(lam, targets(V))], zeta_min)
 
     crossings = []
     for i in np.flatnonzero(unstable[:-1] != unstable[1:]):
         V_star = _refine_crossing(ordered[i], ordered[i + 1], float(growth[i]), float(growth[i + 1]), g_of,
-                                  physical, zeta_min, tol)
+                                  end, zeta_min, tol)
         crossings.append(_describe(family, V_star, targets(V_star), zeta_min, coordinates, pair,
                                    direction=1 if unstable[i + 1] else -1, blocks=blocks))
         count[0] += 1  # the eigenvector solve in _describe
@@ -829,18 +870,17 @@ def _adaptive_search(family, V_min, V_max, n_scan, zeta_min, tol, pair, decouple
                                n_evaluations=count[0], coordinates=coordinates, scan_mode_shapes=tracked_shapes)
 
 
-def _refine_crossing(pa: _Point, pb: _Point, g_a: float, g_b: float, g_of, physical, zeta_min: float,
+def _refine_crossing(pa: _Point, pb: _Point, g_a: float, g_b: float, g_of, end, zeta_min: float,
                      tol: float) -> float:
     """The root of g in [pa.V, pb.V] (g_a, g_b of opposite stability) by eq. S4: from the root of
     the crossing mode's Hermite interpolant, secant steps on g with its slope, kept inside the
-    bracket (bisection otherwise); stops when a step is below tol/2 (m/s) or the bracket below 2 tol."""
+    bracket (bisection otherwise); stops when a step is below tol/2 (m/s) or the bracket below 2 tol.
+    ``end(p)``: (lambda, d(lambda)/dV, g, dg/dV, ...) of p's physical modes."""
     lo, hi = pa.V, pb.V
     up_lo = g_a >= 0.0
     # the crossing mode: the largest g at the unstable end, paired at the other by nearness
-    la, da = pa.lam[physical(pa)], pa.dlam[physical(pa)]
-    lb, db = pb.lam[physical(pb)], pb.dlam[physical(pb)]
-    ga_all, sa_all = _g_and_slope(la, da, zeta_min)
-    gb_all, sb_all = _g_and_slope(lb, db, zeta_min)
+    la, da, ga_all, sa_all = end(pa)[:4]
+    lb, db, gb_all, sb_all = end(pb)[:4]
     h = hi - lo
     if up_lo:
         k = int(np.argmax(ga_all))

@@ -233,6 +233,50 @@ class LinearSystem:
         return np.linalg.eig(self.state_matrix())
 
 
+def _assemble(parts: tuple, V: float) -> np.ndarray:
+    """A(V) = A_inv / V + A_0 + A_lin V from the padded parts (None: a term absent)."""
+    constant, inverse, linear = parts
+    if inverse is not None:
+        A = inverse * (1.0 / V)
+        A += constant
+    else:
+        A = constant.copy()
+    if linear is not None:
+        A += linear * V
+    return A
+
+
+class _GroupMatrix:
+    """V -> A(V) of fixed parts (:func:`_assemble`)."""
+
+    __slots__ = ("parts",)
+
+    def __init__(self, parts: tuple):
+        self.parts = parts
+
+    def __call__(self, V: float) -> np.ndarray:
+        return _assemble(self.parts, V)
+
+
+def _components(coupled: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The connected components of the symmetric boolean adjacency ``coupled`` (N x N), each as its
+    sorted indices, ordered by their smallest index. Every index takes the smallest label of its
+    closed neighbourhood, then its label's label (pointer jumping), until nothing changes: a
+    component's labels only decrease and stay inside it, and at the fixed point they are equal
+    across every edge, so each component carries its smallest index."""
+    N = coupled.shape[0]
+    if N == 0:
+        return ()
+    label = np.arange(N)
+    while True:
+        nxt = np.minimum(np.where(coupled, label[None, :], N).min(axis=1), label)
+        nxt = nxt[nxt]
+        if np.array_equal(nxt, label):
+            break
+        label = nxt
+    return tuple(np.flatnonzero(label == root) for root in np.unique(label))
+
+
 @runtime_checkable
 class SpeedFamily(Protocol):
     """A linear system that depends on the forward speed ``V`` (m/s).
@@ -384,22 +428,29 @@ class LaurentSpeedFamily:
         if linear is not None:
             bound = bound + np.abs(linear) * V_max
         coupled = bound > rtol * float(np.max(bound))
-        coupled |= coupled.T
-        N = bound.shape[0]
-        label = np.full(N, -1)
-        groups = []
-        for start in range(N):  # connected components by breadth-first search (N ~ 100)
-            if label[start] >= 0:
-                continue
-            label[start] = len(groups)
-            members, frontier = [start], [start]
-            while frontier:
-                reach = np.flatnonzero(np.any(coupled[frontier], axis=0) & (label < 0))
-                label[reach] = len(groups)
-                members.extend(reach.tolist())
-                frontier = reach.tolist()
-            groups.append(np.array(sorted(members)))
-        return tuple(groups)
+        return _components(coupled | coupled.T)
+
+    def group_state_matrices(self, groups: Sequence[np.ndarray]) -> tuple[Callable[[float], np.ndarray], ...]:
+        """The state matrix restricted to each group of states, as functions of the speed.
+
+        Parameters
+        ----------
+        groups : sequence of int ndarray
+            State indices per group (e.g. :meth:`decoupled_blocks`).
+
+        Returns
+        -------
+        tuple of callables
+            ``f_g(V)`` is ``state_matrix(V)[np.ix_(g, g)]`` bit for bit (the same operations on the
+            same entries), from the parts restricted once: the critical-speed search's inner loop
+            then neither assembles nor slices the whole matrix.
+        """
+        out = []
+        for g in groups:
+            grid = np.ix_(g, g)
+            parts = tuple(None if p is None else np.ascontiguousarray(p[grid]) for p in self._parts)
+            out.append(_GroupMatrix(parts))
+        return tuple(out)
 
     def state_matrix(self, V: float) -> np.ndarray:
         """State matrix ``A(V)`` for the state ``[q; q']`` (``[q; q'; s]`` with internal states),
@@ -411,15 +462,7 @@ class LaurentSpeedFamily:
             Forward speed (m/s, non-zero). Not validated: this is the inner loop of the
             critical-speed search.
         """
-        constant, inverse, linear = self._parts
-        if inverse is not None:
-            A = inverse * (1.0 / V)
-            A += constant
-        else:
-            A = constant.copy()
-        if linear is not None:
-            A += linear * V
-        return A
+        return _assemble(self._parts, V)
 
     @classmethod
     def from_samples(
@@ -503,7 +546,7 @@ class LaurentSpeedFamily:
                 raise ValueError(f"coordinates differ between samples: {s.coordinates} vs {ref.coordinates}")
             if s.n_states != ref.n_states:
                 raise ValueError(f"the number of internal states differs between samples (V = {v} m/s)")
-            if not np.allclose(s.M, ref.M, rtol=rtol, atol=rtol * np.max(np.abs(ref.M))):
+            if not (np.array_equal(s.M, ref.M) or np.allclose(s.M, ref.M, rtol=rtol, atol=rtol * np.max(np.abs(ref.M)))):
                 raise ValueError(f"mass matrix depends on the speed (sample at V = {v} m/s)")
 
         V_ref = float(np.exp(np.mean(np.log(V))))

@@ -23,10 +23,10 @@ from typing import Sequence
 
 import numpy as np
 
-# scipy.optimize (about 1 s to import) is imported in track_modes: railcore.critical_speed imports
+# scipy.optimize (about 1 s to import) is imported in assignment: railcore.critical_speed imports
 # this module, and the CLI imports that at start-up, also for `railhunt cases` and `--help`
 
-__all__ = ["MOTIONS", "motion_name", "mac_matrix", "track_modes", "dominant_coordinates", "name_modes", "conjugate_partners"]
+__all__ = ["MOTIONS", "motion_name", "mac_matrix", "assignment", "track_modes", "dominant_coordinates", "name_modes", "conjugate_partners"]
 
 #: The motion each coordinate name describes, for legends (track axes: x forward, y left, z up).
 MOTIONS = {"x": "longitudinal", "y": "lateral", "z": "bounce", "phi": "roll", "psi": "yaw",
@@ -68,8 +68,38 @@ def mac_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         ``|a_j^H b_k|^2 / (|a_j|^2 |b_k|^2)`` in [0, 1]; 0 where a shape is zero.
     """
     a, b = np.asarray(a, complex), np.asarray(b, complex)
+    return _mac(a, b, _squared_norms(a), _squared_norms(b))
+
+
+def assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The optimal assignment of the rows of a square cost matrix to its columns, as
+    ``scipy.optimize.linear_sum_assignment`` gives it (rows 0..m-1 and their columns).
+
+    When every row's smallest cost is strictly below its second smallest and the rows' smallest
+    lie in distinct columns, that is the one optimal assignment (any other takes some row off its
+    own strict minimum, and no total is below the sum of the row minima), found without the
+    Hungarian method; otherwise (ties, NaN, a column wanted twice) the Hungarian method decides.
+    """
+    m = cost.shape[0]
+    if m >= 2 and cost.shape == (m, m):
+        cols = np.argmin(cost, axis=1)
+        two = np.partition(cost, 1, axis=1)
+        if np.all(two[:, 0] < two[:, 1]) and np.unique(cols).size == m:
+            return np.arange(m), cols
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment(cost)
+
+
+def _squared_norms(a: np.ndarray) -> np.ndarray:
+    """|a_j|^2 of every column (of every row's shapes for a 3-D stack), summed over the rows in order."""
+    return np.sum(np.abs(a) ** 2, axis=-2)
+
+
+def _mac(a: np.ndarray, b: np.ndarray, na: np.ndarray, nb: np.ndarray) -> np.ndarray:
+    """:func:`mac_matrix` of complex ``a``, ``b`` with their columns' squared norms ``na``, ``nb``."""
     cross = np.abs(a.conj().T @ b) ** 2
-    norms = np.outer(np.sum(np.abs(a) ** 2, axis=0), np.sum(np.abs(b) ** 2, axis=0))
+    norms = np.outer(na, nb)
     return np.divide(cross, norms, out=np.zeros_like(cross), where=norms > 0.0)
 
 
@@ -100,8 +130,6 @@ def track_modes(eigenvalues: np.ndarray, shapes: np.ndarray | None = None,
     extrapolated linearly in speed from rows ``i-1`` and ``i-2``; both terms lie in [0, 1]. Where
     two real eigenvalues merge into a complex pair the assignment is genuinely ambiguous.
     """
-    from scipy.optimize import linear_sum_assignment
-
     lam = np.asarray(eigenvalues, complex)
     if lam.ndim != 2:
         raise ValueError(f"eigenvalues must be (n_scan, m), got shape {lam.shape}")
@@ -113,6 +141,8 @@ def track_modes(eigenvalues: np.ndarray, shapes: np.ndarray | None = None,
     V = np.arange(n_scan, dtype=float) if speeds is None else np.asarray(speeds, float)
     order = np.empty((n_scan, m), dtype=int)
     order[0] = np.arange(m)
+    # each speed's column norms once (a column's norm does not depend on the order of the columns)
+    norms = None if shapes is None else _squared_norms(shapes)
     for i in range(1, n_scan):
         prev = lam[i - 1, order[i - 1]]
         if i >= 2:
@@ -121,8 +151,9 @@ def track_modes(eigenvalues: np.ndarray, shapes: np.ndarray | None = None,
         floor = 1e-9 * max(float(np.max(np.abs(lam[i]))), 1e-300)
         cost = np.abs(prev[:, None] - lam[i][None, :]) / (np.abs(prev)[:, None] + np.abs(lam[i])[None, :] + floor)
         if shapes is not None:
-            cost = cost + 1.0 - mac_matrix(shapes[i - 1][:, order[i - 1]], shapes[i])
-        _, cols = linear_sum_assignment(cost)
+            prior = order[i - 1]
+            cost = cost + 1.0 - _mac(shapes[i - 1][:, prior], shapes[i], norms[i - 1][prior], norms[i])
+        _, cols = assignment(cost)
         order[i] = cols
     return order
 

@@ -73,6 +73,7 @@ one to it entry by entry.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -150,6 +151,19 @@ class _Kernel:
         _vdynamics(x, V, self.regions, self.arrays, self.guess, False, self._qdd, self._wout, self._sdot, self._force)
         return np.concatenate([self._qdd, self._sdot]) if self.m else self._qdd.copy()
 
+    def rows(self, X: np.ndarray, V: float) -> np.ndarray:
+        """f at every row of ``X`` ((k, 2n + m) states), as rows of a (k, n + m) array."""
+        n, m = self.n, self.m
+        out = np.empty((X.shape[0], n + m))
+        regions, arrays, guess, qdd, wout, sdot, force = (self.regions, self.arrays, self.guess, self._qdd,
+                                                           self._wout, self._sdot, self._force)
+        for i in range(X.shape[0]):
+            _vdynamics(X[i], V, regions, arrays, guess, False, qdd, wout, sdot, force)
+            out[i, :n] = qdd
+            if m:
+                out[i, n:] = sdot
+        return out
+
 
 def _neighbourhoods(model: VehicleModel) -> list[set]:
     """Each body's closed neighbourhood: itself and the bodies joined to it by a force element or
@@ -218,18 +232,59 @@ def _calls(stencil: int) -> int:
     return 1 if stencil == _AFFINE else 2 * len(_STENCILS[stencil][0])
 
 
-class _Jacobians:
-    """J = d[q''; s']/d[q; q'; s] ((n + m) x (2n + m)) of the compiled vehicle about x0, speed by
-    speed: every column at the first speed (V10), then only what depends on V (V11): the wheelsets'
-    own velocity blocks, or with ``speed_positions`` their position blocks too."""
+class _Batch:
+    """Directions that take the same difference with the same step: their perturbed states about x0
+    (x0 + s h d, x0 - s h d per offset s, rows offset by offset; x0 + h d for the one-sided one) and
+    where each direction's column goes in J (``J[rows, cols] = D[source, rows]``), from the
+    structure's plan (:meth:`_Structure.plan`: (stencil, step, directions, rows, cols, source))."""
 
-    def __init__(self, model: VehicleModel, x0: np.ndarray, kernel: _Kernel | None = None,
-                 speed_positions: bool = False):
+    def __init__(self, x0: np.ndarray, spec: tuple):
+        self.stencil, self.step, D, self.rows, self.cols, self.source = spec
+        self.k = D.shape[0]
+        if self.stencil == _AFFINE:
+            self.points = x0 + self.step * D
+        else:
+            offsets, self.weights = _STENCILS[self.stencil]
+            # the same arithmetic as _difference, direction by direction: x0 +- (s h) d
+            self.points = np.concatenate([x0 + sign * ((s * self.step) * D) for s in offsets for sign in (1.0, -1.0)])
+
+    def columns(self, kernel: _Kernel, V: float, f0: np.ndarray | None) -> np.ndarray:
+        """(k, n + m): d f / d(direction) of every direction at speed V (as :func:`_difference`)."""
+        F = kernel.rows(self.points, V)
+        if self.stencil == _AFFINE:
+            return (F - f0) / self.step
+        k = self.k
+        out = np.zeros((k, F.shape[1]))
+        for i, w in enumerate(self.weights):
+            out += w * (F[2 * i * k:(2 * i + 1) * k] - F[(2 * i + 1) * k:(2 * i + 2) * k])
+        return out / self.step
+
+    def scatter(self, J: np.ndarray, columns: np.ndarray) -> None:
+        J[self.rows, self.cols] = columns[self.source, self.rows]
+
+
+def _structure_key(model: VehicleModel) -> tuple:
+    """What :class:`_Structure` depends on: each body's kind, free joints and coordinate slice, and
+    the bodies each force element and yaw damper joins."""
+    names = {p.body.name: b for b, p in enumerate(model.parts)}
+
+    def ends(e):
+        return names[e.lower], -1 if e.upper is None else names[e.upper]
+
+    return (tuple((p.is_wheelset, tuple(p.free)) for p in model.parts),
+            tuple((sl.start, sl.stop) for sl in model.slices().values()),
+            tuple(ends(e) for e in model.elements), tuple(ends(d) for d in model.dampers))
+
+
+class _Structure:
+    """The vehicle's difference plan (V10, V11) as far as it depends on its structure alone (bodies,
+    their coordinates, what joins them; :func:`_structure_key`), not on its parameters or the
+    reference state: shared by every model of that structure (a study's samples, repeated builds of
+    one case), built on the first."""
+
+    def __init__(self, model: VehicleModel):
         n, m = model.n_dof, len(model.dampers)
         self.n, self.m = n, m
-        self.kernel = _Kernel(model, x0[:n]) if kernel is None else kernel
-        self.x0 = x0
-        self.speed_positions = speed_positions
         self.index = [np.arange(s.start, s.stop) for s in model.slices().values()]
         near = _neighbourhoods(model)
         # the s' rows a body's coordinates enter: those of the dampers attached to it
@@ -238,24 +293,14 @@ class _Jacobians:
         self.rows = [np.concatenate([self.index[c] for c in sorted(near[b])] + [np.array(attached[b], int)])
                      for b in range(len(model.parts))]
         self.groups = _colouring(near, [i.size for i in self.index])
-        self.parts = model.parts
+        self.parts = tuple(_PartKind(p.is_wheelset, tuple(p.free)) for p in model.parts)
         self.wheelsets = [b for b, p in enumerate(model.parts) if p.is_wheelset]
         self.damper_rows = [np.concatenate([self.index[model.index(d.lower)]]
                                            + ([] if d.upper is None else [self.index[model.index(d.upper)]])
                                            + [np.array([n + i])]) for i, d in enumerate(model.dampers)]
-        self.full: np.ndarray | None = None
-        self.evaluations = 0
-        self.directions = 0
-        self._f0_at: dict = {}
+        self._plans: dict = {}
 
-    def _f0(self, V: float) -> np.ndarray:
-        """f(x0, V), for the one-sided differences (computed once per speed)."""
-        if V not in self._f0_at:
-            self._f0_at[V] = self.kernel(self.x0, V)
-            self.evaluations += 1
-        return self._f0_at[V]
-
-    def _directions(self, bodies, kind):
+    def directions(self, bodies, kind):
         """(stencil, [(body, column), ...]) per direction of ``bodies`` (one colour group, or the
         wheelsets at the other speeds): the k-th direction takes each body's k-th column, the
         columns of a body in decreasing stencil order, so that the expensive ones share calls."""
@@ -272,42 +317,125 @@ class _Jacobians:
             out.append((max(columns[b][k][0] for b in bodies if len(columns[b]) > k), members))
         return out
 
-    def _columns(self, V: float, bodies, J, rows_of, kind) -> None:
-        n = self.n
-        shift = 0 if kind == _POSITION else n
-        for stencil, members in self._directions(bodies, kind):
-            d = np.zeros(2 * n + self.m)
-            for b, k in members:
-                d[self.index[b][k] + shift] = 1.0
-            step = _POSITION_STEPS[stencil] if kind == _POSITION else VELOCITY_STEP
-            col = _difference(self.kernel, self.x0, V, d, stencil, step, self._f0(V) if stencil == _AFFINE else None)
-            self.evaluations += _calls(stencil)
-            self.directions += 1
-            for b, k in members:
-                r = rows_of(b)
-                J[r, self.index[b][k] + shift] = col[r]
+    def plan(self, speed_dependent: bool, speed_positions: bool) -> list[tuple]:
+        """(stencil, step, directions, rows, cols, source) per batch of the first speed (every
+        column: each colour group's position and velocity directions, each dashpot on its own) or,
+        ``speed_dependent``, of the other speeds (the wheelsets' velocity directions, with
+        ``speed_positions`` their position ones too)."""
+        key = (speed_dependent, speed_positions)
+        if key in self._plans:
+            return self._plans[key]
+        n, m = self.n, self.m
+        found: dict = {}  # (stencil, step) -> (directions, scatter), in the order first met
+
+        def add(stencil, step, d, targets):
+            directions, scatter = found.setdefault((stencil, step), ([], []))
+            scatter.extend((rows, col, len(directions)) for rows, col in targets)
+            directions.append(d)
+
+        if speed_dependent:
+            kinds = (_POSITION, _VELOCITY) if speed_positions else (_VELOCITY,)
+            sets = [(self.wheelsets, kind, lambda b: self.index[b]) for kind in kinds] if self.wheelsets else []
+        else:
+            sets = [(group, kind, lambda b: self.rows[b]) for group in self.groups for kind in (_POSITION, _VELOCITY)]
+        for bodies, kind, rows_of in sets:
+            shift = 0 if kind == _POSITION else n
+            for stencil, members in self.directions(bodies, kind):
+                d = np.zeros(2 * n + m)
+                for b, k in members:
+                    d[self.index[b][k] + shift] = 1.0
+                step = _POSITION_STEPS[stencil] if kind == _POSITION else VELOCITY_STEP
+                add(stencil, step, d, [(rows_of(b), self.index[b][k] + shift) for b, k in members])
+        if not speed_dependent:
+            for i in range(m):  # each dashpot on its own, one-sided: a and s' are linear in s (law A2)
+                d = np.zeros(2 * n + m)
+                d[2 * n + i] = 1.0
+                add(_AFFINE, STATE_STEP, d, [(self.damper_rows[i], 2 * n + i)])
+        plan = []
+        for (stencil, step), (directions, scatter) in found.items():
+            sizes = [r.size for r, _, _ in scatter]
+            arrays = (np.array(directions), np.concatenate([r for r, _, _ in scatter]),
+                      np.repeat([c for _, c, _ in scatter], sizes), np.repeat([i for _, _, i in scatter], sizes))
+            for a in arrays:
+                a.setflags(write=False)
+            plan.append((stencil, step) + arrays)
+        self._plans[key] = plan
+        return plan
+
+
+@dataclasses.dataclass(frozen=True)
+class _PartKind:
+    """What the stencil of a body's column depends on (:func:`_position_class`, :func:`_velocity_class`)."""
+
+    is_wheelset: bool
+    free: tuple
+
+
+#: the structures met in this process, by :func:`_structure_key` (a handful: one per vehicle layout)
+_STRUCTURES: dict = {}
+
+
+def _structure(model: VehicleModel) -> _Structure:
+    key = _structure_key(model)
+    found = _STRUCTURES.get(key)
+    if found is None:
+        if len(_STRUCTURES) >= 64:
+            _STRUCTURES.clear()
+        found = _STRUCTURES[key] = _Structure(model)
+    return found
+
+
+class _Jacobians:
+    """J = d[q''; s']/d[q; q'; s] ((n + m) x (2n + m)) of the compiled vehicle about x0, speed by
+    speed: every column at the first speed (V10), then only what depends on V (V11): the wheelsets'
+    own velocity blocks, or with ``speed_positions`` their position blocks too."""
+
+    def __init__(self, model: VehicleModel, x0: np.ndarray, kernel: _Kernel | None = None,
+                 speed_positions: bool = False):
+        n, m = model.n_dof, len(model.dampers)
+        self.n, self.m = n, m
+        self.kernel = _Kernel(model, x0[:n]) if kernel is None else kernel
+        self.x0 = x0
+        self.speed_positions = speed_positions
+        self.structure = _structure(model)
+        self.full: np.ndarray | None = None
+        self.evaluations = 0
+        self.directions = 0
+        self._f0_at: dict = {}
+        self._batches: dict = {}
+
+    def _f0(self, V: float) -> np.ndarray:
+        """f(x0, V), for the one-sided differences (computed once per speed)."""
+        if V not in self._f0_at:
+            self._f0_at[V] = self.kernel(self.x0, V)
+            self.evaluations += 1
+        return self._f0_at[V]
+
+    def _plan(self, speed_dependent: bool) -> list[_Batch]:
+        """The batches of the first speed or, ``speed_dependent``, of the other speeds
+        (:meth:`_Structure.plan`) about x0."""
+        key = (speed_dependent, self.speed_positions)
+        if key not in self._batches:
+            self._batches[key] = [_Batch(self.x0, spec) for spec in self.structure.plan(*key)]
+        return self._batches[key]
+
+    def _run(self, plan: list[_Batch], V: float, J: np.ndarray) -> None:
+        for batch in plan:
+            columns = batch.columns(self.kernel, V, self._f0(V) if batch.stencil == _AFFINE else None)
+            batch.scatter(J, columns)
+            self.evaluations += batch.k * _calls(batch.stencil)
+            self.directions += batch.k
 
     def at(self, V: float) -> np.ndarray:
         """J at speed V (m/s)."""
         n, m = self.n, self.m
         if self.full is None:
             J = np.zeros((n + m, 2 * n + m))
-            for group in self.groups:
-                for kind in (_POSITION, _VELOCITY):
-                    self._columns(V, group, J, lambda b: self.rows[b], kind)
-            for i in range(m):  # each dashpot on its own, one-sided: a and s' are linear in s (law A2)
-                d = np.zeros(2 * n + m)
-                d[2 * n + i] = 1.0
-                col = _difference(self.kernel, self.x0, V, d, _AFFINE, STATE_STEP, self._f0(V))
-                self.evaluations += 1
-                self.directions += 1
-                J[self.damper_rows[i], 2 * n + i] = col[self.damper_rows[i]]
+            self._run(self._plan(False), V, J)
             self.full = J
             return J.copy()
         J = self.full.copy()
-        if self.wheelsets:
-            for kind in ((_POSITION, _VELOCITY) if self.speed_positions else (_VELOCITY,)):
-                self._columns(V, self.wheelsets, J, lambda b: self.index[b], kind)
+        self._run(self._plan(True), V, J)
         return J
 
     def probe_misfit(self, family: LaurentSpeedFamily, V: float) -> float:
@@ -316,8 +444,7 @@ class _Jacobians:
         relative to the sum of the terms' magnitudes: any entry of J that is not of the family's
         form shows unless the row's errors cancel along these directions."""
         n, m = self.n, self.m
-        rng = np.random.default_rng(_PROBE_SEED)
-        weights = rng.uniform(0.5, 1.5, 2 * n + m) * rng.choice((-1.0, 1.0), 2 * n + m)
+        weights = _probe_weights(2 * n + m)
         predicted = family.state_matrix(V)[n:]
         worst = 0.0
         for lo, hi, stencil, step in ((0, n, _SIXTH, POSITION_STEP), (n, 2 * n + m, _EXACT, VELOCITY_STEP)):
@@ -331,6 +458,15 @@ class _Jacobians:
             scale = np.linalg.norm(np.abs(predicted) @ np.abs(d))
             worst = max(worst, float(np.linalg.norm(measured - predicted @ d) / scale) if scale > 0 else 0.0)
         return worst
+
+
+@functools.lru_cache(maxsize=16)
+def _probe_weights(size: int) -> np.ndarray:
+    """The probe's fixed pseudo-random weights (V11a): |w| in [0.5, 1.5], random signs, one per state."""
+    rng = np.random.default_rng(_PROBE_SEED)
+    weights = rng.uniform(0.5, 1.5, size) * rng.choice((-1.0, 1.0), size)
+    weights.setflags(write=False)
+    return weights
 
 
 def _reference_state(model: VehicleModel, reference, V: float, kernel_check):

@@ -11,7 +11,7 @@ linkage of each wheelset stays as it is and the mass matrix is block diagonal, o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -116,6 +116,38 @@ class VehicleModel:
         raise KeyError(f"no body {name!r}; the bodies are {[p.body.name for p in self.parts]}")
 
 
+def _same(a, b) -> bool:
+    """a == b, False where the comparison has no single truth value (arrays inside)."""
+    if a is b:
+        return True
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):
+        return False
+
+
+def _submodel_inputs(vehicle: Vehicle, j: int) -> tuple:
+    """What :func:`~native_model.vehicle.wheelset_linkage.wheelset_submodel` reads of wheelset ``w<j>``
+    besides its name: the wheelset, its creep coefficients and its left axlebox's primary suspension
+    (stiffnesses, dampings and the lateral arm)."""
+    p = vehicle.primary_of(j, "left")
+    return (vehicle.wheelset(j), vehicle.creep[j - 1],
+            (p.k_x_p, p.k_y_p, p.c_x_p, p.c_y_p, abs(p.y), p.k_z_p, p.c_z_p))
+
+
+def _shared_submodel(vehicle: Vehicle, j: int, kinematics: str, forces, speed, name: str, built: list):
+    """Wheelset ``w<j>``'s linkage sub-assembly; a wheelset with the same inputs as one built before
+    (:func:`_submodel_inputs`: a car's four equal wheelsets) takes that one's build, renamed (the
+    chain, kinematics and contact table are constant descriptions, so they are shared)."""
+    inputs = _submodel_inputs(vehicle, j)
+    for other, wm in built:
+        if len(other) == len(inputs) and all(_same(a, b) for a, b in zip(other, inputs)):
+            return replace(wm, case=replace(wm.case, name=f"{name}.w{j}"))
+    wm = wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
+    built.append((inputs, wm))
+    return wm
+
+
 def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle, kinematics: str | None = None,
                   forces: ContactForceModel | None = None) -> VehicleModel:
     """The native model of a bogie or car case, of a suspended-wheelset case, or of a vehicle.
@@ -163,9 +195,10 @@ def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle
             raise ModelError(f"{name}: wheelset w{j}: unknown wheel/rail profile {type(w.profile).__name__}")
     assembly = assemble(vehicle, kinematics)
     parts = []
+    built: list = []  # (inputs, submodel) of the wheelsets built so far
     for b in assembly.bodies:
         if b.kind == WHEELSET:
-            wm = wheelset_submodel(vehicle, b.index, kinematics, forces, speed, name)
+            wm = _shared_submodel(vehicle, b.index, kinematics, forces, speed, name, built)
             parts.append(BodyPart(b, wm.chain, FRAME_LINK, free_coordinates(b.coordinates),
                                   np.array([0.0, 0.0, wm.z_ref]), wm))
         else:

@@ -70,13 +70,13 @@ def _mass_block(part, x0: np.ndarray) -> np.ndarray:
     return S.T @ generalized_inertia(part.chain, data) @ S
 
 
-def _mass_key(part, x0: np.ndarray):
+def _mass_key(part, x0: np.ndarray, reprs: dict | None = None):
     """What a body's mass block depends on: equal keys, equal blocks. A wheelset: its parameters,
     linkage and pose (:func:`_wheelset_key`); a floating body: its mass, inertia, free joints and
     pose, not its position (its chain's joints all sit at the CG, so the DeNOC matrix N and the
     link inertias do not involve the position: the blocks of b1 and b2 are equal bit for bit)."""
     if part.is_wheelset:
-        return _wheelset_key(part, x0)
+        return _wheelset_key(part, x0, reprs)
     link = part.chain.links[-1]
     return ("floating", link.mass, link.inertia.tobytes(), part.free, x0.tobytes())
 
@@ -90,8 +90,9 @@ def mass_matrix(model: VehicleModel, q0=None) -> np.ndarray:
     q0 = _base(model, q0)
     M = np.zeros((n, n))
     done: dict = {}
+    reprs: dict = {}
     for part, s in zip(model.parts, model.slices().values()):
-        key = _mass_key(part, q0[s])
+        key = _mass_key(part, q0[s], reprs)
         if key not in done:
             done[key] = _mass_block(part, q0[s])
         M[s, s] = done[key]
@@ -123,13 +124,23 @@ def _part_jacobians(model: VehicleModel, part, k: int, V: float, x0=None) -> tup
     return C, K
 
 
-def _wheelset_key(part, x0):
+def _wheelset_key(part, x0, reprs: dict | None = None):
     """What a wheelset's own (C, K) depends on: equal keys, equal blocks (the contact geometry is
     invariant along the track and gravity along x, so the axle's position does not enter; the
-    pose does)."""
+    pose does). ``reprs``: the parameters' reprs by object identity, for one call over a vehicle
+    whose wheelsets share their parameter objects (its objects alive meanwhile)."""
     w = part.wheelset
     table = getattr(w.kinematics, "table", None)
-    return (repr(w.case.wheelset), repr(w.side_creep), repr(w.case.creep), repr(w.forces), w.rolling_radius,
+
+    def text(obj):
+        if reprs is None:
+            return repr(obj)
+        hit = reprs.get(id(obj))
+        if hit is None or hit[0] is not obj:
+            hit = reprs[id(obj)] = (obj, repr(obj))
+        return hit[1]
+
+    return (text(w.case.wheelset), text(w.side_creep), text(w.case.creep), text(w.forces), w.rolling_radius,
             w.z_ref, type(w.kinematics).__name__, id(table), part.free, x0.tobytes())
 
 
@@ -164,10 +175,11 @@ def body_jacobians(model: VehicleModel, V: float, floating=None, q0=None) -> tup
     q0 = _base(model, q0)
     C, K = floating_jacobians(model, q0) if floating is None else (floating[0].copy(), floating[1].copy())
     done: dict = {}
+    reprs: dict = {}
     for part, s in zip(model.parts, model.slices().values()):
         if not part.is_wheelset:
             continue
-        key = _wheelset_key(part, q0[s])
+        key = _wheelset_key(part, q0[s], reprs)
         if key not in done:
             done[key] = _part_jacobians(model, part, s.stop - s.start, V, _pose(q0, s))
         ix = np.ix_(np.arange(s.start, s.stop), np.arange(s.start, s.stop))
