@@ -111,11 +111,18 @@ _NO_GRID = np.zeros(7)
 
 
 @_jit
+def _spring_damper_force_into(f0, k, c, u_l, u_u, v_l, v_u, out):
+    """Law (A1), railcore.vehicle_assembly.spring_damper_force: the force on the lower body (N)
+    into ``out`` (3; no allocation: the evaluation's inner loop over the elements)."""
+    for i in range(3):
+        out[i] = f0[i] - k[i] * (u_l[i] - u_u[i]) - c[i] * (v_l[i] - v_u[i])
+
+
+@_jit
 def _spring_damper_force(f0, k, c, u_l, u_u, v_l, v_u):
     """Law (A1), railcore.vehicle_assembly.spring_damper_force: the force on the lower body, N."""
     out = np.empty(3)
-    for i in range(3):
-        out[i] = f0[i] - k[i] * (u_l[i] - u_u[i]) - c[i] * (v_l[i] - v_u[i])
+    _spring_damper_force_into(f0, k, c, u_l, u_u, v_l, v_u, out)
     return out
 
 
@@ -141,11 +148,37 @@ def _n_dof(bi):
 
 
 @_jit
-def _point_motion(dc, R, om, cd, b, a):
-    """Arm r = R a (m), displacement u = dc + r - a (m) and velocity (m/s) of body b's point at
-    body-axes arm ``a`` (eq. V4)."""
-    r = _matvec(R[b], a)
-    return r, dc[b] + r - a, cd[b] + _cross(om[b], r)
+def _point_motion(dc, R, om, cd, b, a, r, u, v):
+    """Arm r = R a (m), displacement u = dc + r - a (m) and velocity v = c' + omega x r (m/s) of
+    body b's point at body-axes arm ``a`` (eq. V4), into r, u, v (3 each). Written out in scalars
+    (the products and sums of _matvec and _cross in their order: the same rounding) because it
+    runs for every force element at every evaluation, where temporaries cost more than the
+    arithmetic."""
+    for i in range(3):
+        r[i] = R[b, i, 0] * a[0] + R[b, i, 1] * a[1] + R[b, i, 2] * a[2]
+    w0, w1, w2 = om[b, 0], om[b, 1], om[b, 2]
+    v[0] = cd[b, 0] + (w1 * r[2] - w2 * r[1])
+    v[1] = cd[b, 1] + (w2 * r[0] - w0 * r[2])
+    v[2] = cd[b, 2] + (w0 * r[1] - w1 * r[0])
+    for i in range(3):
+        u[i] = (dc[b, i] + r[i]) - a[i]
+
+
+@_jit
+def _add_wrench(Mw, Fw, b, r, f, sign):
+    """Mw[b] += sign r x f, Fw[b] += sign f (sign +-1: the lower, upper body of an element)."""
+    if sign > 0.0:
+        Mw[b, 0] += r[1] * f[2] - r[2] * f[1]
+        Mw[b, 1] += r[2] * f[0] - r[0] * f[2]
+        Mw[b, 2] += r[0] * f[1] - r[1] * f[0]
+        for i in range(3):
+            Fw[b, i] += f[i]
+    else:
+        Mw[b, 0] -= r[1] * f[2] - r[2] * f[1]
+        Mw[b, 1] -= r[2] * f[0] - r[0] * f[2]
+        Mw[b, 2] -= r[0] * f[1] - r[1] * f[0]
+        for i in range(3):
+            Fw[b, i] -= f[i]
 
 
 @_jit
@@ -161,12 +194,19 @@ def _floating_pose(th, thd):
     R[0, 0], R[0, 1], R[0, 2] = cps * cch, cps * sch * sph - sps * cph, cps * sch * cph + sps * sph
     R[1, 0], R[1, 1], R[1, 2] = sps * cch, sps * sch * sph + cps * cph, sps * sch * cph - cps * sph
     R[2, 0], R[2, 1], R[2, 2] = -sch, cch * sph, cch * cph
-    E = np.empty((3, 3))  # columns: the psi, chi, phi axes
+    E = np.empty((3, 3))
+    _euler_axes(cps, sps, cch, sch, E)
+    om = thd[3] * E[:, 0] + thd[4] * E[:, 1] + thd[5] * E[:, 2]
+    return R, E, om
+
+
+@_jit
+def _euler_axes(cps, sps, cch, sch, E):
+    """The rotation axes of the Z-Y-X joints into E's columns (3 x 3): the psi, chi, phi axes e_z,
+    R_z e_y, R_z R_y e_x, from cos and sin of psi and chi."""
     E[0, 0], E[1, 0], E[2, 0] = 0.0, 0.0, 1.0
     E[0, 1], E[1, 1], E[2, 1] = -sps, cps, 0.0
     E[0, 2], E[1, 2], E[2, 2] = cps * cch, sps * cch, -sch
-    om = thd[3] * E[:, 0] + thd[4] * E[:, 1] + thd[5] * E[:, 2]
-    return R, E, om
 
 
 @_jit
@@ -378,38 +418,39 @@ def _vloads(M, dc, R, om, cd, sd, sdot, dforce):
     Fw = np.zeros((nb, 3))
     for b in range(nb):
         Fw[b, 2] = -bf[b, 0] * gv[0]
-    zero = np.zeros(3)
+    # one set of point buffers for all elements (no temporaries in the loop: it is O(n_e) per
+    # evaluation and its cost was the allocations, not the arithmetic)
+    r_l, u_l, v_l = np.empty(3), np.empty(3), np.empty(3)
+    r_u, u_u, v_u = np.zeros(3), np.zeros(3), np.zeros(3)  # zero: the moving frame's fixed point
+    f = np.empty(3)
     for e in range(ei.shape[0]):
         lo, up = ei[e, 0], ei[e, 1]
-        r_l, u_l, v_l = _point_motion(dc, R, om, cd, lo, ef[e, 0:3])
+        _point_motion(dc, R, om, cd, lo, ef[e, 0:3], r_l, u_l, v_l)
         if up >= 0:
-            r_u, u_u, v_u = _point_motion(dc, R, om, cd, up, ef[e, 3:6])
-        else:  # the moving frame: a fixed point
-            r_u, u_u, v_u = zero, zero, zero
-        f = _spring_damper_force(ef[e, 12:15], ef[e, 6:9], ef[e, 9:12], u_l, u_u, v_l, v_u)
-        Mw[lo] += _cross(r_l, f)
-        Fw[lo] += f
+            _point_motion(dc, R, om, cd, up, ef[e, 3:6], r_u, u_u, v_u)
+        else:
+            r_u[:], u_u[:], v_u[:] = 0.0, 0.0, 0.0
+        _spring_damper_force_into(ef[e, 12:15], ef[e, 6:9], ef[e, 9:12], u_l, u_u, v_l, v_u, f)
+        _add_wrench(Mw, Fw, lo, r_l, f, 1.0)
         if up >= 0:
-            Mw[up] -= _cross(r_u, f)
-            Fw[up] -= f
+            _add_wrench(Mw, Fw, up, r_u, f, -1.0)
     for e in range(di.shape[0]):
         lo, up = di[e, 0], di[e, 1]
-        r_l, u_l, v_l = _point_motion(dc, R, om, cd, lo, df[e, 0:3])
+        _point_motion(dc, R, om, cd, lo, df[e, 0:3], r_l, u_l, v_l)
         if up >= 0:
-            r_u, u_u, v_u = _point_motion(dc, R, om, cd, up, df[e, 3:6])
+            _point_motion(dc, R, om, cd, up, df[e, 3:6], r_u, u_u, v_u)
         else:
-            r_u, u_u, v_u = zero, zero, zero
+            r_u[:], u_u[:], v_u[:] = 0.0, 0.0, 0.0
         ax = df[e, 6:9]
         d = ax[0] * (u_l[0] - u_u[0]) + ax[1] * (u_l[1] - u_u[1]) + ax[2] * (u_l[2] - u_u[2])  # (Y1)
         fa = _maxwell_force(df[e, 10], d, sd[e])
         sdot[e] = _maxwell_rate(df[e, 9], df[e, 10], d, sd[e])
         dforce[e] = fa
-        f = fa * ax
-        Mw[lo] += _cross(r_l, f)
-        Fw[lo] += f
+        for i in range(3):
+            f[i] = fa * ax[i]
+        _add_wrench(Mw, Fw, lo, r_l, f, 1.0)
         if up >= 0:
-            Mw[up] -= _cross(r_u, f)
-            Fw[up] -= f
+            _add_wrench(Mw, Fw, up, r_u, f, -1.0)
     return Mw, Fw
 
 
@@ -456,44 +497,71 @@ def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc
                     Y += (tmp[3 + k] * Wpts[j, 2, k, i] + tmp[8 + 3 * k + i]) * Wlat[j, i]
                 wout[j, 5 + k] = Y
     n = _n_dof(bi)
+    # one set of buffers for all floating bodies (no temporaries per body: see _vloads)
+    thd = np.empty(6)
+    E = np.empty((3, 3))
+    J = np.empty((3, 3))
+    M6 = np.zeros((6, 6))
+    r6 = np.empty(6)
+    Mf = np.empty((6, 6))
+    rf = np.empty(6)
     for b in range(bi.shape[0]):
         if bi[b, 0] != 1:
             continue
         # rigid-body Newton-Euler in the Z-Y-X joints, all at the CG (the floating chain's DeNOC
-        # equations): blockdiag(m 1, E^T J E) theta'' = [F; E^T (M - J alpha_b - omega x J omega)]
-        th = np.zeros(6)
-        thd = np.zeros(6)
+        # equations): blockdiag(m 1, E^T J E) theta'' = [F; E^T (M - J alpha_b - omega x J omega)];
+        # R and omega are the carrying link's of the kinematics (_floating_pose of the same joints)
         off, nc = bi[b, 1], bi[b, 2]
+        psi, chi = 0.0, 0.0  # locked joints stay at the reference (eq. V3)
+        thd[:] = 0.0
         for k in range(nc):
-            th[bi[b, 4 + k]] = state[off + k]
-            thd[bi[b, 4 + k]] = state[n + off + k]
-        Rb, E, omb = _floating_pose(th, thd)
-        J = np.zeros((3, 3))
+            jt = bi[b, 4 + k]
+            thd[jt] = state[n + off + k]
+            if jt == 3:
+                psi = state[off + k]
+            elif jt == 4:
+                chi = state[off + k]
+        _euler_axes(np.cos(psi), np.sin(psi), np.cos(chi), np.sin(chi), E)
+        Rb, omb = R[b], om[b]
         for i in range(3):
             for k in range(3):
                 acc = 0.0
                 for l in range(3):
                     acc += Rb[i, l] * bf[b, 1 + l] * Rb[k, l]
                 J[i, k] = acc
-        w_b = thd[3] * E[:, 0] + thd[4] * E[:, 1]   # the twist of the link before the roll joint
-        alpha_b = thd[4] * thd[3] * _cross(E[:, 0], E[:, 1]) + thd[5] * _cross(w_b, E[:, 2])
-        rest = Mw[b] - (_matvec(J, alpha_b) + _cross(omb, _matvec(J, omb)))
-        M6 = np.zeros((6, 6))
-        r6 = np.zeros(6)
+        # the twist of the link before the roll joint, w_b = psi' e_psi + chi' e_chi, and
+        # alpha_b = chi' psi' e_psi x e_chi + phi' w_b x e_phi (the products in _cross's order)
+        w0 = thd[3] * E[0, 0] + thd[4] * E[0, 1]
+        w1 = thd[3] * E[1, 0] + thd[4] * E[1, 1]
+        w2 = thd[3] * E[2, 0] + thd[4] * E[2, 1]
+        pc = thd[4] * thd[3]
+        a0 = pc * (E[1, 0] * E[2, 1] - E[2, 0] * E[1, 1]) + thd[5] * (w1 * E[2, 2] - w2 * E[1, 2])
+        a1 = pc * (E[2, 0] * E[0, 1] - E[0, 0] * E[2, 1]) + thd[5] * (w2 * E[0, 2] - w0 * E[2, 2])
+        a2 = pc * (E[0, 0] * E[1, 1] - E[1, 0] * E[0, 1]) + thd[5] * (w0 * E[1, 2] - w1 * E[0, 2])
+        # rest = M - (J alpha_b + omega x J omega)
+        Ja0 = J[0, 0] * a0 + J[0, 1] * a1 + J[0, 2] * a2
+        Ja1 = J[1, 0] * a0 + J[1, 1] * a1 + J[1, 2] * a2
+        Ja2 = J[2, 0] * a0 + J[2, 1] * a1 + J[2, 2] * a2
+        Jw0 = J[0, 0] * omb[0] + J[0, 1] * omb[1] + J[0, 2] * omb[2]
+        Jw1 = J[1, 0] * omb[0] + J[1, 1] * omb[1] + J[1, 2] * omb[2]
+        Jw2 = J[2, 0] * omb[0] + J[2, 1] * omb[1] + J[2, 2] * omb[2]
+        rest0 = Mw[b, 0] - (Ja0 + (omb[1] * Jw2 - omb[2] * Jw1))
+        rest1 = Mw[b, 1] - (Ja1 + (omb[2] * Jw0 - omb[0] * Jw2))
+        rest2 = Mw[b, 2] - (Ja2 + (omb[0] * Jw1 - omb[1] * Jw0))
         for i in range(3):
             M6[i, i] = bf[b, 0]
             r6[i] = Fw[b, i]
-            JE = _matvec(J, E[:, i])
+            JE0 = J[0, 0] * E[0, i] + J[0, 1] * E[1, i] + J[0, 2] * E[2, i]
+            JE1 = J[1, 0] * E[0, i] + J[1, 1] * E[1, i] + J[1, 2] * E[2, i]
+            JE2 = J[2, 0] * E[0, i] + J[2, 1] * E[1, i] + J[2, 2] * E[2, i]
             for k in range(3):
-                M6[3 + k, 3 + i] = E[0, k] * JE[0] + E[1, k] * JE[1] + E[2, k] * JE[2]
-            r6[3 + i] = E[0, i] * rest[0] + E[1, i] * rest[1] + E[2, i] * rest[2]
-        Mf = np.empty((nc, nc))
-        rf = np.empty(nc)
+                M6[3 + k, 3 + i] = E[0, k] * JE0 + E[1, k] * JE1 + E[2, k] * JE2
+            r6[3 + i] = E[0, i] * rest0 + E[1, i] * rest1 + E[2, i] * rest2
         for k in range(nc):
             rf[k] = r6[bi[b, 4 + k]]
             for l in range(nc):
                 Mf[k, l] = M6[bi[b, 4 + k], bi[b, 4 + l]]
-        x = _solve(Mf, rf)
+        x = _solve(Mf[:nc, :nc], rf[:nc])
         for k in range(nc):
             qdd[off + k] = x[k]
 
@@ -540,8 +608,9 @@ def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T):
     """Stages 2..6 of one step from K[0] = f(t, s) (K[6] is left for f at the end)."""
     n = s.size
     tmp = np.empty(n)
+    ys = np.empty(n)
     for st in range(1, 6):
-        ys = s.copy()
+        ys[:] = s
         for j in range(st):
             a = A[st, j]
             if a != 0.0:
@@ -553,8 +622,36 @@ def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T):
 
 
 @_jit
+def _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, acc):
+    """The largest over groups of state components of the RMS of the Dormand-Prince error
+    estimate in the group, each component scaled as in :func:`_rk_error_norm` (SciPy's RK45
+    norm), which it is for one group. ``group`` (n): each component's group (0 .. n_groups - 1),
+    ``acc`` (2 n_groups): scratch.
+
+    For a trainset with one group per car (its q, q' and dashpot elongations) this is a per-car
+    norm: every car's local error is held to the tolerance as if it ran alone, whatever the
+    number of cars (the whole state's RMS divides a disturbed car's error among the quiet cars'
+    components, so its tolerance would widen as sqrt(N) with the number of cars)."""
+    if n_groups <= 1:
+        return _rk_error_norm(E, K, state, s_new, h, atol, rtol)
+    acc[:] = 0.0
+    for i in range(state.shape[0]):
+        e = 0.0
+        for j in range(7):
+            e += E[j] * K[j, i]
+        sc = atol + rtol * max(abs(state[i]), abs(s_new[i]))
+        acc[group[i]] += (h * e / sc) ** 2
+        acc[n_groups + group[i]] += 1.0
+    norm = 0.0
+    for g in range(n_groups):
+        if acc[n_groups + g] > 0.0:
+            norm = max(norm, acc[g] / acc[n_groups + g])
+    return math.sqrt(norm)
+
+
+@_jit
 def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
-                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T):
+                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps:
     the suspended wheelset's integrator (native_model.wheelset.compiled_kernels._integrate) with
     one region per wheelset.
@@ -567,7 +664,9 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     the wheelset of a LEFT_TABLE or stop. ``counters`` accumulates [evaluations, accepted,
     rejected, crossings, cut-backs, load passes]; ``carry`` = [error norm, last trial rejected, f0
     valid], ``guess`` (n_w x 2), ``f0`` (2n) and ``regions`` go from one call to the next (the
-    results do not depend on the chunking). ``T``: the track input (:func:`_vrhs`)."""
+    results do not depend on the chunking). ``T``: the track input (:func:`_vrhs`). ``group``
+    (2n + n_d), ``n_groups``: the error norm's groups of state components (one: SciPy's RMS norm
+    of the whole state; :func:`_group_error_norm`)."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = state.size
     nw = wi.shape[0]
@@ -578,6 +677,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     s_new = np.empty(n)
     Q = np.empty((n, 4))
     tmp = np.empty(n)
+    norm_acc = np.empty(2 * max(n_groups, 1))
     err_old = carry[0]
     rejected = carry[1] != 0.0
     if carry[2] == 0.0:
@@ -592,7 +692,12 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
             code = CHUNK_END
             break
-        if not np.all(np.isfinite(f0)):
+        finite = True
+        for i in range(n):
+            if not math.isfinite(f0[i]):
+                finite = False
+                break
+        if not finite:
             code = NOT_FINITE
             break
         h_min = 10.0 * (np.nextafter(t, np.inf) - t)
@@ -614,7 +719,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         counters[0] += 6
         for j in range(nw):
             counters[5] += int(wo[j, 3])
-        norm = _rk_error_norm(E, K, state, s_new, h, atol, rtol)
+        norm = _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, norm_acc)
         if not math.isfinite(norm) or norm > 1.0:
             h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
             counters[2] += 1

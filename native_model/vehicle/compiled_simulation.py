@@ -31,6 +31,7 @@ from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_l
                                            response)
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError
+from railcore.modal_energy import car_of
 
 _C = np.ascontiguousarray(RK45.C, dtype=float)
 _A = np.ascontiguousarray(RK45.A, dtype=float)
@@ -50,10 +51,26 @@ def compiled(model: VehicleModel) -> CompiledVehicle:
     return cv
 
 
+def car_groups(model: VehicleModel) -> tuple[np.ndarray, int]:
+    """Each state component's car, for the per-car error norm: (group (2 n_dof + n_dampers,),
+    number of cars). A component belongs to the car of its body (:func:`railcore.modal_energy.car_of`
+    of the body name, ``"c<i>.<body>"``), a dashpot elongation to its lower body's car; a single
+    vehicle is one group."""
+    cars: dict[str, int] = {}
+    body_car = [cars.setdefault(car_of(p.body.name), len(cars)) for p in model.parts]
+    sl = model.slices()
+    q = np.empty(model.n_dof, np.int64)
+    for p, c in zip(model.parts, body_car):
+        q[sl[p.body.name]] = c
+    s = np.array([body_car[model.index(d.lower)] for d in model.dampers], np.int64)
+    return np.ascontiguousarray(np.concatenate([q, q, s])), len(cars)
+
+
 def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,
                       offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, progress=None, derived: bool = True,
-                      floor_height: float | None = None, chunk_steps: int = 500, track=None):
+                      floor_height: float | None = None, chunk_steps: int = 500, track=None,
+                      error_norm: str = "state"):
     """:func:`native_model.vehicle.simulation.simulate` on the compiled path.
 
     Parameters
@@ -88,6 +105,11 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         Accepted steps per call of the compiled integrator (the result does not depend on it).
     track : railcore.track_input.TrackInput, optional
         Irregular track, as the reference's (the kernels call the same evaluator, compiled).
+    error_norm : {"state", "car"}
+        The step-size control's error norm: ``"state"`` SciPy's RMS over the whole state (the
+        reference engine's); ``"car"`` the largest of the cars' RMS norms (each car's q, q' and
+        dashpot elongations; :func:`car_groups`), which holds every car of a trainset to the
+        tolerance as if it ran alone. The same for a single vehicle.
 
     Returns
     -------
@@ -109,6 +131,9 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     if not (t_end > 0.0 and output_period > 0.0 and chunk_steps >= 1):
         raise ValueError(f"t_end, output_period and chunk_steps must be positive, got {t_end!r}, {output_period!r}, "
                          f"{chunk_steps!r}")
+    if error_norm not in ("state", "car"):
+        raise ValueError(f"error_norm must be 'state' or 'car', got {error_norm!r}")
+    group, n_groups = car_groups(model) if error_norm == "car" else (np.zeros(n_s, np.int64), 1)
     V0 = float(V)
     check_track(track, V0, rate, t_end)
     T = cv.track_arrays(track)
@@ -137,7 +162,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         code, t, h, n_done = _vintegrate(
             state, t, float(t_end), h, regions, V0, float(rate), float(rtol), float(atol), t_out, out, n_done,
             -1.0 if y_stop is None else float(y_stop), -1.0 if climb is None else float(climb), int(chunk_steps),
-            cv.arrays, cv.loads_iterate, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T)
+            cv.arrays, cv.loads_iterate, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T, group, n_groups)
         if code != CHUNK_END:
             break
         if progress is not None and t - reported >= 0.01 * t_end:
@@ -168,6 +193,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         progress(1.0)
     simulated = float(tt[-1]) if tt.size else 0.0
     stats = {"method": "RK45 with breakpoint restarts (compiled)", "engine": "compiled", "rtol": rtol, "atol": atol,
+             "error_norm": error_norm,
              "nfev": int(counters[0]), "accepted_steps": int(counters[1]), "rejected_steps": int(counters[2]),
              "breakpoint_crossings": int(counters[3]), "cut_backs": int(counters[4]),
              # counted at the last stage of every trial step, per wheelset
@@ -178,4 +204,4 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     return response(model, tt, qs, speeds, points, frame, der, event, stats, track)
 
 
-__all__ = ["compiled", "simulate_compiled"]
+__all__ = ["car_groups", "compiled", "simulate_compiled"]
