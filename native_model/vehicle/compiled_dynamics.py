@@ -289,4 +289,30 @@ def compile_vehicle(model: VehicleModel) -> CompiledVehicle:
                            loads_iterate=loads_iterate(model))
 
 
-__all__ = ["CompiledVehicle", "compile_vehicle", "compiled_path_refusal"]
+def with_gauge_pose(model: VehicleModel, track, gauge_pose: str):
+    """``track`` for the compiled kernels with the gauge pose of the tabulated wheelsets: "pair"
+    (the simplification T13) is ``track`` itself; "per_side" (the exact twin T16-T18) a copy whose
+    grid carries an 8th entry 1, which the kernels read (:func:`railcore.track_input.rail_pose`
+    reads the first seven only).
+
+    Raises
+    ------
+    railcore.errors.ModelError
+        An unknown ``gauge_pose``, or "per_side" for a wheelset on cone kinematics (as the
+        reference path, :class:`native_model.vehicle.gauge_kinematics.WidenedGaugeKinematics`).
+    """
+    from dataclasses import replace
+
+    from native_model.vehicle.wheelset_linkage import GAUGE_POSES
+
+    if gauge_pose not in GAUGE_POSES:
+        raise ModelError(f"gauge_pose must be one of {GAUGE_POSES}, got {gauge_pose!r}")
+    if track is None or gauge_pose == "pair":
+        return track
+    if any(p.is_wheelset and not hasattr(p.wheelset.kinematics, "segments") for p in model.parts):
+        raise ModelError("gauge_pose='per_side' needs tabulated contact kinematics (real profiles); the cone "
+                         "kinematics keeps gauge_pose='pair'")
+    return replace(track, grid=np.append(np.asarray(track.grid, dtype=float)[:7], 1.0))
+
+
+__all__ = ["CompiledVehicle", "compile_vehicle", "compiled_path_refusal", "with_gauge_pose"]

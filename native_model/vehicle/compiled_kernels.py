@@ -55,7 +55,13 @@ import numpy as np
 from native_model.wheelset import compiled_kernels as _wk
 from native_model.wheelset.compiled_dynamics import _flange_branch as _flange_branch_py
 from railcore import track_input as _track_input
+from numba.extending import register_jitable
+
+from railcore import gauge_pose as _gauge_pose
+from railcore.gauge_pose import side_gap as _side_gap
+from railcore.gauge_pose import widened_gauge_pose
 from railcore.track_input import rail_pose
+from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
                                                      _cone_linkage, _cross, _dense, _first_exit_at, _interval,
@@ -68,6 +74,16 @@ WHEELSET_KERNELS_SHA256 = "f854045d23967d31403f06badac4c8e23cd9cccad39d1eac1d5fb
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
 TRACK_INPUT_SHA256 = "857468f8443810d48aaf6eb8d2d24394c9540bb30ae512e3cd2f5992861f9fe0"
+
+
+#: SHA-256 of railcore/gauge_pose.py, whose widened-gauge pose is compiled into these kernels
+GAUGE_POSE_SHA256 = "6438306c7e4ec2fd2eac069b3c8842d0237d0c182de77f3b97557d7a0ec3aea6"
+
+
+def gauge_pose_source_hash() -> str:
+    """SHA-256 of the source of :mod:`railcore.gauge_pose` as it is now."""
+    with open(_gauge_pose.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
 
 
 def track_input_source_hash() -> str:
@@ -84,7 +100,7 @@ def wheelset_kernels_source_hash() -> str:
 
 #: the on-disk cache is used only while the wheelset pieces (and the law in them) are the ones on disk
 CACHE = (_wk.CACHE and wheelset_kernels_source_hash() == WHEELSET_KERNELS_SHA256
-         and track_input_source_hash() == TRACK_INPUT_SHA256)
+         and track_input_source_hash() == TRACK_INPUT_SHA256 and gauge_pose_source_hash() == GAUGE_POSE_SHA256)
 if _wk.CACHE and not CACHE:
     warnings.warn("native_model/wheelset/compiled_kernels.py or railcore/track_input.py does not match its stamp "
                   "(WHEELSET_KERNELS_SHA256, TRACK_INPUT_SHA256) in native_model/vehicle/compiled_kernels.py: the "
@@ -105,6 +121,11 @@ _jit = numba.njit(cache=CACHE, nogil=True, error_model="numpy")
 _rail_pose = _jit(rail_pose)
 #: the flange's branch at x (native_model.wheelset.compiled_dynamics._flange_branch), compiled
 _flange_branch = _jit(_flange_branch_py)
+register_jitable(_side_gap)  # called by widened_gauge_pose: compiled where a kernel calls it
+#: the one widened-gauge pose (railcore.gauge_pose, T16-T17), compiled into these kernels
+_widened_gauge_pose = _jit(widened_gauge_pose)
+#: (z_t, phi_t, Y, Z, delta) of each side among the table's columns (left, right)
+_SIDE_COLUMNS_L, _SIDE_COLUMNS_R = (0, 1, 4, 5, 2), (0, 1, 6, 7, 3)
 #: a track input of nothing, for the kernels' nominal-track entry points
 _NO_COEF = np.zeros((4, 1, 4))
 _NO_GRID = np.zeros(7)
@@ -220,17 +241,67 @@ def _vkinematics(state, V, regions, M):
 def _rail(tc, tg, s, V, a):
     """The rails at distance s (railcore.track_input.rail_pose, T5-T6) and their motion (T8):
     [y_t, z_t, y_t', z_t' (times V: rates), y_t'', z_t'' (accelerations), phi_t, phi_t', phi_t'',
-    psi_t, psi_t', g], for a vehicle at V (m/s) accelerating at a (m/s^2)."""
+    psi_t, psi_t', g, g', g''], for a vehicle at V (m/s) accelerating at a (m/s^2)."""
     P = np.empty((4, 3))
     _rail_pose(tc, tg, s, P)
-    out = np.empty(12)
+    out = np.empty(14)
     for c in range(2):
         out[c] = P[c, 0]
         out[2 + c] = V * P[c, 1]
         out[4 + c] = V * V * P[c, 2] + a * P[c, 1]
     out[6], out[7], out[8] = P[2, 0], V * P[2, 1], V * V * P[2, 2] + a * P[2, 1]
     out[9], out[10], out[11] = P[0, 1], V * P[0, 2], P[3, 0]
+    out[12], out[13] = V * P[3, 1], V * V * P[3, 2] + a * P[3, 1]
     return out
+
+
+@_jit
+def _table_slope(y, i, origin, coef):
+    """d/dy of every table quantity at real or complex y from the polynomial of interval i."""
+    d = y - origin[i]
+    c = coef[i]
+    return (3.0 * c[0] * d + 2.0 * c[1]) * d + c[2]
+
+
+@_jit
+def _per_side_pose(y, g, iv, iv_l, iv_r, origin, coef, out):
+    """railcore.gauge_pose.widened_gauge_pose (T16-T17) on the compiled table at complex (y, g):
+    out (6, complex) = (z, phi, z_y, phi_y, z_g, phi_g); the left side's entry at y - g/2 on
+    interval iv_l, the right one's at y + g/2 on iv_r, Newton from the pair's pose at y (iv)."""
+    gl = _table(y - 0.5 * g, iv_l, origin, coef)
+    dl = _table_slope(y - 0.5 * g, iv_l, origin, coef)
+    gr = _table(y + 0.5 * g, iv_r, origin, coef)
+    dr = _table_slope(y + 0.5 * g, iv_r, origin, coef)
+    vl, dvl = np.empty(5, np.complex128), np.empty(5, np.complex128)
+    vr, dvr = np.empty(5, np.complex128), np.empty(5, np.complex128)
+    for k in range(5):  # (z_t, phi_t, Y, Z, delta) of each side: table columns z, phi, Y_s, Z_s, delta_s
+        kl, kr = _SIDE_COLUMNS_L[k], _SIDE_COLUMNS_R[k]
+        vl[k], dvl[k], vr[k], dvr[k] = gl[kl], dl[kl], gr[kr], dr[kr]
+    g0 = _table(y, iv, origin, coef)
+    _widened_gauge_pose(vl, dvl, vr, dvr, y, g, g0[0], g0[1], out)
+
+
+@_jit
+def _per_side_linkage(y, yd, g, gd, gdd, iv, iv_l, iv_r, origin, coef):
+    """The tabulated linkage relative to rails g apart with both wheels' gaps at their rails
+    (T16-T18), as native_model.vehicle.wheelset_linkage._per_side_state: z, phi, S (6 x 3), the
+    joint accelerations at q'' = 0 (6: d/dt(S) q' + d/dt(u_g) g' + u_g g'', by the complex step
+    along (y', g')) and the rheonomic joint rates u_g g' (6)."""
+    out = np.empty(6, np.complex128)
+    _per_side_pose(y + 0j, g + 0j, iv, iv_l, iv_r, origin, coef, out)
+    z, phi, z_y, phi_y, z_g, phi_g = (out[0].real, out[1].real, out[2].real, out[3].real, out[4].real,
+                                      out[5].real)
+    oc = np.empty(6, np.complex128)
+    _per_side_pose(y + 1j * _STEP * yd, g + 1j * _STEP * gd, iv, iv_l, iv_r, origin, coef, oc)
+    S = np.zeros((6, 3))
+    S[0, 0], S[1, 1], S[3, 2] = 1.0, 1.0, 1.0
+    S[2, 1], S[4, 1] = z_y, phi_y
+    sdot = np.zeros(6)
+    sdot[2] = oc[2].imag / _STEP * yd + oc[4].imag / _STEP * gd + z_g * gdd
+    sdot[4] = oc[3].imag / _STEP * yd + oc[5].imag / _STEP * gd + phi_g * gdd
+    col = np.zeros(6)
+    col[2], col[4] = z_g * gd, phi_g * gd
+    return z, phi, S, sdot, col  # NaN where Newton did not converge: the run stops as not finite
 
 
 @_jit
@@ -251,6 +322,8 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = _n_dof(bi)
     nb, nw = bi.shape[0], wi.shape[0]
+    # the gauge pose of the tabulated wheelsets: an 8th grid entry 1 (compiled_dynamics.with_gauge_pose)
+    per_side = track and tg.shape[0] > 7 and tg[7] == 1.0
     dc = np.zeros((nb, 3))
     R = np.zeros((nb, 3, 3))
     om = np.zeros((nb, 3))
@@ -272,15 +345,25 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
         qd = state[n + off:n + off + 3].copy()
         Omega = V / wf[j, 0]
         Wtx[j, 0, 0], Wtx[j, 1, 0], Wlat[j, 1] = 1.0, 1.0, 1.0
-        rl = np.zeros(12)
+        rl = np.zeros(14)
         if track:  # the pose relative to the rails: yaw against the track's (T10)
             rl = _rail(tc, tg, tg[4] + x + ta[j], V, a)
             q[2] -= rl[9]
             qd[2] -= rl[10]
         g_t = rl[11]
+        gcol = np.zeros(6)  # the rheonomic joint rates of the per-side gauge pose (T18)
         if wi[j, 1] == 0:
             iv = _interval(q[1], wr[j, 2] + regions[j], reg_interval, edges)
-            z, phi, S, sdot, gt = _table_linkage(q[1], qd[1], iv, origin, coef)
+            if per_side and (g_t != 0.0 or rl[12] != 0.0):  # both wheels' gaps at their own rails (T16-T18)
+                lo_a = reg_interval[wr[j, 2], 0]
+                hi_a = reg_interval[wr[j, 2] + wr[j, 1], 1]
+                iv_l = min(lo_a + np.searchsorted(edges[lo_a:hi_a], q[1] - 0.5 * g_t), hi_a)
+                iv_r = min(lo_a + np.searchsorted(edges[lo_a:hi_a], q[1] + 0.5 * g_t), hi_a)
+                z, phi, S, sdot, gcol = _per_side_linkage(q[1], qd[1], g_t, rl[12], rl[13], iv, iv_l, iv_r, origin,
+                                                         coef)
+                gt = _table(q[1] + 0j, iv, origin, coef).real
+            else:
+                z, phi, S, sdot, gt = _table_linkage(q[1], qd[1], iv, origin, coef)
             if g_t == 0.0:
                 pts, t_y, nrm = _table_contacts(q[0], q[1], q[2], gt)
             else:  # each wheel on its own rail moved out by g / 2: that side's table at y -+ g / 2 (T13)
@@ -320,7 +403,7 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
             c, sn = np.cos(rl[6]), np.sin(rl[6])
             phd, phdd = rl[7], rl[8]
             th_r = _matvec(S, qd)
-            y_r, z_r, yd_r, zd_r = q[1], z, th_r[1], th_r[2]
+            y_r, z_r, yd_r, zd_r = q[1], z, th_r[1], th_r[2] + gcol[2]
             G_y = rl[0] + c * y_r - sn * z_r
             G_z = rl[1] + sn * y_r + c * z_r
             S_a = np.empty((6, 4))
@@ -329,9 +412,9 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
                 S_a[1, col] = c * S[1, col] - sn * S[2, col]
                 S_a[2, col] = sn * S[1, col] + c * S[2, col]
             S_a[0, 3], S_a[5, 3] = 0.0, 0.0
-            S_a[1, 3] = rl[2] + phd * (-sn * y_r - c * z_r)
-            S_a[2, 3] = rl[3] + phd * (c * y_r - sn * z_r)
-            S_a[3, 3], S_a[4, 3] = rl[10], phd
+            S_a[1, 3] = rl[2] + phd * (-sn * y_r - c * z_r) - sn * gcol[2]
+            S_a[2, 3] = rl[3] + phd * (c * y_r - sn * z_r) + c * gcol[2]
+            S_a[3, 3], S_a[4, 3] = rl[10], phd + gcol[4]
             sd = sdot.copy()
             sd[1] = c * sdot[1] - sn * sdot[2] + rl[4] + 2.0 * phd * (-sn * yd_r - c * zd_r) \
                 + phdd * (-sn * y_r - c * z_r) - phd * phd * (c * y_r - sn * z_r)

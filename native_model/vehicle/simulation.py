@@ -123,7 +123,7 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         material's (default) or their moving shape's, the exact twin to first order.
     gauge_pose : {"pair", "per_side"}
         With ``track``'s gauge: the pair's pose at y_r (default, the simplification T13) or both
-        wheels' gaps at their own rails (the exact twin, T16-T18; real profiles, reference engine).
+        wheels' gaps at their own rails (the exact twin, T16-T18; real profiles, both engines).
 
     Raises
     ------
@@ -138,10 +138,13 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         ``state0`` of the wrong size.
     """
     if engine == "compiled":
-        if creep_velocity_code(creep_velocity) != MATERIAL or gauge_pose != "pair":
-            raise ModelError(f"creep_velocity={creep_velocity!r}, gauge_pose={gauge_pose!r}: the compiled path "
-                             "takes creep_velocity='material' and gauge_pose='pair' only; use engine='reference'")
+        if creep_velocity_code(creep_velocity) != MATERIAL:
+            raise ModelError(f"creep_velocity={creep_velocity!r}: the compiled path takes the rails' material "
+                             "velocity only; use engine='reference'")
+        from native_model.vehicle.compiled_dynamics import with_gauge_pose
         from native_model.vehicle.compiled_simulation import simulate_compiled
+
+        track = with_gauge_pose(model, track, gauge_pose)
 
         return simulate_compiled(model, V, state0, t_end, y0=y0, offset=offset, rate=rate,
                                  output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop,
