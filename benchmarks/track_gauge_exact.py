@@ -17,6 +17,9 @@ out), the pose (z, phi) where both wheels touch their rails (zero gaps), three w
   their own rails from the native model's table).
 
     .venv/bin/python benchmarks/track_gauge_exact.py
+
+and the cost of the twin: one compiled evaluation of ``manchester_car``'s dynamics on ERRI low
+track with either gauge pose.
 """
 
 from __future__ import annotations
@@ -84,7 +87,45 @@ def main() -> int:
     print(f"largest difference per-side table vs exact: {worst * 1e9:.1f} nm (height, or roll times 0.75 m)")
     print(f"largest difference native per-side vs exact: {worst_native * 1e9:.1f} nm (height, or roll times 0.75 m)")
     print(f"largest difference native per-side vs the Exudyn per-side table law: {worst_laws * 1e12:.1f} pm")
+    _cost()
     return 0
+
+
+def _cost(repeats: int = 7, calls: int = 200) -> None:
+    """CPU time of one compiled evaluation of ``manchester_car``'s dynamics on ERRI low track (all
+    four channels), the two gauge poses: medians of ``repeats`` blocks of ``calls`` evaluations at
+    a fixed state (the load average beside it)."""
+    import os
+    import time
+
+    from native_model.vehicle.compiled_dynamics import with_gauge_pose
+    from native_model.vehicle.compiled_simulation import compiled
+    from native_model.vehicle.model import vehicle_model
+    from railcore.case_file import load_case
+    from railcore.track_input import track_input
+    from railcore.track_irregularity import realize, spectrum
+
+    model = vehicle_model(load_case("manchester_car"))
+    track = track_input(realize(spectrum("german_low"), 400.0, seed=0), fade_in=0.0)
+    cv = compiled(model)
+    q, qd = np.zeros(model.n_dof), np.zeros(model.n_dof)
+    for p in model.parts:
+        if p.is_wheelset:
+            q[model.coordinates.index(f"{p.body.name}.y")] = 1e-3
+            qd[model.coordinates.index(f"{p.body.name}.y")] = 1e-2
+    print("\ncompiled evaluation of manchester_car's dynamics on ERRI low track (CPU time, median of "
+          f"{repeats} x {calls} calls; load average {os.getloadavg()[0]:.1f})")
+    for gauge_pose in ("pair", "per_side"):
+        tr = with_gauge_pose(model, track, gauge_pose)
+        arrays = cv.track_arrays(tr)
+        cv.dynamics(q, qd, 44.4, track=tr, x=50.0, track_arrays=arrays)  # compiled before the clock
+        times = []
+        for _ in range(repeats):
+            t0 = time.process_time()
+            for k in range(calls):
+                cv.dynamics(q, qd, 44.4, track=tr, x=50.0 + 0.1 * k, track_arrays=arrays)
+            times.append((time.process_time() - t0) / calls)
+        print(f"  gauge_pose={gauge_pose!r:11s} {1e6 * float(np.median(times)):8.1f} us per evaluation")
 
 
 if __name__ == "__main__":
