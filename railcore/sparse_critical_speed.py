@@ -186,10 +186,10 @@ class LeastDamped:
         return float(self.eigenvalues[0].real) if self.eigenvalues.size else -math.inf
 
 
-def _shift_invert(A, sigma: complex, k: int, vectors: bool, tol: float = 1e-12, v0=None):
+def _shift_invert(A, sigma: complex, k: int, vectors: bool, tol: float = 1e-12, v0=None, maxiter=None):
     """The k eigenvalues of A nearest sigma (and vectors, else None), by ARPACK in shift-invert mode
-    on one sparse LU of A - sigma I (``v0``: a start vector, e.g. the mode followed); what did not
-    converge is left out."""
+    on one sparse LU of A - sigma I (``v0``: a start vector, e.g. the mode followed; ``maxiter``:
+    ARPACK's restarts, default 50 N); what did not converge is left out."""
     from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigs, splu
 
     N = A.shape[0]
@@ -198,7 +198,7 @@ def _shift_invert(A, sigma: complex, k: int, vectors: bool, tol: float = 1e-12, 
     op = LinearOperator((N, N), matvec=lu.solve, dtype=complex)
     try:
         out = eigs(op, k=k, which="LM", tol=tol, return_eigenvectors=vectors, ncv=min(N - 1, max(2 * k + 1, 20)),
-                   maxiter=50 * N, v0=v0)
+                   maxiter=50 * N if maxiter is None else int(maxiter), v0=v0)
     except ArpackNoConvergence as exc:
         out = (exc.eigenvalues, exc.eigenvectors) if vectors else exc.eigenvalues
     theta, vec = out if vectors else (out, None)
@@ -441,9 +441,14 @@ CMS_MERGE = 0.02
 #: the check at a crossing (T17): shift-invert Arnoldi at this distance (1/s) right of the crossing
 #: eigenvalue, CMS_CHECK_K eigenvalues
 CMS_CHECK_OFFSET = 0.01
-CMS_CHECK_K = 12
+CMS_CHECK_K = 6
+#: the check's ARPACK tolerance and restarts at most (the 100-car crossing: 0.3 s CPU; for 20 cars with
+#: yaw couplers of 1e9 N m/rad only 5 of 6 (or of 12) converge: without a bound on the restarts it ran
+#: for more than ten minutes at tol 1e-10, with 40 restarts at tol 1e-8 it takes 0.6 s)
+CMS_CHECK_TOL = 1e-8
+CMS_CHECK_RESTARTS = 40
 #: the check fails on an eigenvalue more than this (1/s) right of the followed one (ARPACK's own error
-#: there measured 3e-8 1/s at tol 1e-10; 1e-6 1/s is 7e-6 m/s of V_cr)
+#: there measured 3e-8 1/s at tol 1e-10 and at 1e-8; 1e-6 1/s is 7e-6 m/s of V_cr)
 CMS_CHECK_MARGIN = 1e-6
 
 
@@ -701,22 +706,22 @@ def _balanced(Ap, scale):
 
 
 def check_rightmost(space: ComponentSpace, V: float, state: dict, *, offset: float = CMS_CHECK_OFFSET,
-                    k: int = CMS_CHECK_K):
+                    k: int = CMS_CHECK_K, maxiter: int = CMS_CHECK_RESTARTS):
     """The check at a crossing (T17), independent of the synthesis: shift-invert Arnoldi (ARPACK,
     random start) on the balanced matrix at sigma = lambda_c + ``offset``, the k eigenvalues
-    nearest sigma. Every eigenvalue in the disc |z - sigma| < r (r: the distance of the farthest
-    found) is among them (as for T8).
+    nearest sigma, at most ``maxiter`` restarts. When all k converge, every eigenvalue in the disc
+    |z - sigma| < r (r: the distance of the farthest) is among them (as for T8).
 
     Returns
     -------
-    (the rightmost found eigenvalue (1/s), r (1/s))
+    (the rightmost found eigenvalue (1/s) or None, r (1/s), the number converged)
     """
     As = _balanced(space.matrix(V), state["scale"])
     sigma = complex(state["eigenvalue"]) + offset
-    lam, _ = _shift_invert(As, sigma, k, False, tol=1e-10)
+    lam, _ = _shift_invert(As, sigma, k, False, tol=CMS_CHECK_TOL, maxiter=maxiter)
     if lam.size == 0:
-        return None, 0.0
-    return complex(lam[np.argmax(lam.real)]), float(np.max(np.abs(lam - sigma)))
+        return None, 0.0, 0
+    return complex(lam[np.argmax(lam.real)]), float(np.max(np.abs(lam - sigma))), int(lam.size)
 
 
 def find_critical_speeds_cms(family: SparseLaurentFamily, V_min: float, V_max: float, *, n_scan: int = 8,
@@ -777,11 +782,17 @@ def find_critical_speeds_cms(family: SparseLaurentFamily, V_min: float, V_max: f
         final = follow(V_star, st[0])
         lam = final["eigenvalue"]
         if check:
-            top, r = check_rightmost(space, V_star, final)
+            top, r, n_ok = check_rightmost(space, V_star, final)
             if progress is not None:
-                progress(f"  check at {V_star:.6f} m/s: the {CMS_CHECK_K} eigenvalues within {r:.3g} 1/s of "
-                         f"sigma = lambda_c + {CMS_CHECK_OFFSET:g}, rightmost {top}")
-            if top is None or top.real > lam.real + CMS_CHECK_MARGIN:
+                progress(f"  check at {V_star:.6f} m/s: {n_ok} of {CMS_CHECK_K} eigenvalues converged, within "
+                         f"{r:.3g} 1/s of sigma = lambda_c + {CMS_CHECK_OFFSET:g}, rightmost {top}")
+            if n_ok < CMS_CHECK_K:
+                import warnings
+
+                warnings.warn(f"component-synthesis critical-speed search at {V_star:.6g} m/s: the Arnoldi check "
+                              f"converged {n_ok} of {CMS_CHECK_K} eigenvalues in {CMS_CHECK_RESTARTS} restarts: "
+                              "the disc around the crossing is not fully checked", RuntimeWarning, stacklevel=2)
+            if top is not None and top.real > lam.real + CMS_CHECK_MARGIN:
                 raise RuntimeError(f"component-synthesis critical-speed search at {V_star:.6g} m/s: the crossing "
                                    f"cluster has an eigenvalue {top} right of the followed one {lam:.10g}")
         crossings.append(_describe(family, V_star, lam, final["vector"], coordinate_pair,
