@@ -149,6 +149,28 @@ def compare_vehicle_nonlinear(case, out: Path, V_lin: float | None, progress=pri
     return result
 
 
+def exudyn_bracket(case, V_nl_native: float, store_path: Path, progress=print, run_progress=None) -> dict:
+    """The two Exudyn runs of the nonlinear critical-speed check at V_nl,native (1 -+ 1 %) for any
+    vehicle case, trainsets included (which ``validate --full`` leaves out for their cost): the
+    comparison's Exudyn simulator (k_n 4e10 N/m, 0.25 ms on profiles), from :data:`NL_Y0` on the
+    leading wheelset, :data:`NL_T_END` s runs on :data:`NL_WINDOW` s windows, each kept in the
+    resume store ``store_path``. Returns the verdicts and whether they bracket the fold (the
+    first decays, the second persists: the Exudyn fold lies within 1 % of the native one)."""
+    from railcore.nonlinear_speed import ResultStore, run_speed
+
+    if not V_nl_native > 0:
+        raise ValueError(f"V_nl_native: got {V_nl_native!r} m/s, expected > 0")
+    _, exudyn = _simulators(case)
+    store = ResultStore(store_path)
+    runs = {}
+    for label, V in (("lower", V_nl_native * (1 - NL_SPEED_RTOL)), ("upper", V_nl_native * (1 + NL_SPEED_RTOL))):
+        progress(f"  {case.name}: Exudyn run at {V:.3f} m/s ({label})")
+        runs[label] = run_speed(exudyn, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
+        progress(f"    {runs[label].verdict}, amplitude {runs[label].amplitude:.4g} m, rms ratio {runs[label].ratio:.4f}")
+    return {"V_nl_native": V_nl_native, "runs": {k: v.to_dict() for k, v in runs.items()},
+            "bracketed": runs["lower"].verdict == "decaying" and runs["upper"].verdict == "persisting"}
+
+
 def plot_vehicle_nonlinear(name: str, native_search, exudyn_runs: dict, native_cycle, history: dict, path: Path) -> None:
     """Two panels: the linear-creep time response of w1.y (native line, Exudyn dashed), and the
     amplitudes of every run against speed (native bisection and cycle; Exudyn's three runs)."""
@@ -193,4 +215,27 @@ def plot_vehicle_nonlinear(name: str, native_search, exudyn_runs: dict, native_c
     plt.close(fig)
 
 
-__all__ = ["applicable", "compare_vehicle_nonlinear", "plot_vehicle_nonlinear", "time_response_checks"]
+__all__ = ["applicable", "compare_vehicle_nonlinear", "exudyn_bracket", "plot_vehicle_nonlinear",
+           "time_response_checks"]
+
+
+def main(argv=None) -> int:
+    """``python -m validation.vehicle_nonlinear_comparison CASE --native-speed V --store FILE``:
+    :func:`exudyn_bracket`, resumable; prints the verdicts and the JSON."""
+    import argparse
+    import json
+
+    from railcore.case_file import load_case
+
+    ap = argparse.ArgumentParser(description="the two Exudyn runs at V_nl,native (1 -+ 1 %) of a vehicle case")
+    ap.add_argument("case", help="built-in case name or TOML file")
+    ap.add_argument("--native-speed", type=float, required=True, help="native nonlinear critical speed, m/s")
+    ap.add_argument("--store", type=Path, required=True, help="resume store (JSON)")
+    a = ap.parse_args(argv)
+    result = exudyn_bracket(load_case(a.case), a.native_speed, a.store)
+    print(json.dumps(result, indent=1, default=str))
+    return 0 if result["bracketed"] else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
