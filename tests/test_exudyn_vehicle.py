@@ -333,3 +333,38 @@ def test_newton_tolerance_scales_with_the_axle_load_and_clears_the_rounding_floo
     assert scaled.stats["newton_iterations"] / scaled.stats["steps"] <= 2.5
     for w in scaled.y:
         np.testing.assert_allclose(scaled.y[w], tight.y[w], rtol=0.0, atol=1e-9)
+
+
+def test_exudyn_bracket_runs_both_speeds_and_resumes_from_its_store(tmp_path, monkeypatch):
+    """validation.vehicle_nonlinear_comparison.exudyn_bracket (the two Exudyn runs at V_nl,native
+    -+ 1 % of any vehicle case) on a stand-in simulator whose fold is at 50 m/s: y = y0 e^(s t)
+    sin(2 pi 7 t) with s = -2 below the fold (decays) and 0 above (persists). Both runs are made at
+    exactly (1 -+ 0.01) V_nl, the verdicts bracket the fold, the store keeps both, a second call
+    runs nothing, and a fold outside the +-1 % band is not bracketed."""
+    from types import SimpleNamespace
+
+    import validation.vehicle_nonlinear_comparison as vnc
+    from railcore.nonlinear_speed import History
+
+    calls, case = [], SimpleNamespace(name="stand-in case")
+
+    class Standin:
+        fingerprint = "stand-in"
+
+        def simulate(self, V, y0, t_end, ramp=None, progress=None):
+            calls.append(V)
+            t = np.arange(0.0, t_end + 1e-9, 2e-3)
+            y = y0 * np.exp((-2.0 if V < 50.0 else 0.0) * t) * np.sin(2 * np.pi * 7.0 * t + 0.5 * np.pi)
+            return History(t=t, y=y, speed=np.full(t.shape, V), final_state=None, stopped=False)
+
+    monkeypatch.setattr(vnc, "_simulators", lambda case: (None, Standin()))
+    store = tmp_path / "store.json"
+    out = vnc.exudyn_bracket(case, 50.2, store, progress=lambda *_: None)
+    assert calls == [50.2 * 0.99, 50.2 * 1.01]
+    assert out["bracketed"] and out["runs"]["lower"]["verdict"] == "decaying"
+    assert out["runs"]["upper"]["verdict"] == "persisting"
+    again = vnc.exudyn_bracket(case, 50.2, store, progress=lambda *_: None)
+    assert len(calls) == 2 and again["bracketed"]
+    assert not vnc.exudyn_bracket(case, 52.0, store, progress=lambda *_: None)["bracketed"]  # both persist
+    with pytest.raises(ValueError, match="V_nl_native"):
+        vnc.exudyn_bracket(case, -1.0, store)
