@@ -14,9 +14,9 @@ writes a figure of w1.y, w1.sum_Y, b1.w1.ay and floor.mid.ay of both models.
         [--forces case|linear] [--fade-in 20] [--creep-velocity material|rail_geometry]
         [--gauge-pose pair|per_side]
 
-``--creep-velocity`` is given to both models (``docs/track_irregularities.md``, T15);
-``--gauge-pose per_side`` runs the native exact gauge twin (T16-T18), on the reference engine
-(the compiled path has only the simplification).
+``--creep-velocity`` is given to both models (``docs/track_irregularities.md``, T15; the native
+rail_geometry on the reference engine, the compiled path has only the material creepages);
+``--gauge-pose per_side`` runs the native exact gauge twin (T16-T18).
 
 Each model's run is kept in DIR (``track_<model>.npz``): a second call with the same settings
 reuses it (Ctrl-C during the Exudyn run loses only that run).
@@ -68,7 +68,7 @@ def main(argv=None) -> int:
     from railcore.contact_model import ContactForceModel
 
     forces = case.contact_forces if args.forces == "case" else ContactForceModel()
-    engine = "compiled" if args.gauge_pose == "pair" and args.creep_velocity == "material" else "reference"
+    engine = "compiled" if args.creep_velocity == "material" else "reference"
     wheelsets = ["w1", "w2", "w3", "w4"]
     names = [f"{w}.{c}" for w in wheelsets for c in ("y", "psi", "Y_left", "Y_right", "sum_Y")]
     names += ["b1.w1.ay", "b1.w2.ay", "b2.w3.ay", "b2.w4.ay", "floor.b1.ay", "floor.mid.ay", "floor.b2.ay"]
