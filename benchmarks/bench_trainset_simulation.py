@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_trainset_simulation.py [--case NAME] [--cars 1 2 5 10 20]
                                                              [--t-end 2] [--rtol 1e-6] [--repeats 3]
+                                                             [--norm car|state]
 
 The native compiled path (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`) runs
 the trainset as one forest of DeNOC chains whose force elements join the cars; its recursive
@@ -10,10 +11,17 @@ N. For each N the trainset ``--case`` (default ``manchester_trainset_3``: Manche
 S1002/UIC60 with the built-in couplers) rebuilt with N cars, run at ``--fraction`` (default 0.8)
 of the single car's linear critical speed from a 3 mm lateral disturbance of the leading wheelset,
 saturating contact forces of the case, derived outputs off, one thread. Printed per N: the
-coordinates, right-hand-side evaluations, wall time (best of ``--repeats`` after a warm-up run
-that loads or compiles the numba kernels), cost per car per simulated second and its ratio to
-N = 1 (target: flat within 20 %), the leading wheelset's amplitude at the end (the runs decay:
-a stable speed keeps the step-size control comparable between N).
+coordinates, right-hand-side evaluations, wall and CPU time (best of ``--repeats`` after a
+warm-up run that loads or compiles the numba kernels), cost per car per simulated second (CPU
+time: the machine is shared) and its ratio to N = 1 (target: flat within 20 %), the cost per car
+and evaluation, the leading wheelset's amplitude at the end (the runs decay: a stable speed keeps
+the step-size control comparable between N).
+
+``--norm`` is the step-size control's error norm (``simulate_compiled(error_norm=...)``): ``car``
+(default) the largest of the cars' RMS norms, which holds every car to the tolerance as if it
+ran alone, so that each N runs at the same accuracy per car; ``state`` SciPy's RMS over the whole
+state, under which the disturbed leading car's tolerance widens as sqrt(N) among the quiet cars
+(fewer evaluations per simulated second as N grows, at a lower accuracy of the leading car).
 """
 
 from __future__ import annotations
@@ -39,6 +47,7 @@ def main(argv=None) -> int:
     p.add_argument("--rtol", type=float, default=1e-6)
     p.add_argument("--fraction", type=float, default=0.8, help="speed as a fraction of the car's V_cr")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--norm", choices=("car", "state"), default="car", help="the step-size control's error norm")
     args = p.parse_args(argv)
 
     from native_model.vehicle.compiled_simulation import simulate_compiled
@@ -55,10 +64,12 @@ def main(argv=None) -> int:
         return 2
     V = args.fraction * crit.speed
     print(f"{args.case}: single car V_cr {crit.speed:.3f} m/s; runs at {V:.3f} m/s ({args.fraction:g} V_cr), "
-          f"y0 3 mm on c1.w1, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), compiled, derived off")
+          f"y0 3 mm on c1.w1, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), error norm "
+          f"{args.norm!r}, compiled, derived off")
     print(f"python {platform.python_version()}, {platform.machine()}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
-    print(f"{'N':>4} {'coords':>7} {'evals':>8} {'wall s':>8} {'s/(car sim s)':>14} {'ratio':>6} {'|y| end mm':>11}")
+    print(f"{'N':>4} {'coords':>7} {'evals':>8} {'wall s':>8} {'CPU s':>8} {'s/(car sim s)':>14} {'ratio':>6} "
+          f"{'us/(car eval)':>14} {'|y| end mm':>11}")
     rows = []
     for n in args.cars:
         case = trainset_of(base, n)
@@ -66,24 +77,27 @@ def main(argv=None) -> int:
 
         def run():
             return simulate_compiled(model, V, t_end=args.t_end, y0=3e-3, offset="c1.w1", rtol=args.rtol,
-                                     atol=args.rtol * 1e-3, derived=False)
+                                     atol=args.rtol * 1e-3, derived=False, error_norm=args.norm)
 
         t0 = time.perf_counter()
         r = run()
         warm = time.perf_counter() - t0
-        walls = []
+        walls, cpus = [], []
         for _ in range(args.repeats):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = run()
             walls.append(time.perf_counter() - t0)
-        wall = min(walls)
-        per = wall / (n * args.t_end)
+            cpus.append(time.process_time() - c0)
+        wall, cpu = min(walls), min(cpus)
+        per = cpu / (n * args.t_end)
         rows.append((n, per))
-        evals = r.stats.get("rhs_evaluations", r.stats.get("nfev", "-"))
-        print(f"{n:4d} {model.n_dof:7d} {evals!s:>8} {wall:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
-              f"{abs(r.lateral('c1.w1')[-1]) * 1e3:11.4f}   (first run {warm:.2f} s)", flush=True)
+        evals = r.stats["nfev"]
+        print(f"{n:4d} {model.n_dof:7d} {evals:8d} {wall:8.3f} {cpu:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
+              f"{cpu / (n * evals) * 1e6:14.1f} {abs(r.lateral('c1.w1')[-1]) * 1e3:11.4f}   (first run {warm:.2f} s)",
+              flush=True)
     ratios = [per / rows[0][1] for _, per in rows]
     spread = max(ratios) / min(ratios) - 1.0
+    print(f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())} at the end")
     print(f"cost per car per simulated second: {min(ratios):.2f} .. {max(ratios):.2f} x N = {rows[0][0]}'s; "
           f"spread {spread * 100:.0f} % ({'PASS' if spread <= 0.2 else 'MISS'}, target flat within 20 %)")
     return 0

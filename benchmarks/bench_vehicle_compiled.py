@@ -18,19 +18,24 @@ speed of ``--bisection-case`` (default ``manchester_bogie``) by
 
 from __future__ import annotations
 
-import argparse
-import platform
-import sys
-import time
+import os
 
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core: before numpy and numba are imported
 
-from native_model.vehicle.linearization import speed_family
-from native_model.vehicle.model import vehicle_model
-from native_model.vehicle.simulation import simulate, vehicle_simulator
-from railcore.case_file import load_case
-from railcore.critical_speed import find_critical_speeds
-from railcore.nonlinear_speed import nonlinear_critical_speed_bisection
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from native_model.vehicle.linearization import speed_family  # noqa: E402
+from native_model.vehicle.model import vehicle_model  # noqa: E402
+from native_model.vehicle.simulation import simulate, vehicle_simulator  # noqa: E402
+from railcore.case_file import load_case  # noqa: E402
+from railcore.critical_speed import find_critical_speeds  # noqa: E402
+from railcore.nonlinear_speed import nonlinear_critical_speed_bisection  # noqa: E402
 
 LADDER = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 TIGHT = 1e-10
@@ -43,13 +48,15 @@ def amplitude(r, window):
 
 
 def timed(model, V, y0, t_end, rtol, repeats, engine="compiled", method="RK45"):
-    best, r = np.inf, None
+    """The run, and its best wall and CPU time (of ``repeats``) per simulated second."""
+    best, best_cpu, r = np.inf, np.inf, None
     for _ in range(repeats):
-        w = time.perf_counter()
+        w, c = time.perf_counter(), time.process_time()
         r = simulate(model, V, y0=y0, t_end=t_end, rtol=rtol, atol=1e-3 * rtol, derived=False, engine=engine,
                      method=method)
         best = min(best, time.perf_counter() - w)
-    return r, best / t_end
+        best_cpu = min(best_cpu, time.process_time() - c)
+    return r, best / t_end, best_cpu / t_end
 
 
 def main(argv=None) -> int:
@@ -68,33 +75,33 @@ def main(argv=None) -> int:
     ap.add_argument("--bisection-case", default="manchester_bogie", help="manchester_bogie or manchester_car")
     args = ap.parse_args(argv)
     print(f"railhunt compiled vehicle benchmark; numpy {np.__version__}, Python {platform.python_version()}, "
-          f"{platform.machine()}; one core")
+          f"{platform.machine()}; one core; load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     chosen = {}
     for name in () if args.bisection_only else ("manchester_bogie", "manchester_car"):
         case = load_case(name)
         model = vehicle_model(case, forces=case.contact_forces)
         simulate(model, args.speed, y0=5e-3, t_end=0.01, engine="compiled", derived=False)  # compile / load cache
-        ref, ref_cost = timed(model, args.speed, 5e-3, args.t_end, TIGHT, 1)
+        ref, ref_cost, _ = timed(model, args.speed, 5e-3, args.t_end, TIGHT, 1)
         A = amplitude(ref, args.window)
         print(f"\n(a) {name}, V = {args.speed:g} m/s, w1 from 5 mm, {args.t_end:g} s; limit-cycle amplitude over the "
               f"last {args.window:g} s at rtol {TIGHT:g}: {A * 1e3:.5f} mm ({ref.stats['nfev']} evaluations, "
               f"{ref_cost:.3f} s per simulated s)")
-        print("    rtol     evals/sim s  crossings  wall s/sim s  x real time  amplitude error")
+        print("    rtol     evals/sim s  crossings  wall s/sim s  x real time  CPU s/sim s  amplitude error")
         passing = None
         for rtol in LADDER:
-            r, cost = timed(model, args.speed, 5e-3, args.t_end, rtol, args.repeats)
+            r, cost, cpu = timed(model, args.speed, 5e-3, args.t_end, rtol, args.repeats)
             err = abs(amplitude(r, args.window) - A) / A
             ok = err <= TARGET
             if ok and passing is None:
                 passing = (rtol, cost)
             print(f"    {rtol:<8g} {r.stats['nfev'] / args.t_end:>11.0f}  {r.stats['breakpoint_crossings']:>9d}  "
-                  f"{cost:>12.4f}  {1.0 / cost:>11.1f}  {err:.2e} {'PASS' if ok else 'miss'}")
+                  f"{cost:>12.4f}  {1.0 / cost:>11.1f}  {cpu:>11.4f}  {err:.2e} {'PASS' if ok else 'miss'}")
         chosen[name] = passing
         print(f"    loosest within {TARGET:.1%}: rtol {passing[0]:g}, {passing[1]:.4f} s per simulated s "
               f"({1.0 / passing[1]:.1f}x faster than real time)" if passing else "    none within the target")
         if not args.no_reference:
             T = 0.05
-            r, cost = timed(model, args.speed, 5e-3, T, 1e-6, 1, engine="reference")
+            r, cost, _ = timed(model, args.speed, 5e-3, T, 1e-6, 1, engine="reference")
             print(f"(b) reference path, RK45 rtol 1e-6, {T:g} s: {r.stats['nfev'] / T:.0f} evaluations and {cost:.0f} s "
                   f"per simulated s" + (f"; compiled at rtol {passing[0]:g} is {cost / passing[1]:.0f}x faster"
                                         if passing else ""))

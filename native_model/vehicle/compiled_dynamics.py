@@ -25,7 +25,9 @@ multiplied out per topology. Per evaluation:
    h = [0; E^T (J alpha_b + omega x J omega)], tau = [F; E^T M], E the three rotation axes), on
    the free coordinates only.
 
-The mass matrix being block diagonal, each body is one small solve. ``tests/test_vehicle_compiled.py``
+The mass matrix being block diagonal, each body is one small solve: an evaluation is O(n_b + n_e),
+each loop over the bodies and elements once without temporaries per element
+(``docs/compiled_dynamics.md``, "Cost of a vehicle evaluation"). ``tests/test_vehicle_compiled.py``
 holds the kernel to the reference at random states (cone and S1002 bogie and car, linear and
 saturating creep) to 1e-12 relative.
 
