@@ -78,14 +78,16 @@ def assignment(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     When every row's smallest cost is strictly below its second smallest and the rows' smallest
     lie in distinct columns, that is the one optimal assignment (any other takes some row off its
     own strict minimum, and no total is below the sum of the row minima), found without the
-    Hungarian method; otherwise (ties, NaN, a column wanted twice) the Hungarian method decides.
+    Hungarian method; otherwise (ties, a column wanted twice, a cost that is not finite) the
+    Hungarian method decides (and refuses what it refuses).
     """
     m = cost.shape[0]
     if m >= 2 and cost.shape == (m, m):
         cols = np.argmin(cost, axis=1)
-        two = np.partition(cost, 1, axis=1)
-        if np.all(two[:, 0] < two[:, 1]) and np.unique(cols).size == m:
-            return np.arange(m), cols
+        if np.bincount(cols, minlength=m).max() == 1 and np.isfinite(cost).all():
+            two = np.partition(cost, 1, axis=1)
+            if np.all(two[:, 0] < two[:, 1]):
+                return np.arange(m), cols
     from scipy.optimize import linear_sum_assignment
 
     return linear_sum_assignment(cost)
@@ -100,6 +102,9 @@ def _mac(a: np.ndarray, b: np.ndarray, na: np.ndarray, nb: np.ndarray) -> np.nda
     """:func:`mac_matrix` of complex ``a``, ``b`` with their columns' squared norms ``na``, ``nb``."""
     cross = np.abs(a.conj().T @ b) ** 2
     norms = np.outer(na, nb)
+    if na.size and nb.size and na.min() > 0.0 and nb.min() > 0.0:
+        cross /= norms  # no zero shape: the plain quotient
+        return cross
     return np.divide(cross, norms, out=np.zeros_like(cross), where=norms > 0.0)
 
 
@@ -152,7 +157,8 @@ def track_modes(eigenvalues: np.ndarray, shapes: np.ndarray | None = None,
         cost = np.abs(prev[:, None] - lam[i][None, :]) / (np.abs(prev)[:, None] + np.abs(lam[i])[None, :] + floor)
         if shapes is not None:
             prior = order[i - 1]
-            cost = cost + 1.0 - _mac(shapes[i - 1][:, prior], shapes[i], norms[i - 1][prior], norms[i])
+            cost += 1.0
+            cost -= _mac(shapes[i - 1][:, prior], shapes[i], norms[i - 1][prior], norms[i])
         _, cols = assignment(cost)
         order[i] = cols
     return order

@@ -109,3 +109,35 @@ def test_the_family_of_a_rebuilt_model_is_the_same_bit_for_bit(name):
     b = compiled_speed_family(vehicle_model(load_case(name)))
     for attr in ("M", "C0", "C_inv", "C_lin", "K0", "K_inv", "K_lin"):
         assert np.array_equal(getattr(a, attr), getattr(b, attr))
+
+
+def test_assignment_is_the_hungarian_methods():
+    # the shortcut (each row's strict minimum in its own column) against linear_sum_assignment on
+    # permutation-like costs (where it applies), rounded costs (ties), NaN (refused by both) and inf
+    from scipy.optimize import linear_sum_assignment
+
+    from railcore.mode_tracking import assignment
+
+    rng = np.random.default_rng(2)
+    shortcut = 0
+    for t in range(2000):
+        m = int(rng.integers(1, 40))
+        cost = rng.random((m, m))
+        if t % 2 == 0:
+            cost = 1e-3 * cost - np.eye(m)[rng.permutation(m)]
+        if t % 7 == 0:
+            cost = np.round(cost, 1)
+        if t % 11 == 0:
+            cost[rng.integers(m), rng.integers(m)] = np.nan
+        if t % 13 == 0:
+            cost[rng.integers(m), rng.integers(m)] = np.inf
+        try:
+            expected = linear_sum_assignment(cost)
+        except ValueError:
+            with pytest.raises(ValueError):
+                assignment(cost)
+            continue
+        rows, cols = assignment(cost)
+        assert np.array_equal(rows, expected[0]) and np.array_equal(cols, expected[1])
+        shortcut += t % 2 == 0 and t % 7 and t % 11 and t % 13
+    assert shortcut > 500  # the shortcut's case was drawn
