@@ -6,8 +6,8 @@ Checks (the vehicle tolerances, those of the suspended wheelset's comparisons:
 
 - the time response at 0.9 of the native linear critical speed V_lin, linear creep, from
   0.1 mm on w1 (inside S1002/UIC60's central contact, as the suspended wheelset's profile
-  comparison) for 5 s: NRMS of every wheelset's lateral displacement within 3 % on the native
-  output grid;
+  comparison) for 5 s, Exudyn at the 0.25 ms step of the nonlinear runs: NRMS of every
+  wheelset's lateral displacement within 3 % on the native output grid;
 - the nonlinear critical speed within 1 %, as a bracket: the native one by bisection from 5 mm on
   w1 over [0.3, 0.9] V_lin (10 s runs on 2 s windows, the profile defaults of
   ``railhunt nonlinear-speed``; widened once to [0.09, 0.3] V_lin when the run at 0.3 V_lin
@@ -38,6 +38,10 @@ from validation.nonlinear_comparison import (NATIVE_BRACKET, NL_SPEED_RTOL, NL_T
 
 TIME_FRACTION = 0.9      #: x V_lin, the linear-creep time response
 TIME_T_END = 5.0         #: s
+#: s, Exudyn's step in the linear-creep time response: the nonlinear runs' step on profiles
+#: (exudyn_vehicle_simulator). At 1 ms the step's own error reached the tolerance on the
+#: high-speed car at 337 m/s (NRMS of w3, w4 3.1-3.2 %; 1.4 % at 0.25 ms; docs/vehicle_model.md)
+TIME_STEP = 2.5e-4
 CYCLE_FRACTION = 1.1     #: x V_nl,native, the compared limit cycle
 
 
@@ -76,7 +80,8 @@ def time_response_checks(case, V_lin: float, progress=print) -> tuple[list[dict]
     linear = ContactForceModel()
     rn = simulate(vehicle_model(case, forces=linear), V, y0=PROFILE_Y0, t_end=TIME_T_END, rtol=1e-8,
                   atol=1e-11 * PROFILE_Y0 / 1e-3, engine="compiled")
-    re = ev.simulate(case, V, PROFILE_Y0, TIME_T_END, ContactSettings(k_n=CONTACT_STIFFNESS), forces=linear)
+    re = ev.simulate(case, V, PROFILE_Y0, TIME_T_END, ContactSettings(k_n=CONTACT_STIFFNESS), step=TIME_STEP,
+                     forces=linear)
     errors = {w: nrms(rn.t, rn.q[rn.coordinates.index(f"{w}.y")], re.t, re.y[w]) for w in rn.wheelsets}
     worst = max(errors, key=errors.get)
     checks = [check(f"time response at {TIME_FRACTION:g} V_lin, NRMS of every wheelset's y over {TIME_T_END:g} s",
