@@ -97,3 +97,16 @@ def test_roll_centre_moves_as_the_wheelset_hunts(s1002):
     centred, shifted = s1002.roll_centre(0.0), s1002.roll_centre(0.003)
     assert abs(centred[0]) < 1e-9 and centred[1] > 10.0  # above the track centre when centred
     assert shifted[1] < 0.6 * centred[1] and shifted[0] < -0.1  # lower and to the other side
+
+
+def test_memo_tells_a_complex_step_from_the_real_point(s1002):
+    # a complex step along a zero rate asks for y + 0j, equal to (and hashed as) the real y: the
+    # remembered values must keep their type both ways (a complex entry answering a real call made
+    # the vehicle's reference run fail to cast complex to float)
+    y = 1.234e-3
+    complex_first = s1002._values(complex(y, 0.0), 1)
+    real_after = s1002._values(y, 1)
+    assert np.iscomplexobj(complex_first) and not np.iscomplexobj(real_after)
+    assert np.allclose(np.real(complex_first), real_after, rtol=0.0, atol=0.0)
+    real_first = s1002._values(2.0 * y, 0)
+    assert np.iscomplexobj(s1002._values(complex(2.0 * y, 0.0), 0)) and not np.iscomplexobj(real_first)

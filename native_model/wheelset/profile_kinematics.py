@@ -85,7 +85,10 @@ class TabulatedProfileKinematics:
         return segment_of(self.segments, y)
 
     def _values(self, y, nu):
-        key = (y, nu)
+        # the type is part of the key: a complex step along a zero rate asks for y + 0j, which
+        # equals (and hashes as) the real y, and must not be answered with the real entry's values
+        # or leave its complex ones for a real evaluation
+        key = (y, nu, type(y))
         hit = self._memo.get(key)
         if hit is None:
             if len(self._memo) > 8:
