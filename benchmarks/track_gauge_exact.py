@@ -98,7 +98,7 @@ def _cost(repeats: int = 7, calls: int = 200) -> None:
     import os
     import time
 
-    from native_model.vehicle.compiled_dynamics import with_gauge_pose
+    from native_model.vehicle.compiled_dynamics import kernel_track
     from native_model.vehicle.compiled_simulation import compiled
     from native_model.vehicle.model import vehicle_model
     from railcore.case_file import load_case
@@ -116,7 +116,7 @@ def _cost(repeats: int = 7, calls: int = 200) -> None:
     print("\ncompiled evaluation of manchester_car's dynamics on ERRI low track (CPU time, median of "
           f"{repeats} x {calls} calls; load average {os.getloadavg()[0]:.1f})")
     for gauge_pose in ("pair", "per_side"):
-        tr = with_gauge_pose(model, track, gauge_pose)
+        tr = kernel_track(model, track, gauge_pose)
         arrays = cv.track_arrays(tr)
         cv.dynamics(q, qd, 44.4, track=tr, x=50.0, track_arrays=arrays)  # compiled before the clock
         times = []

@@ -15,7 +15,7 @@ writes a figure of w1.y, w1.sum_Y, b1.w1.ay and floor.mid.ay of both models.
         [--gauge-pose pair|per_side]
 
 ``--creep-velocity`` is given to both models (``docs/track_irregularities.md``, T15; the native
-rail_geometry on the reference engine, the compiled path has only the material creepages);
+model on its compiled engine for either);
 ``--gauge-pose per_side`` runs the native exact gauge twin (T16-T18).
 
 Each model's run is kept in DIR (``track_<model>.npz``): a second call with the same settings
@@ -68,7 +68,6 @@ def main(argv=None) -> int:
     from railcore.contact_model import ContactForceModel
 
     forces = case.contact_forces if args.forces == "case" else ContactForceModel()
-    engine = "compiled" if args.creep_velocity == "material" else "reference"
     wheelsets = ["w1", "w2", "w3", "w4"]
     names = [f"{w}.{c}" for w in wheelsets for c in ("y", "psi", "Y_left", "Y_right", "sum_Y")]
     names += ["b1.w1.ay", "b1.w2.ay", "b2.w3.ay", "b2.w4.ay", "floor.b1.ay", "floor.mid.ay", "floor.b2.ay"]
@@ -92,8 +91,8 @@ def main(argv=None) -> int:
 
         if label == "native":
             r = simulate(vehicle_model(case, forces=forces), V, t_end=args.t_end, rtol=1e-8, atol=1e-11,
-                         output_period=2e-3, engine=engine, track=track, creep_velocity=args.creep_velocity,
-                         gauge_pose=args.gauge_pose, progress=progress if engine == "reference" else None)
+                         output_period=2e-3, engine="compiled", track=track, creep_velocity=args.creep_velocity,
+                         gauge_pose=args.gauge_pose)
         else:
             step_progress = {"next": 0.0}
 

@@ -160,15 +160,15 @@ def test_zero_gauge_is_the_pair_and_bad_input_is_named(bogie):
 
 
 def test_compiled_equals_reference(bogie):
-    from native_model.vehicle.compiled_dynamics import with_gauge_pose
+    from native_model.vehicle.compiled_dynamics import kernel_track
     from native_model.vehicle.compiled_simulation import compiled
     from railcore.track_input import track_input
     from railcore.track_irregularity import german_spectrum, realize
 
     m = vehicle_model(load_case("manchester_bogie"), forces=ContactForceModel("shen_hedrick_elkins", 0.3))
     rough = track_input(realize(german_spectrum("high"), 400.0, seed=5), fade_in=0.0)
-    cv, packed = compiled(m), with_gauge_pose(m, rough, "per_side")
-    assert with_gauge_pose(m, rough, "pair") is rough and rough.grid.size == 7 and packed.grid[7] == 1.0
+    cv, packed = compiled(m), kernel_track(m, rough, "per_side")
+    assert kernel_track(m, rough, "pair") is rough and rough.grid.size == 7 and packed.grid[7] == 1.0
     rng = np.random.default_rng(3)
     for _ in range(3):
         q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
@@ -189,13 +189,13 @@ def test_compiled_equals_reference(bogie):
 def test_cones_keep_the_simplification():
     from test_yaw_damper import cone_case
 
-    from native_model.vehicle.compiled_dynamics import with_gauge_pose
+    from native_model.vehicle.compiled_dynamics import kernel_track
     from railcore.track_input import track_input
     from railcore.track_irregularity import german_spectrum, realize
 
     m = vehicle_model(cone_case("manchester_bogie", damper=None), forces=ContactForceModel())
     rough = track_input(realize(german_spectrum("high"), 400.0, seed=5), fade_in=0.0)
     with pytest.raises(ModelError, match="tabulated contact kinematics"):
-        with_gauge_pose(m, rough, "per_side")
+        kernel_track(m, rough, "per_side")
     with pytest.raises(ModelError, match="tabulated contact kinematics"):
         dynamics(m, np.zeros(m.n_dof), np.zeros(m.n_dof), V, track=rough, x=10.0, gauge_pose="per_side")

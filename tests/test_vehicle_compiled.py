@@ -61,8 +61,12 @@ def _random_state(model, cv, rng):
 
 
 def test_wheelset_kernels_stamp_is_their_source():
-    # the vehicle kernels' cache is valid only while the wheelset pieces they compile in are unchanged
+    # the vehicle kernels' cache is valid only while the pieces they compile in are unchanged: the
+    # wheelset kernels, the rails' evaluator, the widened-gauge pose and the rails' velocity law
     assert vk.WHEELSET_KERNELS_SHA256 == vk.wheelset_kernels_source_hash()
+    assert vk.TRACK_INPUT_SHA256 == vk.track_input_source_hash()
+    assert vk.GAUGE_POSE_SHA256 == vk.gauge_pose_source_hash()
+    assert vk.RAIL_VELOCITY_SHA256 == vk.rail_velocity_source_hash()
 
 
 def test_force_element_law_entry_by_entry():

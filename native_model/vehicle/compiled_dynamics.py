@@ -291,30 +291,37 @@ def compile_vehicle(model: VehicleModel) -> CompiledVehicle:
                            loads_iterate=loads_iterate(model))
 
 
-def with_gauge_pose(model: VehicleModel, track, gauge_pose: str):
-    """``track`` for the compiled kernels with the gauge pose of the tabulated wheelsets: "pair"
-    (the simplification T13) is ``track`` itself; "per_side" (the exact twin T16-T18) a copy whose
-    grid carries an 8th entry 1, which the kernels read (:func:`railcore.track_input.rail_pose`
-    reads the first seven only).
+def kernel_track(model: VehicleModel, track, gauge_pose: str = "pair", creep_velocity: str = "material"):
+    """``track`` for the compiled kernels with the options of the run on it: the gauge pose of the
+    tabulated wheelsets, "pair" (the simplification T13) or "per_side" (the exact twin T16-T18),
+    and the rails' velocity the creepages are measured against, "material" or "rail_geometry"
+    (the twin, T15). The defaults give ``track`` itself; otherwise a copy whose grid carries an 8th
+    entry (1: per side) and a 9th (the :mod:`railcore.rail_velocity` code), which the kernels read
+    (:func:`railcore.track_input.rail_pose` reads the first seven only).
 
     Raises
     ------
     railcore.errors.ModelError
-        An unknown ``gauge_pose``, or "per_side" for a wheelset on cone kinematics (as the
-        reference path, :class:`native_model.vehicle.gauge_kinematics.WidenedGaugeKinematics`).
+        An unknown ``gauge_pose`` or ``creep_velocity``, or "per_side" for a wheelset on cone
+        kinematics (as the reference path,
+        :class:`native_model.vehicle.gauge_kinematics.WidenedGaugeKinematics`).
     """
     from dataclasses import replace
 
     from native_model.vehicle.wheelset_linkage import GAUGE_POSES
+    from railcore.rail_velocity import MATERIAL, creep_velocity_code
 
     if gauge_pose not in GAUGE_POSES:
         raise ModelError(f"gauge_pose must be one of {GAUGE_POSES}, got {gauge_pose!r}")
-    if track is None or gauge_pose == "pair":
+    creep = creep_velocity_code(creep_velocity)
+    if track is None or (gauge_pose == "pair" and creep == MATERIAL):
         return track
-    if any(p.is_wheelset and not hasattr(p.wheelset.kinematics, "segments") for p in model.parts):
+    if gauge_pose == "per_side" and any(p.is_wheelset and not hasattr(p.wheelset.kinematics, "segments")
+                                        for p in model.parts):
         raise ModelError("gauge_pose='per_side' needs tabulated contact kinematics (real profiles); the cone "
                          "kinematics keeps gauge_pose='pair'")
-    return replace(track, grid=np.append(np.asarray(track.grid, dtype=float)[:7], 1.0))
+    return replace(track, grid=np.append(np.asarray(track.grid, dtype=float)[:7],
+                                         [1.0 if gauge_pose == "per_side" else 0.0, float(creep)]))
 
 
-__all__ = ["CompiledVehicle", "compile_vehicle", "compiled_path_refusal", "with_gauge_pose"]
+__all__ = ["CompiledVehicle", "compile_vehicle", "compiled_path_refusal", "kernel_track"]

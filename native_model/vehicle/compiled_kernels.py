@@ -61,6 +61,8 @@ from railcore import gauge_pose as _gauge_pose
 from railcore.gauge_pose import side_gap as _side_gap
 from railcore.gauge_pose import widened_gauge_pose
 from railcore.track_input import rail_pose
+from railcore import rail_velocity as _rail_velocity_module
+from railcore.rail_velocity import RAIL_GEOMETRY, rail_velocity
 from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
@@ -69,11 +71,21 @@ from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE,
                                                      _rk_error_norm, _solve, _table, _table_contacts, _table_linkage)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "f854045d23967d31403f06badac4c8e23cd9cccad39d1eac1d5fb50001853691"
+WHEELSET_KERNELS_SHA256 = "a21a4e0fd2e3aac0715ec34a714ebaea60c54fa1a8866259306b6d14603331b5"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
 TRACK_INPUT_SHA256 = "857468f8443810d48aaf6eb8d2d24394c9540bb30ae512e3cd2f5992861f9fe0"
+
+
+#: SHA-256 of railcore/rail_velocity.py, whose law of the rails' velocity is compiled into these kernels
+RAIL_VELOCITY_SHA256 = "9cc0665df6e5f5b3085df33a84c43ec0de68397b1803633700ec70cea2337a14"
+
+
+def rail_velocity_source_hash() -> str:
+    """SHA-256 of the source of :mod:`railcore.rail_velocity` as it is now."""
+    with open(_rail_velocity_module.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()
 
 
 #: SHA-256 of railcore/gauge_pose.py, whose widened-gauge pose is compiled into these kernels
@@ -100,10 +112,12 @@ def wheelset_kernels_source_hash() -> str:
 
 #: the on-disk cache is used only while the wheelset pieces (and the law in them) are the ones on disk
 CACHE = (_wk.CACHE and wheelset_kernels_source_hash() == WHEELSET_KERNELS_SHA256
-         and track_input_source_hash() == TRACK_INPUT_SHA256 and gauge_pose_source_hash() == GAUGE_POSE_SHA256)
+         and track_input_source_hash() == TRACK_INPUT_SHA256 and gauge_pose_source_hash() == GAUGE_POSE_SHA256
+         and rail_velocity_source_hash() == RAIL_VELOCITY_SHA256)
 if _wk.CACHE and not CACHE:
-    warnings.warn("native_model/wheelset/compiled_kernels.py or railcore/track_input.py does not match its stamp "
-                  "(WHEELSET_KERNELS_SHA256, TRACK_INPUT_SHA256) in native_model/vehicle/compiled_kernels.py: the "
+    warnings.warn("native_model/wheelset/compiled_kernels.py, railcore/track_input.py, railcore/gauge_pose.py or "
+                  "railcore/rail_velocity.py does not match its stamp (WHEELSET_KERNELS_SHA256, TRACK_INPUT_SHA256, "
+                  "GAUGE_POSE_SHA256, RAIL_VELOCITY_SHA256) in native_model/vehicle/compiled_kernels.py: the "
                   "vehicle kernels are not cached (compiled in every process) until the stamp is updated",
                   RuntimeWarning, stacklevel=2)
 
@@ -119,6 +133,8 @@ _jit = numba.njit(cache=CACHE, nogil=True, error_model="numpy")
 
 #: the one evaluator of the rails (railcore.track_input.rail_pose), compiled into these kernels
 _rail_pose = _jit(rail_pose)
+#: the one law of the rails' velocity under the wheels (railcore.rail_velocity, T15), compiled
+_rail_velocity = _jit(rail_velocity)
 #: the flange's branch at x (native_model.wheelset.compiled_dynamics._flange_branch), compiled
 _flange_branch = _jit(_flange_branch_py)
 register_jitable(_side_gap)  # called by widened_gauge_pose: compiled where a kernel calls it
@@ -313,7 +329,8 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     joint axes (6 x 3), vectors [e_phi, e_s, e_3, G, v_G, omega_f, omega_r], scalars
     [phi', psi', Omega, flange force (N)], contacts [points, t_y, normals] (2 x 3 each), the
     per-contact creep coefficients of the table (2 x 4; zero when frozen), the contacts' t_x
-    (2 x 3), the track plane's lateral axis (3) and the flange force of each side (2, N).
+    (2 x 3), the track plane's lateral axis (3), the flange force of each side (2, N) and the
+    rails' velocity and angular velocity the creepages are measured against (6; T15).
 
     ``track``: the wheelsets on the displaced rails of the track input (tc, tg) = (coef, grid) of
     :class:`railcore.track_input.TrackInput`, wheelset j at s0 + x + ta[j] (T7), the vehicle
@@ -322,8 +339,10 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = _n_dof(bi)
     nb, nw = bi.shape[0], wi.shape[0]
-    # the gauge pose of the tabulated wheelsets: an 8th grid entry 1 (compiled_dynamics.with_gauge_pose)
+    # the gauge pose of the tabulated wheelsets: an 8th grid entry 1 (compiled_dynamics.kernel_track)
     per_side = track and tg.shape[0] > 7 and tg[7] == 1.0
+    # the creepages against the rails' moving shape: a 9th grid entry RAIL_GEOMETRY (compiled_dynamics.kernel_track)
+    rail_geometry = track and tg.shape[0] > 8 and tg[8] == RAIL_GEOMETRY
     dc = np.zeros((nb, 3))
     R = np.zeros((nb, 3, 3))
     om = np.zeros((nb, 3))
@@ -338,6 +357,7 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     Wtx = np.zeros((nw, 2, 3))
     Wlat = np.zeros((nw, 3))
     Wfl = np.zeros((nw, 2))
+    Wrv = np.zeros((nw, 6))
     for j in range(nw):
         b = wi[j, 0]
         off = bi[b, 1]
@@ -437,7 +457,14 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
                 nrm[k] = _matvec(RT, nrm[k])
                 Wtx[j, k] = RT[:, 0]
             Wlat[j] = RT[:, 1]
+            if rail_geometry:
+                P = np.empty((4, 3))
+                _rail_pose(tc, tg, tg[4] + x + ta[j], P)
+                _rail_velocity(RAIL_GEOMETRY, P, V, np.array([G[0], G[1] - rl[0], G[2] - rl[1]]), Wrv[j])
+            else:
+                Wrv[j, 0] = -V
         else:
+            Wrv[j, 0] = -V
             G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
         WS[j] = S
         Wsd[j] = sdot
@@ -486,7 +513,7 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
             # primary turns into 1e-11 m/s^2 of the wheelsets' x'' otherwise)
             dc[b, i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
             cd[b, i] = thd[i]
-    return dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl
+    return dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl, Wrv
 
 
 @_jit
@@ -557,8 +584,8 @@ def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc
     load-dependent law, once otherwise; else they stay at ``guess``). ``track``, (tc, tg, ta), x,
     a: the displaced rails (:func:`_vkinematics_t`)."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
-    dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl = _vkinematics_t(state, V, regions, M, tc, tg,
-                                                                                   ta, x, a, track)
+    dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl, Wrv = _vkinematics_t(
+        state, V, regions, M, tc, tg, ta, x, a, track)
     Mw, Fw = _vloads(M, dc, R, om, cd, state[2 * _n_dof(bi):], sdot, dforce)
     tmp = np.empty(14)
     for j in range(wi.shape[0]):
@@ -569,7 +596,7 @@ def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc
         _linkage_solve(bf[b, 0], bf[b, 1], bf[b, 2], bf[b, 3], Wsc[j, 2], V, WS[j], Wsd[j], Wax[j],
                        Wvec[j, 0], Wvec[j, 1], Wvec[j, 2], Wvec[j, 3], Wvec[j, 4], Wvec[j, 5], Wvec[j, 6],
                        Wsc[j, 0], Wsc[j, 1], Wpts[j, 0], Wtx[j], Wpts[j, 1], Wpts[j, 2], wcf[j], wi[j, 3] != 0, Whz[j],
-                       wf[j, 5], wi[j, 2], wf[j, 4], Mw[b], F_f, guess[j], MAX_ITER, solve, tmp)
+                       wf[j, 5], wi[j, 2], wf[j, 4], Mw[b], F_f, guess[j], MAX_ITER, solve, Wrv[j], tmp)
         qdd[off], qdd[off + 1], qdd[off + 2] = tmp[0], tmp[1], tmp[2]
         for i in range(5):
             wout[j, i] = tmp[3 + i]
@@ -897,5 +924,6 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     return code, t, h, n_done
 
 
-__all__ = ["CHUNK_END", "CLIMBED", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED",
-           "TRACK_INPUT_SHA256", "WHEELSET_KERNELS_SHA256", "track_input_source_hash", "wheelset_kernels_source_hash"]
+__all__ = ["CHUNK_END", "CLIMBED", "DONE", "GAUGE_POSE_SHA256", "LEFT_TABLE", "NOT_FINITE", "RAIL_VELOCITY_SHA256",
+           "STEP_COLLAPSE", "STOPPED", "TRACK_INPUT_SHA256", "WHEELSET_KERNELS_SHA256", "gauge_pose_source_hash",
+           "rail_velocity_source_hash", "track_input_source_hash", "wheelset_kernels_source_hash"]

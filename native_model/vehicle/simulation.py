@@ -65,7 +65,7 @@ from native_model.vehicle.response import (  # noqa: F401 - re-exported: the run
 from native_model.wheelset.time_grid import output_grid
 from railcore.errors import ContactTableRangeError, ModelError
 from railcore.parameters import WheelRailProfiles
-from railcore.rail_velocity import MATERIAL, creep_velocity_code
+from railcore.rail_velocity import creep_velocity_code
 
 def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,
              offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
@@ -138,13 +138,10 @@ def simulate(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, 
         ``state0`` of the wrong size.
     """
     if engine == "compiled":
-        if creep_velocity_code(creep_velocity) != MATERIAL:
-            raise ModelError(f"creep_velocity={creep_velocity!r}: the compiled path takes the rails' material "
-                             "velocity only; use engine='reference'")
-        from native_model.vehicle.compiled_dynamics import with_gauge_pose
+        from native_model.vehicle.compiled_dynamics import kernel_track
         from native_model.vehicle.compiled_simulation import simulate_compiled
 
-        track = with_gauge_pose(model, track, gauge_pose)
+        track = kernel_track(model, track, gauge_pose, creep_velocity)
 
         return simulate_compiled(model, V, state0, t_end, y0=y0, offset=offset, rate=rate,
                                  output_period=output_period, rtol=rtol, atol=atol, y_stop=y_stop,

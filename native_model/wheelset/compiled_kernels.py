@@ -372,7 +372,7 @@ def _linkage_motion(q, qd, S, z, phi, Omega):
 
 @_jit
 def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
-                   pts, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, M_f, F_f, guess, max_iter, solve, out):
+                   pts, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, M_f, F_f, guess, max_iter, solve, w_rail, out):
     """(C1-C3) of the linkage for the frame-link wrench (M_f about G, F_f) and the rails' creep:
     out = [q'' (3), normal loads (2), balance residual, passes, converged (1/0)].
 
@@ -380,17 +380,24 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
     follow the contact, ``hz`` (2 x 4) the table's coefficients at the reference load N_ref (H1).
     ``solve``: solve the loads (in ``max_iter`` passes with a load-dependent law, one otherwise);
     else they stay at ``guess`` and the balance residual is 0. ``t_x`` (2 x 3): the contacts'
-    rolling directions (e_x on nominal rails). An ``out`` of 14 entries also gets each contact's
-    tangential force of the last pass (out[8:11] left, out[11:14] right; N)."""
+    rolling directions (e_x on nominal rails). ``w_rail`` (6): the velocity (m/s) and angular
+    velocity (rad/s) of the rail material the wheels' creepages are measured against
+    (railcore.rail_velocity, T15; the material one, (-V, 0, 0, 0, 0, 0), on nominal track). An
+    ``out`` of 14 entries also gets each contact's tangential force of the last pass (out[8:11]
+    left, out[11:14] right; N)."""
     e_z = np.array([0.0, 0.0, 1.0])
     # creepages (they do not depend on the loads; the coefficients may): railcore.contact_law (L1)
+    # relative to the rails (T15): v_G - w(G) - V e_x and omega_r - omega_rail; the material rails'
+    # offsets are exact zeros, so that case is the nominal track's arithmetic bit for bit
     creepage = np.empty((2, 3))
     arms = np.empty((2, 3))
+    v_c = v_G - np.array([w_rail[0] + V, w_rail[1], w_rail[2]])
+    w_c = w_r - np.array([w_rail[3], w_rail[4], w_rail[5]])
     for j in range(2):
         arms[j] = pts[j] - G
-        slip = v_G + _cross(w_r, arms[j])
+        slip = v_c + _cross(w_c, arms[j])
         slip[0] += V
-        creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_r, t_x[j], t_y[j], nrm[j], V)
+        creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_c, t_x[j], t_y[j], nrm[j], V)
 
     # ---- inertia: I S (6 x 3) by (C1) on the q''-parts of (C2), and the velocity part of (C2)
     If = Ix * np.outer(e_phi, e_phi) + Iz * np.outer(e_3, e_3)   # R_f diag(I_x, 0, I_z) R_f^T
@@ -536,7 +543,8 @@ def _dynamics(state, V, region, reg_interval, reg_flange, edges, origin, coef, p
     t_x = np.zeros((2, 3))
     t_x[0, 0], t_x[1, 0] = 1.0, 1.0  # along the nominal rails
     _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
-                   pts, t_x, t_y, nrm, cf, hertz, hz, prm[25], law, mu, M_f, F_f, guess, 8, iterate, tmp)
+                   pts, t_x, t_y, nrm, cf, hertz, hz, prm[25], law, mu, M_f, F_f, guess, 8, iterate,
+                   np.array([-V, 0.0, 0.0, 0.0, 0.0, 0.0]), tmp)
     for i in range(6):
         out[i] = tmp[i]
 
