@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_trainset_simulation.py [--case NAME] [--cars 1 2 5 10 20]
                                                              [--t-end 2] [--rtol 1e-6] [--repeats 3]
-                                                             [--norm car|state]
+                                                             [--norm car|state] [--disturb lead|every]
 
 The native compiled path (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`) runs
 the trainset as one forest of DeNOC chains whose force elements join the cars; its recursive
@@ -22,6 +22,13 @@ the step-size control comparable between N).
 ran alone, so that each N runs at the same accuracy per car; ``state`` SciPy's RMS over the whole
 state, under which the disturbed leading car's tolerance widens as sqrt(N) among the quiet cars
 (fewer evaluations per simulated second as N grows, at a lower accuracy of the leading car).
+
+``--disturb`` is where the 3 mm start is: ``lead`` (default) the leading wheelset c1.w1 only, one
+disturbed car among N - 1 quiet ones; ``every`` every car's leading wheelset (c1.w1, c2.w1, ...),
+so that every car carries the same motion and the same work per evaluation (a quiet car's
+normal-load fixed point converges in about one pass, a moving one's in 2.5: under ``lead`` the
+per-car cost falls with N by the physics of the runs, not the algorithm's order; ``every``
+measures the order of the algorithm).
 """
 
 from __future__ import annotations
@@ -48,6 +55,8 @@ def main(argv=None) -> int:
     p.add_argument("--fraction", type=float, default=0.8, help="speed as a fraction of the car's V_cr")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--norm", choices=("car", "state"), default="car", help="the step-size control's error norm")
+    p.add_argument("--disturb", choices=("lead", "every"), default="lead",
+                   help="3 mm on the leading wheelset only, or on every car's leading wheelset")
     args = p.parse_args(argv)
 
     from native_model.vehicle.compiled_simulation import simulate_compiled
@@ -64,7 +73,7 @@ def main(argv=None) -> int:
         return 2
     V = args.fraction * crit.speed
     print(f"{args.case}: single car V_cr {crit.speed:.3f} m/s; runs at {V:.3f} m/s ({args.fraction:g} V_cr), "
-          f"y0 3 mm on c1.w1, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), error norm "
+          f"y0 3 mm on {'c1.w1' if args.disturb == 'lead' else 'every car' + chr(39) + 's w1'}, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), error norm "
           f"{args.norm!r}, compiled, derived off")
     print(f"python {platform.python_version()}, {platform.machine()}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
@@ -75,9 +84,13 @@ def main(argv=None) -> int:
         case = trainset_of(base, n)
         model = vehicle_model(case, forces=case.contact_forces)
 
+        state0 = np.zeros(2 * model.n_dof)
+        for i in range(1, n + 1) if args.disturb == "every" else (1,):
+            state0[model.coordinates.index(f"c{i}.w1.y")] = 3e-3
+
         def run():
-            return simulate_compiled(model, V, t_end=args.t_end, y0=3e-3, offset="c1.w1", rtol=args.rtol,
-                                     atol=args.rtol * 1e-3, derived=False, error_norm=args.norm)
+            return simulate_compiled(model, V, state0, t_end=args.t_end, rtol=args.rtol, atol=args.rtol * 1e-3,
+                                     derived=False, error_norm=args.norm)
 
         t0 = time.perf_counter()
         r = run()
