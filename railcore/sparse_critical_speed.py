@@ -397,6 +397,12 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
                                f"{abs(z[0].imag):.6g} 1/s has no root inside [{lo:.6g}, {hi:.6g}] m/s")
         lam, vec = local(V_star, z[0])
         crossings.append(_describe(family, V_star, lam, vec, coordinate_pair, direction=1 if unstable[i + 1] else -1))
+    return _result(family, V_min, V_max, speeds, scans, growth, unstable, crossings, count[0])
+
+
+def _result(family, V_min, V_max, speeds, scans, growth, unstable, crossings, n_evaluations) -> CriticalSpeedResult:
+    """The search's CriticalSpeedResult: its status from the scan's first point and the crossings,
+    and the eigenvalues found at each scan speed (``scans[i].eigenvalues``) padded with NaN."""
     status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")
     width = max((s.eigenvalues.size for s in scans), default=0)
     table = np.full((speeds.size, width), np.nan + 0j)
@@ -404,7 +410,7 @@ def find_critical_speeds_sparse(family: SparseLaurentFamily, V_min: float, V_max
         table[r, :s.eigenvalues.size] = s.eigenvalues
     return CriticalSpeedResult(status=status, crossings=tuple(crossings), V_min=float(V_min), V_max=float(V_max),
                                zeta_min=0.0, excluded_modes=(), scan_speeds=speeds, scan_growth=growth,
-                               scan_eigenvalues=table, n_evaluations=count[0], coordinates=family.coordinates)
+                               scan_eigenvalues=table, n_evaluations=n_evaluations, coordinates=family.coordinates)
 
 
 def _describe(family, V, eigenvalue, vector, pair, direction) -> CriticalSpeed:
@@ -797,11 +803,4 @@ def find_critical_speeds_cms(family: SparseLaurentFamily, V_min: float, V_max: f
                                    f"cluster has an eigenvalue {top} right of the followed one {lam:.10g}")
         crossings.append(_describe(family, V_star, lam, final["vector"], coordinate_pair,
                                    direction=1 if unstable[i + 1] else -1))
-    status = "unstable_at_V_min" if unstable[0] else ("crossings" if crossings else "stable")
-    width = max((s.eigenvalues.size for s in scans), default=0)
-    table = np.full((speeds.size, width), np.nan + 0j)
-    for r_, s in enumerate(scans):
-        table[r_, :s.eigenvalues.size] = s.eigenvalues
-    return CriticalSpeedResult(status=status, crossings=tuple(crossings), V_min=float(V_min), V_max=float(V_max),
-                               zeta_min=0.0, excluded_modes=(), scan_speeds=speeds, scan_growth=growth,
-                               scan_eigenvalues=table, n_evaluations=count[0], coordinates=family.coordinates)
+    return _result(family, V_min, V_max, speeds, scans, growth, unstable, crossings, count[0])
