@@ -28,8 +28,10 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import math
 import sys
+import weakref
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -777,6 +779,7 @@ def _kind_keys(model: str, kind: str) -> dict[str, Key]:
     return dict(keys)
 
 
+@functools.lru_cache(maxsize=None)
 def vehicle_schema(model: str) -> dict[str, Any]:
     """The schema of a ``model`` case as a tree of tables (nested dicts) and :class:`Key` leaves.
 
@@ -784,7 +787,8 @@ def vehicle_schema(model: str) -> dict[str, Any]:
     its keys, and below it its components (``w1`` .. ``w4``, ``b1``, ``b2``: the same keys) and
     their sides (``left``, ``right``); then [creep], [material], [profiles], [contact_forces],
     [speed] as in :data:`SCHEMA`. Parameter paths (``"wheelset.w3.gamma"``,
-    ``"primary.w2.left.k_x_p"``) are paths in this tree.
+    ``"primary.w2.left.k_x_p"``) are paths in this tree. The tree is built once per model and
+    shared by every caller (a study resolves its paths for every sample): read it, do not change it.
     """
     if model not in VEHICLE_MODELS:
         return SCHEMA
@@ -1230,6 +1234,28 @@ def get_parameter(case: SuspendedWheelsetCase, path: str) -> Any:
     return None if key.default is _REQUIRED else key.default
 
 
+#: the cases already found equal to a fresh read of their tables, by id (the weak reference tells a
+#: live case from a new object at a recycled id); cases are frozen, so the check holds for good
+_MATCHED: dict[int, weakref.ref] = {}
+
+
+def _matches_its_tables(case, document: CaseDocument, base_dir: Path) -> bool:
+    """Whether ``case`` equals a fresh read of its own tables (it was not changed with
+    ``dataclasses.replace`` since): read once per case object, not once per call, since a study
+    changes the same base case for each of its samples."""
+    ref = _MATCHED.get(id(case))
+    if ref is not None and ref() is case:
+        return True
+    rebuilt = case_from_mapping(document.tables, case.origin, base_dir=base_dir)
+    if replace(rebuilt, origin=case.origin) != case:
+        return False
+    try:
+        _MATCHED[id(case)] = weakref.ref(case, lambda _, key=id(case): _MATCHED.pop(key, None))
+    except TypeError:  # not weakly referable: check again next time
+        pass
+    return True
+
+
 def _python_scalar(value: Any) -> Any:
     """NumPy scalars as the Python scalars TOML would give (np.float64(1.0) -> 1.0)."""
     return value.item() if isinstance(value, np.generic) else value
@@ -1282,8 +1308,7 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
         return trainset_with_parameters(case, changes)
     document = _document(case)
     base_dir = Path(document.base_dir)
-    rebuilt = case_from_mapping(document.tables, case.origin, base_dir=base_dir)
-    if replace(rebuilt, origin=case.origin) != case:
+    if not _matches_its_tables(case, document, base_dir):
         raise CaseError(case.origin, "", "the case differs from the case-file tables it was read from (changed "
                         "with dataclasses.replace?), so with_parameters would lose that change; make every "
                         "change with with_parameters")
