@@ -115,38 +115,3 @@ def test_rolling_with_the_rails_roll_rate(wheelset):
     spin, spin0 = tg.creep.twists[ROTOR_LINK, :3], tl0.mechanism.twists[ROTOR_LINK, :3]
     np.testing.assert_allclose(spin, spin0, rtol=0, atol=1e-12)
 
-
-@pytest.mark.parametrize("case_name, gauge_pose", [("manchester_bogie", "pair"), ("manchester_bogie", "per_side")])
-def test_compiled_equals_reference(case_name, gauge_pose):
-    """The compiled kernels take the creepage twin through the same law (railcore.rail_velocity
-    compiled in): at random states on ERRI high track (every channel, saturating creep) the
-    accelerations equal the reference path's to 1e-12 of the largest, loads and guiding forces to
-    1e-12 of the largest load (the same rounding bounds as the gauge twin's check); and the twin
-    does differ from the material law there, so the check can fail."""
-    from native_model.vehicle.compiled_dynamics import kernel_track
-    from native_model.vehicle.compiled_simulation import compiled
-    from native_model.vehicle.dynamics import dynamics
-    from railcore.case_file import load_case
-    from railcore.track_input import track_input
-    from railcore.track_irregularity import german_spectrum, realize
-
-    m = vehicle_model(load_case(case_name), forces=ContactForceModel("shen_hedrick_elkins", 0.3))
-    rough = track_input(realize(german_spectrum("high"), 400.0, seed=5), fade_in=0.0)
-    cv, packed = compiled(m), kernel_track(m, rough, gauge_pose, "rail_geometry")
-    assert packed.grid[8] == RAIL_GEOMETRY and kernel_track(m, rough) is rough
-    rng = np.random.default_rng(4)
-    for _ in range(3):
-        q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
-        for part in m.parts:
-            if part.is_wheelset:
-                q[m.coordinates.index(f"{part.body.name}.y")] = rng.uniform(-3e-3, 3e-3)
-        x = rng.uniform(0.0, 400.0)
-        kw = dict(solve_loads=True, track=rough, x=x, rate=0.3, gauge_pose=gauge_pose)
-        dr = dynamics(m, q, qd, 50.0, creep_velocity="rail_geometry", **kw)
-        dc = cv.dynamics(q, qd, 50.0, solve_loads=True, track=packed, x=x, rate=0.3)
-        np.testing.assert_allclose(dc.q_ddot, dr.q_ddot, rtol=0, atol=1e-12 * np.abs(dr.q_ddot).max())
-        scale = np.abs(dr.normal_loads).max()
-        np.testing.assert_allclose(dc.normal_loads, dr.normal_loads, rtol=0, atol=1e-12 * scale)
-        np.testing.assert_allclose(dc.guiding, dr.guiding, rtol=0, atol=1e-12 * scale)
-        material = dynamics(m, q, qd, 50.0, **kw).q_ddot
-        assert np.abs(material - dr.q_ddot).max() > 1e-5 * np.abs(dr.q_ddot).max()

@@ -16,8 +16,9 @@ Independent references:
   With the simplification a gauge change leaves 12-120 N at random states of ERRI high gauge,
   with the exact twin the nominal track's level (1.2-3.3 N at the same states on nominal track);
 - the compiled kernels against the reference path at random states on ERRI high track (every
-  channel, saturating creep): accelerations to 1e-12 of the largest, loads and guiding forces to
-  1e-12 of the largest load (seen 5e-14 and 4e-15).
+  channel, saturating creep), with this twin, the creepage twin (T15) and both: accelerations to
+  1e-12 of the largest, loads and guiding forces to 1e-12 of the largest load (seen 5e-14 and
+  4e-15).
 
 The S1002/UIC60 table costs about a minute in a fresh test cache (shared with the suite's other
 ``manchester_*`` tests); the tests themselves take about 2 s.
@@ -159,16 +160,24 @@ def test_zero_gauge_is_the_pair_and_bad_input_is_named(bogie):
         linkage_on_track(p.wheelset, p.free, q, qd, V, rail_frame(pose, V), gauge_pose="exact")
 
 
-def test_compiled_equals_reference(bogie):
+@pytest.mark.parametrize("gauge_pose, creep_velocity",
+                         [("per_side", "material"), ("pair", "rail_geometry"), ("per_side", "rail_geometry")])
+def test_compiled_equals_reference(gauge_pose, creep_velocity):
+    """The compiled kernels against the reference path with each twin on irregular track, the
+    gauge pose's (T16-T18) and the creepages' (T15, railcore.rail_velocity compiled in), alone and
+    together; and each does differ from the defaults there, so the check can fail."""
     from native_model.vehicle.compiled_dynamics import kernel_track
     from native_model.vehicle.compiled_simulation import compiled
+    from railcore.rail_velocity import creep_velocity_code
     from railcore.track_input import track_input
     from railcore.track_irregularity import german_spectrum, realize
 
     m = vehicle_model(load_case("manchester_bogie"), forces=ContactForceModel("shen_hedrick_elkins", 0.3))
     rough = track_input(realize(german_spectrum("high"), 400.0, seed=5), fade_in=0.0)
-    cv, packed = compiled(m), kernel_track(m, rough, "per_side")
-    assert kernel_track(m, rough, "pair") is rough and rough.grid.size == 7 and packed.grid[7] == 1.0
+    cv, packed = compiled(m), kernel_track(m, rough, gauge_pose, creep_velocity)
+    assert kernel_track(m, rough, "pair") is rough and rough.grid.size == 7
+    assert packed.grid[7] == (1.0 if gauge_pose == "per_side" else 0.0)
+    assert packed.grid[8] == creep_velocity_code(creep_velocity)
     rng = np.random.default_rng(3)
     for _ in range(3):
         q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
@@ -176,14 +185,15 @@ def test_compiled_equals_reference(bogie):
             if part.is_wheelset:
                 q[m.coordinates.index(f"{part.body.name}.y")] = rng.uniform(-3e-3, 3e-3)
         x = rng.uniform(0.0, 400.0)
-        dr = dynamics(m, q, qd, 50.0, solve_loads=True, track=rough, x=x, rate=0.3, gauge_pose="per_side")
+        kw = dict(solve_loads=True, track=rough, x=x, rate=0.3)
+        dr = dynamics(m, q, qd, 50.0, gauge_pose=gauge_pose, creep_velocity=creep_velocity, **kw)
         dc = cv.dynamics(q, qd, 50.0, solve_loads=True, track=packed, x=x, rate=0.3)
         np.testing.assert_allclose(dc.q_ddot, dr.q_ddot, rtol=0, atol=1e-12 * np.abs(dr.q_ddot).max())
         scale = np.abs(dr.normal_loads).max()
         np.testing.assert_allclose(dc.normal_loads, dr.normal_loads, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(dc.guiding, dr.guiding, rtol=0, atol=1e-12 * scale)
-        pair = dynamics(m, q, qd, 50.0, solve_loads=True, track=rough, x=x, rate=0.3).q_ddot
-        assert np.abs(pair - dr.q_ddot).max() > 1e-5 * np.abs(dr.q_ddot).max()  # the twin does differ
+        default = dynamics(m, q, qd, 50.0, **kw).q_ddot
+        assert np.abs(default - dr.q_ddot).max() > 1e-5 * np.abs(dr.q_ddot).max()  # the twin does differ
 
 
 def test_cones_keep_the_simplification():
