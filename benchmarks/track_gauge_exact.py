@@ -24,58 +24,30 @@ track with either gauge pose.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-
-
-def _solve(gaps, z0: float, phi0: float, h: float = 1e-8) -> np.ndarray:
-    u = np.array([z0, phi0])
-    for _ in range(40):
-        f = gaps(*u)
-        if np.max(np.abs(f)) < 1e-13:
-            return u
-        J = np.column_stack([(gaps(u[0] + h, u[1]) - gaps(u[0] - h, u[1])) / (2 * h),
-                             (gaps(u[0], u[1] + h) - gaps(u[0], u[1] - h)) / (2 * h)])
-        u = u - np.linalg.solve(J, f)
-    raise RuntimeError("Newton did not converge")
 
 
 def main() -> int:
     import exudyn_models.vehicle as ev
     from exudyn_models.pose_contact import PoseProfileContact
-    from exudyn_models.track_contact import RailPose, track_contact_sides
     from native_model.vehicle.gauge_kinematics import WidenedGaugeKinematics
     from native_model.vehicle.model import vehicle_model
     from railcore.case_file import load_case
+    from validation.gauge_references import exact_gaps, table_gaps, zero_gap_pose
 
     V = 40.0
     case = load_case("manchester_bogie")
     w = ev.build_vehicle(case, V).wheelsets[0]
     native = next(p for p in vehicle_model(case).parts if p.is_wheelset).wheelset.kinematics
     z_ref, table = w.setup.z_ref, w.setup.table
-    pose = PoseProfileContact(w.case)
-    qt = np.zeros(6)
-    qt[5] = V / w.setup.rolling_radius
+    contact = PoseProfileContact(w.case)
     print("y (mm)  g (mm)   z - z_ref (um): per-side table   exact   native pair  native per-side  |  roll (urad): "
           "per-side table   exact   native pair  native per-side")
     worst = worst_native = worst_laws = 0.0
     for y in (0.0, 1e-3, 2e-3, 3e-3, -2e-3):
         for g in (1e-3, 2e-3):
-            def table_gaps(z, phi):
-                q = np.array([0.0, y, z - z_ref, phi, 0.0, 0.0])
-                (left, right), _, _ = track_contact_sides(w._sides_of, q, qt, z_ref, RailPose(g=g, V=V))
-                return np.array([left.gap, right.gap])
-
-            def exact_gaps(z, phi):
-                out = []
-                for s in (1, -1):
-                    side = pose.geometry.side(s, y - s * 0.5 * g, phi, 0.0)
-                    out.append(math.cos(side.delta) * (z + side.gap_vertical))
-                return np.array(out)
-
-            za, pa = _solve(table_gaps, z_ref, 0.0)
-            zb, pb = _solve(exact_gaps, z_ref, 0.0)
+            za, pa = zero_gap_pose(table_gaps(w, y, g, V), z_ref, 0.0, tol=1e-13)
+            zb, pb = zero_gap_pose(exact_gaps(contact, y, g), z_ref, 0.0, tol=1e-13)
             zn, pn = table.rigid_pose(y)
             zs, ps = WidenedGaugeKinematics(native, g).pose(y)[:2]
             worst = max(worst, abs(za - zb), 0.75 * abs(pa - pb))

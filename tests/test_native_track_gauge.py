@@ -26,8 +26,6 @@ The S1002/UIC60 table costs about a minute in a fresh test cache (shared with th
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -51,50 +49,32 @@ def _wheelset(model):
     return next(p for p in model.parts if p.is_wheelset)
 
 
-def _solve(gaps, z0, phi0, h=1e-8):
-    u = np.array([z0, phi0])
-    for _ in range(40):
-        f = gaps(*u)
-        if np.max(np.abs(f)) < 1e-14:
-            return u
-        J = np.column_stack([(gaps(u[0] + h, u[1]) - gaps(u[0] - h, u[1])) / (2 * h),
-                             (gaps(u[0], u[1] + h) - gaps(u[0], u[1] - h)) / (2 * h)])
-        u = u - np.linalg.solve(J, f)
-    raise RuntimeError("Newton did not converge")
-
-
 def test_pose_is_the_exact_per_side_contact(bogie):
     import exudyn_models.vehicle as ev
     from exudyn_models.pose_contact import PoseProfileContact
-    from exudyn_models.track_contact import RailPose, track_contact_sides
+    from validation.gauge_references import exact_gaps, table_gaps, zero_gap_pose
 
     kin = _wheelset(bogie).wheelset.kinematics
     w = ev.build_vehicle(load_case("manchester_bogie"), V).wheelsets[0]
-    z_ref = w.setup.z_ref
-    pose = PoseProfileContact(w.case)
-    qt = np.zeros(6)
-    qt[5] = V / w.setup.rolling_radius
+    contact = PoseProfileContact(w.case)
     for y, g in ((1e-3, 2e-3), (-2e-3, 1e-3), (3e-3, -1e-3)):
         z, phi = WidenedGaugeKinematics(kin, g).pose(y)[:2]
-
-        def table_gaps(z_, phi_):
-            q = np.array([0.0, y, z_ - z_ref, phi_, 0.0, 0.0])
-            (left, right), _, _ = track_contact_sides(w._sides_of, q, qt, z_ref, RailPose(g=g, V=V))
-            return np.array([left.gap, right.gap])
-
-        def exact_gaps(z_, phi_):
-            out = []
-            for s in (1, -1):
-                side = pose.geometry.side(s, y - s * 0.5 * g, phi_, 0.0)
-                out.append(math.cos(side.delta) * (z_ + side.gap_vertical))
-            return np.array(out)
-
-        za, pa = _solve(table_gaps, z, phi)
-        zb, pb = _solve(exact_gaps, z, phi)
+        za, pa = zero_gap_pose(table_gaps(w, y, g, V), z, phi, tol=1e-14)
+        zb, pb = zero_gap_pose(exact_gaps(contact, y, g), z, phi, tol=1e-14)
         assert abs(z - za) < 1e-12 and abs(phi - pa) < 1e-12 / 0.75, (y, g)
         assert abs(z - zb) < 1e-8 and abs(phi - pb) < 1e-8 / 0.75, (y, g)
         # the simplification's pose, the pair's at y, is tens of micrometres off
         assert abs(kin._at(y, "z") - zb) > 1e-5 or abs(kin._at(y, "phi") - pb) > 1e-5
+
+
+def _random_state(m, rng):
+    """(q, q') of ``m`` at random: 1 mm and 1e-2 m/s scales, each wheelset's y over +-3 mm (across
+    the S1002 table's jumps at +-0.209 mm)."""
+    q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
+    for part in m.parts:
+        if part.is_wheelset:
+            q[m.coordinates.index(f"{part.body.name}.y")] = rng.uniform(-3e-3, 3e-3)
+    return q, qd
 
 
 def _pose(u):
@@ -135,10 +115,7 @@ def test_balance_residual_falls_to_the_nominal_tracks(bogie):
     rng = np.random.default_rng(1)
     m = bogie
     for _ in range(3):
-        q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
-        for part in m.parts:
-            if part.is_wheelset:
-                q[m.coordinates.index(f"{part.body.name}.y")] = rng.uniform(-3e-3, 3e-3)
+        q, qd = _random_state(m, rng)
         x = rng.uniform(0.0, 300.0)
         pair = dynamics(m, q, qd, V, solve_loads=True, track=track, x=x).balance
         exact = dynamics(m, q, qd, V, solve_loads=True, track=track, x=x, gauge_pose="per_side").balance
@@ -180,10 +157,7 @@ def test_compiled_equals_reference(gauge_pose, creep_velocity):
     assert packed.grid[8] == creep_velocity_code(creep_velocity)
     rng = np.random.default_rng(3)
     for _ in range(3):
-        q, qd = 1e-3 * rng.standard_normal(m.n_dof), 1e-2 * rng.standard_normal(m.n_dof)
-        for part in m.parts:
-            if part.is_wheelset:
-                q[m.coordinates.index(f"{part.body.name}.y")] = rng.uniform(-3e-3, 3e-3)
+        q, qd = _random_state(m, rng)
         x = rng.uniform(0.0, 400.0)
         kw = dict(solve_loads=True, track=rough, x=x, rate=0.3)
         dr = dynamics(m, q, qd, 50.0, gauge_pose=gauge_pose, creep_velocity=creep_velocity, **kw)
