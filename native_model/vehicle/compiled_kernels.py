@@ -280,6 +280,16 @@ def _table_slope(y, i, origin, coef):
 
 
 @_jit
+def _side_interval(y_s, wr_j, reg_interval, edges):
+    """The table interval of a side's own lateral position y_s (m) against its rail, over all the
+    wheelset's regions (``wr_j`` its row of the region map): a side on a moved rail may sit in
+    another region than the wheelset's own y."""
+    lo = reg_interval[wr_j[2], 0]
+    hi = reg_interval[wr_j[2] + wr_j[1], 1]
+    return min(lo + np.searchsorted(edges[lo:hi], y_s), hi)
+
+
+@_jit
 def _per_side_pose(y, g, iv, iv_l, iv_r, origin, coef, out):
     """railcore.gauge_pose.widened_gauge_pose (T16-T17) on the compiled table at complex (y, g):
     out (6, complex) = (z, phi, z_y, phi_y, z_g, phi_g); the left side's entry at y - g/2 on
@@ -375,10 +385,8 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
         if wi[j, 1] == 0:
             iv = _interval(q[1], wr[j, 2] + regions[j], reg_interval, edges)
             if per_side and (g_t != 0.0 or rl[12] != 0.0):  # both wheels' gaps at their own rails (T16-T18)
-                lo_a = reg_interval[wr[j, 2], 0]
-                hi_a = reg_interval[wr[j, 2] + wr[j, 1], 1]
-                iv_l = min(lo_a + np.searchsorted(edges[lo_a:hi_a], q[1] - 0.5 * g_t), hi_a)
-                iv_r = min(lo_a + np.searchsorted(edges[lo_a:hi_a], q[1] + 0.5 * g_t), hi_a)
+                iv_l = _side_interval(q[1] - 0.5 * g_t, wr[j], reg_interval, edges)
+                iv_r = _side_interval(q[1] + 0.5 * g_t, wr[j], reg_interval, edges)
                 z, phi, S, sdot, gcol = _per_side_linkage(q[1], qd[1], g_t, rl[12], rl[13], iv, iv_l, iv_r, origin,
                                                          coef)
                 gt = _table(q[1] + 0j, iv, origin, coef).real
@@ -388,12 +396,10 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
                 pts, t_y, nrm = _table_contacts(q[0], q[1], q[2], gt)
             else:  # each wheel on its own rail moved out by g / 2: that side's table at y -+ g / 2 (T13)
                 pts, t_y, nrm = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3))
-                lo_i = reg_interval[wr[j, 2], 0]
-                hi_i = reg_interval[wr[j, 2] + wr[j, 1], 1]
                 for k in range(2):
                     side = 1.0 if k == 0 else -1.0
                     y_s = q[1] - side * 0.5 * g_t
-                    iv_s = min(lo_i + np.searchsorted(edges[lo_i:hi_i], y_s), hi_i)
+                    iv_s = _side_interval(y_s, wr[j], reg_interval, edges)
                     g_s = _table(y_s + 0j, iv_s, origin, coef).real
                     p_s, ty_s, n_s = _table_contacts(q[0], y_s, q[2], g_s)
                     pts[k], t_y[k], nrm[k] = p_s[k], ty_s[k], n_s[k]

@@ -25,11 +25,11 @@ from native_model.wheelset.mechanism import COORDINATES
 from railcore.errors import ModelError
 from railcore.parameters import PrimarySuspension, SpeedRange, SuspendedWheelsetCase
 from railcore.rail_velocity import MATERIAL, rail_velocity
+from railcore.vehicle import Vehicle
 
 #: The wheelset's pose on a gauge change: the pair's at y_r (the simplification, T13, default) or
 #: both wheels' gaps at their own rails (the exact twin, T16-T18; tabulated kinematics only).
 GAUGE_POSES = ("pair", "per_side")
-from railcore.vehicle import Vehicle
 
 
 def wheelset_submodel(vehicle: Vehicle, j: int, kinematics: str, forces, speed: SpeedRange | None,
