@@ -62,7 +62,7 @@ from railcore.gauge_pose import side_gap as _side_gap
 from railcore.gauge_pose import widened_gauge_pose
 from railcore.track_input import rail_pose
 from railcore import rail_velocity as _rail_velocity_module
-from railcore.rail_velocity import RAIL_GEOMETRY, rail_velocity
+from railcore.rail_velocity import MATERIAL, RAIL_GEOMETRY, rail_velocity
 from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
@@ -145,6 +145,8 @@ _SIDE_COLUMNS_L, _SIDE_COLUMNS_R = (0, 1, 4, 5, 2), (0, 1, 6, 7, 3)
 #: a track input of nothing, for the kernels' nominal-track entry points
 _NO_COEF = np.zeros((4, 1, 4))
 _NO_GRID = np.zeros(7)
+#: a rail pose and a point for the material rails' velocity, which depends on neither
+_NO_POSE, _NO_POINT = np.zeros((4, 3)), np.zeros(3)
 
 
 @_jit
@@ -367,13 +369,14 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     Wtx = np.zeros((nw, 2, 3))
     Wlat = np.zeros((nw, 3))
     Wfl = np.zeros((nw, 2))
-    Wrv = np.zeros((nw, 6))
+    Wrv = np.empty((nw, 6))
     for j in range(nw):
         b = wi[j, 0]
         off = bi[b, 1]
         q = state[off:off + 3].copy()  # x, y, psi: a wheelset carries all three (compile_vehicle checks)
         qd = state[n + off:n + off + 3].copy()
         Omega = V / wf[j, 0]
+        _rail_velocity(MATERIAL, _NO_POSE, V, _NO_POINT, Wrv[j])  # the rails fixed in space; moving below
         Wtx[j, 0, 0], Wtx[j, 1, 0], Wlat[j, 1] = 1.0, 1.0, 1.0
         rl = np.zeros(14)
         if track:  # the pose relative to the rails: yaw against the track's (T10)
@@ -467,10 +470,7 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
                 P = np.empty((4, 3))
                 _rail_pose(tc, tg, tg[4] + x + ta[j], P)
                 _rail_velocity(RAIL_GEOMETRY, P, V, np.array([G[0], G[1] - rl[0], G[2] - rl[1]]), Wrv[j])
-            else:
-                Wrv[j, 0] = -V
         else:
-            Wrv[j, 0] = -V
             G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
         WS[j] = S
         Wsd[j] = sdot
