@@ -129,13 +129,12 @@ def compare_vehicle_nonlinear(case, out: Path, V_lin: float | None, progress=pri
         checks.append(check("nonlinear critical speed, native vs Exudyn", None, None, None, NL_SPEED_RTOL, "m/s",
                             f"native search: {nat.status}"))
         return result
-    runs = {}
-    for label, V in (("lower", nat.speed * (1 - NL_SPEED_RTOL)), ("upper", nat.speed * (1 + NL_SPEED_RTOL)),
-                     ("cycle", nat.speed * CYCLE_FRACTION)):
-        progress(f"  {case.name}: Exudyn run at {V:.3f} m/s ({label})")
-        runs[label] = run_speed(exudyn, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
+    runs = _bracket_runs(case.name, exudyn, nat.speed, store, progress, run_progress)
+    V = nat.speed * CYCLE_FRACTION
+    progress(f"  {case.name}: Exudyn run at {V:.3f} m/s (cycle)")
+    runs["cycle"] = run_speed(exudyn, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
     lo, hi = runs["lower"], runs["upper"]
-    bracketed = lo.verdict == "decaying" and hi.verdict == "persisting"
+    bracketed = _bracketed(runs)
     checks.append(check("nonlinear critical speed, native vs Exudyn (Exudyn runs at V_nl,native -+ 1 %)",
                         nat.speed, None, NL_SPEED_RTOL if bracketed else None, NL_SPEED_RTOL, "m/s",
                         f"native bisection {nat.status}, bracket {nat.bracket[0]:.3f} .. {nat.bracket[1]:.3f} m/s; "
@@ -161,19 +160,33 @@ def exudyn_bracket(case, V_nl_native: float, store_path: Path, progress=print, r
     leading wheelset, :data:`NL_T_END` s runs on :data:`NL_WINDOW` s windows, each kept in the
     resume store ``store_path``. Returns the verdicts and whether they bracket the fold (the
     first decays, the second persists: the Exudyn fold lies within 1 % of the native one)."""
-    from railcore.nonlinear_speed import ResultStore, run_speed
+    from railcore.nonlinear_speed import ResultStore
 
     if not V_nl_native > 0:
         raise ValueError(f"V_nl_native: got {V_nl_native!r} m/s, expected > 0")
     _, exudyn = _simulators(case)
-    store = ResultStore(store_path)
+    runs = _bracket_runs(case.name, exudyn, V_nl_native, ResultStore(store_path), progress, run_progress)
+    for r in runs.values():
+        progress(f"    {r.speed:.3f} m/s: {r.verdict}, amplitude {r.amplitude:.4g} m, rms ratio {r.ratio:.4f}")
+    return {"V_nl_native": V_nl_native, "runs": {k: v.to_dict() for k, v in runs.items()},
+            "bracketed": _bracketed(runs)}
+
+
+def _bracket_runs(name: str, exudyn, V_nl_native: float, store, progress, run_progress) -> dict:
+    """The Exudyn runs at V_nl,native (1 -+ :data:`NL_SPEED_RTOL`), "lower" and "upper", from
+    :data:`NL_Y0` over :data:`NL_T_END` s on :data:`NL_WINDOW` s windows, each kept in ``store``."""
+    from railcore.nonlinear_speed import run_speed
+
     runs = {}
     for label, V in (("lower", V_nl_native * (1 - NL_SPEED_RTOL)), ("upper", V_nl_native * (1 + NL_SPEED_RTOL))):
-        progress(f"  {case.name}: Exudyn run at {V:.3f} m/s ({label})")
+        progress(f"  {name}: Exudyn run at {V:.3f} m/s ({label})")
         runs[label] = run_speed(exudyn, V, NL_Y0, NL_T_END, NL_WINDOW, store=store, run_progress=run_progress)
-        progress(f"    {runs[label].verdict}, amplitude {runs[label].amplitude:.4g} m, rms ratio {runs[label].ratio:.4f}")
-    return {"V_nl_native": V_nl_native, "runs": {k: v.to_dict() for k, v in runs.items()},
-            "bracketed": runs["lower"].verdict == "decaying" and runs["upper"].verdict == "persisting"}
+    return runs
+
+
+def _bracketed(runs: dict) -> bool:
+    """Whether the lower run decays and the upper persists: the Exudyn fold within the bracket."""
+    return runs["lower"].verdict == "decaying" and runs["upper"].verdict == "persisting"
 
 
 def plot_vehicle_nonlinear(name: str, native_search, exudyn_runs: dict, native_cycle, history: dict, path: Path) -> None:
