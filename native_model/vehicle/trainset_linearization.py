@@ -43,6 +43,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from railcore.errors import ModelError
+from railcore.geometry.cone_knife_edge import cross3
 from railcore.linear_system import LaurentSpeedFamily
 from railcore.sparse_critical_speed import (
     DEFAULT_K,
@@ -66,12 +67,7 @@ from railcore.vehicle_assembly import (
 #: The rigid-body coordinates of a floating body and the direction each moves a body point (T12).
 _TRANSLATION = {"x": 0, "y": 1, "z": 2}
 _ROTATION = {"phi": 0, "chi": 1, "psi": 2}
-
-
-def _unit_cross(axis: int, a) -> np.ndarray:
-    """e_axis x a (written out: np.cross costs 0.4 ms a call, and a 100-car train makes 1800)."""
-    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
-    return np.array([(0.0, -az, ay), (az, 0.0, -ax), (-ay, ax, 0.0)][axis])
+_UNIT = np.eye(3)
 
 
 def point_jacobian(body, arm) -> np.ndarray:
@@ -84,7 +80,7 @@ def point_jacobian(body, arm) -> np.ndarray:
         if c in _TRANSLATION:
             J[_TRANSLATION[c], j] = 1.0
         elif c in _ROTATION:
-            J[:, j] = _unit_cross(_ROTATION[c], arm)
+            J[:, j] = cross3(_UNIT[_ROTATION[c]], arm)  # not np.cross: 0.4 ms a call, 1800 calls for 100 cars
         else:
             raise ModelError(f"body {body.name}: coordinate {c!r} is not a floating body's")
     return J
