@@ -122,7 +122,8 @@ def main(argv=None) -> int:
         print(f"{n:14s} {e:8.3%} {np.sqrt(np.mean(yn[n] ** 2)):12.4g} {np.sqrt(np.mean(ye[n] ** 2)):12.4g}")
     print(f"largest NRMS {worst:.3%}")
     _plot(tn, yn, te, ye, args.out / "track_native_vs_exudyn.png", f"manchester_car, {SPEED_KMH:g} km/h, "
-          f"{track.source}")
+          f"{track.source}\nnative gauge_pose={args.gauge_pose!r}, creep_velocity={args.creep_velocity!r}, "
+          f"{args.forces} creep forces; Exudyn step {args.step * 1e3:g} ms, k_n {CONTACT_STIFFNESS:g} N/m")
     return 0 if worst < 0.03 else 1
 
 
