@@ -67,6 +67,20 @@ def severe(driver):
     return [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
 
 
+def severe_within(driver, text: str, timeout: float = 10.0) -> list:
+    """The SEVERE browser-log entries, read until one mentions ``text`` or ``timeout`` s passed:
+    the log reaches the driver asynchronously, so a script error of a page just loaded may not be
+    in the first read (every read returns only the entries since the last one, so they are kept)."""
+    import time
+
+    entries, end = [], time.monotonic() + timeout
+    while True:
+        entries += severe(driver)
+        if any(text in e["message"] for e in entries) or time.monotonic() > end:
+            return entries
+        time.sleep(0.1)
+
+
 def points(driver):
     from selenium.webdriver.common.by import By
 
@@ -125,4 +139,4 @@ def test_page_in_headless_chromium(browser, tmp_path):
     broken = tmp_path / "broken.html"
     broken.write_text(text.replace('var D = JSON.parse(', 'var D = JSON.parse(undefinedName + '))
     browser.get(broken.as_uri())
-    assert any("undefinedName" in e["message"] for e in severe(browser))
+    assert any("undefinedName" in e["message"] for e in severe_within(browser, "undefinedName"))
