@@ -167,25 +167,34 @@ class CompiledVehicle:
                                s_dot=sdot, damper_force=force, guiding=wout[:, 5:7].copy() if solve else None)
 
 
-    def derived(self, states, speeds, xs, rate: float = 0.0, track=None) -> list:
+    def derived(self, states, speeds, xs, rate: float = 0.0, track=None, loads: str = "plain") -> list:
         """:meth:`dynamics` with the loads solved at every sample of a run, in one compiled loop:
         ``states`` ([q; q_dot; s], n_t columns), ``speeds`` (m/s), ``xs`` (distances run, m); the
-        loads warm-started from sample to sample (as the reference's derived outputs). A list of
+        loads warm-started from sample to sample (as the reference's derived outputs). ``loads``:
+        ``"plain"`` the reference's load loop, ``"fast"`` the same passes with the systems inverted
+        once (equal to rounding; ``simulate_compiled(loads=...)``). A list of
         :class:`VehicleDynamics`."""
         X = np.ascontiguousarray(np.asarray(states, dtype=float).T)
         n_t, n, nw, nd = X.shape[0], self.n_dof, self.n_wheelsets, self.n_dampers
-        for k in range(n_t):
-            self.check_range(X[k, :n])
-        regions = np.ascontiguousarray(np.array([[int(np.searchsorted(b, X[k, i])) for b, i in
-                                                  zip(self.breakpoints, self.y_index)] for k in range(n_t)],
-                                                np.int64).reshape(n_t, nw))
+        # the range check and the regions for all samples at once (per sample they cost more than
+        # the compiled evaluation): the first sample out of range raises as check_range would
+        ys = X[:, np.asarray(self.y_index, dtype=np.int64)].reshape(n_t, nw)
+        out = ~np.all((ys >= self.y_range[:, 0]) & (ys <= self.y_range[:, 1]), axis=1)  # NaN is out, as there
+        if out.any():
+            self.check_range(X[int(np.argmax(out)), :n])
+        regions = np.empty((n_t, nw), np.int64)
+        for j, b in enumerate(self.breakpoints):
+            regions[:, j] = np.searchsorted(b, ys[:, j])
         qdd, wout = np.empty((n_t, n)), np.empty((n_t, nw, 7))
         sdot, force = np.empty((n_t, nd)), np.empty((n_t, nd))
         guess = np.ascontiguousarray(static_normal_loads(self.model))
         _vderived(X, np.ascontiguousarray(speeds, dtype=float), np.ascontiguousarray(xs, dtype=float), float(rate),
-                  regions, self.arrays, guess, self.track_arrays(track), qdd, wout, sdot, force)
+                  regions, self.arrays, guess, self.track_arrays(track), qdd, wout, sdot, force,
+                  2 if loads == "fast" else 1)
+        iterations = wout[:, :, 3].astype(int)
+        converged = np.all(wout[:, :, 4] != 0.0, axis=1)
         return [VehicleDynamics(q_ddot=qdd[k], normal_loads=wout[k, :, :2], balance=wout[k, :, 2],
-                                iterations=wout[k, :, 3].astype(int), converged=bool(np.all(wout[k, :, 4] != 0.0)),
+                                iterations=iterations[k], converged=bool(converged[k]),
                                 s_dot=sdot[k], damper_force=force[k], guiding=wout[k, :, 5:7]) for k in range(n_t)]
 
 

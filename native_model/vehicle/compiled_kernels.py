@@ -71,7 +71,7 @@ from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE,
                                                      _rk_error_norm, _solve, _table, _table_contacts, _table_linkage)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "a21a4e0fd2e3aac0715ec34a714ebaea60c54fa1a8866259306b6d14603331b5"
+WHEELSET_KERNELS_SHA256 = "ddd8c15e68cbf0f7a1fc7cea8452dc2f63fca82f44210d427eb266a890b673c4"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
@@ -683,13 +683,14 @@ def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc
 
 
 @_jit
-def _vderived(states, speeds, xs, rate, regions, M, guess, T, qdd, wout, sdot, dforce):
+def _vderived(states, speeds, xs, rate, regions, M, guess, T, qdd, wout, sdot, dforce, solve):
     """:func:`_vdynamics_t` with the loads solved at every output sample (a run's derived outputs):
     ``states`` (n_t x n_s), ``speeds``, ``xs`` (distances run, m), ``regions`` (n_t x n_w); into
     ``qdd`` (n_t x n), ``wout`` (n_t x n_w x 7), ``sdot``, ``dforce`` (n_t x n_d). Each sample's
-    load iteration starts from the previous one's (``guess``, updated)."""
+    load iteration starts from the previous one's (``guess``, updated); ``solve`` 1 the plain
+    load loop, 2 its cheaper equal (:func:`native_model.wheelset.compiled_kernels._load_passes`)."""
     for k in range(states.shape[0]):
-        _vdynamics_t(states[k], speeds[k], regions[k], M, guess, True, qdd[k], wout[k], sdot[k], dforce[k],
+        _vdynamics_t(states[k], speeds[k], regions[k], M, guess, solve, qdd[k], wout[k], sdot[k], dforce[k],
                      T[0], T[1], T[2], xs[k], rate, T[3][0] != 0.0)
         for j in range(guess.shape[0]):
             guess[j, 0], guess[j, 1] = wout[k, j, 0], wout[k, j, 1]
@@ -767,7 +768,8 @@ def _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, acc):
 
 @_jit
 def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
-                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups):
+                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups, crossing,
+                ctrl):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps:
     the suspended wheelset's integrator (native_model.wheelset.compiled_kernels._integrate) with
     one region per wheelset.
@@ -796,6 +798,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     norm_acc = np.empty(2 * max(n_groups, 1))
     err_old = carry[0]
     rejected = carry[1] != 0.0
+    expo, beta, safety = ctrl[1], ctrl[2], ctrl[3]
     if carry[2] == 0.0:
         _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
         counters[0] += 1
@@ -837,7 +840,10 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             counters[5] += int(wo[j, 3])
         norm = _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, norm_acc)
         if not math.isfinite(norm) or norm > 1.0:
-            h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
+            cut = _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, safety * norm ** -expo)
+            if rejected:  # a repeated rejection: the error grows faster than h^5 near the stability limit
+                cut = min(cut, ctrl[4])
+            h *= cut
             counters[2] += 1
             landing = False
             rejected = True
@@ -869,16 +875,24 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
                 _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
                 counters[0] += 1
                 continue
-            if not landing:
-                h_pre = h  # the step the controller wanted before the cut
-            h = x_ev * h  # redo the step up to the crossing on this region's polynomials
-            landing, tj, tk = True, j_ev, kind_ev
-            counters[4] += 1
-            continue
+            if crossing == 0:
+                if not landing:
+                    h_pre = h  # the step the controller wanted before the cut
+                h = x_ev * h  # redo the step up to the crossing on this region's polynomials
+                landing, tj, tk = True, j_ev, kind_ev
+                counters[4] += 1
+                continue
         x_end, stop = 1.0, False
+        switched = landing
+        dense_cross = False
         if kind_ev == 2:
             x_end, stop = x_ev, True
-        switched = landing
+        elif kind_ev != 0:
+            # "dense": the step was taken on the old region's smooth continuation and accepted by
+            # its error estimate; its dense output up to the crossing is that solution: accept
+            # the step up to there and go on in the next region from the crossing
+            x_end, switched, dense_cross = x_ev, True, True
+            tj, tk = j_ev, kind_ev
         landing = False
         t_new = t + x_end * h
         while n_done < t_out.size and t_out[n_done] <= t_new:
@@ -893,13 +907,17 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             code = CLIMBED if climb_ev else STOPPED
             where[0] = j_ev
             break
-        state[:] = s_new
+        if dense_cross:
+            _dense(state, Q, x_end, h, tmp)
+            state[:] = tmp
+        else:
+            state[:] = s_new
         t = t_new
         steps += 1
         counters[1] += 1
         left = -1
         for j in range(nw):
-            if s_new[yi[j]] < wf[j, 10] or s_new[yi[j]] > wf[j, 11]:
+            if state[yi[j]] < wf[j, 10] or state[yi[j]] > wf[j, 11]:
                 left = j
                 break
         if left >= 0:
@@ -911,14 +929,21 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             counters[3] += 1
             _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)  # the new polynomials
             counters[0] += 1
-            h = h_pre
+            if dense_cross:  # the controller's next step from this step's error, grown at most ctrl[0]
+                factor = _MAX_FACTOR if norm == 0.0 else min(
+                    _MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
+                if rejected:
+                    factor = min(1.0, factor)
+                h *= min(factor, ctrl[0])
+            else:
+                h = h_pre
         else:
             f0[:] = K[6]  # first same as last
             # PI control as the wheelset's integrator (Hairer & Wanner's DOPRI5, beta = 0.04)
             if norm == 0.0:
                 factor = _MAX_FACTOR
             else:
-                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO * err_old ** _BETA))
+                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
             if rejected:
                 factor = min(1.0, factor)
             h *= factor

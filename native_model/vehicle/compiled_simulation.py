@@ -26,6 +26,7 @@ from native_model.vehicle.compiled_dynamics import CompiledVehicle, compile_vehi
 from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE, STOPPED,
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
+from native_model.wheelset.compiled_kernels import _BETA, _EXPO, _SAFETY
 from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_limit, _left_table, check_track,
                                            derived_outputs, floor_points, frame_points, full_state, initial_state,
                                            response)
@@ -38,6 +39,16 @@ _A = np.ascontiguousarray(RK45.A, dtype=float)
 _B = np.ascontiguousarray(RK45.B, dtype=float)
 _E = np.ascontiguousarray(RK45.E, dtype=float)
 _P = np.ascontiguousarray(RK45.P, dtype=float)
+
+#: the integrator's treatment of a breakpoint crossing (the kernel's code is the index)
+CROSSINGS = ("redo", "dense")
+#: the normal-load solvers (``simulate_compiled(loads=...)``)
+LOAD_SOLVERS = ("plain", "fast")
+#: the step-size controller of :func:`_vintegrate`: [largest growth of the step after a crossing
+#: taken from the dense output, the PI exponents alpha and beta, the safety factor, the largest
+#: factor of a step rejected right after a rejection (1: no extra cut)]; alpha, beta and the
+#: safety factor are the wheelset integrator's (Hairer & Wanner's DOPRI5)
+CONTROL = np.array([1.0, _EXPO, _BETA, _SAFETY, 1.0])
 
 #: a model is packed once (the packing copies its contact tables); keyed by the model object
 _PACKED: "weakref.WeakKeyDictionary[VehicleModel, CompiledVehicle]" = weakref.WeakKeyDictionary()
@@ -70,7 +81,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
                       offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, progress=None, derived: bool = True,
                       floor_height: float | None = None, chunk_steps: int = 500, track=None,
-                      error_norm: str = "state"):
+                      error_norm: str = "state", crossing: str = "dense", loads: str = "fast"):
     """:func:`native_model.vehicle.simulation.simulate` on the compiled path.
 
     Parameters
@@ -110,6 +121,16 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         reference engine's); ``"car"`` the largest of the cars' RMS norms (each car's q, q' and
         dashpot elongations; :func:`car_groups`), which holds every car of a trainset to the
         tolerance as if it ran alone. The same for a single vehicle.
+    crossing : {"dense", "redo"}
+        A step that carries a wheelset across a breakpoint (``docs/compiled_dynamics.md``,
+        "Integrating across contact jumps"): ``"dense"`` accepts it up to the crossing, located on
+        its dense output, and goes on from there in the next region; ``"redo"`` discards it and
+        redoes the step up to the crossing (the earlier integrator: one step more per crossing).
+    loads : {"fast", "plain"}
+        The normal-load fixed point of every wheelset (eq. D2 of ``docs/vehicle_model.md``):
+        ``"fast"`` the same passes with the pass's two 3 x 3 systems inverted once per evaluation
+        and no temporaries (equal to rounding); ``"plain"`` the reference's loop as written in
+        :func:`native_model.wheelset.compiled_kernels._linkage_solve`.
 
     Returns
     -------
@@ -133,6 +154,11 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
                          f"{chunk_steps!r}")
     if error_norm not in ("state", "car"):
         raise ValueError(f"error_norm must be 'state' or 'car', got {error_norm!r}")
+    if crossing not in CROSSINGS:
+        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
+    if loads not in LOAD_SOLVERS:
+        raise ValueError(f"loads must be one of {', '.join(map(repr, LOAD_SOLVERS))}, got {loads!r}")
+    solve = (2 if loads == "fast" else 1) if cv.loads_iterate else 0
     group, n_groups = car_groups(model) if error_norm == "car" else (np.zeros(n_s, np.int64), 1)
     V0 = float(V)
     check_track(track, V0, rate, t_end)
@@ -162,7 +188,8 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
         code, t, h, n_done = _vintegrate(
             state, t, float(t_end), h, regions, V0, float(rate), float(rtol), float(atol), t_out, out, n_done,
             -1.0 if y_stop is None else float(y_stop), -1.0 if climb is None else float(climb), int(chunk_steps),
-            cv.arrays, cv.loads_iterate, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T, group, n_groups)
+            cv.arrays, solve, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T, group, n_groups,
+            CROSSINGS.index(crossing), CONTROL)
         if code != CHUNK_END:
             break
         if progress is not None and t - reported >= 0.01 * t_end:
@@ -186,14 +213,14 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     wall_derived = time.perf_counter()
     if derived:
         # one compiled loop over the samples (the reference's per-sample solve, warm-started alike)
-        batch = iter(cv.derived(qs, speeds, V0 * tt + 0.5 * rate * tt * tt, rate, track))
+        batch = iter(cv.derived(qs, speeds, V0 * tt + 0.5 * rate * tt * tt, rate, track, loads=loads))
         der = derived_outputs(model, points, qs, speeds, lambda *args: next(batch), times=tt, frame=frame)
     wall_derived = time.perf_counter() - wall_derived
     if progress is not None:
         progress(1.0)
     simulated = float(tt[-1]) if tt.size else 0.0
     stats = {"method": "RK45 with breakpoint restarts (compiled)", "engine": "compiled", "rtol": rtol, "atol": atol,
-             "error_norm": error_norm,
+             "error_norm": error_norm, "crossing": crossing, "loads": loads,
              "nfev": int(counters[0]), "accepted_steps": int(counters[1]), "rejected_steps": int(counters[2]),
              "breakpoint_crossings": int(counters[3]), "cut_backs": int(counters[4]),
              # counted at the last stage of every trial step, per wheelset

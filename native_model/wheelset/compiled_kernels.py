@@ -105,6 +105,11 @@ def _cross(a, b):
 
 
 @_jit
+def _cross3(a0, a1, a2, b0, b1, b2):
+    """a x b of two 3-vectors given by their components, as a tuple (no array: _cross's products)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+@_jit
 def _dot(a, b):
     acc = 0.0
     for i in range(a.size):
@@ -371,6 +376,105 @@ def _linkage_motion(q, qd, S, z, phi, Omega):
 
 
 @_jit
+def _inv3(M, out):
+    """The inverse of a 3 x 3 matrix by its cofactors, into ``out`` (the load passes' two small
+    symmetric positive definite systems, inverted once per evaluation instead of solved per pass)."""
+    c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
+    c01 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
+    c02 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
+    det = M[0, 0] * c00 + M[0, 1] * c01 + M[0, 2] * c02
+    out[0, 0], out[1, 0], out[2, 0] = c00 / det, c01 / det, c02 / det
+    out[0, 1] = (M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]) / det
+    out[1, 1] = (M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]) / det
+    out[2, 1] = (M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]) / det
+    out[0, 2] = (M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]) / det
+    out[1, 2] = (M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]) / det
+    out[2, 2] = (M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]) / det
+
+
+@_jit
+def _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, creepage, m, a_b,
+                 F_f, Mb_f, Mb_r, M_f, loads, n_pass, iterate, qdd, out):
+    """The normal-load fixed point (D2) of :func:`_linkage_solve`, pass for pass the same iteration
+    (the same start ``loads``, updated in place; the same creep law and wrench per contact, the
+    same bias residual (C1), the same 1e-9 stopping rule and clipping), with the two 3 x 3 systems
+    of a pass (C3 and the loads' normal equations) inverted once (:func:`_inv3`) and every pass
+    written into buffers: a pass costs its two contacts' law and a few 3 x 6 products. Returns
+    (balance residual, passes, converged); q'' at the last pass's start loads into ``qdd`` and the
+    contacts' tangential forces into ``out[8:14]`` when it has them. Equal to the plain loop to
+    rounding (the inverse instead of the elimination)."""
+    Mi = np.empty((3, 3))
+    Ai = np.empty((3, 3))
+    _inv3(M_mat, Mi)
+    _inv3(AtA, Ai)
+    bias = np.empty(6)
+    r = np.empty(6)
+    sol = np.empty(3)
+    rhs = np.empty(3)
+    passes = 0
+    res = 0.0
+    converged = True
+    for _ in range(n_pass):
+        passes += 1
+        F0, F1, F2, M0, M1, M2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        for j in range(2):
+            f11_j, f12_j, f22_j, f33_j = cf[j, 0], cf[j, 1], cf[j, 2], cf[j, 3]
+            if hertz:  # Hertz at this contact's curvatures and load, eq. (H1) of railcore
+                ratio = max(loads[j], 0.0) / N_ref
+                r23 = ratio ** (2.0 / 3.0)
+                f11_j = hz[j, 0] * r23
+                f12_j = hz[j, 1] * ratio
+                f22_j = hz[j, 2] * ratio * ratio ** (1.0 / 3.0)
+                f33_j = hz[j, 3] * r23
+            Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1],
+                                       creepage[j, 2], loads[j], mu, law)
+            Fc, Mc = _contact_wrench(arms[j], t_x[j], t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
+            F0, F1, F2 = F0 + Fc[0], F1 + Fc[1], F2 + Fc[2]
+            M0, M1, M2 = M0 + Mc[0], M1 + Mc[1], M2 + Mc[2]
+            if out.shape[0] >= 14:
+                for i in range(3):
+                    out[8 + 3 * j + i] = Fc[i]
+        Fs0 = m * a_b[0] - F_f[0] - F0
+        Fs1 = m * a_b[1] - F_f[1] - F1
+        Fs2 = m * a_b[2] - F_f[2] - F2
+        Ms0 = Mb_f[0] + Mb_r[0] - M_f[0] - M0
+        Ms1 = Mb_f[1] + Mb_r[1] - M_f[1] - M1
+        Ms2 = Mb_f[2] + Mb_r[2] - M_f[2] - M2
+        for jj in range(3):
+            bias[jj] = axes[jj, 0] * Fs0 + axes[jj, 1] * Fs1 + axes[jj, 2] * Fs2
+        for jj in range(3, 5):
+            bias[jj] = axes[jj, 0] * Ms0 + axes[jj, 1] * Ms1 + axes[jj, 2] * Ms2
+        bias[5] = axes[5, 0] * (Mb_r[0] - M0) + axes[5, 1] * (Mb_r[1] - M1) + axes[5, 2] * (Mb_r[2] - M2)
+        for c in range(3):  # q'' = -(S^T I S)^-1 S^T b (C3)
+            acc = 0.0
+            for i in range(6):
+                acc -= S[i, c] * bias[i]
+            rhs[c] = acc
+        for c in range(3):
+            qdd[c] = Mi[c, 0] * rhs[0] + Mi[c, 1] * rhs[1] + Mi[c, 2] * rhs[2]
+        for i in range(6):
+            r[i] = IS[i, 0] * qdd[0] + IS[i, 1] * qdd[1] + IS[i, 2] * qdd[2] + bias[i]
+        for c in range(3):
+            acc = 0.0
+            for i in range(6):
+                acc += A[i, c] * r[i]
+            rhs[c] = acc
+        for c in range(3):
+            sol[c] = Ai[c, 0] * rhs[0] + Ai[c, 1] * rhs[1] + Ai[c, 2] * rhs[2]
+        acc = 0.0
+        for i in range(6):
+            d = A[i, 0] * sol[0] + A[i, 1] * sol[1] + A[i, 2] * sol[2] - r[i]
+            acc += d * d
+        res = math.sqrt(acc)
+        n0, n1 = max(sol[0], 0.0), max(sol[1], 0.0)  # a lifted wheel carries no load
+        converged = max(abs(n0 - loads[0]), abs(n1 - loads[1])) <= 1e-9 * max(abs(sol[0]), abs(sol[1]))
+        loads[0], loads[1] = n0, n1
+        if converged or not iterate:  # linear creep: the loads do not feed back, one pass is exact
+            break
+    return res, passes, converged
+
+
+@_jit
 def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v_G, w_f, w_r, phid, psid,
                    pts, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, M_f, F_f, guess, max_iter, solve, w_rail, out):
     """(C1-C3) of the linkage for the frame-link wrench (M_f about G, F_f) and the rails' creep:
@@ -379,70 +483,125 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
     ``cf`` (2 x 4): frozen (f11, f12, f22, f33) per contact (left, right); with ``hertz`` they
     follow the contact, ``hz`` (2 x 4) the table's coefficients at the reference load N_ref (H1).
     ``solve``: solve the loads (in ``max_iter`` passes with a load-dependent law, one otherwise);
-    else they stay at ``guess`` and the balance residual is 0. ``t_x`` (2 x 3): the contacts'
+    else (False, 0) they stay at ``guess`` and the balance residual is 0; 2: solve them with the
+    same passes in :func:`_load_passes` (equal to rounding, cheaper per pass). ``t_x`` (2 x 3): the contacts'
     rolling directions (e_x on nominal rails). ``w_rail`` (6): the velocity (m/s) and angular
     velocity (rad/s) of the rail material the wheels' creepages are measured against
     (railcore.rail_velocity, T15; the material one, (-V, 0, 0, 0, 0, 0), on nominal track). An
     ``out`` of 14 entries also gets each contact's tangential force of the last pass (out[8:11]
     left, out[11:14] right; N)."""
-    e_z = np.array([0.0, 0.0, 1.0])
+    # every product below is written into a few buffers, in the order of the vector forms in the
+    # comments (np.outer, _matvec, _cross, _tmatmat): one evaluation of a vehicle calls this for
+    # every wheelset, and its ~60 small temporaries cost more than the arithmetic
     # creepages (they do not depend on the loads; the coefficients may): railcore.contact_law (L1)
     # relative to the rails (T15): v_G - w(G) - V e_x and omega_r - omega_rail; the material rails'
     # offsets are exact zeros, so that case is the nominal track's arithmetic bit for bit
     creepage = np.empty((2, 3))
     arms = np.empty((2, 3))
-    v_c = v_G - np.array([w_rail[0] + V, w_rail[1], w_rail[2]])
-    w_c = w_r - np.array([w_rail[3], w_rail[4], w_rail[5]])
+    vb = np.empty((6, 3))  # v_c, w_c, slip, a_b, Mb_f, Mb_r
+    v_c, w_c, slip, a_b, Mb_f, Mb_r = vb[0], vb[1], vb[2], vb[3], vb[4], vb[5]
+    v_c[0], v_c[1], v_c[2] = v_G[0] - (w_rail[0] + V), v_G[1] - w_rail[1], v_G[2] - w_rail[2]
+    w_c[0], w_c[1], w_c[2] = w_r[0] - w_rail[3], w_r[1] - w_rail[4], w_r[2] - w_rail[5]
     for j in range(2):
-        arms[j] = pts[j] - G
-        slip = v_c + _cross(w_c, arms[j])
+        for i in range(3):
+            arms[j, i] = pts[j, i] - G[i]
+        c0, c1, c2 = _cross3(w_c[0], w_c[1], w_c[2], arms[j, 0], arms[j, 1], arms[j, 2])
+        slip[0], slip[1], slip[2] = v_c[0] + c0, v_c[1] + c1, v_c[2] + c2
         slip[0] += V
         creepage[j, 0], creepage[j, 1], creepage[j, 2] = _creepages(slip, w_c, t_x[j], t_y[j], nrm[j], V)
 
     # ---- inertia: I S (6 x 3) by (C1) on the q''-parts of (C2), and the velocity part of (C2)
-    If = Ix * np.outer(e_phi, e_phi) + Iz * np.outer(e_3, e_3)   # R_f diag(I_x, 0, I_z) R_f^T
-    Ir = Iy * np.outer(e_s, e_s)
-    Itot = If + Ir
-    IS = np.zeros((6, 3))
-    lin_acc = np.zeros((3, 3))   # a_G per unit q''
-    ang_acc = np.zeros((3, 3))   # alpha_f = alpha_r per unit q''
+    # If = R_f diag(I_x, 0, I_z) R_f^T = I_x e_phi e_phi^T + I_z e_3 e_3^T, Ir = I_y e_s e_s^T
+    Ib = np.empty((3, 3, 3))
+    If, Ir, Itot = Ib[0], Ib[1], Ib[2]
+    for i in range(3):
+        for k in range(3):
+            If[i, k] = Ix * (e_phi[i] * e_phi[k]) + Iz * (e_3[i] * e_3[k])
+            Ir[i, k] = Iy * (e_s[i] * e_s[k])
+            Itot[i, k] = If[i, k] + Ir[i, k]
+    IS = np.empty((6, 3))
     for col in range(3):
-        lin_acc[col] = np.array([S[0, col], S[1, col], S[2, col]])
-        ang_acc[col] = S[3, col] * e_z + S[4, col] * e_phi
-    for col in range(3):
-        F = m * lin_acc[col]
-        Mt = _matvec(Itot, ang_acc[col])
-        Mr = _matvec(Ir, ang_acc[col])
+        # a_G = S[0:3, col] and alpha_f = alpha_r = S[3, col] e_z + S[4, col] e_phi per unit q''
+        aa0 = S[3, col] * 0.0 + S[4, col] * e_phi[0]
+        aa1 = S[3, col] * 0.0 + S[4, col] * e_phi[1]
+        aa2 = S[3, col] * 1.0 + S[4, col] * e_phi[2]
+        F0, F1, F2 = m * S[0, col], m * S[1, col], m * S[2, col]
+        Mt0 = Itot[0, 0] * aa0 + Itot[0, 1] * aa1 + Itot[0, 2] * aa2
+        Mt1 = Itot[1, 0] * aa0 + Itot[1, 1] * aa1 + Itot[1, 2] * aa2
+        Mt2 = Itot[2, 0] * aa0 + Itot[2, 1] * aa1 + Itot[2, 2] * aa2
+        Mr0 = Ir[0, 0] * aa0 + Ir[0, 1] * aa1 + Ir[0, 2] * aa2
+        Mr1 = Ir[1, 0] * aa0 + Ir[1, 1] * aa1 + Ir[1, 2] * aa2
+        Mr2 = Ir[2, 0] * aa0 + Ir[2, 1] * aa1 + Ir[2, 2] * aa2
         for jj in range(3):
-            IS[jj, col] = _dot(axes[jj], F)
-        IS[3, col] = _dot(axes[3], Mt)
-        IS[4, col] = _dot(axes[4], Mt)
-        IS[5, col] = _dot(axes[5], Mr)
-    a_b = np.array([sdot[0], sdot[1], sdot[2]])                             # a_G at q'' = 0
-    al_f = sdot[3] * e_z + sdot[4] * e_phi + phid * psid * _cross(e_z, e_phi)   # alpha_f at q'' = 0
-    al_r = al_f + Omega * _cross(w_f, e_s)
-    Mb_f = _matvec(If, al_f) + _cross(w_f, _matvec(If, w_f))
-    Mb_r = _matvec(Ir, al_r) + _cross(w_r, _matvec(Ir, w_r))
-    M_mat = _tmatmat(S, IS)
+            IS[jj, col] = axes[jj, 0] * F0 + axes[jj, 1] * F1 + axes[jj, 2] * F2
+        IS[3, col] = axes[3, 0] * Mt0 + axes[3, 1] * Mt1 + axes[3, 2] * Mt2
+        IS[4, col] = axes[4, 0] * Mt0 + axes[4, 1] * Mt1 + axes[4, 2] * Mt2
+        IS[5, col] = axes[5, 0] * Mr0 + axes[5, 1] * Mr1 + axes[5, 2] * Mr2
+    a_b[0], a_b[1], a_b[2] = sdot[0], sdot[1], sdot[2]                      # a_G at q'' = 0
+    # alpha_f = sdot[3] e_z + sdot[4] e_phi + phi' psi' e_z x e_phi at q'' = 0, alpha_r = alpha_f + Omega w_f x e_s
+    pp = phid * psid
+    z0, z1, z2 = _cross3(0.0, 0.0, 1.0, e_phi[0], e_phi[1], e_phi[2])
+    af0 = sdot[3] * 0.0 + sdot[4] * e_phi[0] + pp * z0
+    af1 = sdot[3] * 0.0 + sdot[4] * e_phi[1] + pp * z1
+    af2 = sdot[3] * 1.0 + sdot[4] * e_phi[2] + pp * z2
+    c0, c1, c2 = _cross3(w_f[0], w_f[1], w_f[2], e_s[0], e_s[1], e_s[2])
+    ar0, ar1, ar2 = af0 + Omega * c0, af1 + Omega * c1, af2 + Omega * c2
+    # Mb_f = If alpha_f + w_f x (If w_f), Mb_r = Ir alpha_r + w_r x (Ir w_r)
+    for which in range(2):
+        I3 = If if which == 0 else Ir
+        a0, a1, a2 = (af0, af1, af2) if which == 0 else (ar0, ar1, ar2)
+        w0, w1, w2 = (w_f[0], w_f[1], w_f[2]) if which == 0 else (w_r[0], w_r[1], w_r[2])
+        Iw0 = I3[0, 0] * w0 + I3[0, 1] * w1 + I3[0, 2] * w2
+        Iw1 = I3[1, 0] * w0 + I3[1, 1] * w1 + I3[1, 2] * w2
+        Iw2 = I3[2, 0] * w0 + I3[2, 1] * w1 + I3[2, 2] * w2
+        g0, g1, g2 = _cross3(w0, w1, w2, Iw0, Iw1, Iw2)
+        Mb = Mb_f if which == 0 else Mb_r
+        Mb[0] = (I3[0, 0] * a0 + I3[0, 1] * a1 + I3[0, 2] * a2) + g0
+        Mb[1] = (I3[1, 0] * a0 + I3[1, 1] * a1 + I3[1, 2] * a2) + g1
+        Mb[2] = (I3[2, 0] * a0 + I3[2, 1] * a1 + I3[2, 2] * a2) + g2
+    M_mat = np.empty((3, 3))
+    for j in range(3):  # S^T (I S)
+        for k in range(3):
+            acc = 0.0
+            for i in range(6):
+                acc += S[i, j] * IS[i, k]
+            M_mat[j, k] = acc
 
     # ---- constraint wrench directions [J_c^T, s0] and their normal-equation matrix
     A = np.zeros((6, 3))
     for j in range(2):
-        mom = _cross(arms[j], nrm[j])
+        m0, m1, m2 = _cross3(arms[j, 0], arms[j, 1], arms[j, 2], nrm[j, 0], nrm[j, 1], nrm[j, 2])
         for jj in range(3):
-            A[jj, j] = _dot(axes[jj], nrm[j])
+            A[jj, j] = axes[jj, 0] * nrm[j, 0] + axes[jj, 1] * nrm[j, 1] + axes[jj, 2] * nrm[j, 2]
         for jj in range(3, 6):
-            A[jj, j] = _dot(axes[jj], mom)
+            A[jj, j] = axes[jj, 0] * m0 + axes[jj, 1] * m1 + axes[jj, 2] * m2
     A[5, 2] = 1.0
-    AtA = _tmatmat(A, A)
+    AtA = np.empty((3, 3))
+    for j in range(3):
+        for k in range(3):
+            acc = 0.0
+            for i in range(6):
+                acc += A[i, j] * A[i, k]
+            AtA[j, k] = acc
 
     loads = guess.copy()
     iterate = law != 0 or hertz
+    do_solve = solve != 0
+    if solve == 2:  # the same passes on the pass's factorized matrices, without temporaries
+        qdd = np.zeros(3)
+        res, passes, converged = _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz,
+                                              N_ref, law, mu, creepage, m, a_b, F_f, Mb_f, Mb_r, M_f, loads,
+                                              max_iter if iterate else 1, iterate, qdd, out)
+        out[0], out[1], out[2] = qdd[0], qdd[1], qdd[2]
+        out[3], out[4], out[5] = loads[0], loads[1], res
+        out[6] = passes
+        out[7] = 1.0 if converged else 0.0
+        return
     qdd = np.zeros(3)
     res = 0.0
     passes = 0
     converged = True
-    for _ in range(max_iter if (solve and iterate) else 1):
+    for _ in range(max_iter if (do_solve and iterate) else 1):
         passes += 1
         M_r = np.zeros(3)
         F_r = np.zeros(3)
@@ -475,7 +634,7 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
         bias[4] = _dot(axes[4], Msum)
         bias[5] = _dot(axes[5], Mrot)
         qdd = _solve(M_mat, -_tmatvec(S, bias))
-        if not solve:
+        if not do_solve:
             break
         r = _matvec(IS, qdd) + bias
         sol = _solve(AtA, _tmatvec(A, r))
