@@ -32,6 +32,7 @@ import functools
 import math
 import sys
 import weakref
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -330,9 +331,15 @@ WHEEL_FLANGE_BACK = -0.070
 
 def builtin_profile_names() -> list[str]:
     """Names of the profiles shipped with railhunt (file stems in ``railcore/data/profiles``)."""
+    return list(_builtin_profile_names())
+
+
+@functools.lru_cache(maxsize=1)
+def _builtin_profile_names() -> tuple[str, ...]:
+    # the package's own data: listed once per process, not once per profile read
     from railcore.profiles import PROFILE_DIR
 
-    return sorted(Path(p).stem for p in Path(PROFILE_DIR).iterdir() if p.suffix.lower() in (".prw", ".prr"))
+    return tuple(sorted(Path(p).stem for p in Path(PROFILE_DIR).iterdir() if p.suffix.lower() in (".prw", ".prr")))
 
 
 def _read_profile(source: str, key: str, value: str, kind: str, base_dir: Path, where: str | None = None):
@@ -379,8 +386,6 @@ def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
               hollow: tuple = (0.0, 0.0, 0.0), hollow_where: str = "") -> WheelRailProfiles:
     """The profile pair of [profiles]; ``wheel_name`` (given at ``wheel_where``) replaces its wheel,
     worn by ``hollow`` = (depth, half-width, shoulder), m (:func:`railcore.profile_wear.hollowed_wheel`)."""
-    from railcore.profiles import TrackLayout
-
     p = dict(_read_section(source, data, "profiles"))
     if p["n_table"] % 2 == 0:
         raise CaseError(source, "profiles.n_table",
@@ -388,6 +393,38 @@ def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
     if wheel_name is not None:
         p["wheel"] = wheel_name
     wheel, wheel_path = _read_profile(source, "wheel", p["wheel"], "wheel", base_dir, where=wheel_where)
+    rail, rail_path = _read_profile(source, "rail", p["rail"], "rail", base_dir)
+    # The profiles as read are the same objects while their files are unchanged (read_simpack_profile
+    # caches them by path, size and modification time), so a pair of the same profile objects, table
+    # settings, layout and wear is the pair built before: a study's every sample would otherwise
+    # place, hash and check the same contact table again (with_parameters reads the whole case).
+    key = (id(wheel), wheel_path, id(rail), rail_path, r_0, hollow, tuple(sorted(p.items())))
+    try:
+        hit = _PAIRS.get(key)
+    except TypeError:  # a value that is not hashable: built, not kept
+        return _new_profiles(source, p, r_0, wheel, wheel_path, rail, rail_path, hollow, hollow_where)
+    if hit is not None and hit[0] is wheel and hit[1] is rail:
+        _PAIRS.move_to_end(key)
+        return hit[2]
+    profiles = _new_profiles(source, p, r_0, wheel, wheel_path, rail, rail_path, hollow, hollow_where)
+    _PAIRS[key] = (wheel, rail, profiles)  # the profiles kept alive with their ids
+    while len(_PAIRS) > _PAIRS_SIZE:
+        _PAIRS.popitem(last=False)
+    return profiles
+
+
+#: :func:`_profiles`' pairs built in this process (most recent last), by the profile objects (their ids,
+#: kept alive in the entry), paths, r_0, wear and the [profiles] values: see :func:`_profiles`
+_PAIRS: "OrderedDict[tuple, tuple]" = OrderedDict()
+_PAIRS_SIZE = 64
+
+
+def _new_profiles(source: str, p: dict, r_0: float, wheel, wheel_path: str, rail, rail_path: str, hollow: tuple,
+                  hollow_where: str) -> WheelRailProfiles:
+    """:func:`_profiles`' pair built and its contact table checked (``p``: the [profiles] values read)."""
+    from railcore.profiles import TrackLayout
+
+    p = dict(p)
     if hollow[0] > 0.0:
         from railcore.profile_wear import hollow_suffix, hollowed_wheel
 
@@ -396,7 +433,6 @@ def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
         except CaseError as exc:
             raise CaseError(source, hollow_where, exc.detail) from None
         p["wheel"] = p["wheel"] + hollow_suffix(*hollow)  # the pair's name tells the worn wheel apart
-    rail, rail_path = _read_profile(source, "rail", p["rail"], "rail", base_dir)
     layout = TrackLayout(gauge=p["gauge"], gauge_depth=p["gauge_depth"], rail_inclination=p["rail_inclination"],
                          flange_back_distance=p["flange_back_distance"], r0=r_0)
     profiles = WheelRailProfiles(wheel_name=p["wheel"], rail_name=p["rail"], wheel_path=wheel_path,
@@ -1031,9 +1067,14 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
             profile = pairs["left"] if pairs["left"] == pairs["right"] else V.SidedWheelProfiles(**pairs)
             wheelset = Wheelset(**inertia, a=profile.a, W=float(W), profile=profile)
             side_sets = {s: Wheelset(**inertia, a=pairs[s].a, W=float(W), profile=pairs[s]) for s in V.SIDES}
+        if side_sets["left"].profile is side_sets["right"].profile:
+            # both sides on the same pair (and load): one side's coefficients are the other's
+            one = _creep_of(source, data, c, material, side_sets["left"], path)
+            creeps.append(V.SideCreep(left=one, right=one))
+        else:
+            creeps.append(V.SideCreep(**{s: _creep_of(source, data, c, material, side_sets[s], path)
+                                         for s in V.SIDES}))
         wheelsets.append(wheelset)
-        creeps.append(V.SideCreep(**{s: _creep_of(source, data, c, material, side_sets[s], path)
-                                     for s in V.SIDES}))
 
     # suspensions
     primary = []

@@ -329,11 +329,24 @@ class StudyRun:
         return len(self.frame) == self.n_samples
 
 
+#: Dask settings of the LocalCluster's workers (a scheduler given by address keeps its own). A
+#: sample is ~20 ms of small NumPy arrays and eigenproblems in one thread, and two of the workers'
+#: defaults cost it ~10 % (benchmarks/bench_study.py; per 145 samples in one worker, against the
+#: same loop in one process): the statistical profiler, which stops the computing thread every
+#: 10 ms to walk its stack (for a dashboard this cluster does not start), ~1 000 thread switches;
+#: and glibc's trim threshold of 64 kB (``MALLOC_TRIM_THRESHOLD_``, set to return a long-lived
+#: worker's memory), which made the heap give back and fault in its pages again sample after
+#: sample: ~70 000 page faults against ~500. Neither changes a result.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+
+
 def _connect(scheduler: str | None, workers: int | None):
     """(client, cluster or None): an existing scheduler, or a LocalCluster of ``workers`` processes
     (default: one per core) with one thread each (the eigenvalue solver is not thread-safe to share)."""
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -357,8 +370,9 @@ def _connect(scheduler: str | None, workers: int | None):
     ignore = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if ignore else None
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)
+        with dask.config.set(LOCAL_WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
     finally:
         if ignore:
             signal.signal(signal.SIGINT, previous)

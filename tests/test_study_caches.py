@@ -1,0 +1,126 @@
+"""The per-process reuse a study's samples rely on (docs/studies.md, "Cost"): a case's profile pair
+built once for the same profile objects and [profiles] values (``railcore.case_file._profiles``),
+one creep computation for the two sides of a wheelset on the same pair and load, and the local
+cluster's worker settings (``validation.study.engine.LOCAL_WORKER_CONFIG``).
+
+Each reuse is checked both ways: the same inputs hit (the very object comes back, equal to a fresh
+build), a changed input misses and changes the result.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import shutil
+
+import pytest
+
+from railcore import case_file
+from railcore.case_file import case_from_mapping, get_parameter, load_case, with_parameters
+from railcore.contact_loads import static_creep_coefficients
+from railcore.profiles import PROFILE_DIR
+
+# A small table (+-2 mm, 41 entries) keeps a new pair cheap (tests/test_case_file_profiles.py's case).
+GOOD = {
+    "case": {"name": "prof", "model": "suspended_wheelset"},
+    "wheelset": {"m_w": 1022.0, "I_x_w": 678.0, "I_y_w": 120.0, "I_z_w": 678.0, "r_0": 0.46,
+                 "W": 133400.0, "profile": "profiles"},
+    "profiles": {"wheel": "MBench_S1002_v3", "rail": "MBench_UIC60_v3", "y_max": 0.002, "n_table": 41},
+    "material": {"E": 210e9, "nu": 0.25},
+    "primary": {"k_x_p": 0.5e6, "k_y_p": 1.0e6, "c_x_p": 0.0, "c_y_p": 0.0, "d_p": 0.62},
+    "speed": {"V_min": 5.0, "V_max": 150.0},
+}
+
+
+def changed(section, key, value):
+    data = copy.deepcopy(GOOD)
+    data[section][key] = value
+    return data
+
+
+def fresh(data, **kw):
+    """The case read with the pair cache empty (what the reader built before the cache)."""
+    saved = dict(case_file._PAIRS)
+    case_file._PAIRS.clear()
+    try:
+        return case_from_mapping(data, "p.toml", **kw)
+    finally:
+        case_file._PAIRS.clear()
+        case_file._PAIRS.update(saved)
+
+
+def test_profile_pair_reused_for_the_same_inputs_and_rebuilt_for_changed_ones():
+    a = case_from_mapping(GOOD, "p.toml").wheelset.profile
+    b = case_from_mapping(copy.deepcopy(GOOD), "q.toml").wheelset.profile
+    assert b is a  # hit: the pair, its table and its centred contact are not built again
+    ref = fresh(GOOD).wheelset.profile
+    assert ref is not a and ref == a and ref.table() is a.table() and ref.a == a.a
+    # a changed table setting, layout key or rolling radius is a new pair with its own table
+    for data, what in ((changed("profiles", "y_max", 0.0025), "y_max"),
+                       (changed("profiles", "n_table", 43), "n_table"),
+                       (changed("wheelset", "r_0", 0.45), "r_0")):
+        c = case_from_mapping(data, "p.toml").wheelset.profile
+        assert c is not a and c != a, what
+        assert c.table() is not a.table(), what
+        assert c == fresh(data).wheelset.profile, what
+
+
+def test_profile_pair_of_a_rewritten_profile_file_is_rebuilt(tmp_path):
+    wheel = tmp_path / "wheel.prw"
+    shutil.copy(os.path.join(PROFILE_DIR, "MBench_S1002_v3.prw"), wheel)
+    data = changed("profiles", "wheel", str(wheel))
+    a = case_from_mapping(data, "p.toml", base_dir=tmp_path).wheelset.profile
+    assert case_from_mapping(data, "p.toml", base_dir=tmp_path).wheelset.profile is a
+    # the same path with other contents (the wheel shifted 0.1 mm up by its file's shift.z, a new
+    # size and time): the file is read again, and a new pair built with its own wheel and table
+    text = wheel.read_text()
+    assert "shift.z        = +0.000000000000000e+00" in text
+    wheel.write_text(text.replace("shift.z        = +0.000000000000000e+00", "shift.z        = +1.0e-01"))
+    st = wheel.stat()
+    os.utime(wheel, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    b = case_from_mapping(data, "p.toml", base_dir=tmp_path).wheelset.profile
+    assert b is not a and b.wheel is not a.wheel and b.wheel.digest != a.wheel.digest
+    assert b.table() is not a.table()
+    assert b.wheel.z == pytest.approx(a.wheel.z + 1e-4, abs=1e-12) or b.wheel.z == pytest.approx(a.wheel.z - 1e-4,
+                                                                                               abs=1e-12)
+
+
+def test_car_sides_on_one_pair_share_one_creep_computation_that_follows_the_load():
+    base = load_case("manchester_car")
+    m_w = get_parameter(base, "wheelset.w2.m_w")
+    heavier = with_parameters(base, {"wheelset.w2.m_w": 1.02 * m_w})
+    for case in (base, heavier):
+        v = case.vehicle
+        for j, w in enumerate(v.wheelsets):
+            creep = v.creep[j]
+            assert creep.left is creep.right  # one computation for both sides
+            # ... and it is the coefficient of that wheelset's own pair and load
+            assert creep.left.coefficients == static_creep_coefficients(w, creep.left.material).scaled(
+                creep.left.reduction)
+    # the changed mass moves w2's load and with it its coefficients; b2's wheelsets keep theirs
+    assert heavier.vehicle.wheelsets[1].W > base.vehicle.wheelsets[1].W
+    assert heavier.vehicle.creep[1].left.coefficients.f11 > base.vehicle.creep[1].left.coefficients.f11
+    assert heavier.vehicle.creep[2].left.coefficients == base.vehicle.creep[2].left.coefficients
+    # the profile pair is the base case's (nothing of it changed)
+    assert heavier.vehicle.wheelsets[1].profile is base.vehicle.wheelsets[1].profile
+
+
+def test_local_cluster_workers_run_without_profiler_and_trim_threshold():
+    pytest.importorskip("distributed")
+    from validation.study.engine import _connect
+
+    def settings():
+        import dask
+
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled")
+
+    import dask
+
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # the default this changes
+    client, cluster = _connect(None, 1)
+    try:
+        assert list(client.run(settings).values()) == [(None, False)]
+    finally:
+        client.close()
+        cluster.close()
+    assert dask.config.get("distributed.worker.profile.enabled") is True  # only for that cluster
