@@ -67,11 +67,11 @@ from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
                                                      _cone_linkage, _cross, _dense, _first_exit_at, _interval,
-                                                     _linkage_motion, _linkage_solve, _matvec, _ramp, _rk_dense_coefficients,
+                                                     _linkage_motion_into, _linkage_solve, _matvec, _ramp, _rk_dense_coefficients,
                                                      _rk_error_norm, _solve, _table, _table_contacts, _table_linkage)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "ddd8c15e68cbf0f7a1fc7cea8452dc2f63fca82f44210d427eb266a890b673c4"
+WHEELSET_KERNELS_SHA256 = "ee506487f6ede0cff4b86cca75fed5090470a2cca4c2755ce67919349f05eebf"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
@@ -454,29 +454,32 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
             sdot = sd
             qa = np.array([q[0], G_y, q[2] + rl[9]])
             qda = np.array([qd[0], qd[1], qd[2], 1.0])
-            G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(qa, qda, S_a, G_z, phi + rl[6],
-                                                                                  Omega)
+            phid, psid = _linkage_motion_into(qa, qda, S_a, G_z, phi + rl[6], Omega, Wvec[j], Wax[j])
+            G = Wvec[j, 3]
             # the contacts carried by R = R_z(psi_t) R_x(phi_t) about the wheelset's centre (T12)
             cps, sps = np.cos(rl[9]), np.sin(rl[9])
             RT = np.array([[cps, -sps * c, sps * sn], [sps, cps * c, -cps * sn], [0.0, sn, c]])
-            G_r = np.array([q[0], y_r, z_r])
-            for k in range(2):
-                pts[k] = G + _matvec(RT, pts[k] - G_r)
-                t_y[k] = _matvec(RT, t_y[k])
-                nrm[k] = _matvec(RT, nrm[k])
-                Wtx[j, k] = RT[:, 0]
-            Wlat[j] = RT[:, 1]
+            G_r0, G_r1, G_r2 = q[0], y_r, z_r
+            for k in range(2):  # pts = G + RT (pts - G_r), t_y = RT t_y, n = RT n (_matvec's sums)
+                d0, d1, d2 = pts[k, 0] - G_r0, pts[k, 1] - G_r1, pts[k, 2] - G_r2
+                ty0, ty1, ty2 = t_y[k, 0], t_y[k, 1], t_y[k, 2]
+                n0, n1, n2 = nrm[k, 0], nrm[k, 1], nrm[k, 2]
+                for i in range(3):
+                    pts[k, i] = G[i] + (RT[i, 0] * d0 + RT[i, 1] * d1 + RT[i, 2] * d2)
+                    t_y[k, i] = RT[i, 0] * ty0 + RT[i, 1] * ty1 + RT[i, 2] * ty2
+                    nrm[k, i] = RT[i, 0] * n0 + RT[i, 1] * n1 + RT[i, 2] * n2
+                    Wtx[j, k, i] = RT[i, 0]
+            for i in range(3):
+                Wlat[j, i] = RT[i, 1]
             if rail_geometry:
                 P = np.empty((4, 3))
                 _rail_pose(tc, tg, tg[4] + x + ta[j], P)
                 _rail_velocity(RAIL_GEOMETRY, P, V, np.array([G[0], G[1] - rl[0], G[2] - rl[1]]), Wrv[j])
         else:
-            G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, phid, psid = _linkage_motion(q, qd, S, z, phi, Omega)
+            phid, psid = _linkage_motion_into(q, qd, S, z, phi, Omega, Wvec[j], Wax[j])
+        e_phi, e_s, e_3, G, v_G, w_f = Wvec[j, 0], Wvec[j, 1], Wvec[j, 2], Wvec[j, 3], Wvec[j, 4], Wvec[j, 5]
         WS[j] = S
         Wsd[j] = sdot
-        Wax[j] = axes
-        Wvec[j, 0], Wvec[j, 1], Wvec[j, 2], Wvec[j, 3] = e_phi, e_s, e_3, G
-        Wvec[j, 4], Wvec[j, 5], Wvec[j, 6] = v_G, w_f, w_r
         Wpts[j, 0], Wpts[j, 1], Wpts[j, 2] = pts, t_y, nrm
         Wsc[j, 0], Wsc[j, 1], Wsc[j, 2] = phid, psid, Omega
         if wf[j, 6] != 0.0:  # the dead-band flange spring of railcore.flange on the frame link

@@ -83,18 +83,39 @@ def _table(y, i, origin, coef):
 
 
 @_jit
+def _column(y, i, origin, coef, k):
+    """Table quantity k at real or complex y from the polynomial of interval i (:func:`_table`'s
+    entry k, the same operations, without the row)."""
+    d = y - origin[i]
+    c = coef[i]
+    return ((c[0, k] * d + c[1, k]) * d + c[2, k]) * d + c[3, k]
+
+
+@_jit
+def _table_row(y, i, origin, coef):
+    """:func:`_table` at real y, entry by entry into one row (no temporaries)."""
+    nc = coef.shape[2]
+    g = np.empty(nc)
+    for k in range(nc):
+        g[k] = _column(y, i, origin, coef, k)
+    return g
+
+
+@_jit
 def _coupling(y, i, origin, coef):
     """(z, phi, z_y, phi_y) at y on interval i: table heights and the roll-centre links (P1)."""
-    g = _table(y, i, origin, coef)
     # contact points and normals (left s = +1, right s = -1), then the contact-triangle apex
-    sl, cl = np.sin(g[2]), np.cos(g[2])
-    sr, cr = np.sin(g[3]), np.cos(g[3])
+    g2, g3 = _column(y, i, origin, coef, 2), _column(y, i, origin, coef, 3)
+    g4, g5 = _column(y, i, origin, coef, 4), _column(y, i, origin, coef, 5)
+    g6, g7 = _column(y, i, origin, coef, 6), _column(y, i, origin, coef, 7)
+    sl, cl = np.sin(g2), np.cos(g2)
+    sr, cr = np.sin(g3), np.cos(g3)
     nl0, nl1, nr0, nr1 = -sl, cl, sr, cr
     a, b, cc, e = nl0, -nr0, nl1, -nr1
-    r0, r1 = g[6] - g[4], g[7] - g[5]
+    r0, r1 = g6 - g4, g7 - g5
     s = (r0 * e - b * r1) / (a * e - b * cc)
-    yR, zR = g[4] + s * nl0, g[5] + s * nl1
-    z, phi = g[0], g[1]
+    yR, zR = g4 + s * nl0, g5 + s * nl1
+    z, phi = _column(y, i, origin, coef, 0), _column(y, i, origin, coef, 1)
     phi_y = 1.0 / (zR - z)
     return z, phi, (y - yR) * phi_y, phi_y
 
@@ -198,7 +219,7 @@ def _table_linkage(y, yd, iv, origin, coef):
     cz, cphi, cz_y, cphi_y = _coupling(y + 0j, iv, origin, coef)
     z, phi, z_y, phi_y = cz.real, cphi.real, cz_y.real, cphi_y.real
     _, _, dz_y, dphi_y = _coupling(y + 1j * _STEP * yd, iv, origin, coef)
-    g = _table(y + 0j, iv, origin, coef).real
+    g = _table_row(y, iv, origin, coef)  # the complex row's real part, to the bit
     S = np.zeros((6, 3))
     S[0, 0] = 1.0
     S[1, 1] = 1.0
@@ -353,26 +374,45 @@ def _cone_linkage(q, qd, r_0, a, gamma, tol, max_iter):
 
 
 @_jit
-def _linkage_motion(q, qd, S, z, phi, Omega):
-    """The chain's axes and twists at (q, q'): G, e_phi (roll axis R_z e_x), e_s (axle
-    R_z R_x e_y), e_3 (R_f e_z), the six joint axes (6 x 3), v_G, omega_f and omega_r."""
+def _linkage_motion_into(q, qd, S, z, phi, Omega, vec, axes):
+    """:func:`_linkage_motion` into ``vec`` (7 x 3: e_phi, e_s, e_3, G, v_G, omega_f, omega_r) and
+    ``axes`` (6 x 3), the same products without temporaries; returns (phi', psi')."""
     psi = q[2]
     cps, sps = np.cos(psi), np.sin(psi)
     cph, sph = np.cos(phi), np.sin(phi)
-    e_x = np.array([1.0, 0.0, 0.0])
-    e_y = np.array([0.0, 1.0, 0.0])
-    e_z = np.array([0.0, 0.0, 1.0])
-    e_phi = np.array([cps, sps, 0.0])
-    e_s = np.array([-sps * cph, cps * cph, sph])
-    e_3 = np.array([sps * sph, -cps * sph, cph])
-    G = np.array([q[0], q[1], z])
-    th = _matvec(S, qd)  # joint rates without the spin
-    v_G = np.array([th[0], th[1], th[2]])
-    w_f = th[3] * e_z + th[4] * e_phi
-    w_r = w_f + Omega * e_s
+    vec[0, 0], vec[0, 1], vec[0, 2] = cps, sps, 0.0                 # e_phi
+    vec[1, 0], vec[1, 1], vec[1, 2] = -sps * cph, cps * cph, sph    # e_s
+    vec[2, 0], vec[2, 1], vec[2, 2] = sps * sph, -cps * sph, cph    # e_3
+    vec[3, 0], vec[3, 1], vec[3, 2] = q[0], q[1], z                 # G
+    th0, th1, th2, th3, th4 = 0.0, 0.0, 0.0, 0.0, 0.0  # joint rates without the spin, S q'
+    for j in range(S.shape[1]):
+        th0 += S[0, j] * qd[j]
+        th1 += S[1, j] * qd[j]
+        th2 += S[2, j] * qd[j]
+        th3 += S[3, j] * qd[j]
+        th4 += S[4, j] * qd[j]
+    vec[4, 0], vec[4, 1], vec[4, 2] = th0, th1, th2                 # v_G
+    for i in range(3):  # omega_f = th3 e_z + th4 e_phi, omega_r = omega_f + Omega e_s
+        vec[5, i] = th3 * (1.0 if i == 2 else 0.0) + th4 * vec[0, i]
+        vec[6, i] = vec[5, i] + Omega * vec[1, i]
+    for i in range(3):
+        axes[0, i] = 1.0 if i == 0 else 0.0
+        axes[1, i] = 1.0 if i == 1 else 0.0
+        axes[2, i] = 1.0 if i == 2 else 0.0
+        axes[3, i] = 1.0 if i == 2 else 0.0
+        axes[4, i] = vec[0, i]
+        axes[5, i] = vec[1, i]
+    return th4, th3
+
+
+@_jit
+def _linkage_motion(q, qd, S, z, phi, Omega):
+    """The chain's axes and twists at (q, q'): G, e_phi (roll axis R_z e_x), e_s (axle
+    R_z R_x e_y), e_3 (R_f e_z), the six joint axes (6 x 3), v_G, omega_f and omega_r."""
+    vec = np.empty((7, 3))
     axes = np.empty((6, 3))
-    axes[0], axes[1], axes[2], axes[3], axes[4], axes[5] = e_x, e_y, e_z, e_z, e_phi, e_s
-    return G, e_phi, e_s, e_3, axes, v_G, w_f, w_r, th[4], th[3]
+    phid, psid = _linkage_motion_into(q, qd, S, z, phi, Omega, vec, axes)
+    return vec[3], vec[0], vec[1], vec[2], axes, vec[4], vec[5], vec[6], phid, psid
 
 
 @_jit
