@@ -124,3 +124,33 @@ def test_local_cluster_workers_run_without_profiler_and_trim_threshold():
         client.close()
         cluster.close()
     assert dask.config.get("distributed.worker.profile.enabled") is True  # only for that cluster
+
+
+def _submodel_fields(wm):
+    return (repr(wm.case), wm.z_ref, wm.rolling_radius, wm.side_creep, wm.forces, wm.creep_table,
+            [(lk.mass, lk.inertia.tolist()) for lk in wm.chain.links])
+
+
+def test_wheelset_on_a_known_pair_reuses_its_contact_part_and_equals_its_own_build():
+    from native_model.vehicle import model as vm
+    from native_model.vehicle.wheelset_linkage import wheelset_submodel
+
+    base = case_from_mapping(GOOD, "p.toml")
+    heavier = with_parameters(base, {"wheelset.m_w": 1.05 * base.wheelset.m_w, "primary.k_y_p": 0.8e6})
+    wider = case_from_mapping(changed("profiles", "y_max", 0.0025), "p.toml")
+    a, b, c = (vm.vehicle_model(case).parts[0].wheelset for case in (base, heavier, wider))
+    # the same pair object: the contact part is the one built before, the rest the wheelset's own
+    assert heavier.wheelset.profile is base.wheelset.profile
+    assert b.kinematics is a.kinematics and b.chain is not a.chain
+    # another pair: its own kinematics and table
+    assert wider.wheelset.profile is not base.wheelset.profile
+    assert c.kinematics is not a.kinematics and c.kinematics.table is not a.kinematics.table
+    assert c.kinematics.y_max > a.kinematics.y_max
+    for case, got in ((base, a), (heavier, b), (wider, c)):
+        vehicle = vm.vehicle_of_suspended_wheelset(case)
+        own = wheelset_submodel(vehicle, 1, case.kinematics, got.forces, case.speed, case.name)
+        assert _submodel_fields(got) == _submodel_fields(own)
+        assert got.kinematics.table is own.kinematics.table
+    # a changed mass and stiffness are in the reused model (not the known one's)
+    assert b.case.wheelset.m_w == 1.05 * a.case.wheelset.m_w and b.chain.links[4].mass == b.case.wheelset.m_w
+    assert b.case.primary.k_y_p == 0.8e6 != a.case.primary.k_y_p

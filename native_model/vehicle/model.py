@@ -17,10 +17,10 @@ import numpy as np
 
 from native_model.vehicle.floating_chain import BODY_LINK, floating_chain, free_joints
 from native_model.vehicle.wheelset_linkage import free_coordinates, wheelset_submodel
-from native_model.wheelset.mechanism import FRAME_LINK
+from native_model.wheelset.mechanism import FRAME_LINK, wheelset_chain
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
-from railcore.parameters import GRAVITY, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
+from railcore.parameters import GRAVITY, PrimarySuspension, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
 from railcore.vehicle import SidedWheelProfiles, Vehicle, VehicleCase, vehicle_of_suspended_wheelset
 from railcore.vehicle_assembly import WHEELSET, Body, MaxwellDamper, SpringDamper, VehicleAssembly, assemble
 
@@ -138,14 +138,61 @@ def _submodel_inputs(vehicle: Vehicle, j: int) -> tuple:
 def _shared_submodel(vehicle: Vehicle, j: int, kinematics: str, forces, speed, name: str, built: list):
     """Wheelset ``w<j>``'s linkage sub-assembly; a wheelset with the same inputs as one built before
     (:func:`_submodel_inputs`: a car's four equal wheelsets) takes that one's build, renamed (the
-    chain, kinematics and contact table are constant descriptions, so they are shared)."""
+    chain, kinematics and contact table are constant descriptions, so they are shared); one on the
+    same tabulated profile pair as one built before in this process takes that one's contact
+    kinematics (:func:`_on_known_pair`)."""
     inputs = _submodel_inputs(vehicle, j)
     for other, wm in built:
         if len(other) == len(inputs) and all(_same(a, b) for a, b in zip(other, inputs)):
             return replace(wm, case=replace(wm.case, name=f"{name}.w{j}"))
-    wm = wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
+    wm = _on_known_pair(vehicle, j, kinematics, forces, speed, name)
     built.append((inputs, wm))
     return wm
+
+
+#: Wheelset sub-assemblies built in this process, by the id of their profile pair (kept alive in
+#: the entry) and their kinematics and contact-force model: the source of :func:`_on_known_pair`.
+_PAIR_MODELS: dict = {}
+
+
+def _on_known_pair(vehicle: Vehicle, j: int, kinematics: str, forces, speed, name: str):
+    """:func:`~native_model.vehicle.wheelset_linkage.wheelset_submodel` of wheelset ``w<j>``, its
+    contact part reused when a wheelset on the same profile-pair object was built before.
+
+    Of a :class:`~native_model.wheelset.equations_of_motion.WheelsetModel` on a tabulated pair,
+    the kinematics (the pair's contact table and its splines), the centred height z_ref and the
+    rolling radius follow from the pair alone (``wheelset_model``); the chain (masses and
+    inertias), the case (its wheelset, creep and primary suspension) and the two sides' creep
+    coefficients are the wheelset's own, so they are built for it. A study's uneven samples
+    change those on the same pair (``railcore.case_file`` builds a pair once per process), and
+    would otherwise search, spline and solve the same table for z_ref and r_c again per wheelset.
+    Hertz coefficients along the table (``forces.creep_coefficients == "hertz"``) follow the
+    load too: that model is built whole.
+    """
+    w = vehicle.wheelset(j)
+    if not isinstance(w.profile, (WheelRailProfiles, SidedWheelProfiles)) or forces.creep_coefficients == "hertz":
+        return wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
+    key = (id(w.profile), kinematics, forces)
+    try:
+        hit = _PAIR_MODELS.get(key)
+    except TypeError:  # an unhashable force model: built whole
+        return wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
+    if hit is None or hit[0] is not w.profile:
+        wm = wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
+        if len(_PAIR_MODELS) >= 64:
+            _PAIR_MODELS.clear()
+        _PAIR_MODELS[key] = (w.profile, wm)
+        return wm
+    known = hit[1]
+    creep = vehicle.creep[j - 1]
+    p = vehicle.primary_of(j, "left")
+    # the primary suspension and case as wheelset_submodel makes them
+    primary = PrimarySuspension(k_x_p=p.k_x_p, k_y_p=p.k_y_p, c_x_p=p.c_x_p, c_y_p=p.c_y_p, d_p=abs(p.y),
+                                k_z_p=p.k_z_p, c_z_p=p.c_z_p)
+    case = SuspendedWheelsetCase(name=f"{name}.w{j}", wheelset=w, creep=creep.left, primary=primary,
+                                 speed=speed or SpeedRange(1.0, 2.0), kinematics=kinematics)
+    return replace(known, case=case, chain=wheelset_chain(w),
+                   side_creep=(creep.left.coefficients, creep.right.coefficients))
 
 
 def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle, kinematics: str | None = None,
