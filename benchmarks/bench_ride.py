@@ -17,11 +17,22 @@ and CPU time (``time.process_time``), the integrator's counts (evaluations, acce
 steps, crossings, cut-backs, normal-load passes per evaluation), the real-time factor on CPU
 (simulated / CPU s) against the issue's target of 10, and the accuracy: N_MV and the largest EN 14363
 ratio against the reference run's.
-(b) Exudyn: the same case, track and speed over the first ``--exudyn-length`` m (default 100 m) at
-the generalized-alpha step of its nonlinear simulator (0.25 ms) and at 0.5 ms; CPU per simulated
-second, and the misfit of each against the native reference over the same stretch: NRMS of
-``floor.mid.ay`` and ``w1.sum_Y`` (an N_MV needs 5 s blocks: the stretch is the misfit of the
-signals N_MV is made of). The ratio Exudyn / native is that of the CPU times per simulated second.
+(b) Exudyn at the same accuracy: over the first ``--exudyn-length`` m (default 1000 m: 18 s at
+200 km/h, three 5-s blocks of N_MV after the fade-in) of the same track, each formulation's own
+discretization error against its own converged run: the native at each of ``--rtols`` against
+``--reference-rtol``, Exudyn (generalized-alpha, fixed step) at each of ``--exudyn-steps`` against
+the smallest of them (h/2 or h/4 of the steps it judges), measured on what the assessment reports:
+N_MV (largest over the floor points) and the worst EN 14363 ratio (relative errors), NRMS of
+``floor.mid.ay`` and ``w1.sum_Y`` after the fade-in. Per native rtol, the largest Exudyn step whose
+four errors are all at most the native's is "the same accuracy", and the CPU ratio Exudyn / native
+is printed for it (the whole ``simulate`` call of each, ``time.process_time``); when no step run
+matches, a step extrapolated with the observed order of convergence and its extrapolated CPU are
+printed, marked so. The cross-model difference (native reference against the finest Exudyn run:
+a difference of the models, not a discretization error) is printed beside.
+
+Each finished run of (b) is kept in ``--out`` (``rows.json`` and one ``.npz`` of its two series per
+run) and re-used from there: several processes may run different ``--exudyn-steps`` of one
+campaign into one directory (``--exudyn-only``), and a last call with every step prints the table.
 """
 
 from __future__ import annotations
@@ -32,12 +43,22 @@ for _v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_
     os.environ.setdefault(_v, "1")
 
 import argparse  # noqa: E402
+import hashlib  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+
+SIGNALS = ("floor.mid.ay", "w1.sum_Y")
+OUTPUT_PERIOD = 2e-3  # s, derived outputs / Exudyn sensors
+QUANTITIES = ("N_MV", "EN 14363", *(f"NRMS {s}" for s in SIGNALS))
 
 
 def worst_ratio(a) -> float:
@@ -45,12 +66,224 @@ def worst_ratio(a) -> float:
     return max(c.ratio for c in (*a.normal, *a.simplified))
 
 
+class RowStore:
+    """Finished runs of part (b) in a directory: ``rows.json`` (key -> row) and ``<n>.npz`` (the run's
+    time and :data:`SIGNALS`); None keeps them in memory only. Each ``put`` re-reads the file first,
+    so that processes writing different keys to one directory keep each other's rows."""
+
+    def __init__(self, directory):
+        self.dir = None if directory is None else Path(directory)
+        self.mem = {}
+        if self.dir is not None:
+            self.dir.mkdir(parents=True, exist_ok=True)
+
+    def _rows(self) -> dict:
+        f = self.dir / "rows.json"
+        return json.loads(f.read_text()) if f.exists() else {}
+
+    def get(self, key: str):
+        """(row, series) or None."""
+        if self.dir is None:
+            return self.mem.get(key)
+        row = self._rows().get(key)
+        if row is None:
+            return None
+        with np.load(self.dir / row["series_file"]) as z:
+            return row, {k: z[k] for k in z.files}
+
+    def put(self, key: str, row: dict, series: dict) -> None:
+        if self.dir is None:
+            self.mem[key] = (row, series)
+            return
+        import fcntl
+
+        name = hashlib.sha256(key.encode()).hexdigest()[:16] + ".npz"
+        np.savez(self.dir / name, **series)
+        with open(self.dir / "rows.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # read-modify-write: another process may be adding its row
+            rows = self._rows()
+            rows[key] = dict(row, series_file=name)
+            tmp = self.dir / f"rows.json.{os.getpid()}"
+            tmp.write_text(json.dumps(rows, indent=1, sort_keys=True))
+            tmp.replace(self.dir / "rows.json")
+
+
+def _git_head() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).resolve().parents[1], check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _row_of(response, assessment, cpu: float, wall: float, t_skip: float, stats: dict):
+    """The stored row and series of one run (series from ``t_skip`` on: the assessed part)."""
+    t = np.asarray(response.t)
+    keep = t >= t_skip
+    series = {"t": t[keep], **{s: np.asarray(response.series(s))[keep] for s in SIGNALS}}
+    row = {"N_MV": float(assessment.N_MV), "EN 14363": worst_ratio(assessment), "cpu_s": float(cpu),
+           "wall_s": float(wall), "load": os.getloadavg()[0], "git": _git_head(),
+           "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "stats": stats}
+    return row, series
+
+
+def _errors(row, series, ref_row, ref_series) -> dict:
+    """|relative error| of N_MV and of the worst EN 14363 ratio, NRMS of :data:`SIGNALS` (on the
+    output grid), of one run against a reference run."""
+    from validation.compare import nrms
+
+    e = {q: abs(row[q] / ref_row[q] - 1.0) for q in ("N_MV", "EN 14363")}
+    for s in SIGNALS:
+        e[f"NRMS {s}"] = nrms(ref_series["t"], ref_series[s], series["t"], series[s], step=OUTPUT_PERIOD)
+    return e
+
+
+def _fmt_errors(e: dict) -> str:
+    return ", ".join(f"{q} {e[q]:.2e}" for q in QUANTITIES)
+
+
+def exudyn_part(args, case, model, track, V, rtols, native, settings) -> int:
+    """Part (b): module docstring."""
+    import exudyn_models.vehicle as ev
+    from exudyn_models.nonlinear_simulator import exudyn_vehicle_simulator
+    from railcore.errors import SimulationError
+    from validation.ride import assess_run
+
+    steps = sorted(args.exudyn_steps, reverse=True)
+    L = args.exudyn_length
+    T = L / V
+    store = RowStore(args.out)
+    sim = exudyn_vehicle_simulator(case, case.contact_forces)
+    where = f"{case.name}|{V:.9g}|{track.digest}|{L:g}"
+    print(f"(b) the same accuracy, first {L:g} m ({T:.2f} s simulated, assessed from t = {settings.t_skip:.3f} s); "
+          f"Exudyn generalized-alpha, contact {sim.contact}; runs kept in {args.out or '(memory)'}", flush=True)
+
+    def one(kind: str, setting: float):
+        key = f"{kind}|{setting:.6g}|{where}"
+        got = None if (kind == "native" and args.rerun_native) else store.get(key)
+        if got is not None:
+            return got
+        t0, c0 = time.perf_counter(), time.process_time()
+        if kind == "native":
+            r, _, _ = native(setting, T)
+            s = r.stats
+            stats = {k: s.get(k) for k in ("nfev", "accepted_steps", "rejected_steps", "breakpoint_crossings",
+                                            "cut_backs", "load_passes_per_evaluation")}
+        else:
+            try:
+                r = ev.simulate(case, V, 0.0, T, sim.contact, step=setting, output_period=OUTPUT_PERIOD,
+                                forces=case.contact_forces, track=track.track)
+            except SimulationError as exc:
+                print(f"  Exudyn step {setting * 1e3:g} ms: FAILED: {exc}", flush=True)
+                return None
+            stats = {k: r.stats.get(k) for k in ("steps", "newton_iterations", "jacobian_updates", "cpu_time_s")}
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        try:
+            assessment = assess_run(r, V, case.vehicle, settings)
+        except ValueError as exc:  # e.g. unevenly spaced samples: the run is kept out of the table
+            print(f"  {kind} {setting:g}: not assessable: {exc}", flush=True)
+            return None
+        row, series = _row_of(r, assessment, cpu, wall, settings.t_skip, stats)
+        store.put(key, row, series)
+        print(f"  ran {kind} {setting:g}: CPU {cpu:.1f} s, wall {wall:.1f} s, load {row['load']:.2f}", flush=True)
+        return row, series
+
+    natives = {}
+    if not args.exudyn_only:
+        for rtol in sorted(set(rtols) | {args.reference_rtol}, reverse=True):
+            natives[rtol] = one("native", rtol)
+    exudyns = {h: one("exudyn", h) for h in steps}
+    exudyns = {h: v for h, v in exudyns.items() if v is not None}
+    if args.exudyn_only or not exudyns:
+        return 0
+    n_ref = natives[args.reference_rtol]
+    print(f"  native (the whole simulate call; reference rtol {args.reference_rtol:g}):")
+    n_err = {}
+    for rtol, (row, ser) in natives.items():
+        s = row["stats"]
+        line = (f"    rtol {rtol:g}: CPU {row['cpu_s']:.2f} s ({row['cpu_s'] / T:.3f} CPU s per simulated s, "
+                f"{T / row['cpu_s']:.2f} x real time), {s['nfev']} evaluations, {s['accepted_steps']} / "
+                f"{s['rejected_steps']} steps, {s['breakpoint_crossings']} crossings, "
+                f"{s['load_passes_per_evaluation']:.2f} load passes per evaluation; N_MV {row['N_MV']:.6f}, "
+                f"EN 14363 {row['EN 14363']:.6f}")
+        if rtol != args.reference_rtol:
+            n_err[rtol] = _errors(row, ser, *n_ref)
+            line += f"\n      error against rtol {args.reference_rtol:g}: {_fmt_errors(n_err[rtol])}"
+        print(line)
+    h_ref = min(exudyns)
+    x_ref = exudyns[h_ref]
+    print(f"  Exudyn (the whole simulate call; reference step {h_ref * 1e3:g} ms):")
+    x_err = {}
+    for h, (row, ser) in sorted(exudyns.items(), reverse=True):
+        s = row["stats"]
+        line = (f"    step {h * 1e3:g} ms: CPU {row['cpu_s']:.1f} s ({row['cpu_s'] / T:.2f} CPU s per simulated s), "
+                f"{s['steps']} steps, {s['newton_iterations'] / max(s['steps'], 1):.2f} Newton iterations per step, "
+                f"{s['jacobian_updates']} Jacobians, load {row['load']:.1f}; N_MV {row['N_MV']:.6f}, "
+                f"EN 14363 {row['EN 14363']:.6f}")
+        if h != h_ref:
+            x_err[h] = _errors(row, ser, *x_ref)
+            line += f"\n      error against step {h_ref * 1e3:g} ms: {_fmt_errors(x_err[h])}"
+        print(line)
+    print("  the same accuracy (every quantity's Exudyn error <= the native's):")
+    judged = sorted(x_err, reverse=True)
+    for rtol, en in sorted(n_err.items(), reverse=True):
+        cpu_n = natives[rtol][0]["cpu_s"]
+        match = next((h for h in judged if all(x_err[h][q] <= en[q] for q in QUANTITIES)), None)
+        if match is not None:
+            cpu_x = exudyns[match][0]["cpu_s"]
+            print(f"    native rtol {rtol:g}: Exudyn step {match * 1e3:g} ms (the largest run that matches); "
+                  f"CPU Exudyn / native = {cpu_x:.1f} / {cpu_n:.2f} s = {cpu_x / cpu_n:.0f}")
+            continue
+        if len(judged) < 2:
+            print(f"    native rtol {rtol:g}: no Exudyn step run matches (and too few steps to extrapolate)")
+            continue
+        h1, h2 = judged[-2], judged[-1]  # the two finest judged steps
+        # the order from the quantity that needs the smallest step; errors against h_ref: e ~ C (h^p - h_ref^p)
+        need = {q: en[q] / x_err[h2][q] for q in QUANTITIES}
+        q = min(need, key=need.get)
+        p_obs = math.log(x_err[h1][q] / x_err[h2][q]) / math.log(h1 / h2) if x_err[h2][q] > 0 else float("nan")
+        if not (p_obs > 0.5):
+            print(f"    native rtol {rtol:g}: no Exudyn step run matches ({q} needs {need[q]:.2g} x the error of "
+                  f"{h2 * 1e3:g} ms; its observed order {p_obs:.2f} does not extrapolate)")
+            continue
+        h_x = h2 * need[q] ** (1.0 / p_obs)
+        cpu_x = exudyns[h2][0]["cpu_s"] * h2 / h_x  # the cost in proportion to the number of steps
+        print(f"    native rtol {rtol:g}: no Exudyn step run matches; {q} decides (needs {need[q]:.2g} x the error of "
+              f"{h2 * 1e3:g} ms, observed order {p_obs:.2f} from {h1 * 1e3:g} and {h2 * 1e3:g} ms): EXTRAPOLATED "
+              f"step {h_x * 1e3:.3g} ms, CPU ~{cpu_x:.0f} s, Exudyn / native ~{cpu_x / cpu_n:.0f} "
+              f"(at the finest judged step {h2 * 1e3:g} ms: {exudyns[h2][0]['cpu_s'] / cpu_n:.0f})")
+    d = _errors(x_ref[0], x_ref[1], *n_ref)
+    print(f"  cross-model (Exudyn {h_ref * 1e3:g} ms against native rtol {args.reference_rtol:g}; a model difference): "
+          f"N_MV {x_ref[0]['N_MV'] / n_ref[0]['N_MV'] - 1:+.2e}, EN 14363 "
+          f"{x_ref[0]['EN 14363'] / n_ref[0]['EN 14363'] - 1:+.2e}, "
+          + ", ".join(f"NRMS {s} {d[f'NRMS {s}']:.2e}" for s in SIGNALS))
+    return 0
+
+
+def _floats(p, text: str, name: str) -> list[float]:
+    try:
+        out = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        out = []
+    if not out or min(out) <= 0.0:
+        p.error(f"{name}: comma-separated positive numbers, got {text!r}")
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--length", type=float, default=2000.0, help="native track length, m")
-    p.add_argument("--exudyn-length", type=float, default=100.0, help="Exudyn stretch, m")
-    p.add_argument("--skip-exudyn", action="store_true")
+    p.add_argument("--length", type=float, default=2000.0, help="track length and part (a)'s run, m")
+    p.add_argument("--exudyn-length", type=float, default=1000.0, help="part (b)'s stretch, m (default 1000)")
+    p.add_argument("--exudyn-steps", default="1e-3,5e-4,2.5e-4,1.25e-4",
+                   help="part (b)'s Exudyn steps, s (default 1e-3,5e-4,2.5e-4,1.25e-4; the smallest is the reference)")
+    p.add_argument("--out", default=None, help="part (b)'s run store, a directory (default: none, in memory)")
+    p.add_argument("--skip-native", action="store_true", help="skip part (a)")
+    p.add_argument("--skip-exudyn", action="store_true", help="skip part (b)")
+    p.add_argument("--exudyn-only", action="store_true",
+                   help="part (b) runs its Exudyn steps only (into --out), no native runs and no table")
+    p.add_argument("--rerun-native", action="store_true",
+                   help="part (b) runs its native rows again (after a change of the native code) instead of reading them")
     p.add_argument("--speed-kmh", type=float, default=200.0, help="speed, km/h (default 200)")
     p.add_argument("--track", default="german_high", help="spectrum (default german_high)")
     p.add_argument("--seed", type=int, default=0)
@@ -60,18 +293,22 @@ def main(argv=None) -> int:
     p.add_argument("--reference-rtol", type=float, default=1e-8,
                    help="the native reference's rtol, run once (default 1e-8); atol = rtol x 1e-3 throughout")
     args = p.parse_args(argv)
-    try:
-        rtols = [float(x) for x in args.rtols.split(",") if x.strip()]
-    except ValueError:
-        p.error(f"--rtols: comma-separated positive numbers, got {args.rtols!r}")
-    if not rtols or min(rtols) <= 0.0 or args.reference_rtol <= 0.0:
-        p.error(f"--rtols and --reference-rtol: positive numbers, got {args.rtols!r}, {args.reference_rtol!r}")
+    rtols = _floats(p, args.rtols, "--rtols")
+    args.exudyn_steps = _floats(p, args.exudyn_steps, "--exudyn-steps")
+    if not args.reference_rtol > 0.0:
+        p.error(f"--reference-rtol: a positive number, got {args.reference_rtol!r}")
+    if max(args.exudyn_steps) > 0.5 * OUTPUT_PERIOD:
+        # a step equal to the sensors' period skips samples now and then (measured at 2 ms: 3 ms gaps),
+        # and the assessment needs evenly spaced samples at >= 400 Hz
+        p.error(f"--exudyn-steps: at most half the output period, {0.5 * OUTPUT_PERIOD:g} s, got "
+                f"{max(args.exudyn_steps):g}")
+    if not 0.0 < args.exudyn_length <= args.length:
+        p.error(f"--exudyn-length: in (0, --length = {args.length:g}] m, got {args.exudyn_length:g}")
 
     from native_model.vehicle.model import vehicle_model
-    from native_model.vehicle.simulation import simulate
+    from native_model.vehicle.simulation import VehicleSimulationError, simulate
     from railcore.case_file import load_case
     from railcore.track_input import wheelset_arms
-    from validation.compare import nrms
     from validation.ride import RideSettings, assess_run
     from validation.ride_runs import build_track
 
@@ -85,69 +322,55 @@ def main(argv=None) -> int:
 
     def native(rtol, length_t=t_end):
         t0, c0 = time.perf_counter(), time.process_time()
-        r = simulate(model, V, t_end=length_t, output_period=2e-3, rtol=rtol, atol=rtol * 1e-3, engine="compiled",
-                     track=track.track)
+        r = simulate(model, V, t_end=length_t, output_period=OUTPUT_PERIOD, rtol=rtol, atol=rtol * 1e-3,
+                     engine="compiled", track=track.track)
         return r, time.perf_counter() - t0, time.process_time() - c0
 
     print(f"railhunt ride benchmark: {case.name}, {track.irregularity.source}, {args.length:g} m at "
           f"{V:.3f} m/s ({t_end:.2f} s simulated); Python {platform.python_version()}, numpy {np.__version__}, "
-          f"{platform.machine()}; load {os.getloadavg()[0]:.2f}", flush=True)
-    print(f"(a) native, compiled engine, single-threaded; reference rtol {args.reference_rtol:g} (atol = rtol x 1e-3)")
-    native(rtols[0], 0.2)  # warm-up: numba's cache and the contact tables
-    rows = {}
-    from native_model.vehicle.simulation import VehicleSimulationError
-
-    for rtol in sorted(set(rtols) | {args.reference_rtol}, reverse=True):
-        walls, cpus = [], []
-        for _ in range(args.repeats if rtol in rtols else 1):
-            try:
-                r, wall, cpu = native(rtol)
-            except VehicleSimulationError as exc:  # the car leaves its table: no benchmark at this speed
-                print(f"  rtol {rtol:g}: FAILED ({exc.kind}): {exc}")
-                return 1
-            walls.append(wall)
-            cpus.append(cpu)
-        a = assess_run(r, V, case.vehicle, settings)
-        rows[rtol] = (r, a, walls, cpus)
-        med, cpu = statistics.median(walls), statistics.median(cpus)
-        s = r.stats
-        print(f"  rtol {rtol:g}: wall {med:.2f} s, CPU {cpu:.2f} s (medians of {len(walls)}: wall "
-              f"{', '.join(f'{w:.2f}' for w in walls)}; CPU {', '.join(f'{c:.2f}' for c in cpus)}), integration "
-              f"{s.get('wall_time_s', float('nan')):.2f} s + derived outputs {s.get('derived_wall_time_s', float('nan')):.2f} s "
-              f"wall; {t_end / cpu:.2f} x real time on CPU (target >= 10: {'PASS' if t_end / cpu >= 10 else 'MISS'}), "
-              f"{t_end / med:.2f} x on wall; N_MV {a.N_MV:.6f}, EN 14363 worst ratio {worst_ratio(a):.6f}", flush=True)
-        print(f"    evaluations {s.get('nfev', '?')}, accepted / rejected steps {s.get('accepted_steps', '?')} / "
-              f"{s.get('rejected_steps', '?')}, crossings {s.get('breakpoint_crossings', '?')}, cut-backs "
-              f"{s.get('cut_backs', '?')}, load passes per evaluation {s.get('load_passes_per_evaluation', float('nan')):.3f}",
-              flush=True)
-    ref = rows[args.reference_rtol][1]
-    for rtol in rtols:
-        if rtol == args.reference_rtol:
-            continue
-        a = rows[rtol][1]
-        print(f"  accuracy rtol {rtol:g} vs {args.reference_rtol:g}: N_MV {a.N_MV / ref.N_MV - 1:+.2e}, worst EN 14363 "
-              f"ratio {worst_ratio(a) / worst_ratio(ref) - 1:+.2e}")
-    native_per_s = statistics.median(rows[rtols[0]][3]) / t_end
+          f"{platform.machine()}; git {_git_head()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; "
+          f"load {os.getloadavg()[0]:.2f}", flush=True)
+    if not (args.skip_native and (args.skip_exudyn or args.exudyn_only)):
+        native(rtols[0], 0.2)  # warm-up: numba's cache and the contact tables
+    if not args.skip_native:
+        print(f"(a) native, compiled engine, single-threaded; reference rtol {args.reference_rtol:g} "
+              f"(atol = rtol x 1e-3)")
+        rows = {}
+        for rtol in sorted(set(rtols) | {args.reference_rtol}, reverse=True):
+            walls, cpus = [], []
+            for _ in range(args.repeats if rtol in rtols else 1):
+                try:
+                    r, wall, cpu = native(rtol)
+                except VehicleSimulationError as exc:  # the car leaves its table: no benchmark at this speed
+                    print(f"  rtol {rtol:g}: FAILED ({exc.kind}): {exc}")
+                    return 1
+                walls.append(wall)
+                cpus.append(cpu)
+            a = assess_run(r, V, case.vehicle, settings)
+            rows[rtol] = a
+            med, cpu = statistics.median(walls), statistics.median(cpus)
+            s = r.stats
+            print(f"  rtol {rtol:g}: wall {med:.2f} s, CPU {cpu:.2f} s (medians of {len(walls)}: wall "
+                  f"{', '.join(f'{w:.2f}' for w in walls)}; CPU {', '.join(f'{c:.2f}' for c in cpus)}), integration "
+                  f"{s.get('wall_time_s', float('nan')):.2f} s + derived outputs "
+                  f"{s.get('derived_wall_time_s', float('nan')):.2f} s wall; {t_end / cpu:.2f} x real time on CPU "
+                  f"(target >= 10: {'PASS' if t_end / cpu >= 10 else 'MISS'}), {t_end / med:.2f} x on wall; "
+                  f"N_MV {a.N_MV:.6f}, EN 14363 worst ratio {worst_ratio(a):.6f}; load {os.getloadavg()[0]:.2f}",
+                  flush=True)
+            print(f"    evaluations {s.get('nfev', '?')}, accepted / rejected steps {s.get('accepted_steps', '?')} / "
+                  f"{s.get('rejected_steps', '?')}, crossings {s.get('breakpoint_crossings', '?')}, cut-backs "
+                  f"{s.get('cut_backs', '?')}, load passes per evaluation "
+                  f"{s.get('load_passes_per_evaluation', float('nan')):.3f}", flush=True)
+        ref = rows[args.reference_rtol]
+        for rtol in rtols:
+            if rtol == args.reference_rtol:
+                continue
+            a = rows[rtol]
+            print(f"  accuracy rtol {rtol:g} vs {args.reference_rtol:g}: N_MV {a.N_MV / ref.N_MV - 1:+.2e}, worst "
+                  f"EN 14363 ratio {worst_ratio(a) / worst_ratio(ref) - 1:+.2e}")
     if args.skip_exudyn:
         return 0
-    import exudyn_models.vehicle as ev
-    from exudyn_models.nonlinear_simulator import exudyn_vehicle_simulator
-
-    ref = rows[args.reference_rtol][0]
-    T = args.exudyn_length / V
-    sim = exudyn_vehicle_simulator(case, case.contact_forces)
-    print(f"(b) Exudyn, first {args.exudyn_length:g} m ({T:.2f} s simulated), contact {sim.contact}")
-    for step in (sim.step, 2 * sim.step):
-        t0, c0 = time.perf_counter(), time.process_time()
-        r = ev.simulate(case, V, 0.0, T, sim.contact, step=step, output_period=2e-3, forces=case.contact_forces,
-                        track=track.track)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        keep = ref.t <= T + 1e-9
-        errs = {n: nrms(ref.t[keep], ref.series(n)[keep], r.t, r.series(n)) for n in ("floor.mid.ay", "w1.sum_Y")}
-        print(f"  step {step * 1e3:g} ms: wall {wall:.1f} s, CPU {cpu:.1f} s, {cpu / T:.1f} CPU s per simulated s, "
-              f"{cpu / T / native_per_s:.0f} x the native rtol-{rtols[0]:g} run's; NRMS against native rtol "
-              f"{args.reference_rtol:g}: " + ", ".join(f"{n} {e:.2e}" for n, e in errs.items()), flush=True)
-    return 0
+    return exudyn_part(args, case, model, track, V, rtols, native, settings)
 
 
 if __name__ == "__main__":
