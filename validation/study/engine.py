@@ -461,18 +461,20 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
         out.flush()
         recipe = recipe_of(study)
         ids = missing["sample"].to_numpy()
-        values = missing[paths].to_numpy()
+        values = np.ascontiguousarray(missing[paths].to_numpy(dtype=float))
         from distributed import as_completed
 
         for b, start in enumerate(range(0, len(ids), size)):
             s_ids = [int(i) for i in ids[start:start + size]]
-            s_vals = [[float(v) for v in row] for row in values[start:start + size]]
-            f = client.submit(run_batch, recipe, paths, s_ids, s_vals, pure=False,
+            # the batch's values as one array: Dask walks a task's nested lists element by element
+            # (looking for futures), ~0.5 ms a sample of the client's time at submission
+            f = client.submit(run_batch, recipe, paths, s_ids, values[start:start + size].copy(), pure=False,
                               key=f"railhunt-study-{study.digest[:12]}-r{run}-b{b}")
-            futures[f] = (b, s_ids, s_vals)
+            futures[f] = (b, s_ids, start)
         n_run = 0
         for f in as_completed(list(futures)):
-            b, s_ids, s_vals = futures.pop(f)
+            b, s_ids, start = futures.pop(f)
+            s_vals = [[float(v) for v in row] for row in values[start:start + len(s_ids)]]
             try:
                 rows = f.result()
             except Exception as exc:  # the task itself failed: a worker died on it, or it could not run

@@ -144,10 +144,12 @@ def evaluate_sample(base, model: str, zeta_min: float, changes: dict, nonlinear:
     return row
 
 
-def run_batch(recipe: BaseRecipe, paths: list[str], samples: list[int], values: list[list[float]]) -> list[dict]:
+def run_batch(recipe: BaseRecipe, paths: list[str], samples: list[int], values) -> list[dict]:
     """Evaluate a batch: one row per sample (its id, parameter values, result columns, the time it
-    took, s, and where it ran)."""
+    took, s, and where it ran). ``values``: one row of parameter values per sample (a 2-D array or
+    lists of floats), taken as Python floats."""
     worker = f"{socket.gethostname()}:{os.getpid()}"
+    values = [[float(x) for x in row] for row in values]
     try:
         base = base_case_of(recipe)
     except Exception as exc:  # the base case itself cannot be built here: every sample says why
