@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_trainset_simulation.py [--case NAME] [--cars 1 2 5 10 20]
                                                              [--t-end 2] [--rtol 1e-6] [--repeats 3]
                                                              [--norm car|state] [--disturb lead|every]
+                                                             [--crossing dense|redo]
 
 The native compiled path (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`) runs
 the trainset as one forest of DeNOC chains whose force elements join the cars; its recursive
@@ -29,6 +30,12 @@ so that every car carries the same motion and the same work per evaluation (a qu
 normal-load fixed point converges in about one pass, a moving one's in 2.5: under ``lead`` the
 per-car cost falls with N by the physics of the runs, not the algorithm's order; ``every``
 measures the order of the algorithm).
+
+``--crossing`` is the integrator's treatment of a wheelset crossing a contact jump
+(``simulate_compiled(crossing=...)``): ``dense`` (default) accepts the step up to the crossing on
+its dense output, ``redo`` redoes the step up to it (the earlier integrator). Every wheelset's
+crossings end a step of the one integrator, so with every car disturbed they grow as N; printed
+per N beside the evaluations.
 """
 
 from __future__ import annotations
@@ -55,6 +62,8 @@ def main(argv=None) -> int:
     p.add_argument("--fraction", type=float, default=0.8, help="speed as a fraction of the car's V_cr")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--norm", choices=("car", "state"), default="car", help="the step-size control's error norm")
+    p.add_argument("--crossing", choices=("dense", "redo"), default="dense",
+                   help="a step across a contact jump: accepted up to it (dense) or redone to it (redo)")
     p.add_argument("--disturb", choices=("lead", "every"), default="lead",
                    help="3 mm on the leading wheelset only, or on every car's leading wheelset")
     args = p.parse_args(argv)
@@ -74,11 +83,11 @@ def main(argv=None) -> int:
     V = args.fraction * crit.speed
     print(f"{args.case}: single car V_cr {crit.speed:.3f} m/s; runs at {V:.3f} m/s ({args.fraction:g} V_cr), "
           f"y0 3 mm on {'c1.w1' if args.disturb == 'lead' else 'every car' + chr(39) + 's w1'}, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), error norm "
-          f"{args.norm!r}, compiled, derived off")
+          f"{args.norm!r}, crossing {args.crossing!r}, compiled, derived off")
     print(f"python {platform.python_version()}, {platform.machine()}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"{'N':>4} {'coords':>7} {'evals':>8} {'wall s':>8} {'CPU s':>8} {'s/(car sim s)':>14} {'ratio':>6} "
-          f"{'us/(car eval)':>14} {'|y| end mm':>11}")
+          f"{'us/(car eval)':>14} {'crossings':>9} {'|y| end mm':>11}")
     rows = []
     for n in args.cars:
         case = trainset_of(base, n)
@@ -90,7 +99,7 @@ def main(argv=None) -> int:
 
         def run():
             return simulate_compiled(model, V, state0, t_end=args.t_end, rtol=args.rtol, atol=args.rtol * 1e-3,
-                                     derived=False, error_norm=args.norm)
+                                     derived=False, error_norm=args.norm, crossing=args.crossing)
 
         t0 = time.perf_counter()
         r = run()
@@ -106,7 +115,7 @@ def main(argv=None) -> int:
         rows.append((n, per))
         evals = r.stats["nfev"]
         print(f"{n:4d} {model.n_dof:7d} {evals:8d} {wall:8.3f} {cpu:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
-              f"{cpu / (n * evals) * 1e6:14.1f} {abs(r.lateral('c1.w1')[-1]) * 1e3:11.4f}   (first run {warm:.2f} s)",
+              f"{cpu / (n * evals) * 1e6:14.1f} {r.stats['breakpoint_crossings']:9d} {abs(r.lateral('c1.w1')[-1]) * 1e3:11.4f}   (first run {warm:.2f} s)",
               flush=True)
     ratios = [per / rows[0][1] for _, per in rows]
     spread = max(ratios) / min(ratios) - 1.0
