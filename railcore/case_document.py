@@ -10,9 +10,10 @@ and reads changed copies again.
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 
 def plain_tables(data: Any) -> Any:
