@@ -273,3 +273,22 @@ def test_progress_line_says_done_total_rate_time_left_and_failures():
                                                     "1 failed; done")
     # about eight tasks per worker, at most 32 samples each, at least one
     assert (auto_batch_size(10_000, 2), auto_batch_size(100, 2), auto_batch_size(3, 8)) == (32, 7, 1)
+
+
+def test_automatic_batches_shrink_towards_the_end_and_cover_every_sample_once():
+    from validation.study.engine import auto_batch_size, batch_sizes
+
+    for n, w, largest in ((400, 2, 128), (100, 2, 128), (10_000, 2, 128), (2176, 3, 32), (3, 8, 32), (1, 1, 128),
+                          (57, 1, 128)):
+        sizes = batch_sizes(n, w, largest)
+        assert sum(sizes) == n and min(sizes) >= 1 and max(sizes) <= largest
+        assert sizes[0] == auto_batch_size(n, w, largest)
+        assert all(a >= b for a, b in zip(sizes, sizes[1:-1]))  # non-increasing (the last: what is left)
+        # guided: each is 1/(8 w) of what is left, between n / (64 w) and largest
+        left = n
+        for s in sizes:
+            assert s == min(left, largest, max(-(-n // (64 * w)), -(-left // (8 * w))))
+            left -= s
+    # the tail: the last batches are a small share of the first (400 samples on 2 workers: 25 -> 4)
+    sizes = batch_sizes(400, 2, 128)
+    assert (sizes[0], sizes[-1], len(sizes)) == (25, 4, 43)

@@ -77,8 +77,26 @@ MAX_AUTO_BATCH_LINEAR = 128
 
 def auto_batch_size(n_missing: int, n_workers: int, largest: int = MAX_AUTO_BATCH) -> int:
     """About eight tasks per worker, at most ``largest`` samples each (:data:`MAX_AUTO_BATCH`,
-    :data:`MAX_AUTO_BATCH_LINEAR` for a linear study)."""
+    :data:`MAX_AUTO_BATCH_LINEAR` for a linear study): the first batch of :func:`batch_sizes`."""
     return max(1, min(largest, math.ceil(n_missing / (8 * max(n_workers, 1)))))
+
+
+def batch_sizes(n_missing: int, n_workers: int, largest: int = MAX_AUTO_BATCH) -> list[int]:
+    """The automatic batches of ``n_missing`` samples on ``n_workers``, in the order submitted.
+
+    Guided self-scheduling: each batch is a 1/(8 workers) share of the samples still unassigned
+    (the first :func:`auto_batch_size`), at most ``largest`` and at least ``n_missing`` /
+    (64 workers), so that the batches shrink towards the end and the workers finish together: with
+    equal batches the last one ran while the other workers idled, on average half a batch each.
+    """
+    w = max(n_workers, 1)
+    smallest = max(1, math.ceil(n_missing / (64 * w)))
+    sizes, left = [], int(n_missing)
+    while left > 0:
+        size = min(left, largest, max(smallest, math.ceil(left / (8 * w))))
+        sizes.append(size)
+        left -= size
+    return sizes
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -448,14 +466,19 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
     try:
         client, cluster = _connect(scheduler, workers)
         n_workers = _n_threads(client)
-        size = study.batch_size or auto_batch_size(
-            len(missing), n_workers, MAX_AUTO_BATCH_LINEAR if study.compute == "linear" else MAX_AUTO_BATCH)
+        if study.batch_size:
+            sizes = [study.batch_size] * math.ceil(len(missing) / study.batch_size)
+        else:
+            sizes = batch_sizes(len(missing), n_workers,
+                                MAX_AUTO_BATCH_LINEAR if study.compute == "linear" else MAX_AUTO_BATCH)
+        size = sizes[0]
         meta.setdefault("runs", []).append({"run": run, "started_utc": _now(), "command": prov.get("command"),
                                             "railhunt": prov.get("railhunt"), "git_commit": prov.get("git_commit"),
                                             "scheduler": scheduler or "LocalCluster", "threads": n_workers,
-                                            "batch_size": size, "to_run": int(len(missing))})
+                                            "batch_size": size, "batches": len(sizes), "to_run": int(len(missing))})
         sf.write_meta(meta)
-        out.write(f"study {study.name}: {len(missing)} of {n_total} samples to run in batches of {size} on "
+        sized = f"{size}" if sizes[-1] == size or len(sizes) == 1 else f"{size} down to {min(sizes)}"
+        out.write(f"study {study.name}: {len(missing)} of {n_total} samples to run in batches of {sized} on "
                   f"{n_workers} worker thread{'s' if n_workers != 1 else ''} "
                   f"({'scheduler ' + scheduler if scheduler else 'local cluster'}); results in {sf.path}\n")
         out.flush()
@@ -464,13 +487,14 @@ def _run(study: Study, sf: StudyFolder, meta: dict, scheduler, workers, stream) 
         values = np.ascontiguousarray(missing[paths].to_numpy(dtype=float))
         from distributed import as_completed
 
-        for b, start in enumerate(range(0, len(ids), size)):
-            s_ids = [int(i) for i in ids[start:start + size]]
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        for b, (start, n) in enumerate(zip(starts, sizes)):
+            s_ids = [int(i) for i in ids[start:start + n]]
             # the batch's values as one array: Dask walks a task's nested lists element by element
             # (looking for futures), ~0.5 ms a sample of the client's time at submission
-            f = client.submit(run_batch, recipe, paths, s_ids, values[start:start + size].copy(), pure=False,
+            f = client.submit(run_batch, recipe, paths, s_ids, values[start:start + n].copy(), pure=False,
                               key=f"railhunt-study-{study.digest[:12]}-r{run}-b{b}")
-            futures[f] = (b, s_ids, start)
+            futures[f] = (b, s_ids, int(start))
         n_run = 0
         for f in as_completed(list(futures)):
             b, s_ids, start = futures.pop(f)
@@ -527,4 +551,4 @@ def _allowed_failures() -> int:
 
 
 __all__ = ["MAX_AUTO_BATCH", "MAX_AUTO_BATCH_LINEAR", "RUN_COLUMNS", "StudyFolder", "StudyProgress", "StudyRun", "auto_batch_size",
-           "default_folder", "run_plain", "run_study"]
+           "batch_sizes", "default_folder", "run_plain", "run_study"]
