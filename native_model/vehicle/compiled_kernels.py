@@ -68,10 +68,11 @@ from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE,
                                                      STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
                                                      _cone_linkage, _cross, _dense, _first_exit_at, _interval,
                                                      _linkage_motion_into, _linkage_solve, _matvec, _ramp, _rk_dense_coefficients,
-                                                     _rk_error_norm, _solve, _table, _table_contacts, _table_linkage)
+                                                     _rk_error_norm, _solve, _table, _table_contact_side,
+                                                     _table_linkage_into, _table_row)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "ee506487f6ede0cff4b86cca75fed5090470a2cca4c2755ce67919349f05eebf"
+WHEELSET_KERNELS_SHA256 = "8e95a90f6e4c29881f296070066d32104fceda234b5e8fe813efda47c25994ec"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
@@ -225,18 +226,24 @@ def _floating_pose(th, thd):
     """R = R_z(psi) R_y(chi) R_x(phi) (eq. V1) and omega of a floating body from its six joint
     values and rates (x, y, z, psi, chi, phi), with the rotation axes e_z, e_y' = R_z e_y and
     e_x'' = R_z R_y e_x."""
+    R, E, om = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    _floating_pose_into(th, thd, R, E, om)
+    return R, E, om
+
+
+@_jit
+def _floating_pose_into(th, thd, R, E, om):
+    """:func:`_floating_pose` into R, E (3 x 3) and om (3), the same products."""
     psi, chi, phi = th[3], th[4], th[5]
     cps, sps = np.cos(psi), np.sin(psi)
     cch, sch = np.cos(chi), np.sin(chi)
     cph, sph = np.cos(phi), np.sin(phi)
-    R = np.empty((3, 3))
     R[0, 0], R[0, 1], R[0, 2] = cps * cch, cps * sch * sph - sps * cph, cps * sch * cph + sps * sph
     R[1, 0], R[1, 1], R[1, 2] = sps * cch, sps * sch * sph + cps * cph, sps * sch * cph - cps * sph
     R[2, 0], R[2, 1], R[2, 2] = -sch, cch * sph, cch * cph
-    E = np.empty((3, 3))
     _euler_axes(cps, sps, cch, sch, E)
-    om = thd[3] * E[:, 0] + thd[4] * E[:, 1] + thd[5] * E[:, 2]
-    return R, E, om
+    for i in range(3):  # thd[3] E[:, 0] + thd[4] E[:, 1] + thd[5] E[:, 2], elementwise in that order
+        om[i] = thd[3] * E[i, 0] + thd[4] * E[i, 1] + thd[5] * E[i, 2]
 
 
 @_jit
@@ -260,9 +267,15 @@ def _rail(tc, tg, s, V, a):
     """The rails at distance s (railcore.track_input.rail_pose, T5-T6) and their motion (T8):
     [y_t, z_t, y_t', z_t' (times V: rates), y_t'', z_t'' (accelerations), phi_t, phi_t', phi_t'',
     psi_t, psi_t', g, g', g''], for a vehicle at V (m/s) accelerating at a (m/s^2)."""
-    P = np.empty((4, 3))
-    _rail_pose(tc, tg, s, P)
     out = np.empty(14)
+    _rail_into(tc, tg, s, V, a, np.empty((4, 3)), out)
+    return out
+
+
+@_jit
+def _rail_into(tc, tg, s, V, a, P, out):
+    """:func:`_rail` into ``out`` (14), with ``P`` (4 x 3) the rail pose's scratch."""
+    _rail_pose(tc, tg, s, P)
     for c in range(2):
         out[c] = P[c, 0]
         out[2 + c] = V * P[c, 1]
@@ -270,7 +283,6 @@ def _rail(tc, tg, s, V, a):
     out[6], out[7], out[8] = P[2, 0], V * P[2, 1], V * V * P[2, 2] + a * P[2, 1]
     out[9], out[10], out[11] = P[0, 1], V * P[0, 2], P[3, 0]
     out[12], out[13] = V * P[3, 1], V * V * P[3, 2] + a * P[3, 1]
-    return out
 
 
 @_jit
@@ -370,21 +382,26 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
     Wlat = np.zeros((nw, 3))
     Wfl = np.zeros((nw, 2))
     Wrv = np.empty((nw, 6))
+    # one set of buffers for every wheelset's pieces (the loop ran on ~25 temporaries a wheelset)
+    q, qd, rl, P4, gcol = np.empty(3), np.empty(3), np.empty(14), np.empty((4, 3)), np.empty(6)
+    S_t, sd_t, g_row = np.empty((6, 3)), np.empty(6), np.empty(coef.shape[2])
+    pts_t, ty_t, nrm_t = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3))
+    S_a, sd_a, qa, qda, RT = np.empty((6, 4)), np.empty(6), np.empty(3), np.empty(4), np.empty((3, 3))
     for j in range(nw):
         b = wi[j, 0]
         off = bi[b, 1]
-        q = state[off:off + 3].copy()  # x, y, psi: a wheelset carries all three (compile_vehicle checks)
-        qd = state[n + off:n + off + 3].copy()
+        for i in range(3):  # x, y, psi: a wheelset carries all three (compile_vehicle checks)
+            q[i], qd[i] = state[off + i], state[n + off + i]
         Omega = V / wf[j, 0]
         _rail_velocity(MATERIAL, _NO_POSE, V, _NO_POINT, Wrv[j])  # the rails fixed in space; moving below
         Wtx[j, 0, 0], Wtx[j, 1, 0], Wlat[j, 1] = 1.0, 1.0, 1.0
-        rl = np.zeros(14)
+        rl[:] = 0.0
         if track:  # the pose relative to the rails: yaw against the track's (T10)
-            rl = _rail(tc, tg, tg[4] + x + ta[j], V, a)
+            _rail_into(tc, tg, tg[4] + x + ta[j], V, a, P4, rl)
             q[2] -= rl[9]
             qd[2] -= rl[10]
         g_t = rl[11]
-        gcol = np.zeros(6)  # the rheonomic joint rates of the per-side gauge pose (T18)
+        gcol[:] = 0.0  # the rheonomic joint rates of the per-side gauge pose (T18)
         if wi[j, 1] == 0:
             iv = _interval(q[1], wr[j, 2] + regions[j], reg_interval, edges)
             if per_side and (g_t != 0.0 or rl[12] != 0.0):  # both wheels' gaps at their own rails (T16-T18)
@@ -392,20 +409,21 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
                 iv_r = _side_interval(q[1] + 0.5 * g_t, wr[j], reg_interval, edges)
                 z, phi, S, sdot, gcol = _per_side_linkage(q[1], qd[1], g_t, rl[12], rl[13], iv, iv_l, iv_r, origin,
                                                          coef)
-                gt = _table(q[1] + 0j, iv, origin, coef).real
+                gt = _table_row(q[1], iv, origin, coef)
             else:
-                z, phi, S, sdot, gt = _table_linkage(q[1], qd[1], iv, origin, coef)
+                z, phi = _table_linkage_into(q[1], qd[1], iv, origin, coef, S_t, sd_t, g_row)
+                S, sdot, gt = S_t, sd_t, g_row
+            pts, t_y, nrm = pts_t, ty_t, nrm_t
             if g_t == 0.0:
-                pts, t_y, nrm = _table_contacts(q[0], q[1], q[2], gt)
+                for k in range(2):
+                    _table_contact_side(q[0], q[1], q[2], gt, k, pts, t_y, nrm)
             else:  # each wheel on its own rail moved out by g / 2: that side's table at y -+ g / 2 (T13)
-                pts, t_y, nrm = np.empty((2, 3)), np.empty((2, 3)), np.empty((2, 3))
                 for k in range(2):
                     side = 1.0 if k == 0 else -1.0
                     y_s = q[1] - side * 0.5 * g_t
                     iv_s = _side_interval(y_s, wr[j], reg_interval, edges)
-                    g_s = _table(y_s + 0j, iv_s, origin, coef).real
-                    p_s, ty_s, n_s = _table_contacts(q[0], y_s, q[2], g_s)
-                    pts[k], t_y[k], nrm[k] = p_s[k], ty_s[k], n_s[k]
+                    g_s = _table_row(y_s, iv_s, origin, coef)
+                    _table_contact_side(q[0], y_s, q[2], g_s, k, pts, t_y, nrm)
                     pts[k, 1] += side * 0.5 * g_t
                     if wi[j, 3] != 0:
                         for i in range(4):
@@ -431,11 +449,11 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
             # roll and yaw added (T9); the rheonomic rates and accelerations (T10, T11)
             c, sn = np.cos(rl[6]), np.sin(rl[6])
             phd, phdd = rl[7], rl[8]
-            th_r = _matvec(S, qd)
-            y_r, z_r, yd_r, zd_r = q[1], z, th_r[1], th_r[2] + gcol[2]
+            th_r1 = S[1, 0] * qd[0] + S[1, 1] * qd[1] + S[1, 2] * qd[2]  # (S q')[1:3], _matvec's sums
+            th_r2 = S[2, 0] * qd[0] + S[2, 1] * qd[1] + S[2, 2] * qd[2]
+            y_r, z_r, yd_r, zd_r = q[1], z, th_r1, th_r2 + gcol[2]
             G_y = rl[0] + c * y_r - sn * z_r
             G_z = rl[1] + sn * y_r + c * z_r
-            S_a = np.empty((6, 4))
             for col in range(3):
                 S_a[0, col], S_a[3, col], S_a[4, col], S_a[5, col] = S[0, col], S[3, col], S[4, col], S[5, col]
                 S_a[1, col] = c * S[1, col] - sn * S[2, col]
@@ -444,21 +462,25 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
             S_a[1, 3] = rl[2] + phd * (-sn * y_r - c * z_r) - sn * gcol[2]
             S_a[2, 3] = rl[3] + phd * (c * y_r - sn * z_r) + c * gcol[2]
             S_a[3, 3], S_a[4, 3] = rl[10], phd + gcol[4]
-            sd = sdot.copy()
+            sd = sd_a
+            sd[:] = sdot
             sd[1] = c * sdot[1] - sn * sdot[2] + rl[4] + 2.0 * phd * (-sn * yd_r - c * zd_r) \
                 + phdd * (-sn * y_r - c * z_r) - phd * phd * (c * y_r - sn * z_r)
             sd[2] = sn * sdot[1] + c * sdot[2] + rl[5] + 2.0 * phd * (c * yd_r - sn * zd_r) \
                 + phdd * (c * y_r - sn * z_r) - phd * phd * (sn * y_r + c * z_r)
             sd[4] = sdot[4] + phdd
-            S = np.ascontiguousarray(S_a[:, :3])
+            S = S_t
+            S[:, :] = S_a[:, :3]
             sdot = sd
-            qa = np.array([q[0], G_y, q[2] + rl[9]])
-            qda = np.array([qd[0], qd[1], qd[2], 1.0])
+            qa[0], qa[1], qa[2] = q[0], G_y, q[2] + rl[9]
+            qda[0], qda[1], qda[2], qda[3] = qd[0], qd[1], qd[2], 1.0
             phid, psid = _linkage_motion_into(qa, qda, S_a, G_z, phi + rl[6], Omega, Wvec[j], Wax[j])
             G = Wvec[j, 3]
             # the contacts carried by R = R_z(psi_t) R_x(phi_t) about the wheelset's centre (T12)
             cps, sps = np.cos(rl[9]), np.sin(rl[9])
-            RT = np.array([[cps, -sps * c, sps * sn], [sps, cps * c, -cps * sn], [0.0, sn, c]])
+            RT[0, 0], RT[0, 1], RT[0, 2] = cps, -sps * c, sps * sn
+            RT[1, 0], RT[1, 1], RT[1, 2] = sps, cps * c, -cps * sn
+            RT[2, 0], RT[2, 1], RT[2, 2] = 0.0, sn, c
             G_r0, G_r1, G_r2 = q[0], y_r, z_r
             for k in range(2):  # pts = G + RT (pts - G_r), t_y = RT t_y, n = RT n (_matvec's sums)
                 d0, d1, d2 = pts[k, 0] - G_r0, pts[k, 1] - G_r1, pts[k, 2] - G_r2
@@ -504,18 +526,16 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
             R[b, i, 0], R[b, i, 1], R[b, i, 2] = e_phi[i], e_s[i], e_3[i]  # R_z(psi) R_x(phi)
         om[b] = w_f
         cd[b] = v_G
+    th, thd, E = np.empty(6), np.empty(6), np.empty((3, 3))
     for b in range(nb):
         if bi[b, 0] != 1:
             continue
-        th = np.zeros(6)
-        thd = np.zeros(6)
+        th[:], thd[:] = 0.0, 0.0
         off = bi[b, 1]
         for k in range(bi[b, 2]):  # locked joints stay at the reference (eq. V3)
             th[bi[b, 4 + k]] = state[off + k]
             thd[bi[b, 4 + k]] = state[n + off + k]
-        Rb, E, omb = _floating_pose(th, thd)
-        R[b] = Rb
-        om[b] = omb
+        _floating_pose_into(th, thd, R[b], E, om[b])
         for i in range(3):
             # the displacement as the floating chain forms it, (c_ref + x) - c_ref: the same rounding
             # as the reference (1e-15 m at a 9.5 m bogie position, which the 3e7 N/m longitudinal

@@ -211,25 +211,51 @@ def _ramp(x, w, branch):
 # the chain's motion, and the equations (C1-C3) with the load iteration for a given frame wrench
 
 @_jit
-def _table_linkage(y, yd, iv, origin, coef):
-    """Tabulated linkage at (y, y'): z (m), phi (rad), S (6 x 3), S' q' (6) and the table row g.
-
-    S has the two coupling entries z_y, phi_y of (P1); S' q' = (d z_y / dy, d phi_y / dy) y'^2
-    by a complex step in y through the interval's polynomial (exact to rounding)."""
+def _table_linkage_into(y, yd, iv, origin, coef, S, sdot, g):
+    """:func:`_table_linkage` into ``S`` (6 x 3), ``sdot`` (6) and ``g`` (the table row); returns
+    (z, phi). The same operations, no temporaries."""
     cz, cphi, cz_y, cphi_y = _coupling(y + 0j, iv, origin, coef)
     z, phi, z_y, phi_y = cz.real, cphi.real, cz_y.real, cphi_y.real
     _, _, dz_y, dphi_y = _coupling(y + 1j * _STEP * yd, iv, origin, coef)
-    g = _table_row(y, iv, origin, coef)  # the complex row's real part, to the bit
-    S = np.zeros((6, 3))
+    for k in range(g.size):  # the complex row's real part, to the bit
+        g[k] = _column(y, iv, origin, coef, k)
+    S[:, :] = 0.0
     S[0, 0] = 1.0
     S[1, 1] = 1.0
     S[3, 2] = 1.0
     S[2, 1] = z_y
     S[4, 1] = phi_y
-    sdot = np.zeros(6)
+    sdot[:] = 0.0
     sdot[2] = dz_y.imag / _STEP * yd     # (S' q')_z = d(z_y)/dy y'^2
     sdot[4] = dphi_y.imag / _STEP * yd
+    return z, phi
+
+
+@_jit
+def _table_linkage(y, yd, iv, origin, coef):
+    """Tabulated linkage at (y, y'): z (m), phi (rad), S (6 x 3), S' q' (6) and the table row g.
+
+    S has the two coupling entries z_y, phi_y of (P1); S' q' = (d z_y / dy, d phi_y / dy) y'^2
+    by a complex step in y through the interval's polynomial (exact to rounding)."""
+    S = np.empty((6, 3))
+    sdot = np.empty(6)
+    g = np.empty(coef.shape[2])
+    z, phi = _table_linkage_into(y, yd, iv, origin, coef, S, sdot, g)
     return z, phi, S, sdot, g
+
+
+@_jit
+def _table_contact_side(x, y, psi, g, j, pts, t_y, nrm):
+    """Contact j's (0 left, 1 right) point, lateral tangent and normal from the table row g into
+    row j of ``pts``, ``t_y``, ``nrm``: track-aligned t_x = e_x, the point's x by the yaw (eq. P2)."""
+    side = 1.0 if j == 0 else -1.0
+    dlt_c = g[2 + j]
+    Y_c, Z_c, r_s, dw = g[4 + 2 * j], g[5 + 2 * j], g[8 + j], g[10 + j]
+    arm_l = side * (Y_c - y) - r_s * np.tan(dw)
+    pts[j, 0], pts[j, 1], pts[j, 2] = x - side * arm_l * psi, Y_c, Z_c
+    sd, cd = np.sin(dlt_c), np.cos(dlt_c)
+    t_y[j, 0], t_y[j, 1], t_y[j, 2] = 0.0, cd, side * sd
+    nrm[j, 0], nrm[j, 1], nrm[j, 2] = 0.0, -side * sd, cd
 
 
 @_jit
@@ -240,14 +266,7 @@ def _table_contacts(x, y, psi, g):
     t_y = np.empty((2, 3))
     nrm = np.empty((2, 3))
     for j in range(2):
-        side = 1.0 if j == 0 else -1.0
-        dlt_c = g[2 + j]
-        Y_c, Z_c, r_s, dw = g[4 + 2 * j], g[5 + 2 * j], g[8 + j], g[10 + j]
-        arm_l = side * (Y_c - y) - r_s * np.tan(dw)
-        pts[j, 0], pts[j, 1], pts[j, 2] = x - side * arm_l * psi, Y_c, Z_c
-        sd, cd = np.sin(dlt_c), np.cos(dlt_c)
-        t_y[j, 0], t_y[j, 1], t_y[j, 2] = 0.0, cd, side * sd
-        nrm[j, 0], nrm[j, 1], nrm[j, 2] = 0.0, -side * sd, cd
+        _table_contact_side(x, y, psi, g, j, pts, t_y, nrm)
     return pts, t_y, nrm
 
 
