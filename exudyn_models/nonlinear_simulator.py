@@ -30,7 +30,7 @@ from railcore.nonlinear_speed import (History, SimulationFailure, _failure_time,
                                       fraction_progress, table_flange_edges)
 from railcore.parameters import WheelRailProfiles
 
-from exudyn_models.wheelset import ContactSettings, check_case, simulate
+from exudyn_models.wheelset import ContactSettings, check_case, newton_tolerance, simulate
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +110,8 @@ def exudyn_simulator(case, forces: ContactForceModel, *, contact: ContactSetting
     parts = [repr((case, forces, contact, step, output_period, user_functions))]
     if climb is not None:  # runs past it are failures now, not results: part of the key
         parts.append(f"flange_climb_at={climb!r}")
+    # the runs' Newton tolerance (exudyn_models.wheelset.newton_tolerance; 1e-5 N before it scaled)
+    parts.append(f"newton_abs_tol={newton_tolerance(case)!r}")
     profile = case.wheelset.profile
     if isinstance(profile, WheelRailProfiles):
         parts += [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in (profile.wheel_path, profile.rail_path)]
@@ -134,7 +136,7 @@ class ExudynVehicleSimulator(ExudynSimulator):
     Maxwell yaw dampers run as in :func:`exudyn_models.vehicle.simulate` (their massless
     junctions integrated as they are, each dashpot at rest at the start); the fingerprint keys
     them through the vehicle, and the runs' Newton tolerance
-    (:func:`exudyn_models.vehicle.newton_tolerance`).
+    (:func:`exudyn_models.wheelset.newton_tolerance`).
 
     An uneven vehicle (different wheels or creep per side) runs about its steady state, not the
     centred pose: ``y0`` displaces w1 from its steady lateral position y_ss (the rest pose of the
@@ -168,8 +170,6 @@ def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: Contac
                              step: float | None = None, output_period: float = 2e-3) -> ExudynVehicleSimulator:
     """An :class:`ExudynVehicleSimulator` for a bogie or car ``case`` with ``forces``; the steps
     are the wheelset simulator's (:func:`exudyn_simulator`), from the leading wheelset's profile."""
-    from exudyn_models.vehicle import newton_tolerance
-
     w = case.vehicle.wheelset(1)
     climb = None if forces.flange is None or not w.is_conical else flange_climb_limit(forces.flange)
     if step is None:
@@ -178,7 +178,7 @@ def exudyn_vehicle_simulator(case, forces: ContactForceModel, *, contact: Contac
     parts = [repr((case.name, case.vehicle, forces, contact, step, output_period))]
     if climb is not None:
         parts.append(f"flange_climb_at={climb!r}")
-    # the runs' Newton tolerance (exudyn_models.vehicle.newton_tolerance; 1e-5 N before it scaled)
+    # the runs' Newton tolerance (exudyn_models.wheelset.newton_tolerance; 1e-5 N before it scaled)
     parts.append(f"newton_abs_tol={newton_tolerance(case)!r}")
     profiles = {repr(v.profile): v.profile for v in case.vehicle.wheelsets}.values()
     for profile in profiles:

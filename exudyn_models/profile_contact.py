@@ -24,7 +24,9 @@ from the body's actual pose,
 
     g_s = n_s . (G + R X_w - P_s),                                                  (T1)
 
-with R the body rotation WITHOUT the spin (the tread is a surface of revolution) and without
+(evaluated by :func:`railcore.gauge_pose.side_gap`, the one per-side gap law, which the native
+model's widened-gauge pose solves for zero), with R the body rotation WITHOUT the spin (the tread
+is a surface of revolution) and without
 the yaw: R = Rx(theta1) of the node's Tait-Bryan angles (rotation = Rx(theta1) Rz(-theta2)
 up to the fixed reference, see :mod:`exudyn_models.wheelset`). So g_s = n_s . (Rx(phi -
 phi_t) d - d) + n_z (z - z_t) with d = P_s - G_t. Properties: g_s = 0 exactly on the
@@ -71,6 +73,7 @@ import numpy as np
 from railcore.contact_law import contact_wrench, creep_forces, creepages
 from railcore.contact_model import law_of
 from railcore.errors import ContactTableRangeError
+from railcore.gauge_pose import side_gap
 from railcore.geometry.cone_knife_edge import cross3
 from railcore.geometry.profile_contact import refined_contact_table
 from railcore.geometry.table_splines import piecewise_splines, segment_of
@@ -140,12 +143,10 @@ class TableContact:
 TableSide = WheelContact
 
 
-def _rot_x(a):
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
 _E_X = np.array([1.0, 0.0, 0.0])
+#: The table's slopes along y for :func:`railcore.gauge_pose.side_gap`: the contact law needs its
+#: gap only, not the gap's partials.
+_NO_SLOPE = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def creep_at(coeffs, forces, N: float, V: float, v, omega, s: int, delta: float, arm=None):
@@ -188,14 +189,13 @@ def table_wrench(tab: TableContact, coeffs, normal_force, V: float, forces, q, z
     G = np.array([x_G, y, z])
     vals = tab.values(y)
     z_t, phi_t = float(vals[0]), float(vals[1])
-    Rd = _rot_x(roll - phi_t)
     out = []
     for s in (1, -1):
         Y, Z, delta, r, delta_w = (float(v) for v in vals[_SIDE_COLUMNS[s]])
         sd, cd = math.sin(delta), math.cos(delta)
         n = np.array([0.0, -s * sd, cd])
-        d = np.array([0.0, Y - y, Z - z_t])
-        gap = float(n @ (Rd @ d - d)) + cd * (z - z_t)                                       # (T1)
+        # (T1), the one per-side gap law of railcore (the native per-side gauge pose solves it too)
+        gap = float(side_gap(float(s), z, roll, y, (z_t, phi_t, Y, Z, delta), _NO_SLOPE)[0])
         P = np.array([x_G, Y, Z])
         r0 = P - G
         gap_t = float(n @ (v_G + phi_t_rate * cross3(_E_X, r0)))                          # (T3)

@@ -87,6 +87,7 @@ from railcore.vehicle_assembly import CARBODY, FRAME, WHEELSET, SpringDamper, Ve
 
 from exudyn_models.wheelset import (
     _SPIN,
+    NEWTON_LOAD_FRACTION,  # noqa: F401 (the vehicle's constant too, re-exported)
     CachedSpeedFamily,
     ContactSettings,
     WheelsetContactSetup,
@@ -98,6 +99,7 @@ from exudyn_models.wheelset import (
     contact_sides,
     linearization_forces,
     manifold_pose,
+    newton_tolerance,
     run_dynamic,
     solver_matrices,
     wheelset_contact_setup,
@@ -118,10 +120,6 @@ __all__ = [
     "simulate",
     "steady_state",
 ]
-
-#: Newton's absolute tolerance of the time runs, as a fraction of the largest static axle load
-#: (:func:`newton_tolerance`; docs/vehicle_model.md, "Newton's tolerance in the time runs")
-NEWTON_LOAD_FRACTION = 1e-6
 
 #: Named coordinate -> (node coordinate, sign) per body kind.
 _NODE_COORDINATE = {
@@ -949,24 +947,6 @@ def _hold_junctions(model: VehicleModel) -> None:
             if a != along:
                 mbs.AddObject(eii.CoordinateConstraint(markerNumbers=[
                     g, mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=junction, coordinate=a))]))
-
-
-def newton_tolerance(case) -> float:
-    """Newton's absolute tolerance of a time run of ``case`` (a bogie, car or trainset), N:
-    :data:`NEWTON_LOAD_FRACTION` times its largest static axle load W_j.
-
-    Exudyn's Newton stops when the residual's L2 norm r (N and N m) meets r <= r_0 relTol
-    (r_0 the step's first residual, relTol 1e-8) or r <= absTol. The residual has a rounding
-    floor of k_n ulp(z) per contact (the penetration is formed from positions of order r_0:
-    4e10 N/m x 5.6e-17 m = 2e-6 N per wheel), ~1e-5 N over a car's wheels, measured: once a run
-    decays, r_0 falls to 1e2-1e3 N, r_0 relTol below that floor, and the fixed 1e-5 N sat on it, so
-    Newton stalled there (Jacobian updates, restarts, halved steps). A tolerance in proportion to
-    the loads the residual balances (0.11 N for 109 kN) stays four orders above that floor at
-    k_n = 4e10 N/m (two at 1e12 N/m) and costs fewer iterations while the motion is large; its
-    effect on the histories stays orders below the fixed step's own error (measured:
-    docs/vehicle_model.md, "Newton's tolerance in the time runs").
-    """
-    return NEWTON_LOAD_FRACTION * max(float(w.W) for w in case.vehicle.wheelsets)
 
 
 def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,

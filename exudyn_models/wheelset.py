@@ -150,7 +150,9 @@ __all__ = [
     "contact_wrench",
     "generalized_contact_forces",
     "COORDINATES",
+    "NEWTON_LOAD_FRACTION",
     "USER_FUNCTIONS",
+    "newton_tolerance",
 ]
 
 #: Coordinates of the returned linear systems (track axes, SI: m and rad).
@@ -163,6 +165,29 @@ _SPIN = 5
 #: Wheelset axes (xi, eta = axle, zeta) of cone_rail_contact in the node's body axes
 #: (xi = local x, eta = local z, zeta = -local y): R_wheelset = R_body @ _BODY_TO_WHEELSET.
 _BODY_TO_WHEELSET = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+#: Newton's absolute tolerance of the time runs, as a fraction of the largest static axle load
+#: (:func:`newton_tolerance`; docs/vehicle_model.md, "Newton's tolerance in the time runs")
+NEWTON_LOAD_FRACTION = 1e-6
+
+
+def newton_tolerance(case) -> float:
+    """Newton's absolute tolerance of a time run of ``case`` (a wheelset, bogie, car or trainset),
+    N: :data:`NEWTON_LOAD_FRACTION` times its largest static axle load W_j.
+
+    Exudyn's Newton stops when the residual's L2 norm r (N and N m) meets r <= r_0 relTol
+    (r_0 the step's first residual, relTol 1e-8) or r <= absTol. The residual has a rounding
+    floor of k_n ulp(z) per contact (the penetration is formed from positions of order r_0:
+    4e10 N/m x 5.6e-17 m = 2e-6 N per wheel), ~1e-5 N over a car's wheels, measured: once a run
+    decays, r_0 falls to 1e2-1e3 N, r_0 relTol below that floor, and the fixed 1e-5 N sat on it, so
+    Newton stalled there (Jacobian updates, restarts, halved steps). A tolerance in proportion to
+    the loads the residual balances (0.11 N for 109 kN) stays four orders above that floor at
+    k_n = 4e10 N/m (two at 1e12 N/m) and costs fewer iterations while the motion is large; its
+    effect on the histories stays orders below the fixed step's own error (measured:
+    docs/vehicle_model.md, "Newton's tolerance in the time runs").
+    """
+    wheelsets = case.vehicle.wheelsets if hasattr(case, "vehicle") else (case.wheelset,)
+    return NEWTON_LOAD_FRACTION * max(float(w.W) for w in wheelsets)
 
 
 @dataclass(frozen=True)
@@ -1035,7 +1060,9 @@ def run_dynamic(mbs, case, V: float, t_end: float, step: float, output_period: f
                 verbose: int = 0, progress=None, initial_accelerations: bool = True) -> float:
     """Integrate the assembled ``mbs`` from its initial state with generalized-alpha (fixed step).
 
-    Options as in :func:`simulate`; ``case`` and ``V`` (m/s) only name the run in errors.
+    Options as in :func:`simulate`; ``case`` and ``V`` (m/s) only name the run in errors. Both
+    ``simulate`` functions pass :func:`newton_tolerance`; the default here (1e-5 N, tight) serves a
+    direct call that compares two runs of one model to rounding.
     ``initial_accelerations`` False: start from the accelerations stored in the initial state
     (a system with massless coordinates, whose M Exudyn cannot invert).
     Returns the CPU time, s; the solver stays in ``mbs.sys["dynamicSolver"]``.
@@ -1089,7 +1116,7 @@ def run_dynamic(mbs, case, V: float, t_end: float, step: float, output_period: f
 
 def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings | None = None,
              step: float = 1e-3, output_period: float = 1e-3, *, spectral_radius: float = 0.8,
-             newton_abs_tol: float = 1e-5, modified_newton: bool = True,
+             newton_abs_tol: float | None = None, modified_newton: bool = True,
              verbose: int = 0, user_functions: str = "python", forces: ContactForceModel | None = None,
              table=None, progress=None) -> ExudynResponse:
     """Time simulation with Exudyn's implicit generalized-alpha integrator (fixed step).
@@ -1108,11 +1135,17 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         Sensor storage period, s (``sim.solution.sensors.writePeriod``).
     spectral_radius : float
         Generalized-alpha rho_inf (0.8: mild damping of the contact modes only).
-    newton_abs_tol : float
-        Newton's absolute tolerance. Exudyn's default (1e-10) is below the rounding floor
-        of the stiff contact forces (about 1e-6 in Exudyn's residual measure), which made
-        small-amplitude runs cut the step again and again; 1e-5 gave the same histories
-        to 1e-11 m as 1e-6 and 4x fewer user-function calls.
+    newton_abs_tol : float, optional
+        Newton's absolute tolerance, N; default :func:`newton_tolerance` (1e-6 of the axle load,
+        the vehicle's too). Exudyn's default (1e-10) is below the rounding floor of the stiff
+        contact forces (about 1e-6 in Exudyn's residual measure), which made small-amplitude
+        runs cut the step again and again. Against the former fixed 1e-5 N (measured): the cone
+        wheelset ``suspended_wheelset_exact`` at 40 m/s from 2 mm, 2 s at 1 ms, the same y to
+        1.5e-10 m with 2 480 Newton iterations instead of 5 927; the S1002 wheelset at 60 m/s
+        from 1 mm (hunting onto its flange), 0.25 ms, the same y to 3.6e-9 m over the first
+        1.3 s, where the flange contact makes the run sensitive (a 0.125 ms step at the fixed
+        tolerance parts from the 0.25 ms run by 0.85 mm by then), 24 440 iterations instead of
+        35 499.
     user_functions : {"python", "symbolic"}
         Contact user function, see :func:`build_wheelset` (``stats["user_function_calls"]``
         is 0 for "symbolic": the recorded function is not counted).
@@ -1155,8 +1188,9 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
     model.set_state(q0, qt0)
 
     calls0 = model.params.calls
+    tol = newton_tolerance(case) if newton_abs_tol is None else float(newton_abs_tol)
     cpu = run_dynamic(mbs, case, V, t_end, step, output_period, spectral_radius=spectral_radius,
-                      newton_abs_tol=newton_abs_tol, modified_newton=modified_newton, verbose=verbose,
+                      newton_abs_tol=tol, modified_newton=modified_newton, verbose=verbose,
                       progress=progress)
     it = mbs.sys["dynamicSolver"].it
     pos = np.asarray(mbs.GetSensorStoredData(sensor["pos"]))
@@ -1176,6 +1210,7 @@ def simulate(case, V: float, y0: float, t_end: float, contact: ContactSettings |
         "steps": int(it.currentStepIndex),
         "newton_iterations": int(it.newtonStepsCount),
         "jacobian_updates": int(it.newtonJacobiCount),
+        "newton_abs_tol": tol,
         "user_function_calls": model.params.calls - calls0,
         "cpu_time_s": cpu,
         "cpu_per_simulated_s": cpu / float(t_end),

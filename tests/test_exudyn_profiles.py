@@ -66,7 +66,11 @@ def test_centred_rolling_radius_spin_and_reference_height(s1002):
     q = np.zeros(6); q[2] = -1e-9
     left, right = model.sides(q, ew._spin_rates(model))
     assert abs(left.xi_x) < 1e-8 and abs(right.xi_x) < 1e-8
-    assert left.normal_force > 0 and left.normal_force == pytest.approx(right.normal_force, rel=1e-9)
+    # the sides' gaps differ by the table's centred roll phi_t(0) = -4.3e-18 rad (the splines'
+    # rounding) times the 0.75 m arm, 6.3e-18 m (measured; railcore.gauge_pose.side_gap keeps that
+    # term, which the former copy of the law lost to rounding): 6.3e-9 of this 1e-9 m penetration
+    assert abs(left.gap - right.gap) < 1e-17
+    assert left.normal_force > 0 and left.normal_force == pytest.approx(right.normal_force, rel=2e-8)
 
 
 def test_table_interpolation_keeps_the_jumps(s1002):

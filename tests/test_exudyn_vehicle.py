@@ -155,8 +155,14 @@ def _hunting(system):
     return lam[np.argmax(lam.real)]
 
 
-@pytest.mark.parametrize("name", ["suspended_wheelset_exact", "s1002_uic60_wheelset"])
-def test_one_wheelset_vehicle_is_the_suspended_wheelset(name):
+# Exudyn linearizes the contact forces by finite differences about each assembly's own equilibrium
+# (equal to rounding). On cones the two agree to 1e-14 (measured); on the S1002 table the differences
+# turn the gaps' rounding (k_n x ~1e-17 m, the per-side law of railcore.gauge_pose.side_gap, which
+# keeps the table's centred roll of 4e-18 rad) into 9.0e-8 of the largest damping entry and 1.07e-7
+# of the hunting eigenvalue (measured): bound 1e-6, far below any modelling difference (a spring or
+# a contact left out moves these by per cent).
+@pytest.mark.parametrize("name, tol", [("suspended_wheelset_exact", 1e-9), ("s1002_uic60_wheelset", 1e-6)])
+def test_one_wheelset_vehicle_is_the_suspended_wheelset(name, tol):
     case = load_case(name)
     V = 0.8 * case.speed.V_max
     a = ew.linearize(case, V)
@@ -164,9 +170,9 @@ def test_one_wheelset_vehicle_is_the_suspended_wheelset(name):
     assert b.coordinates == ("w1.x", "w1.y", "w1.psi", "w1.z", "w1.phi")
     order = [b.coordinates.index(f"w1.{c}") for c in a.coordinates]
     for A, B in ((a.M, b.M), (a.C, b.C), (a.K, b.K)):
-        np.testing.assert_allclose(B[np.ix_(order, order)], A, rtol=0.0, atol=1e-9 * np.max(np.abs(A)))
+        np.testing.assert_allclose(B[np.ix_(order, order)], A, rtol=0.0, atol=tol * np.max(np.abs(A)))
     la, lb = _hunting(a), _hunting(b)
-    assert abs(lb - la) <= 1e-9 * abs(la)
+    assert abs(lb - la) <= tol * abs(la)
 
 
 def test_one_wheelset_vehicle_family_gives_the_wheelset_critical_speed():
