@@ -453,7 +453,7 @@ def _inv3(M, out):
 
 @_jit
 def _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, creepage, m, a_b,
-                 F_f, Mb_f, Mb_r, M_f, loads, n_pass, iterate, qdd, out):
+                 F_f, Mb_f, Mb_r, M_f, loads, n_pass, iterate, qdd, out, scratch):
     """The normal-load fixed point (D2) of :func:`_linkage_solve`, pass for pass the same iteration
     (the same start ``loads``, updated in place; the same creep law and wrench per contact, the
     same bias residual (C1), the same 1e-9 stopping rule and clipping), with the two 3 x 3 systems
@@ -461,15 +461,14 @@ def _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz,
     written into buffers: a pass costs its two contacts' law and a few 3 x 6 products. Returns
     (balance residual, passes, converged); q'' at the last pass's start loads into ``qdd`` and the
     contacts' tangential forces into ``out[8:14]`` when it has them. Equal to the plain loop to
-    rounding (the inverse instead of the elimination)."""
-    Mi = np.empty((3, 3))
-    Ai = np.empty((3, 3))
+    rounding (the inverse instead of the elimination). ``scratch`` (8 x 3): the inverses and
+    the pass's vectors."""
+    Mi, Ai = scratch[0:3], scratch[3:6]
     _inv3(M_mat, Mi)
     _inv3(AtA, Ai)
-    bias = np.empty(6)
-    r = np.empty(6)
-    sol = np.empty(3)
-    rhs = np.empty(3)
+    sol, rhs = scratch[6], scratch[7]
+    v6 = np.empty((2, 6))
+    bias, r = v6[0], v6[1]
     passes = 0
     res = 0.0
     converged = True
@@ -555,9 +554,9 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
     # creepages (they do not depend on the loads; the coefficients may): railcore.contact_law (L1)
     # relative to the rails (T15): v_G - w(G) - V e_x and omega_r - omega_rail; the material rails'
     # offsets are exact zeros, so that case is the nominal track's arithmetic bit for bit
-    creepage = np.empty((2, 3))
-    arms = np.empty((2, 3))
-    vb = np.empty((6, 3))  # v_c, w_c, slip, a_b, Mb_f, Mb_r
+    ws = np.empty((45, 3))  # one scratch for the whole solve, in row views (no allocation each)
+    creepage, arms = ws[0:2], ws[2:4]
+    vb = ws[4:10]  # v_c, w_c, slip, a_b, Mb_f, Mb_r
     v_c, w_c, slip, a_b, Mb_f, Mb_r = vb[0], vb[1], vb[2], vb[3], vb[4], vb[5]
     v_c[0], v_c[1], v_c[2] = v_G[0] - (w_rail[0] + V), v_G[1] - w_rail[1], v_G[2] - w_rail[2]
     w_c[0], w_c[1], w_c[2] = w_r[0] - w_rail[3], w_r[1] - w_rail[4], w_r[2] - w_rail[5]
@@ -571,14 +570,13 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
 
     # ---- inertia: I S (6 x 3) by (C1) on the q''-parts of (C2), and the velocity part of (C2)
     # If = R_f diag(I_x, 0, I_z) R_f^T = I_x e_phi e_phi^T + I_z e_3 e_3^T, Ir = I_y e_s e_s^T
-    Ib = np.empty((3, 3, 3))
-    If, Ir, Itot = Ib[0], Ib[1], Ib[2]
+    If, Ir, Itot = ws[10:13], ws[13:16], ws[16:19]
     for i in range(3):
         for k in range(3):
             If[i, k] = Ix * (e_phi[i] * e_phi[k]) + Iz * (e_3[i] * e_3[k])
             Ir[i, k] = Iy * (e_s[i] * e_s[k])
             Itot[i, k] = If[i, k] + Ir[i, k]
-    IS = np.empty((6, 3))
+    IS = ws[19:25]
     for col in range(3):
         # a_G = S[0:3, col] and alpha_f = alpha_r = S[3, col] e_z + S[4, col] e_phi per unit q''
         aa0 = S[3, col] * 0.0 + S[4, col] * e_phi[0]
@@ -618,7 +616,7 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
         Mb[0] = (I3[0, 0] * a0 + I3[0, 1] * a1 + I3[0, 2] * a2) + g0
         Mb[1] = (I3[1, 0] * a0 + I3[1, 1] * a1 + I3[1, 2] * a2) + g1
         Mb[2] = (I3[2, 0] * a0 + I3[2, 1] * a1 + I3[2, 2] * a2) + g2
-    M_mat = np.empty((3, 3))
+    M_mat = ws[25:28]
     for j in range(3):  # S^T (I S)
         for k in range(3):
             acc = 0.0
@@ -627,7 +625,8 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
             M_mat[j, k] = acc
 
     # ---- constraint wrench directions [J_c^T, s0] and their normal-equation matrix
-    A = np.zeros((6, 3))
+    A = ws[28:34]
+    A[:, :] = 0.0
     for j in range(2):
         m0, m1, m2 = _cross3(arms[j, 0], arms[j, 1], arms[j, 2], nrm[j, 0], nrm[j, 1], nrm[j, 2])
         for jj in range(3):
@@ -635,7 +634,7 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
         for jj in range(3, 6):
             A[jj, j] = axes[jj, 0] * m0 + axes[jj, 1] * m1 + axes[jj, 2] * m2
     A[5, 2] = 1.0
-    AtA = np.empty((3, 3))
+    AtA = ws[34:37]
     for j in range(3):
         for k in range(3):
             acc = 0.0
@@ -650,7 +649,7 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
         qdd = np.zeros(3)
         res, passes, converged = _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz,
                                               N_ref, law, mu, creepage, m, a_b, F_f, Mb_f, Mb_r, M_f, loads,
-                                              max_iter if iterate else 1, iterate, qdd, out)
+                                              max_iter if iterate else 1, iterate, qdd, out, ws[37:45])
         out[0], out[1], out[2] = qdd[0], qdd[1], qdd[2]
         out[3], out[4], out[5] = loads[0], loads[1], res
         out[6] = passes
