@@ -798,9 +798,11 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     one region per wheelset.
 
     Every accepted step's dense output is searched for the first event over all wheelsets: a
-    wheelset's y leaving its region (the step is cut back to the crossing and redone; on its
-    acceptance that wheelset switches region), |w1.y| reaching ``y_stop`` (> 0), or any |y|
-    reaching ``climb`` (> 0, the cones' flange-climb limit). Writes the dense output at the times
+    wheelset's y leaving its region, |w1.y| reaching ``y_stop`` (> 0), or any |y| reaching
+    ``climb`` (> 0, the cones' flange-climb limit). At a region's end ``crossing`` 1 ("dense")
+    accepts the step up to the crossing on its dense output, 0 ("redo") cuts the step back to the
+    crossing and redoes it; then that wheelset switches region and f0 is evaluated there.
+    ``ctrl`` (5): the step-size controller's constants (compiled_simulation.CONTROL). Writes the dense output at the times
     ``t_out[n_done:]`` into ``out`` (n_out x 2n). Returns (code, t, h, n_done); ``where[0]`` is
     the wheelset of a LEFT_TABLE or stop. ``counters`` accumulates [evaluations, accepted,
     rejected, crossings, cut-backs, load passes]; ``carry`` = [error norm, last trial rejected, f0

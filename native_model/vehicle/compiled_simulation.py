@@ -6,9 +6,10 @@ equations (:mod:`native_model.vehicle.compiled_dynamics`) and the compiled integ
 (``docs/compiled_dynamics.md``, "Integrating across contact jumps") with one region per wheelset.
 On S1002/UIC60 each wheelset's right-hand side is discontinuous at its contact jumps (+-0.209,
 +-4.85, +-6.25 mm) and kinked at the flange corners of a dead-band spring; a step that would carry
-any wheelset across one is cut back to the crossing (located on the step's dense output) and the
-run goes on with that wheelset's next polynomials, instead of SciPy's integrators rejecting steps
-down to every jump (``docs/vehicle_model.md``, "Cost"). Same inputs and outputs as the reference
+any wheelset across one is accepted up to the crossing (located on the step's dense output, whose
+state it takes there; or cut back and redone to it, ``crossing="redo"``) and the run goes on with
+that wheelset's next polynomials, instead of SciPy's integrators rejecting steps down to every
+jump (``docs/vehicle_model.md``, "Cost"; ``docs/compiled_dynamics.md``). Same inputs and outputs as the reference
 (:class:`~native_model.vehicle.simulation.VehicleResponse`: named coordinates and rates, normal
 loads, carbody floor accelerations; failure kinds flange climb / numerical); ``engine="compiled"``
 of ``simulate`` and of ``vehicle_simulator`` lands here.
