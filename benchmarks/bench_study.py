@@ -20,6 +20,14 @@ hypercube of N samples (default 400), and a second one of N0 samples (default N 
 (c) the per-sample cost against its eigenvalue floor: one ``numpy.linalg.eigvals`` of the base
     car's state matrix times the search's eigenvalue evaluations.
 
+(d) the same in CPU time, which the machine's other load distorts far less than the walls: the
+plain loop's process time per sample, and per worker count the CPU of the whole study (the
+workers' processes, reaped when the cluster closes, ``RUSAGE_CHILDREN``, and this process: client,
+scheduler, nannies, Parquet) with its marginal per sample over N - N0 and its overhead against the
+plain loop's ("client": this process's share of the marginal); "10 000 idle" is 10 000 samples
+at what the marginal CPU would give as wall on as many idle cores (fixed as measured + 10 000 x
+marginal CPU / workers): an estimate for a loaded machine, not a measurement.
+
 Targets of the study issue, printed with PASS/MISS: 10 000 samples in under 2 minutes on 2 cores
 (fixed + 10 000 x marginal of 2 workers), 1 -> 2 workers speed-up >= 1.7 (marginal), overhead per
 sample <= 10 % of the plain loop's (1 worker, marginal). "busy" is the share of the workers'
@@ -41,6 +49,7 @@ import argparse  # noqa: E402
 import io  # noqa: E402
 import platform  # noqa: E402
 import re  # noqa: E402
+import resource  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -94,6 +103,12 @@ def eigenvalue_floor(study) -> tuple[float, int]:
     return float(np.median(ts)), int(a.result.n_evaluations)
 
 
+def cpu_times() -> tuple[float, float]:
+    """(this process's, its reaped children's) user + system CPU time, s."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime, kids.ru_utime + kids.ru_stime
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=400)
@@ -123,19 +138,23 @@ def main() -> None:
     floor, evals = eigenvalue_floor(study)
     run_plain(study, samples=range(3))  # the kernels loaded, the first sample's imports done
     med = lambda xs: float(np.median(xs))  # noqa: E731
-    plain_walls, plain_cost, same = [], [], True
+    plain_walls, plain_cost, plain_cpu, same = [], [], [], True
     walls = {(w, m): [] for w in args.workers for m in (n0, n)}
+    cpus = {(w, m): [] for w in args.workers for m in (n0, n)}  # (this process, workers) CPU, s
     busy = {w: [] for w in args.workers}
     for _ in range(args.repeats):  # interleaved, so that every configuration sees the same machine load
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         plain = run_plain(study)
         plain_walls.append(time.perf_counter() - t0)
+        plain_cpu.append(time.process_time() - c0)
         plain_cost.append(float(plain["elapsed_s"].median()))
         for w in args.workers:
             for m, st in ((n0, small), (n, study)):
-                t0 = time.perf_counter()
+                t0, (me0, kids0) = time.perf_counter(), cpu_times()
                 r = run_study(st, tmp / f"w{w}-{m}.study", workers=w, new=True, stream=io.StringIO())
                 walls[(w, m)].append(time.perf_counter() - t0)
+                me1, kids1 = cpu_times()
+                cpus[(w, m)].append((me1 - me0, kids1 - kids0))
                 assert r.complete, "incomplete study"
             # the workers' share of the wall time spent in samples (the rest: start, scheduling, storage, idling)
             busy[w].append(float(r.frame["elapsed_s"].sum()) / (walls[(w, n)][-1] * w))
@@ -160,6 +179,18 @@ def main() -> None:
         print(f"    {w:7d} {W0:8.2f}s {W1:8.2f}s {fixed[w]:6.2f}s {marginal[w] * 1e3:7.2f}ms {1 / marginal[w]:10.3g} "
               f"{up:9.2f} {ov * 1e3:9.2f} ms {100 * ov / per:4.0f} % {med(busy[w]):6.2f}")
     print(f"results of every run == plain loop: {same}")
+    cpu_per = med(plain_cpu) / n
+    print(f"\n(d) CPU time: plain loop {cpu_per * 1e3:.2f} ms per sample (process time; wall {per * 1e3:.2f} ms)")
+    print(f"    {'workers':>7s} {f'CPU {n0}':>9s} {f'CPU {n}':>9s} {'client':>8s} {'fixed':>7s} {'marginal':>9s} "
+          f"{'overhead/sample':>16s} {'10 000 idle':>12s}")
+    for w in args.workers:
+        c0_, c1_ = (med([a + b for a, b in cpus[(w, m)]]) for m in (n0, n))
+        mine = med([a for a, _ in cpus[(w, n)]]) - med([a for a, _ in cpus[(w, n0)]])
+        cm = (c1_ - c0_) / (n - n0)
+        ov = cm - cpu_per
+        idle = fixed[w] + 10_000 * cm / w
+        print(f"    {w:7d} {c0_:8.2f}s {c1_:8.2f}s {mine / (n - n0) * 1e3:6.2f}ms {c1_ - n * cm:6.2f}s {cm * 1e3:7.2f}ms "
+              f"{ov * 1e3:9.2f} ms {100 * ov / cpu_per:4.0f} % {idle:10.0f} s")
     if 1 in marginal and 2 in marginal:
         total = fixed[2] + 10_000 * marginal[2]
         up = marginal[1] / marginal[2]
