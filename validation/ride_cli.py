@@ -96,7 +96,9 @@ def add_ride_arguments(p) -> None:
                                             "spectrum peak of each signal in 2.5-15 Hz)")
     p.add_argument("--y0", type=float, default=0.0, help="initial lateral offset of w1, m (default 0)")
     p.add_argument("--rtol", type=float, default=DEFAULT_RTOL,
-                   help=f"native integrator relative tolerance (default {DEFAULT_RTOL:g})")
+                   help=f"native integrator relative tolerance, atol = rtol x 1e-3 (default {DEFAULT_RTOL:g}: N_MV "
+                        "within 1.2e-5 and the EN 14363 ratios within 6e-4 of rtol 1e-8 on the built-in cars on "
+                        "german_high, docs/ride_quality.md)")
     p.add_argument("--report", metavar="DIR", help="folder for the store (resume), plots, JSON and Markdown")
     p.add_argument("--store", metavar="FILE", help="resume store (default DIR/<case>_ride_<model>_store.json with "
                                                    "--report, none without)")

@@ -27,10 +27,12 @@ DEFAULT_LENGTH = 2000.0
 DEFAULT_FADE_IN = 20.0
 #: Output period of the runs, s: 500 Hz, above the weightings' 400 Hz (railcore.ride.weighting).
 OUTPUT_PERIOD = 2e-3
-#: Native integrator tolerance of the ride runs (the compiled engine's RK45): on the built-in car
-#: at 160 km/h on 600 m of german_high, N_MV and the largest EN 14363 ratio at 1e-6 are within
-#: 2e-6 of those at 1e-8 (benchmarks/bench_ride.py, benchmarks/README.md).
-DEFAULT_RTOL = 1e-6
+#: Native integrator tolerance of the ride runs (the compiled engine's RK45; atol = rtol x 1e-3):
+#: measured against rtol 1e-8 on german_high, seed 0 (benchmarks/bench_ride.py; docs/ride_quality.md,
+#: "The native tolerance"), N_MV within 1.2e-5 and the largest EN 14363 ratio within 5.8e-4
+#: (high_speed_car at 200 km/h on 2 km; manchester_car at 100 and 160 km/h on 600 m), 2.5 times
+#: cheaper than 1e-6; at 1e-3 a spectrum peak's f0 switched and the ratio moved by 2 %.
+DEFAULT_RTOL = 1e-4
 STORE_VERSION = 1
 #: Version of what a stored speed holds (in each fingerprint): 2 measures the sliding windows'
 #: ends from the run's start.
