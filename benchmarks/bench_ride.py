@@ -1,17 +1,20 @@
 """Ride runs on irregular track: the built-in car on ERRI high-disturbance track at 200 km/h,
 native (compiled) against Exudyn (benchmarks/README.md, "bench_ride.py").
 
-    .venv/bin/python benchmarks/bench_ride.py                      # ~3 min native + ~10 min Exudyn
+    .venv/bin/python benchmarks/bench_ride.py                      # ~2 min native + ~45 CPU min Exudyn
     .venv/bin/python benchmarks/bench_ride.py --skip-exudyn        # the native part only
     .venv/bin/python benchmarks/bench_ride.py --skip-exudyn --rtols 1e-2,1e-3,1e-4,1e-6 --reference-rtol 1e-8
-    .venv/bin/python benchmarks/bench_ride.py --exudyn-length 60   # a shorter Exudyn stretch
+    .venv/bin/python benchmarks/bench_ride.py --out DIR --skip-native --exudyn-only --exudyn-steps 1.25e-4 &
+    .venv/bin/python benchmarks/bench_ride.py --out DIR --skip-native --exudyn-only --exudyn-steps 1e-3,5e-4,2.5e-4
+    .venv/bin/python benchmarks/bench_ride.py --out DIR --skip-native --rtols 1e-2,1e-3,1e-4,1e-6  # the table
 
 (a) Native: ``--case`` (default ``high_speed_car``, the built-in car that runs stably at 200 km/h:
 the Manchester car's nonlinear critical speed is 157 km/h and on this track it climbs its flange at
 3.86 s) on ``--length`` m (default 2000 m: 36 s simulated) of ``german_high`` track, seed 0, 3-70 m,
 fade-in 20 m, at 200 km/h, the compiled engine as ``railhunt ride`` runs it (derived outputs every
-2 ms: floor and frame accelerations, guiding forces) at each of ``--rtols`` (default 1e-6, each
-``--repeats`` times after a warm-up run) and once at ``--reference-rtol`` (default 1e-8), atol =
+2 ms: floor and frame accelerations, guiding forces) at each of ``--rtols`` (default
+``validation.ride_runs.DEFAULT_RTOL``, 1e-4, what ``railhunt ride`` runs; each ``--repeats`` times
+after a warm-up run) and once at ``--reference-rtol`` (default 1e-8), atol =
 rtol x 1e-3 throughout, single-threaded (OMP/MKL/OpenBLAS/NUMBA threads 1). Per rtol: median wall
 and CPU time (``time.process_time``), the integrator's counts (evaluations, accepted / rejected
 steps, crossings, cut-backs, normal-load passes per evaluation), the real-time factor on CPU
@@ -288,8 +291,11 @@ def main(argv=None) -> int:
     p.add_argument("--track", default="german_high", help="spectrum (default german_high)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--case", default="high_speed_car", help="built-in car or case file (default high_speed_car)")
-    p.add_argument("--rtols", default="1e-6",
-                   help="comma-separated native rtols to time, each --repeats times (default 1e-6, what railhunt ride runs)")
+    from validation.ride_runs import DEFAULT_RTOL
+
+    p.add_argument("--rtols", default=f"{DEFAULT_RTOL:g}",
+                   help=f"comma-separated native rtols to time, each --repeats times (default {DEFAULT_RTOL:g}, what "
+                        "railhunt ride runs)")
     p.add_argument("--reference-rtol", type=float, default=1e-8,
                    help="the native reference's rtol, run once (default 1e-8); atol = rtol x 1e-3 throughout")
     args = p.parse_args(argv)
@@ -302,7 +308,7 @@ def main(argv=None) -> int:
         # and the assessment needs evenly spaced samples at >= 400 Hz
         p.error(f"--exudyn-steps: at most half the output period, {0.5 * OUTPUT_PERIOD:g} s, got "
                 f"{max(args.exudyn_steps):g}")
-    if not 0.0 < args.exudyn_length <= args.length:
+    if not args.skip_exudyn and not 0.0 < args.exudyn_length <= args.length:
         p.error(f"--exudyn-length: in (0, --length = {args.length:g}] m, got {args.exudyn_length:g}")
 
     from native_model.vehicle.model import vehicle_model
