@@ -27,10 +27,11 @@ discretization error against its own converged run: the native at each of ``--rt
 the smallest of them (h/2 or h/4 of the steps it judges), measured on what the assessment reports:
 N_MV (largest over the floor points) and the worst EN 14363 ratio (relative errors), NRMS of
 ``floor.mid.ay`` and ``w1.sum_Y`` after the fade-in. Per native rtol, the largest Exudyn step whose
-four errors are all at most the native's is "the same accuracy", and the CPU ratio Exudyn / native
-is printed for it (the whole ``simulate`` call of each, ``time.process_time``); when no step run
-matches, a step extrapolated with the observed order of convergence and its extrapolated CPU are
-printed, marked so. The cross-model difference (native reference against the finest Exudyn run:
+four errors are all at most the native's, at that step and at every finer one run, is "the same
+accuracy" (per quantity too), and the CPU ratio Exudyn / native is printed for it (the whole
+``simulate`` call of each, ``time.process_time``); when no step run matches, the ratio at the finest
+judged step is a lower bound, and a step extrapolated with the observed order of convergence is
+printed, marked so, when it lies above the reference step (below it the errors are not measured). The cross-model difference (native reference against the finest Exudyn run:
 a difference of the models, not a discretization error) is printed beside.
 
 Each finished run of (b) is kept in ``--out`` (``rows.json`` and one ``.npz`` of its two series per
@@ -231,30 +232,39 @@ def exudyn_part(args, case, model, track, V, rtols, native, settings) -> int:
     judged = sorted(x_err, reverse=True)
     for rtol, en in sorted(n_err.items(), reverse=True):
         cpu_n = natives[rtol][0]["cpu_s"]
-        match = next((h for h in judged if all(x_err[h][q] <= en[q] for q in QUANTITIES)), None)
-        if match is not None:
+        # per quantity: the largest step from which on every finer judged step matches too (an error
+        # that falls below the native's once by chance and rises again does not count)
+        per = {}
+        for q in QUANTITIES:
+            ok = [h for h in judged if all(x_err[g][q] <= en[q] for g in judged if g <= h)]
+            per[q] = max(ok) if ok else None
+        print(f"    native rtol {rtol:g}, per quantity: " + ", ".join(
+            f"{q} {'none' if h is None else f'{h * 1e3:g} ms'}" for q, h in per.items()))
+        if all(h is not None for h in per.values()):
+            match = min(per.values())
             cpu_x = exudyns[match][0]["cpu_s"]
-            print(f"    native rtol {rtol:g}: Exudyn step {match * 1e3:g} ms (the largest run that matches); "
-                  f"CPU Exudyn / native = {cpu_x:.1f} / {cpu_n:.2f} s = {cpu_x / cpu_n:.0f}")
+            print(f"      all four: Exudyn step {match * 1e3:g} ms; CPU Exudyn / native = {cpu_x:.1f} / {cpu_n:.2f} s "
+                  f"= {cpu_x / cpu_n:.0f}")
             continue
-        if len(judged) < 2:
-            print(f"    native rtol {rtol:g}: no Exudyn step run matches (and too few steps to extrapolate)")
-            continue
-        h1, h2 = judged[-2], judged[-1]  # the two finest judged steps
-        # the order from the quantity that needs the smallest step; errors against h_ref: e ~ C (h^p - h_ref^p)
-        need = {q: en[q] / x_err[h2][q] for q in QUANTITIES}
-        q = min(need, key=need.get)
-        p_obs = math.log(x_err[h1][q] / x_err[h2][q]) / math.log(h1 / h2) if x_err[h2][q] > 0 else float("nan")
-        if not (p_obs > 0.5):
-            print(f"    native rtol {rtol:g}: no Exudyn step run matches ({q} needs {need[q]:.2g} x the error of "
-                  f"{h2 * 1e3:g} ms; its observed order {p_obs:.2f} does not extrapolate)")
-            continue
-        h_x = h2 * need[q] ** (1.0 / p_obs)
-        cpu_x = exudyns[h2][0]["cpu_s"] * h2 / h_x  # the cost in proportion to the number of steps
-        print(f"    native rtol {rtol:g}: no Exudyn step run matches; {q} decides (needs {need[q]:.2g} x the error of "
-              f"{h2 * 1e3:g} ms, observed order {p_obs:.2f} from {h1 * 1e3:g} and {h2 * 1e3:g} ms): EXTRAPOLATED "
-              f"step {h_x * 1e3:.3g} ms, CPU ~{cpu_x:.0f} s, Exudyn / native ~{cpu_x / cpu_n:.0f} "
-              f"(at the finest judged step {h2 * 1e3:g} ms: {exudyns[h2][0]['cpu_s'] / cpu_n:.0f})")
+        h2 = judged[-1]  # the finest judged step
+        bound = exudyns[h2][0]["cpu_s"] / cpu_n
+        line = (f"      all four: no Exudyn step run matches; CPU Exudyn / native > {bound:.0f} (the finest judged "
+                f"step, {h2 * 1e3:g} ms, costs {exudyns[h2][0]['cpu_s']:.0f} s and is still less accurate)")
+        if len(judged) >= 2:
+            h1 = judged[-2]
+            need = {q: en[q] / x_err[h2][q] for q in QUANTITIES if per[q] is None}
+            q = min(need, key=need.get)
+            p_obs = math.log(x_err[h1][q] / x_err[h2][q]) / math.log(h1 / h2) if x_err[h2][q] > 0 else float("nan")
+            if p_obs > 0.1:
+                h_x = h2 * need[q] ** (1.0 / p_obs)
+                if h_x >= h_ref:  # within the runs' reach: errors are measured against h_ref
+                    cpu_x = exudyns[h2][0]["cpu_s"] * h2 / h_x  # in proportion to the steps
+                    line += (f"; EXTRAPOLATED from {q} (order {p_obs:.2f} from {h1 * 1e3:g} and {h2 * 1e3:g} ms): step "
+                             f"{h_x * 1e3:.3g} ms, CPU ~{cpu_x:.0f} s, ratio ~{cpu_x / cpu_n:.0f}")
+                else:
+                    line += (f"; {q} would need a step below the reference's {h_ref * 1e3:g} ms (order {p_obs:.2f}: "
+                             f"{h_x * 1e3:.2g} ms), beyond what these runs measure")
+        print(line)
     d = _errors(x_ref[0], x_ref[1], *n_ref)
     print(f"  cross-model (Exudyn {h_ref * 1e3:g} ms against native rtol {args.reference_rtol:g}; a model difference): "
           f"N_MV {x_ref[0]['N_MV'] / n_ref[0]['N_MV'] - 1:+.2e}, EN 14363 "
