@@ -52,8 +52,7 @@ BOUNDS = {**dict.fromkeys(MOTION + FLOOR, 0.008), **dict.fromkeys(SUMS, 0.10), *
 RMS_RTOL = 0.02
 
 
-@pytest.fixture(scope="module")
-def runs():
+def _runs():
     import exudyn_models.vehicle as ev
     from exudyn_models.wheelset import ContactSettings
     from native_model.vehicle.model import vehicle_model
@@ -74,8 +73,8 @@ def runs():
     return rn, re
 
 
-def test_s1002_car_on_erri_high_track_native_vs_exudyn(runs):
-    rn, re = runs
+def test_s1002_car_on_erri_high_track_native_vs_exudyn():
+    rn, re = _runs()
     assert rn.stats["engine"] == "compiled" and rn.event is None
     errors = {n: nrms(rn.t, rn.series(n), re.t, re.series(n), step=2e-3) for n in BOUNDS}
     failed = {n: e for n, e in errors.items() if not e <= BOUNDS[n]}
@@ -83,11 +82,8 @@ def test_s1002_car_on_erri_high_track_native_vs_exudyn(runs):
     for n in BOUNDS:
         a, b = (float(np.sqrt(np.mean(np.asarray(r.series(n)) ** 2))) for r in (rn, re))
         assert b == pytest.approx(a, rel=RMS_RTOL), n
-
-
-def test_the_response_is_the_tracks(runs):
-    # a model that misses the track input (or a track too weak to excite it) must not pass
-    rn, re = runs
+    # a model that misses the track input (or a track too weak to excite it) must not pass (one
+    # test: the two runs, ~6 s, plus the S1002 table when the session's cache is empty, ~12 s, once)
     for r in (rn, re):
         assert np.sqrt(np.mean(r.series("w1.y") ** 2)) > 1e-3  # m, relative to its rails
         assert np.sqrt(np.mean(r.series("w1.sum_Y") ** 2)) > 1e3  # N
