@@ -31,8 +31,10 @@ four errors are all at most the native's, at that step and at every finer one ru
 accuracy" (per quantity too), and the CPU ratio Exudyn / native is printed for it (the whole
 ``simulate`` call of each, ``time.process_time``); when no step run matches, the ratio at the finest
 judged step is a lower bound, and a step extrapolated with the observed order of convergence is
-printed, marked so, when it lies above the reference step (below it the errors are not measured). The cross-model difference (native reference against the finest Exudyn run:
-a difference of the models, not a discretization error) is printed beside.
+printed, marked so, when it lies above the reference step (below it the errors are not measured).
+The cross-model difference (the native reference, with the ride's pair gauge pose and with the exact
+per-side one, against the finest Exudyn run: a difference of the models, not a discretization
+error) is printed beside.
 
 Each finished run of (b) is kept in ``--out`` (``rows.json`` and one ``.npz`` of its two series per
 run) and re-used from there: several processes may run different ``--exudyn-steps`` of one
@@ -164,12 +166,12 @@ def exudyn_part(args, case, model, track, V, rtols, native, settings) -> int:
 
     def one(kind: str, setting: float):
         key = f"{kind}|{setting:.6g}|{where}"
-        got = None if (kind == "native" and args.rerun_native) else store.get(key)
+        got = None if (kind.startswith("native") and args.rerun_native) else store.get(key)
         if got is not None:
             return got
         t0, c0 = time.perf_counter(), time.process_time()
-        if kind == "native":
-            r, _, _ = native(setting, T)
+        if kind.startswith("native"):  # "native" (the ride's pair gauge pose) or "native_per_side"
+            r, _, _ = native(setting, T, "per_side" if kind == "native_per_side" else "pair")
             s = r.stats
             stats = {k: s.get(k) for k in ("nfev", "accepted_steps", "rejected_steps", "breakpoint_crossings",
                                             "cut_backs", "load_passes_per_evaluation")}
@@ -265,11 +267,15 @@ def exudyn_part(args, case, model, track, V, rtols, native, settings) -> int:
                     line += (f"; {q} would need a step below the reference's {h_ref * 1e3:g} ms (order {p_obs:.2f}: "
                              f"{h_x * 1e3:.2g} ms), beyond what these runs measure")
         print(line)
-    d = _errors(x_ref[0], x_ref[1], *n_ref)
-    print(f"  cross-model (Exudyn {h_ref * 1e3:g} ms against native rtol {args.reference_rtol:g}; a model difference): "
-          f"N_MV {x_ref[0]['N_MV'] / n_ref[0]['N_MV'] - 1:+.2e}, EN 14363 "
-          f"{x_ref[0]['EN 14363'] / n_ref[0]['EN 14363'] - 1:+.2e}, "
-          + ", ".join(f"NRMS {s} {d[f'NRMS {s}']:.2e}" for s in SIGNALS))
+    # the native reference also with the exact per-side gauge pose (docs/track_irregularities.md, T16-T18),
+    # the twin of Exudyn's per-side contact
+    n_side = one("native_per_side", args.reference_rtol)
+    for label, ref in (("pair gauge pose, the ride's", n_ref), ("exact per-side gauge pose", n_side)):
+        d = _errors(x_ref[0], x_ref[1], *ref)
+        print(f"  cross-model (Exudyn {h_ref * 1e3:g} ms against native rtol {args.reference_rtol:g}, {label}; a model "
+              f"difference): N_MV {x_ref[0]['N_MV'] / ref[0]['N_MV'] - 1:+.2e}, EN 14363 "
+              f"{x_ref[0]['EN 14363'] / ref[0]['EN 14363'] - 1:+.2e}, "
+              + ", ".join(f"NRMS {s} {d[f'NRMS {s}']:.2e}" for s in SIGNALS))
     return 0
 
 
@@ -336,10 +342,10 @@ def main(argv=None) -> int:
     # skip until the last wheelset is past the 20 m fade-in
     settings = RideSettings(t_skip=(20.0 - float(wheelset_arms(model.assembly).min())) / V)
 
-    def native(rtol, length_t=t_end):
+    def native(rtol, length_t=t_end, gauge_pose="pair"):
         t0, c0 = time.perf_counter(), time.process_time()
         r = simulate(model, V, t_end=length_t, output_period=OUTPUT_PERIOD, rtol=rtol, atol=rtol * 1e-3,
-                     engine="compiled", track=track.track)
+                     engine="compiled", track=track.track, gauge_pose=gauge_pose)
         return r, time.perf_counter() - t0, time.process_time() - c0
 
     print(f"railhunt ride benchmark: {case.name}, {track.irregularity.source}, {args.length:g} m at "
