@@ -302,7 +302,8 @@ def main(argv=None) -> int:
     p.add_argument("--exudyn-only", action="store_true",
                    help="part (b) runs its Exudyn steps only (into --out), no native runs and no table")
     p.add_argument("--rerun-native", action="store_true",
-                   help="part (b) runs its native rows again (after a change of the native code) instead of reading them")
+                   help="part (b) runs its native rows again (after a change of the native code) instead of "
+                        "reading them")
     p.add_argument("--speed-kmh", type=float, default=200.0, help="speed, km/h (default 200)")
     p.add_argument("--track", default="german_high", help="spectrum (default german_high)")
     p.add_argument("--seed", type=int, default=0)
