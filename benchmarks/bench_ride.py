@@ -202,6 +202,9 @@ def exudyn_part(args, case, model, track, V, rtols, native, settings) -> int:
     exudyns = {h: v for h, v in exudyns.items() if v is not None}
     if args.exudyn_only or not exudyns:
         return 0
+    if any(v is None for v in natives.values()):
+        print("  a native run could not be assessed: no table")
+        return 1
     n_ref = natives[args.reference_rtol]
     print(f"  native (the whole simulate call; reference rtol {args.reference_rtol:g}):")
     n_err = {}
