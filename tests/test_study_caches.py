@@ -105,21 +105,22 @@ def test_car_sides_on_one_pair_share_one_creep_computation_that_follows_the_load
     assert heavier.vehicle.wheelsets[1].profile is base.vehicle.wheelsets[1].profile
 
 
-def test_local_cluster_workers_run_without_profiler_and_trim_threshold():
+def test_local_cluster_workers_run_without_profiler_and_trim_threshold_and_a_slower_tick():
     pytest.importorskip("distributed")
     from validation.study.engine import _connect
 
     def settings():
         import dask
 
-        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled")
+        return (os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.worker.profile.enabled"),
+                dask.config.get("distributed.admin.tick.interval"))
 
     import dask
 
     assert dask.config.get("distributed.worker.profile.enabled") is True  # the default this changes
     client, cluster = _connect(None, 1)
     try:
-        assert list(client.run(settings).values()) == [(None, False)]
+        assert list(client.run(settings).values()) == [(None, False, "1s")]
     finally:
         client.close()
         cluster.close()

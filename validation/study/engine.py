@@ -347,16 +347,19 @@ class StudyRun:
         return len(self.frame) == self.n_samples
 
 
-#: Dask settings of the LocalCluster's workers (a scheduler given by address keeps its own). A
-#: sample is ~20 ms of small NumPy arrays and eigenproblems in one thread, and two of the workers'
-#: defaults cost it ~10 % (benchmarks/bench_study.py; per 145 samples in one worker, against the
-#: same loop in one process): the statistical profiler, which stops the computing thread every
-#: 10 ms to walk its stack (for a dashboard this cluster does not start), ~1 000 thread switches;
-#: and glibc's trim threshold of 64 kB (``MALLOC_TRIM_THRESHOLD_``, set to return a long-lived
-#: worker's memory), which made the heap give back and fault in its pages again sample after
-#: sample: ~70 000 page faults against ~500. Neither changes a result.
+#: Dask settings of the LocalCluster (a scheduler given by address keeps its own). A sample is
+#: ~20 ms of small NumPy arrays and eigenproblems in one thread, and two of the workers' defaults
+#: cost it ~10 % (per 145 samples in one worker, against the same loop in one process): the
+#: statistical profiler, which stops the computing thread every 10 ms to walk its stack (for a
+#: dashboard this cluster does not start), ~1 000 thread switches; and glibc's trim threshold of
+#: 64 kB (``MALLOC_TRIM_THRESHOLD_``, set to return a long-lived worker's memory), which made the
+#: heap give back and fault in its pages again sample after sample: ~70 000 page faults against
+#: ~500. The event loops' health check every 20 ms (``admin.tick``, which warns when a loop is
+#: blocked for 3 s) every 1 s instead: an idle cluster of two workers then takes ~3.5 % of a core
+#: instead of ~8.5 % (this process 4.4 -> 2 %, each worker 2.2 -> 0.8 %). None changes a result.
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
-                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+                       "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                       "distributed.admin.tick.interval": "1s"}
 
 
 def _connect(scheduler: str | None, workers: int | None):
