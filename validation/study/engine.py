@@ -351,7 +351,7 @@ class StudyRun:
 #: ~20 ms of small NumPy arrays and eigenproblems in one thread, and two of the workers' defaults
 #: cost it ~10 % (per 145 samples in one worker, against the same loop in one process): the
 #: statistical profiler, which stops the computing thread every 10 ms to walk its stack (for a
-#: dashboard this cluster does not start), ~1 000 thread switches; and glibc's trim threshold of
+#: dashboard this cluster does not start), ~1 400 thread switches; and glibc's trim threshold of
 #: 64 kB (``MALLOC_TRIM_THRESHOLD_``, set to return a long-lived worker's memory), which made the
 #: heap give back and fault in its pages again sample after sample: ~70 000 page faults against
 #: ~500. The event loops' health check every 20 ms (``admin.tick``, which warns when a loop is
