@@ -4,6 +4,8 @@
                                                              [--t-end 2] [--rtol 1e-6] [--repeats 3]
                                                              [--norm car|state] [--disturb lead|every]
                                                              [--crossing dense|redo]
+                                                             [--engine monolithic|partitioned] [--macro-step H]
+                                                             [--iterations K]
 
 The native compiled path (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`) runs
 the trainset as one forest of DeNOC chains whose force elements join the cars; its recursive
@@ -36,6 +38,15 @@ measures the order of the algorithm).
 its dense output, ``redo`` redoes the step up to it (the earlier integrator). Every wheelset's
 crossings end a step of the one integrator, so with every car disturbed they grow as N; printed
 per N beside the evaluations.
+
+``--engine partitioned`` runs :func:`native_model.vehicle.partitioned_simulation.simulate_partitioned`
+instead: one DOPRI5 per car (each with its own steps and crossings, its own RMS norm: the
+``car`` norm), the cars coupled through the couplers over macro steps of ``--macro-step`` H
+(default 10 ms, within the couplers' bound; ``docs/trainsets.md``, "Partitioned time
+simulation"). Its evaluations are car evaluations (summed over the cars); the monolithic's are
+trainset evaluations, so the cost per car and evaluation is CPU / (N evaluations) for the
+monolithic run and CPU / evaluations for the partitioned one; the crossings are summed over the cars' integrators alike (and over
+the passes with ``--iterations`` K waveform-relaxation passes per macro step).
 """
 
 from __future__ import annotations
@@ -66,10 +77,15 @@ def main(argv=None) -> int:
                    help="a step across a contact jump: accepted up to it (dense) or redone to it (redo)")
     p.add_argument("--disturb", choices=("lead", "every"), default="lead",
                    help="3 mm on the leading wheelset only, or on every car's leading wheelset")
+    p.add_argument("--engine", choices=("monolithic", "partitioned"), default="monolithic",
+                   help="one integrator over the trainset, or one per car coupled over macro steps")
+    p.add_argument("--macro-step", type=float, default=10e-3, help="the partitioned run's macro step H, s")
+    p.add_argument("--iterations", type=int, default=0, help="the partitioned run's waveform-relaxation passes")
     args = p.parse_args(argv)
 
     from native_model.vehicle.compiled_simulation import simulate_compiled
     from native_model.vehicle.model import vehicle_model
+    from native_model.vehicle.partitioned_simulation import simulate_partitioned
     from railcore.case_file import load_case
     from validation.trainset_convergence import trainset_of
     from validation.vehicle_analysis import vehicle_critical_speed
@@ -83,7 +99,9 @@ def main(argv=None) -> int:
     V = args.fraction * crit.speed
     print(f"{args.case}: single car V_cr {crit.speed:.3f} m/s; runs at {V:.3f} m/s ({args.fraction:g} V_cr), "
           f"y0 3 mm on {'c1.w1' if args.disturb == 'lead' else 'every car' + chr(39) + 's w1'}, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), error norm "
-          f"{args.norm!r}, crossing {args.crossing!r}, compiled, derived off")
+          f"{args.norm!r}, crossing {args.crossing!r}, compiled, derived off, engine {args.engine!r}"
+          + (f" (macro step {args.macro_step * 1e3:g} ms, {args.iterations} relaxation passes)"
+             if args.engine == "partitioned" else ""))
     print(f"python {platform.python_version()}, {platform.machine()}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print(f"{'N':>4} {'coords':>7} {'evals':>8} {'wall s':>8} {'CPU s':>8} {'s/(car sim s)':>14} {'ratio':>6} "
@@ -98,6 +116,10 @@ def main(argv=None) -> int:
             state0[model.coordinates.index(f"c{i}.w1.y")] = 3e-3
 
         def run():
+            if args.engine == "partitioned":
+                return simulate_partitioned(model, V, state0, args.t_end, rtol=args.rtol, atol=args.rtol * 1e-3,
+                                            macro_step=args.macro_step, iterations=args.iterations,
+                                            crossing=args.crossing)
             return simulate_compiled(model, V, state0, t_end=args.t_end, rtol=args.rtol, atol=args.rtol * 1e-3,
                                      derived=False, error_norm=args.norm, crossing=args.crossing)
 
@@ -113,9 +135,13 @@ def main(argv=None) -> int:
         wall, cpu = min(walls), min(cpus)
         per = cpu / (n * args.t_end)
         rows.append((n, per))
-        evals = r.stats["nfev"]
-        print(f"{n:4d} {model.n_dof:7d} {evals:8d} {wall:8.3f} {cpu:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
-              f"{cpu / (n * evals) * 1e6:14.1f} {r.stats['breakpoint_crossings']:9d} {abs(r.lateral('c1.w1')[-1]) * 1e3:11.4f}   (first run {warm:.2f} s)",
+        if args.engine == "partitioned":  # car evaluations; the end state's c1.w1.y
+            stats, car_evals = r["stats"], r["stats"]["nfev"]
+            evals, y_end = car_evals / n, r["states"][-1][model.coordinates.index("c1.w1.y")]
+        else:
+            stats, evals, y_end = r.stats, r.stats["nfev"], r.lateral("c1.w1")[-1]
+        print(f"{n:4d} {model.n_dof:7d} {stats['nfev']:8d} {wall:8.3f} {cpu:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
+              f"{cpu / (n * evals) * 1e6:14.1f} {stats['breakpoint_crossings']:9d} {abs(y_end) * 1e3:11.4f}   (first run {warm:.2f} s)",
               flush=True)
     ratios = [per / rows[0][1] for _, per in rows]
     spread = max(ratios) / min(ratios) - 1.0

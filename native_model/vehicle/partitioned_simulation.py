@@ -1,0 +1,620 @@
+"""Partitioned (multirate) time simulation of a trainset: one adaptive DOPRI5 per car, coupled over macro steps.
+
+The monolithic compiled run (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`)
+advances the whole trainset with one integrator, so every wheelset's crossing of a contact jump
+ends a step of all cars. Here each car (its wheelsets, bogies, carbody and dashpot states) is its
+own compiled sub-model (:func:`car_models`) advanced by its own DOPRI5 with its own steps,
+crossings and error norm (the monolithic ``error_norm="car"`` norm of that car): :func:`_held_integrate`,
+the compiled integrator :func:`~native_model.vehicle.compiled_kernels._vintegrate` line for line
+with the coupler rows' preloads set at every evaluation's time (``tests/test_trainset_partitioned.py``
+checks that the two sources differ by exactly that).
+
+Coupling (Jacobi over macro steps [T0, T0 + H]). A coupler element between carbodies i (lower)
+and j (upper) is law (A1), f_i = f_0 - k o (u_i - u_j) - c o (u_i' - u_j'), f_j = -f_i. In car i's
+sub-model it is the same element with its upper end on the moving frame (u = u' = 0; the kernel's
+law, unchanged) and the preload
+
+    p_i(t) = f_0 + k o u_j(t) + c o u_j'(t),                                      (P1)
+
+in car j's the element turned round (lower j, preload -f_0 + k o u_i + c o u_i'): car i's own
+motion acts through the element at every stage, only the neighbour's point motion is given. Over
+the macro step p_i is the cubic in t - T0 through (P1) at T0 + (0, 1/3, 2/3, 1) H          (P2)
+at the neighbour's predicted states: the cubic Hermite of its [q; q'; s] through its states and
+rates at T0 - H and T0, extrapolated to [T0, T0 + H] (second-order Taylor in the first macro
+step)                                                                                      (P3)
+so the held force's error is the extrapolation's, O(H^4) per macro step. With ``iterations`` >= 1
+the macro step is redone from T0 with the neighbours' dense output of the previous pass at the
+nodes (waveform relaxation). The neighbour's point motion u, u' is the kernel's (the floating
+pose and ``_point_motion`` of :mod:`~native_model.vehicle.compiled_kernels`).
+
+Macro step. The held neighbour lags the coupled carbody modes: :func:`coupling_rate` is omega_c
+(the largest sqrt(lambda(M^-1 K)) of the couplers' 6 x 6 stiffness on a carbody, doubled for the
+relative mode of two equal cars) and the damping rate lambda(M^-1 C) alike; the macro step is at
+most ``h_factor`` / max(omega_c, rate_c) (default 0.3, and 10 ms), where the coupling's error was
+measured at or below the monolithic run's own at rtol 1e-6 (``docs/trainsets.md``, "Partitioned
+time simulation"); a longer one is refused.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numba
+import numpy as np
+
+from native_model.vehicle.compiled_kernels import (_MAX_FACTOR, _MIN_FACTOR, CHUNK_END, CLIMBED, DONE, LEFT_TABLE,
+                                                   NOT_FINITE, STEP_COLLAPSE, STOPPED, _dense, _first_exit_at,
+                                                   _floating_pose_into, _group_error_norm, _point_motion,
+                                                   _rk_dense_coefficients, _vrhs)
+from native_model.vehicle.compiled_simulation import CONTROL, CROSSINGS, _A, _B, _C, _E, _P, compiled
+from native_model.vehicle.model import VehicleModel
+from native_model.vehicle.response import full_state
+from railcore.modal_energy import car_of
+
+
+@dataclass
+class _Car:
+    """One car's sub-model and its integrator's state between macro steps."""
+
+    name: str
+    model: VehicleModel
+    index: np.ndarray  # its components in the trainset's state [q; q'; s]
+    rows: list  # (row of ef, base preload (3), k (3), c (3), neighbour car, neighbour body, neighbour arm (3))
+    carbody: int
+
+
+def car_models(model: VehicleModel) -> list[_Car]:
+    """Each car of the trainset ``model`` as its own model, the couplers turned into frame-held elements (P1).
+
+    Raises
+    ------
+    ValueError
+        A yaw damper between two cars (its dashpot state would belong to both), or a single vehicle.
+    """
+    names = []
+    for p in model.parts:
+        c = car_of(p.body.name)
+        if c not in names:
+            names.append(c)
+    if len(names) < 1 or names == [""]:
+        raise ValueError(f"{model.name}: partitioned simulation needs a trainset (bodies 'c<i>.<body>')")
+    for d in model.dampers:
+        if d.upper is not None and car_of(d.upper) != car_of(d.lower):
+            raise ValueError(f"{model.name}: yaw damper {d.name!r} joins two cars; the partitioned run keeps each "
+                             f"dashpot state in one car (c_yd = 0 between cars, or the monolithic engine)")
+    sl = model.slices()
+    n = model.n_dof
+    cars = []
+    for c in names:
+        bodies = tuple(b for b in model.assembly.bodies if car_of(b.name) == c)
+        parts = tuple(p for p in model.parts if car_of(p.body.name) == c)
+        own = [e for e in model.elements if car_of(e.lower) == c and (e.upper is None or car_of(e.upper) == c)]
+        cross = []  # (element as car c's, neighbour body, neighbour arm)
+        for e in model.elements:
+            if e.upper is None or car_of(e.upper) == car_of(e.lower):
+                continue
+            if model.part(e.lower).body.kind != "carbody" or model.part(e.upper).body.kind != "carbody":
+                raise ValueError(f"{model.name}: element {e.name!r} joins two cars other than at their carbodies; "
+                                 f"the partitioned run couples carbodies only")
+            if car_of(e.lower) == c:
+                cross.append((replace(e, upper=None, arm_upper=np.zeros(3)), e.upper, e.arm_upper))
+            elif car_of(e.upper) == c:
+                cross.append((replace(e, lower=e.upper, arm_lower=e.arm_upper, upper=None, arm_upper=np.zeros(3),
+                                      preload=-np.asarray(e.preload, float)), e.lower, e.arm_lower))
+        dampers = tuple(d for d in model.dampers if car_of(d.lower) == c)
+        elements = tuple(own) + tuple(e for e, _, _ in cross)
+        asm = replace(model.assembly, bodies=bodies, elements=elements, dampers=dampers)
+        sub = VehicleModel(name=f"{model.name}.{c}", assembly=asm, parts=parts, elements=elements,
+                           forces=model.forces, speed=model.speed, g=model.g)
+        q = np.concatenate([np.arange(sl[b.name].start, sl[b.name].stop) for b in bodies])
+        di = np.array([i for i, d in enumerate(model.dampers) if car_of(d.lower) == c], np.int64)
+        index = np.concatenate([q, n + q, 2 * n + di]).astype(np.int64)
+        rows = [(len(own) + r, np.asarray(e.preload, float).copy(), np.asarray(e.k, float), np.asarray(e.c, float),
+                 names.index(car_of(nb)), nb, np.ascontiguousarray(arm, dtype=float))
+                for r, (e, nb, arm) in enumerate(cross)]
+        carbody = [i for i, p in enumerate(parts) if p.body.kind == "carbody"]
+        cars.append(_Car(c, sub, index, rows, carbody[0] if carbody else -1))
+    for car in cars:  # the neighbour's body as an index of its own sub-model
+        car.rows = [(r, f0, k, cc, nc, cars[nc].model.index(nb), arm) for r, f0, k, cc, nc, nb, arm in car.rows]
+    return cars
+
+
+def _point_stiffness(arm, k):
+    """The 6 x 6 stiffness [moment; force] over [rotation; translation] of a spring k (3, per
+    axis) at body arm ``arm`` (m): G^T diag(k) G with G = [-skew(arm), I] (small motions)."""
+    sk = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]], [-arm[1], arm[0], 0.0]])
+    G = np.hstack([-sk, np.eye(3)])
+    return G.T @ np.diag(k) @ G
+
+
+def coupling_rate(model: VehicleModel) -> tuple[float, float]:
+    """(omega_c rad/s, rate_c 1/s): the fastest carbody-coupler frequency and damping rate of the
+    trainset's inter-car elements, sqrt(lambda_max(M^-1 K)) and lambda_max(M^-1 C), each car's
+    carbody mass matrix M (6 x 6: inertia about the CG, mass) and the couplers' stiffness K and
+    damping C on it, doubled for the relative mode of two equal neighbours (the reduced mass)."""
+    K, C, M = {}, {}, {}
+    for p in model.parts:
+        if p.body.kind == "carbody":
+            M[p.body.name] = np.diag([*p.body.inertia, p.body.mass, p.body.mass, p.body.mass])
+    for e in model.elements:
+        if e.upper is None or car_of(e.upper) == car_of(e.lower):
+            continue
+        for b, arm in ((e.lower, e.arm_lower), (e.upper, e.arm_upper)):
+            K[b] = K.get(b, 0.0) + _point_stiffness(np.asarray(arm, float), np.asarray(e.k, float))
+            C[b] = C.get(b, 0.0) + _point_stiffness(np.asarray(arm, float), np.asarray(e.c, float))
+    omega = rate = 0.0
+    for b in K:
+        Minv = np.linalg.inv(M[b])
+        omega = max(omega, float(np.sqrt(2.0 * max(np.linalg.eigvals(Minv @ K[b]).real.max(), 0.0))))
+        rate = max(rate, float(2.0 * max(np.linalg.eigvals(Minv @ C[b]).real.max(), 0.0)))
+    return omega, rate
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _held_preload(bi, bf, state, b, arm, f0, k, c, out):
+    """Eq. (P1) into ``out`` (3): f_0 + k o u + c o u' of the point at body-axes ``arm`` of the
+    floating body ``b`` (a carbody) of the compiled model (bi, bf) at ``state`` = [q; q'; ...].
+    u, u' (eq. V4) by the kernel's kinematics: the carbody loop of
+    :func:`~native_model.vehicle.compiled_kernels._vkinematics_t` (its floating pose) and its
+    ``_point_motion``, without the wheelsets' linkage solve."""
+    n = 0
+    for i in range(bi.shape[0]):
+        n += bi[i, 2]
+    th, thd = np.zeros(6), np.zeros(6)
+    off = bi[b, 1]
+    for j in range(bi[b, 2]):  # locked joints stay at the reference (eq. V3)
+        th[bi[b, 4 + j]] = state[off + j]
+        thd[bi[b, 4 + j]] = state[n + off + j]
+    R, E, om = np.empty((1, 3, 3)), np.empty((3, 3)), np.empty((1, 3))
+    _floating_pose_into(th, thd, R[0], E, om[0])
+    dc, cd = np.empty((1, 3)), np.empty((1, 3))
+    for i in range(3):
+        dc[0, i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
+        cd[0, i] = thd[i]
+    r, u, v = np.empty(3), np.empty(3), np.empty(3)
+    _point_motion(dc, R, om, cd, 0, arm, r, u, v)
+    for i in range(3):
+        out[i] = f0[i] + k[i] * u[i] + c[i] * v[i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _held_cubic(bi, bf, path, b, arm, f0, k, c, Vinv, first, out):
+    """Eq. (P2) into ``out`` (4 x 3): the monomial coefficients of the cubic through (P1) at the
+    neighbour's states ``path`` (4 x n_s) at the nodes (``Vinv`` the inverse of their Vandermonde
+    matrix); node 0's value ``first`` (3) instead when finite (the previous macro step's cubic at
+    its end: the held force continuous, the integrator's first-same-as-last evaluation still valid)."""
+    vals = np.empty((4, 3))
+    for j in range(4):
+        _held_preload(bi, bf, path[j], b, arm, f0, k, c, vals[j])
+    if math.isfinite(first[0]):
+        for d in range(3):
+            vals[0, d] = first[d]
+    for i in range(4):
+        for d in range(3):
+            acc = 0.0
+            for j in range(4):
+                acc += Vinv[i, j] * vals[j, d]
+            out[i, d] = acc
+
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _held_rhs(state, V, regions, M, guess, solve, out, T, x, a, rows, hold, t0, t):
+    """compiled_kernels._vrhs at time t with the coupler rows ``rows`` of the elements (M[7]) at
+    their held preloads, the cubic ``hold`` (n_r x 4 x 3, N, N/s, ...) in t - t0 (eq. P2)."""
+    ef = M[7]
+    tau = t - t0
+    for i in range(rows.shape[0]):
+        for d in range(3):
+            ef[rows[i], 12 + d] = hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
+    return _vrhs(state, V, regions, M, guess, solve, out, T, x, a)
+
+
+@_jit
+def _held_stages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0):
+    """compiled_kernels._vstages with the held couplers at every stage time (_held_rhs)."""
+    n = s.size
+    tmp = np.empty(n)
+    ys = np.empty(n)
+    for st in range(1, 6):
+        ys[:] = s
+        for j in range(st):
+            a = A[st, j]
+            if a != 0.0:
+                for i in range(n):
+                    ys[i] += h * a * K[j, i]
+        ts = t + C[st] * h
+        _held_rhs(ys, V0 + rate * ts, regions, M, guess, solve, tmp, T, V0 * ts + 0.5 * rate * ts * ts, rate, rows,
+                  hold, t0, ts)
+        K[st] = tmp
+
+
+@_jit
+def _held_integrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
+                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups, crossing,
+                ctrl, rows, hold, t0):
+    """compiled_kernels._vintegrate (the same steps, crossings, control and codes) with car i's coupler
+    rows ``rows`` of ef held at the neighbours' motion: their preloads the cubic ``hold`` (n_r x 4 x 3)
+    in t - t0 at every evaluation (:func:`_held_rhs`, eq. P2)."""
+    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
+    n = state.size
+    nw = wi.shape[0]
+    yi = np.empty(nw, np.int64)
+    for j in range(nw):
+        yi[j] = bi[wi[j, 0], 1] + 1
+    K = np.empty((7, n))
+    s_new = np.empty(n)
+    Q = np.empty((n, 4))
+    tmp = np.empty(n)
+    norm_acc = np.empty(2 * max(n_groups, 1))
+    err_old = carry[0]
+    rejected = carry[1] != 0.0
+    expo, beta, safety = ctrl[1], ctrl[2], ctrl[3]
+    if carry[2] == 0.0:
+        _held_rhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate, rows, hold,
+                  t0, t)
+        counters[0] += 1
+    steps = 0
+    landing = False  # the current h was cut to reach a crossing of wheelset tj in direction tk
+    tj, tk = -1, 0
+    h_pre = h
+    code = DONE
+    while t < t_end:
+        if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
+            code = CHUNK_END
+            break
+        finite = True
+        for i in range(n):
+            if not math.isfinite(f0[i]):
+                finite = False
+                break
+        if not finite:
+            code = NOT_FINITE
+            break
+        h_min = 10.0 * (np.nextafter(t, np.inf) - t)
+        if h < h_min:
+            code = STEP_COLLAPSE
+            break
+        if t + h > t_end:
+            h = t_end - t
+        K[0] = f0
+        _held_stages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0)
+        for i in range(n):
+            acc = 0.0
+            for j in range(6):
+                acc += B[j] * K[j, i]
+            s_new[i] = state[i] + h * acc
+        wo = _held_rhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp, T,
+                       V0 * (t + h) + 0.5 * rate * (t + h) ** 2, rate, rows, hold, t0, t + h)
+        K[6] = tmp
+        counters[0] += 6
+        for j in range(nw):
+            counters[5] += int(wo[j, 3])
+        norm = _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, norm_acc)
+        if not math.isfinite(norm) or norm > 1.0:
+            cut = _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, safety * norm ** -expo)
+            if rejected:  # a repeated rejection: the error grows faster than h^5 near the stability limit
+                cut = min(cut, ctrl[4])
+            h *= cut
+            counters[2] += 1
+            landing = False
+            rejected = True
+            continue
+        _rk_dense_coefficients(K, P, Q)
+        # the first event along the step, over all wheelsets
+        x_ev, kind_ev, j_ev, climb_ev = 1.0, 0, -1, False
+        for j in range(nw):
+            r, b0, nbrk = regions[j], wr[j, 0], wr[j, 1]
+            lo = brk[b0 + r - 1] if r > 0 else -np.inf
+            hi = brk[b0 + r] if r < nbrk else np.inf
+            if landing and j == tj:
+                lo, hi = -np.inf, np.inf  # cut back to its crossing: it switches, whatever the rounding
+            else:
+                # a step may start a rounding beyond its region (a landing ends at the crossing
+                # only to rounding): the region extends to the start, so that moving back inside
+                # is no exit and moving further out is one at once
+                y0 = state[yi[j]]
+                lo, hi = min(lo, y0), max(hi, y0)
+            thr, is_climb = climb, climb > 0.0
+            if j == 0 and y_stop > 0.0 and (climb <= 0.0 or y_stop < climb):
+                thr, is_climb = y_stop, False
+            x, kind = _first_exit_at(state, Q, h, yi[j], lo, hi, thr)
+            if kind != 0 and x < x_ev:
+                x_ev, kind_ev, j_ev, climb_ev = x, kind, j, is_climb
+        if kind_ev == 1 or kind_ev == -1:
+            if x_ev * h < h_min:  # on its boundary already (to rounding): switch now, redo
+                regions[j_ev] += kind_ev
+                _held_rhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate, rows, hold,
+                  t0, t)
+                counters[0] += 1
+                continue
+            if crossing == 0:
+                if not landing:
+                    h_pre = h  # the step the controller wanted before the cut
+                h = x_ev * h  # redo the step up to the crossing on this region's polynomials
+                landing, tj, tk = True, j_ev, kind_ev
+                counters[4] += 1
+                continue
+        x_end, stop = 1.0, False
+        switched = landing
+        dense_cross = False
+        if kind_ev == 2:
+            x_end, stop = x_ev, True
+        elif kind_ev != 0:
+            # "dense": the step was taken on the old region's smooth continuation and accepted by
+            # its error estimate; its dense output up to the crossing is that solution: accept
+            # the step up to there and go on in the next region from the crossing
+            x_end, switched, dense_cross = x_ev, True, True
+            tj, tk = j_ev, kind_ev
+        landing = False
+        t_new = t + x_end * h
+        while n_done < t_out.size and t_out[n_done] <= t_new:
+            _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
+            out[n_done] = tmp
+            n_done += 1
+        if stop:
+            _dense(state, Q, x_end, h, tmp)
+            state[:] = tmp
+            t = t_new
+            counters[1] += 1
+            code = CLIMBED if climb_ev else STOPPED
+            where[0] = j_ev
+            break
+        if dense_cross:
+            _dense(state, Q, x_end, h, tmp)
+            state[:] = tmp
+        else:
+            state[:] = s_new
+        t = t_new
+        steps += 1
+        counters[1] += 1
+        left = -1
+        for j in range(nw):
+            if state[yi[j]] < wf[j, 10] or state[yi[j]] > wf[j, 11]:
+                left = j
+                break
+        if left >= 0:
+            code = LEFT_TABLE
+            where[0] = left
+            break
+        if switched:
+            regions[tj] += tk
+            counters[3] += 1
+            _held_rhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate, rows, hold,
+                  t0, t)  # the new polynomials
+            counters[0] += 1
+            if dense_cross:  # the controller's next step from this step's error, grown at most ctrl[0]
+                factor = _MAX_FACTOR if norm == 0.0 else min(
+                    _MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
+                if rejected:
+                    factor = min(1.0, factor)
+                h *= min(factor, ctrl[0])
+            else:
+                h = h_pre
+        else:
+            f0[:] = K[6]  # first same as last
+            # PI control as the wheelset's integrator (Hairer & Wanner's DOPRI5, beta = 0.04)
+            if norm == 0.0:
+                factor = _MAX_FACTOR
+            else:
+                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
+            if rejected:
+                factor = min(1.0, factor)
+            h *= factor
+        err_old = max(norm, 1e-4)
+        rejected = False
+    carry[0] = err_old
+    carry[1] = 1.0 if rejected else 0.0
+    carry[2] = 1.0
+    return code, t, h, n_done
+
+
+def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *, rtol: float = 1e-6,
+                         atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.3,
+                         iterations: int = 0, crossing: str = "dense", loads: str = "fast", chunk_steps: int = 500):
+    """Run the trainset ``model`` at constant speed V (m/s) from ``state0`` to ``t_end`` (s), one
+    DOPRI5 per car coupled over macro steps H (module docstring, eqs. P1-P3).
+
+    Parameters
+    ----------
+    model : VehicleModel
+        A trainset on the compiled path (nominal track; no yaw damper between cars).
+    state0 : array_like (2 n_dof,) or (2 n_dof + n_dampers,)
+    rtol, atol : float
+        Each car's DOPRI5 tolerances (its own RMS norm: the monolithic ``error_norm="car"``).
+    macro_step : float, optional
+        H, s; at most ``h_factor / max(omega_c, rate_c)`` (:func:`coupling_rate`; default that and
+        at most 10 ms; one macro step for a single car); t_end is split into equal macro steps no
+        longer than it.
+    iterations : int
+        Waveform-relaxation passes per macro step after the predictor (0: Jacobi on the extrapolated
+        neighbours, eq. P3).
+
+    Returns
+    -------
+    dict
+        ``t`` (macro boundaries, s), ``states`` (n_t x n_s, the trainset's [q; q'; s] order),
+        ``stats`` (evaluations, steps, crossings summed over the cars and the passes, H, omega_c,
+        wall and CPU time).
+
+    Raises
+    ------
+    ValueError
+        A macro step above the stability bound, or bad arguments.
+    RuntimeError
+        A car's integrator stopped (non-finite, step collapse, left its table, climbed).
+    """
+    if crossing not in CROSSINGS:
+        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
+    if not (t_end > 0.0 and h_factor > 0.0 and iterations >= 0):
+        raise ValueError(f"t_end, h_factor must be positive and iterations >= 0, got {t_end!r}, {h_factor!r}, "
+                         f"{iterations!r}")
+    cars = car_models(model)
+    omega, rate = coupling_rate(model)
+    fast = max(omega, rate)
+    h_bound = h_factor / fast if fast > 0.0 else float(t_end)
+    if not any(car.rows for car in cars):  # one car: nothing to couple, one macro step, no relaxation
+        h_bound = macro_step = float(t_end)
+        iterations = 0
+    if macro_step is None:
+        macro_step = min(10e-3, h_bound)
+    elif not (0.0 < macro_step <= h_bound * (1.0 + 1e-12)):
+        raise ValueError(f"macro_step {macro_step!r} s is outside (0, {h_bound:.4g}] s: the couplers' fastest mode "
+                         f"(omega_c {omega:.4g} rad/s, damping rate {rate:.4g} 1/s) lag the explicitly coupled "
+                         f"cars beyond h_factor {h_factor:g} / max(omega_c, rate_c): a shorter macro step or the "
+                         f"monolithic engine")
+    n_macro = int(np.ceil(t_end / macro_step - 1e-9))
+    H = t_end / n_macro
+    s_full = full_state(model, state0)
+    V0 = float(V)
+    runs = []
+    for car in cars:
+        cv = compiled(car.model)
+        st = np.ascontiguousarray(s_full[car.index])
+        runs.append(dict(cv=cv, M=_shared_arrays(cv.arrays, [r["M"] for r in runs]), state=st,
+                         regions=cv.regions(st[:car.model.n_dof]),
+                         guess=np.ascontiguousarray(np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2)),
+                         carry=np.array([1e-4, 0.0, 0.0]), counters=np.zeros(6, np.int64), f0=np.empty(st.size),
+                         h=min(1e-4, H), solve=(2 if loads == "fast" else 1) if cv.loads_iterate else 0,
+                         group=np.zeros(st.size, np.int64), n=car.model.n_dof, T=cv.track_arrays(None),
+                         out=np.empty((3, st.size)), where=np.zeros(1, np.int64)))
+    for car, run in zip(cars, runs):
+        run["rows"] = np.array([r[0] for r in car.rows], np.int64)
+        run["hold"] = np.zeros((len(car.rows), 4, 3))
+        run["first"] = np.full((len(car.rows), 3), np.nan)  # node 0 of the next cubic (NaN: from the path)
+    times, states = [0.0], [s_full.copy()]
+    wall, cpu = time.perf_counter(), time.process_time()
+    macro_calls = 0
+    taus = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]) * H
+    W = _hermite_weights(taus, H)
+    Vinv = np.ascontiguousarray(np.linalg.inv(np.vander(taus, 4, increasing=True)))
+    prev = [None] * len(runs)  # each car's (s, f) at the previous macro boundary
+    for m in range(n_macro):
+        T0, T1 = m * H, (m + 1) * H
+        if m == 0:  # f at the start, the couplers held at the start's motion
+            for car, run in zip(cars, runs):
+                _fit_hold(car, run, runs, [np.ascontiguousarray(np.tile(r["state"], (4, 1))) for r in runs], Vinv,
+                          run["first"])
+                _held_rhs(run["state"], V0, run["regions"], run["M"], run["guess"], run["solve"], run["f0"],
+                          run["T"], 0.0, 0.0, run["rows"], run["hold"], 0.0, 0.0)
+                run["counters"][0] += 1
+                run["carry"][2] = 1.0
+        cur = [(run["state"].copy(), run["f0"].copy()) for run in runs]
+        # every car's motion over [T0, T1] predicted (eq. P3): the cubic Hermite through its last
+        # two boundaries, extrapolated; Taylor at the first macro step
+        paths = [_extrapolated(pv, cu, run["n"], taus, H, W) for pv, cu, run in zip(prev, cur, runs)]
+        saved = [_save(run) for run in runs] if iterations else None
+        for it in range(iterations + 1):
+            if it:
+                for run, sv in zip(runs, saved):
+                    _restore(run, sv)
+            new_paths = []
+            for car, run, cu in zip(cars, runs, cur):
+                _fit_hold(car, run, runs, paths, Vinv, run["first"])
+                t_out = T0 + taus[1:]
+                out, T = run["out"], run["T"]
+                t, h, n_done = T0, run["h"], 0
+                while True:
+                    code, t, h, n_done = _held_integrate(
+                        run["state"], t, T1, h, run["regions"], V0, 0.0, float(rtol), float(atol), t_out, out,
+                        n_done, -1.0, -1.0, int(chunk_steps), run["M"], run["solve"], _A, _B, _C, _E, _P,
+                        run["counters"], run["carry"], run["guess"], run["f0"], run["where"], T,
+                        run["group"], 1, CROSSINGS.index(crossing), CONTROL, run["rows"], run["hold"], T0)
+                    macro_calls += 1
+                    if code != CHUNK_END:
+                        break
+                if code != DONE:
+                    raise RuntimeError(f"{model.name}: car {car.name} stopped at t = {t:.5f} s (kernel code {code})")
+                # the last step was cut to land on T1: the next macro step starts from the controller's
+                # step before the cut, not from the landing's (a boundary is not an accuracy limit)
+                run["h"] = max(h, run["h"]) if h < 0.5 * run["h"] else h
+                # the last node is the landed state itself (T1 may fall a rounding after the last step's end)
+                new_paths.append(np.ascontiguousarray(np.stack([cu[0], out[0], out[1], run["state"]])))
+            paths = new_paths
+        for run in runs:  # the cubics' ends: the next macro step's node 0 (the held force continuous)
+            run["first"][:] = np.einsum("ikd,k->id", run["hold"], H ** np.arange(4.0))
+        prev = cur
+        full = np.empty_like(s_full)
+        for car, run in zip(cars, runs):
+            full[car.index] = run["state"]
+        times.append(T1)
+        states.append(full)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    stats = {"engine": "partitioned", "macro_step": H, "n_macro": n_macro, "omega_c": omega, "rate_c": rate,
+             "iterations": iterations, "rtol": rtol, "atol": atol,
+             "nfev": int(sum(r["counters"][0] for r in runs)),
+             "accepted_steps": int(sum(r["counters"][1] for r in runs)),
+             "rejected_steps": int(sum(r["counters"][2] for r in runs)),
+             "breakpoint_crossings": int(sum(r["counters"][3] for r in runs)),
+             "nfev_per_car": [int(r["counters"][0]) for r in runs], "kernel_calls": macro_calls,
+             "wall_time_s": wall, "cpu_time_s": cpu}
+    return {"t": np.array(times), "states": np.array(states), "stats": stats, "cars": [c.name for c in cars]}
+
+
+def _shared_arrays(M, others):
+    """The packed arrays ``M`` with every read-only one equal to an earlier car's replaced by that
+    one (the cars' contact tables, 0.6 MB each on S1002/UIC60, are then held once in the caches,
+    as the monolithic packing holds them once for all its wheelsets); the elements (M[7]), whose
+    coupler rows each car's run sets, stay its own."""
+    out = list(M)
+    for i, a in enumerate(M):
+        if i == 7:
+            continue
+        for other in others:
+            b = other[i]
+            if b.dtype == a.dtype and b.shape == a.shape and np.array_equal(a, b):
+                out[i] = b
+                break
+    return tuple(out)
+
+
+def _hermite_weights(taus, H):
+    """The cubic Hermite weights (4 nodes x [s(T0 - H), H f(T0 - H), s(T0), H f(T0)]) at T0 + ``taus``."""
+    th = 1.0 + np.asarray(taus, float) / H  # T0 - H at 0, T0 at 1
+    return np.column_stack([2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th, -2 * th ** 3 + 3 * th ** 2,
+                            th ** 3 - th ** 2])
+
+
+def _extrapolated(prev, cur, n, taus, H, W):
+    """A car's states at T0 + ``taus`` (eq. P3; 4 x n_s): the cubic Hermite of [q; q'; s] through its
+    (s, f) at T0 - H (``prev``) and T0 (``cur``) (weights ``W``, :func:`_hermite_weights`), or with
+    no ``prev`` the Taylor polynomial q + tau q' + tau^2 / 2 q'', q' + tau q''."""
+    s1, f1 = cur
+    if prev is None:
+        tau = taus[:, None]
+        x = s1 + tau * f1
+        x[:, :n] += 0.5 * tau * tau * f1[n:2 * n]
+        return np.ascontiguousarray(x)
+    s0, f0 = prev
+    return W @ np.vstack([s0, H * f0, s1, H * f1])
+
+
+def _fit_hold(car, run, runs, paths, Vinv, first):
+    """Car ``car``'s held coupler preloads (eq. P1 at the neighbours' states ``paths``, 4 x n_s each,
+    at the nodes) as the interpolating cubic in t - T0 into ``run["hold"]`` (n_r x 4 x 3, eq. P2);
+    node 0 at ``first`` (n_r x 3) where finite. Sets the rows of ef at T0, as the kernel does."""
+    for i, (row, f0, k, c, nc, nb, arm) in enumerate(car.rows):
+        M = runs[nc]["M"]
+        _held_cubic(M[0], M[1], paths[nc], nb, arm, f0, k, c, Vinv, first[i], run["hold"][i])
+        run["M"][7][row, 12:15] = run["hold"][i, 0]
+
+
+def _save(run):
+    """A car's integrator state at the start of a macro step (its evaluation counters run on)."""
+    return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in run.items()
+            if k not in ("cv", "M", "group", "counters", "T", "out", "where")}
+
+
+def _restore(run, saved):
+    for k, v in saved.items():
+        if isinstance(v, np.ndarray):
+            run[k][...] = v
+        else:
+            run[k] = v
+
+
+__all__ = ["car_models", "coupling_rate", "simulate_partitioned"]
