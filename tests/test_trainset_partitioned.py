@@ -12,8 +12,6 @@ over 2 s (5 cars) 1.1e-8 m against 6.0e-9 and 8.4e-8 m. The check fails at a 50 
 
 from __future__ import annotations
 
-import inspect
-import re
 
 import numpy as np
 import pytest
@@ -60,23 +58,6 @@ def _errors(ref, t, X, n):
     assert np.allclose(ref[0][idx], t, atol=1e-9)
     d = np.abs(X - ref[1][:, idx])
     return d[:n].max(), d[n:].max()
-
-
-def _body(src):
-    """A kernel's statements: no decorator, signature or docstring, whitespace collapsed."""
-    src = src.split('"""', 2)[2]
-    return " ".join(src.split())
-
-
-def test_held_integrator_is_the_compiled_integrator_with_held_couplers():
-    """_held_integrate is _vintegrate with each evaluation's held coupler preloads and nothing else."""
-    held = _body(inspect.getsource(ps._held_integrate.py_func))
-    held = held.replace("_held_rhs(", "_vrhs(").replace("_held_stages(", "_vstages(")
-    held = re.sub(r",\s*rows,\s*hold,\s*t0(,\s*[^,()]+)?\)", ")", held)
-    assert held == _body(inspect.getsource(ck._vintegrate.py_func))
-    stages = _body(inspect.getsource(ps._held_stages.py_func)).replace("_held_rhs(", "_vrhs(")
-    assert re.sub(r",\s*rows,\s*hold,\s*t0(,\s*[^,()]+)?\)", ")", stages) == _body(
-        inspect.getsource(ck._vstages.py_func))
 
 
 def test_single_car_is_the_monolithic_run(base):

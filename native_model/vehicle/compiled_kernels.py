@@ -65,9 +65,9 @@ from railcore import rail_velocity as _rail_velocity_module
 from railcore.rail_velocity import MATERIAL, RAIL_GEOMETRY, rail_velocity
 from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
-                                                     STOPPED, _BETA, _EXPO, _MAX_FACTOR, _MIN_FACTOR, _SAFETY,
-                                                     _cone_linkage, _cross, _dense, _first_exit_at, _interval,
-                                                     _linkage_motion_into, _linkage_solve, _matvec, _ramp, _rk_dense_coefficients,
+                                                     STOPPED, _MAX_FACTOR, _MIN_FACTOR, _cone_linkage, _dense,
+                                                     _first_exit_at, _interval, _linkage_motion_into, _linkage_solve,
+                                                     _ramp, _rk_dense_coefficients,
                                                      _rk_error_norm, _solve, _table, _table_contact_side,
                                                      _table_linkage_into, _table_row)
 
@@ -744,8 +744,21 @@ def _vrhs(state, V, regions, M, guess, solve, out, T, x, a):
 
 
 @_jit
-def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T):
-    """Stages 2..6 of one step from K[0] = f(t, s) (K[6] is left for f at the end)."""
+def _hold_couplers(M, rows, hold, t0, t):
+    """Set the elements' (M[7]) rows ``rows`` to their held preloads at time t: the cubic ``hold``
+    (n_r x 4 x 3; N, N/s, N/s^2, N/s^3) in t - t0 (eq. P2 of docs/trainsets.md, the partitioned
+    trainset's couplers held at the neighbouring cars' motion). No rows (the monolithic run): nothing."""
+    ef = M[7]
+    tau = t - t0
+    for i in range(rows.shape[0]):
+        for d in range(3):
+            ef[rows[i], 12 + d] = hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
+
+
+@_jit
+def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0):
+    """Stages 2..6 of one step from K[0] = f(t, s) (K[6] is left for f at the end); the held
+    couplers (:func:`_hold_couplers`) at each stage's time."""
     n = s.size
     tmp = np.empty(n)
     ys = np.empty(n)
@@ -757,6 +770,7 @@ def _vstages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T):
                 for i in range(n):
                     ys[i] += h * a * K[j, i]
         ts = t + C[st] * h
+        _hold_couplers(M, rows, hold, t0, ts)
         _vrhs(ys, V0 + rate * ts, regions, M, guess, solve, tmp, T, V0 * ts + 0.5 * rate * ts * ts, rate)
         K[st] = tmp
 
@@ -792,7 +806,7 @@ def _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, acc):
 @_jit
 def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
                 max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups, crossing,
-                ctrl):
+                ctrl, rows, hold, t0):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps:
     the suspended wheelset's integrator (native_model.wheelset.compiled_kernels._integrate) with
     one region per wheelset.
@@ -809,7 +823,9 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     valid], ``guess`` (n_w x 2), ``f0`` (2n) and ``regions`` go from one call to the next (the
     results do not depend on the chunking). ``T``: the track input (:func:`_vrhs`). ``group``
     (2n + n_d), ``n_groups``: the error norm's groups of state components (one: SciPy's RMS norm
-    of the whole state; :func:`_group_error_norm`)."""
+    of the whole state; :func:`_group_error_norm`). ``rows``, ``hold``, ``t0``: elements held at
+    given preloads at every evaluation (:func:`_hold_couplers`; a partitioned trainset's car, its
+    couplers to the neighbours; none in a monolithic run)."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = state.size
     nw = wi.shape[0]
@@ -825,6 +841,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     rejected = carry[1] != 0.0
     expo, beta, safety = ctrl[1], ctrl[2], ctrl[3]
     if carry[2] == 0.0:
+        _hold_couplers(M, rows, hold, t0, t)
         _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
         counters[0] += 1
     steps = 0
@@ -851,12 +868,13 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if t + h > t_end:
             h = t_end - t
         K[0] = f0
-        _vstages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C, T)
+        _vstages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0)
         for i in range(n):
             acc = 0.0
             for j in range(6):
                 acc += B[j] * K[j, i]
             s_new[i] = state[i] + h * acc
+        _hold_couplers(M, rows, hold, t0, t + h)
         wo = _vrhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp, T, V0 * (t + h) + 0.5 * rate * (t + h) ** 2,
                    rate)
         K[6] = tmp
@@ -897,6 +915,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if kind_ev == 1 or kind_ev == -1:
             if x_ev * h < h_min:  # on its boundary already (to rounding): switch now, redo
                 regions[j_ev] += kind_ev
+                _hold_couplers(M, rows, hold, t0, t)
                 _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
                 counters[0] += 1
                 continue
@@ -952,6 +971,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         if switched:
             regions[tj] += tk
             counters[3] += 1
+            _hold_couplers(M, rows, hold, t0, t)
             _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)  # the new polynomials
             counters[0] += 1
             if dense_cross:  # the controller's next step from this step's error, grown at most ctrl[0]

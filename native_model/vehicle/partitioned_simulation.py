@@ -4,10 +4,10 @@ The monolithic compiled run (:func:`native_model.vehicle.compiled_simulation.sim
 advances the whole trainset with one integrator, so every wheelset's crossing of a contact jump
 ends a step of all cars. Here each car (its wheelsets, bogies, carbody and dashpot states) is its
 own compiled sub-model (:func:`car_models`) advanced by its own DOPRI5 with its own steps,
-crossings and error norm (the monolithic ``error_norm="car"`` norm of that car): :func:`_held_integrate`,
-the compiled integrator :func:`~native_model.vehicle.compiled_kernels._vintegrate` line for line
-with the coupler rows' preloads set at every evaluation's time (``tests/test_trainset_partitioned.py``
-checks that the two sources differ by exactly that).
+crossings and error norm (the monolithic ``error_norm="car"`` norm of that car): the compiled
+integrator :func:`~native_model.vehicle.compiled_kernels._vintegrate` itself, given the coupler
+rows whose preloads it sets at every evaluation's time
+(:func:`~native_model.vehicle.compiled_kernels._hold_couplers`).
 
 Coupling (Jacobi over macro steps [T0, T0 + H]). A coupler element between carbodies i (lower)
 and j (upper) is law (A1), f_i = f_0 - k o (u_i - u_j) - c o (u_i' - u_j'), f_j = -f_i. In car i's
@@ -44,10 +44,8 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 
-from native_model.vehicle.compiled_kernels import (_MAX_FACTOR, _MIN_FACTOR, CHUNK_END, CLIMBED, DONE, LEFT_TABLE,
-                                                   NOT_FINITE, STEP_COLLAPSE, STOPPED, _dense, _first_exit_at,
-                                                   _floating_pose_into, _group_error_norm, _point_motion,
-                                                   _rk_dense_coefficients, _vrhs)
+from native_model.vehicle.compiled_kernels import (CHUNK_END, DONE, _floating_pose_into, _hold_couplers,
+                                                   _point_motion, _vintegrate, _vrhs)
 from native_model.vehicle.compiled_simulation import CONTROL, CROSSINGS, _A, _B, _C, _E, _P, compiled
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.response import full_state
@@ -199,219 +197,6 @@ def _held_cubic(bi, bf, path, b, arm, f0, k, c, Vinv, first, out):
             out[i, d] = acc
 
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-
-
-@_jit
-def _held_rhs(state, V, regions, M, guess, solve, out, T, x, a, rows, hold, t0, t):
-    """compiled_kernels._vrhs at time t with the coupler rows ``rows`` of the elements (M[7]) at
-    their held preloads, the cubic ``hold`` (n_r x 4 x 3, N, N/s, ...) in t - t0 (eq. P2)."""
-    ef = M[7]
-    tau = t - t0
-    for i in range(rows.shape[0]):
-        for d in range(3):
-            ef[rows[i], 12 + d] = hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
-    return _vrhs(state, V, regions, M, guess, solve, out, T, x, a)
-
-
-@_jit
-def _held_stages(t, s, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0):
-    """compiled_kernels._vstages with the held couplers at every stage time (_held_rhs)."""
-    n = s.size
-    tmp = np.empty(n)
-    ys = np.empty(n)
-    for st in range(1, 6):
-        ys[:] = s
-        for j in range(st):
-            a = A[st, j]
-            if a != 0.0:
-                for i in range(n):
-                    ys[i] += h * a * K[j, i]
-        ts = t + C[st] * h
-        _held_rhs(ys, V0 + rate * ts, regions, M, guess, solve, tmp, T, V0 * ts + 0.5 * rate * ts * ts, rate, rows,
-                  hold, t0, ts)
-        K[st] = tmp
-
-
-@_jit
-def _held_integrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
-                max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups, crossing,
-                ctrl, rows, hold, t0):
-    """compiled_kernels._vintegrate (the same steps, crossings, control and codes) with car i's coupler
-    rows ``rows`` of ef held at the neighbours' motion: their preloads the cubic ``hold`` (n_r x 4 x 3)
-    in t - t0 at every evaluation (:func:`_held_rhs`, eq. P2)."""
-    bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
-    n = state.size
-    nw = wi.shape[0]
-    yi = np.empty(nw, np.int64)
-    for j in range(nw):
-        yi[j] = bi[wi[j, 0], 1] + 1
-    K = np.empty((7, n))
-    s_new = np.empty(n)
-    Q = np.empty((n, 4))
-    tmp = np.empty(n)
-    norm_acc = np.empty(2 * max(n_groups, 1))
-    err_old = carry[0]
-    rejected = carry[1] != 0.0
-    expo, beta, safety = ctrl[1], ctrl[2], ctrl[3]
-    if carry[2] == 0.0:
-        _held_rhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate, rows, hold,
-                  t0, t)
-        counters[0] += 1
-    steps = 0
-    landing = False  # the current h was cut to reach a crossing of wheelset tj in direction tk
-    tj, tk = -1, 0
-    h_pre = h
-    code = DONE
-    while t < t_end:
-        if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
-            code = CHUNK_END
-            break
-        finite = True
-        for i in range(n):
-            if not math.isfinite(f0[i]):
-                finite = False
-                break
-        if not finite:
-            code = NOT_FINITE
-            break
-        h_min = 10.0 * (np.nextafter(t, np.inf) - t)
-        if h < h_min:
-            code = STEP_COLLAPSE
-            break
-        if t + h > t_end:
-            h = t_end - t
-        K[0] = f0
-        _held_stages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0)
-        for i in range(n):
-            acc = 0.0
-            for j in range(6):
-                acc += B[j] * K[j, i]
-            s_new[i] = state[i] + h * acc
-        wo = _held_rhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp, T,
-                       V0 * (t + h) + 0.5 * rate * (t + h) ** 2, rate, rows, hold, t0, t + h)
-        K[6] = tmp
-        counters[0] += 6
-        for j in range(nw):
-            counters[5] += int(wo[j, 3])
-        norm = _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, norm_acc)
-        if not math.isfinite(norm) or norm > 1.0:
-            cut = _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, safety * norm ** -expo)
-            if rejected:  # a repeated rejection: the error grows faster than h^5 near the stability limit
-                cut = min(cut, ctrl[4])
-            h *= cut
-            counters[2] += 1
-            landing = False
-            rejected = True
-            continue
-        _rk_dense_coefficients(K, P, Q)
-        # the first event along the step, over all wheelsets
-        x_ev, kind_ev, j_ev, climb_ev = 1.0, 0, -1, False
-        for j in range(nw):
-            r, b0, nbrk = regions[j], wr[j, 0], wr[j, 1]
-            lo = brk[b0 + r - 1] if r > 0 else -np.inf
-            hi = brk[b0 + r] if r < nbrk else np.inf
-            if landing and j == tj:
-                lo, hi = -np.inf, np.inf  # cut back to its crossing: it switches, whatever the rounding
-            else:
-                # a step may start a rounding beyond its region (a landing ends at the crossing
-                # only to rounding): the region extends to the start, so that moving back inside
-                # is no exit and moving further out is one at once
-                y0 = state[yi[j]]
-                lo, hi = min(lo, y0), max(hi, y0)
-            thr, is_climb = climb, climb > 0.0
-            if j == 0 and y_stop > 0.0 and (climb <= 0.0 or y_stop < climb):
-                thr, is_climb = y_stop, False
-            x, kind = _first_exit_at(state, Q, h, yi[j], lo, hi, thr)
-            if kind != 0 and x < x_ev:
-                x_ev, kind_ev, j_ev, climb_ev = x, kind, j, is_climb
-        if kind_ev == 1 or kind_ev == -1:
-            if x_ev * h < h_min:  # on its boundary already (to rounding): switch now, redo
-                regions[j_ev] += kind_ev
-                _held_rhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate, rows, hold,
-                  t0, t)
-                counters[0] += 1
-                continue
-            if crossing == 0:
-                if not landing:
-                    h_pre = h  # the step the controller wanted before the cut
-                h = x_ev * h  # redo the step up to the crossing on this region's polynomials
-                landing, tj, tk = True, j_ev, kind_ev
-                counters[4] += 1
-                continue
-        x_end, stop = 1.0, False
-        switched = landing
-        dense_cross = False
-        if kind_ev == 2:
-            x_end, stop = x_ev, True
-        elif kind_ev != 0:
-            # "dense": the step was taken on the old region's smooth continuation and accepted by
-            # its error estimate; its dense output up to the crossing is that solution: accept
-            # the step up to there and go on in the next region from the crossing
-            x_end, switched, dense_cross = x_ev, True, True
-            tj, tk = j_ev, kind_ev
-        landing = False
-        t_new = t + x_end * h
-        while n_done < t_out.size and t_out[n_done] <= t_new:
-            _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
-            out[n_done] = tmp
-            n_done += 1
-        if stop:
-            _dense(state, Q, x_end, h, tmp)
-            state[:] = tmp
-            t = t_new
-            counters[1] += 1
-            code = CLIMBED if climb_ev else STOPPED
-            where[0] = j_ev
-            break
-        if dense_cross:
-            _dense(state, Q, x_end, h, tmp)
-            state[:] = tmp
-        else:
-            state[:] = s_new
-        t = t_new
-        steps += 1
-        counters[1] += 1
-        left = -1
-        for j in range(nw):
-            if state[yi[j]] < wf[j, 10] or state[yi[j]] > wf[j, 11]:
-                left = j
-                break
-        if left >= 0:
-            code = LEFT_TABLE
-            where[0] = left
-            break
-        if switched:
-            regions[tj] += tk
-            counters[3] += 1
-            _held_rhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate, rows, hold,
-                  t0, t)  # the new polynomials
-            counters[0] += 1
-            if dense_cross:  # the controller's next step from this step's error, grown at most ctrl[0]
-                factor = _MAX_FACTOR if norm == 0.0 else min(
-                    _MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
-                if rejected:
-                    factor = min(1.0, factor)
-                h *= min(factor, ctrl[0])
-            else:
-                h = h_pre
-        else:
-            f0[:] = K[6]  # first same as last
-            # PI control as the wheelset's integrator (Hairer & Wanner's DOPRI5, beta = 0.04)
-            if norm == 0.0:
-                factor = _MAX_FACTOR
-            else:
-                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
-            if rejected:
-                factor = min(1.0, factor)
-            h *= factor
-        err_old = max(norm, 1e-4)
-        rejected = False
-    carry[0] = err_old
-    carry[1] = 1.0 if rejected else 0.0
-    carry[2] = 1.0
-    return code, t, h, n_done
-
 
 def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *, rtol: float = 1e-6,
                          atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.3,
@@ -499,8 +284,9 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
             for car, run in zip(cars, runs):
                 _fit_hold(car, run, runs, [np.ascontiguousarray(np.tile(r["state"], (4, 1))) for r in runs], Vinv,
                           run["first"])
-                _held_rhs(run["state"], V0, run["regions"], run["M"], run["guess"], run["solve"], run["f0"],
-                          run["T"], 0.0, 0.0, run["rows"], run["hold"], 0.0, 0.0)
+                _hold_couplers(run["M"], run["rows"], run["hold"], 0.0, 0.0)
+                _vrhs(run["state"], V0, run["regions"], run["M"], run["guess"], run["solve"], run["f0"], run["T"], 0.0,
+                      0.0)
                 run["counters"][0] += 1
                 run["carry"][2] = 1.0
         cur = [(run["state"].copy(), run["f0"].copy()) for run in runs]
@@ -519,7 +305,7 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
                 out, T = run["out"], run["T"]
                 t, h, n_done = T0, run["h"], 0
                 while True:
-                    code, t, h, n_done = _held_integrate(
+                    code, t, h, n_done = _vintegrate(
                         run["state"], t, T1, h, run["regions"], V0, 0.0, float(rtol), float(atol), t_out, out,
                         n_done, -1.0, -1.0, int(chunk_steps), run["M"], run["solve"], _A, _B, _C, _E, _P,
                         run["counters"], run["carry"], run["guess"], run["f0"], run["where"], T,
