@@ -128,7 +128,11 @@ def test_study_on_dask_killed_worker_killed_and_interrupted_client_resume_refusa
     """One cluster for the whole story (a module fixture would be started once per xdist process)."""
     address, workers = scheduler
     path = tmp_path / "ws.toml"
-    path.write_text(STUDY.format(n=10, batch=2))
+    # 20 batches of 2: enough left after each interruption that it lands mid-study however fast
+    # a batch runs (with 5 a quick client finished its last batches before the Ctrl-C arrived)
+    n, batch = 40, 2
+    n_batches = n // batch
+    path.write_text(STUDY.format(n=n, batch=batch))
     study = read_study(path)
     folder = tmp_path / "ws.study"
 
@@ -144,8 +148,8 @@ def test_study_on_dask_killed_worker_killed_and_interrupted_client_resume_refusa
     run.wait(10)
     killed_at = n_parts(folder)
     frame = StudyFolder(folder).read_results(study.paths)
-    assert 2 <= killed_at < 5 and frame.attrs["duplicates"] == 0
-    assert len(frame) == 2 * killed_at  # whole batches only
+    assert 2 <= killed_at < n_batches and frame.attrs["duplicates"] == 0
+    assert len(frame) == batch * killed_at  # whole batches only
     # 3. the client interrupted by Ctrl-C (the one worker left): exit 130, what is kept said
     run = client(path, folder, address)
     wait_parts(folder, killed_at + 1, run)
@@ -153,15 +157,15 @@ def test_study_on_dask_killed_worker_killed_and_interrupted_client_resume_refusa
     out, err = run.communicate(timeout=60)
     assert run.returncode == 130, err
     assert "interrupted" in err and "kept in" in err and "run the same command to resume" in err
-    assert n_parts(folder) < 5, "nothing left to resume: the test would not test resuming"
+    assert n_parts(folder) < n_batches, "nothing left to resume: the test would not test resuming"
     # 4. the same command, here on the default LocalCluster (the folder does not care where its
     # batches ran): only what is missing, to the end
     capsys.readouterr()
     assert main(["study", str(path), "--workers", "1", "--folder", str(folder)]) == 0
     out = capsys.readouterr().out
-    assert "10 of 10 samples" in out
+    assert f"{n} of {n} samples" in out
     frame = StudyFolder(folder).read_results(study.paths)
-    assert frame.attrs["duplicates"] == 0 and len(frame) == 10
+    assert frame.attrs["duplicates"] == 0 and len(frame) == n
     assert frame["run"].nunique() >= 3  # three runs contributed rows
     assert_rows_equal_reference(frame, run_plain(study))
     np.testing.assert_array_equal(frame[study.paths].to_numpy(), StudyFolder(folder).design()[study.paths].to_numpy())
