@@ -72,7 +72,7 @@ from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE,
                                                      _table_linkage_into, _table_row)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "f3f8e00c2cbcad1d3366a6a946fcc7f96bec20d3eb53a0c8c61ef5d0d9e3cd0a"
+WHEELSET_KERNELS_SHA256 = "c7177906cff08308a1ee06a34415c2016c4d4f667f98a2e84a9cc15bbc8b7b67"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels

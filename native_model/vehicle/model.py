@@ -16,11 +16,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from native_model.vehicle.floating_chain import BODY_LINK, floating_chain, free_joints
-from native_model.vehicle.wheelset_linkage import free_coordinates, wheelset_submodel
+from native_model.vehicle.wheelset_linkage import free_coordinates, side_creep, wheelset_submodel, wheelset_subcase
 from native_model.wheelset.mechanism import FRAME_LINK, wheelset_chain
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
-from railcore.parameters import GRAVITY, PrimarySuspension, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
+from railcore.parameters import GRAVITY, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
 from railcore.vehicle import SidedWheelProfiles, Vehicle, VehicleCase, vehicle_of_suspended_wheelset
 from railcore.vehicle_assembly import WHEELSET, Body, MaxwellDamper, SpringDamper, VehicleAssembly, assemble
 
@@ -183,16 +183,8 @@ def _on_known_pair(vehicle: Vehicle, j: int, kinematics: str, forces, speed, nam
             _PAIR_MODELS.clear()
         _PAIR_MODELS[key] = (w.profile, wm)
         return wm
-    known = hit[1]
-    creep = vehicle.creep[j - 1]
-    p = vehicle.primary_of(j, "left")
-    # the primary suspension and case as wheelset_submodel makes them
-    primary = PrimarySuspension(k_x_p=p.k_x_p, k_y_p=p.k_y_p, c_x_p=p.c_x_p, c_y_p=p.c_y_p, d_p=abs(p.y),
-                                k_z_p=p.k_z_p, c_z_p=p.c_z_p)
-    case = SuspendedWheelsetCase(name=f"{name}.w{j}", wheelset=w, creep=creep.left, primary=primary,
-                                 speed=speed or SpeedRange(1.0, 2.0), kinematics=kinematics)
-    return replace(known, case=case, chain=wheelset_chain(w),
-                   side_creep=(creep.left.coefficients, creep.right.coefficients))
+    return replace(hit[1], case=wheelset_subcase(vehicle, j, kinematics, speed, name), chain=wheelset_chain(w),
+                   side_creep=side_creep(vehicle, j))
 
 
 def vehicle_model(case_or_vehicle: VehicleCase | SuspendedWheelsetCase | Vehicle, kinematics: str | None = None,

@@ -41,15 +41,26 @@ def wheelset_submodel(vehicle: Vehicle, j: int, kinematics: str, forces, speed: 
     rolling radius and contact wrenches only. The creep coefficients are the vehicle's, per
     contact.
     """
-    w = vehicle.wheelset(j)
-    creep = vehicle.creep[j - 1]
+    model = wheelset_model(wheelset_subcase(vehicle, j, kinematics, speed, name), forces)
+    return replace(model, side_creep=side_creep(vehicle, j))
+
+
+def wheelset_subcase(vehicle: Vehicle, j: int, kinematics: str, speed: SpeedRange | None,
+                     name: str) -> SuspendedWheelsetCase:
+    """The suspended-wheelset case of :func:`wheelset_submodel`: wheelset ``w<j>`` on its left
+    axlebox's primary suspension, with its left contact's creep (the vehicle's per contact:
+    :func:`side_creep`)."""
     p = vehicle.primary_of(j, "left")
     primary = PrimarySuspension(k_x_p=p.k_x_p, k_y_p=p.k_y_p, c_x_p=p.c_x_p, c_y_p=p.c_y_p, d_p=abs(p.y),
                                 k_z_p=p.k_z_p, c_z_p=p.c_z_p)
-    case = SuspendedWheelsetCase(name=f"{name}.w{j}", wheelset=w, creep=creep.left, primary=primary,
-                                 speed=speed or SpeedRange(1.0, 2.0), kinematics=kinematics)
-    model = wheelset_model(case, forces)
-    return replace(model, side_creep=(creep.left.coefficients, creep.right.coefficients))
+    return SuspendedWheelsetCase(name=f"{name}.w{j}", wheelset=vehicle.wheelset(j), creep=vehicle.creep[j - 1].left,
+                                 primary=primary, speed=speed or SpeedRange(1.0, 2.0), kinematics=kinematics)
+
+
+def side_creep(vehicle: Vehicle, j: int) -> tuple:
+    """Wheelset ``w<j>``'s creep coefficients (left, right contact)."""
+    creep = vehicle.creep[j - 1]
+    return creep.left.coefficients, creep.right.coefficients
 
 
 def free_coordinates(coordinates) -> tuple[int, ...]:
@@ -77,7 +88,7 @@ def linkage_state(model: WheelsetModel, free: tuple[int, ...], q, q_dot, V: floa
     return st, st.S[:, list(free)]
 
 
-__all__ = ["free_coordinates", "linkage_state", "wheelset_submodel"]
+__all__ = ["free_coordinates", "linkage_state", "side_creep", "wheelset_subcase", "wheelset_submodel"]
 
 
 # --------------------------------------------------------------------------------------------------

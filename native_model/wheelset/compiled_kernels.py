@@ -452,6 +452,27 @@ def _inv3(M, out):
 
 
 @_jit
+def _contact_creep_wrench(j, cf, hertz, hz, N_ref, loads, creepage, mu, law, arms, t_x, t_y, nrm):
+    """Contact j's creep forces (Fx, Fy, Mz) and their wrench (Fc, Mc) at its normal load
+    ``loads[j]``: the creep coefficients ``cf[j]``, or with ``hertz`` Hertz's at this contact's
+    curvatures and load (eq. H1 of railcore: ``hz[j]`` at the reference load N_ref); Kalker's
+    linear law and the saturation (railcore.contact_law, L2, L3) and the wrench (L4). One pass of
+    the normal-load fixed point calls it per contact, in the plain loop and the fast passes alike."""
+    f11_j, f12_j, f22_j, f33_j = cf[j, 0], cf[j, 1], cf[j, 2], cf[j, 3]
+    if hertz:
+        ratio = max(loads[j], 0.0) / N_ref
+        r23 = ratio ** (2.0 / 3.0)
+        f11_j = hz[j, 0] * r23
+        f12_j = hz[j, 1] * ratio
+        f22_j = hz[j, 2] * ratio * ratio ** (1.0 / 3.0)
+        f33_j = hz[j, 3] * r23
+    Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1], creepage[j, 2], loads[j],
+                               mu, law)
+    Fc, Mc = _contact_wrench(arms[j], t_x[j], t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
+    return Fx, Fy, Mz, Fc, Mc
+
+
+@_jit
 def _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz, N_ref, law, mu, creepage, m, a_b,
                  F_f, Mb_f, Mb_r, M_f, loads, n_pass, iterate, qdd, out, scratch):
     """The normal-load fixed point (D2) of :func:`_linkage_solve`, pass for pass the same iteration
@@ -476,17 +497,8 @@ def _load_passes(M_mat, S, IS, A, AtA, axes, arms, t_x, t_y, nrm, cf, hertz, hz,
         passes += 1
         F0, F1, F2, M0, M1, M2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         for j in range(2):
-            f11_j, f12_j, f22_j, f33_j = cf[j, 0], cf[j, 1], cf[j, 2], cf[j, 3]
-            if hertz:  # Hertz at this contact's curvatures and load, eq. (H1) of railcore
-                ratio = max(loads[j], 0.0) / N_ref
-                r23 = ratio ** (2.0 / 3.0)
-                f11_j = hz[j, 0] * r23
-                f12_j = hz[j, 1] * ratio
-                f22_j = hz[j, 2] * ratio * ratio ** (1.0 / 3.0)
-                f33_j = hz[j, 3] * r23
-            Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1],
-                                       creepage[j, 2], loads[j], mu, law)
-            Fc, Mc = _contact_wrench(arms[j], t_x[j], t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
+            Fx, Fy, Mz, Fc, Mc = _contact_creep_wrench(j, cf, hertz, hz, N_ref, loads, creepage, mu, law, arms,
+                                                       t_x, t_y, nrm)
             F0, F1, F2 = F0 + Fc[0], F1 + Fc[1], F2 + Fc[2]
             M0, M1, M2 = M0 + Mc[0], M1 + Mc[1], M2 + Mc[2]
             if out.shape[0] >= 14:
@@ -664,18 +676,8 @@ def _linkage_solve(m, Ix, Iy, Iz, Omega, V, S, sdot, axes, e_phi, e_s, e_3, G, v
         M_r = np.zeros(3)
         F_r = np.zeros(3)
         for j in range(2):
-            f11_j, f12_j, f22_j, f33_j = cf[j, 0], cf[j, 1], cf[j, 2], cf[j, 3]
-            if hertz:  # Hertz at this contact's curvatures and load, eq. (H1) of railcore
-                ratio = max(loads[j], 0.0) / N_ref
-                r23 = ratio ** (2.0 / 3.0)
-                f11_j = hz[j, 0] * r23
-                f12_j = hz[j, 1] * ratio
-                f22_j = hz[j, 2] * ratio * ratio ** (1.0 / 3.0)
-                f33_j = hz[j, 3] * r23
-            # railcore.contact_law: Kalker's linear law and the saturation (L2, L3), the wrench (L4)
-            Fx, Fy, Mz = _creep_forces(f11_j, f12_j, f22_j, f33_j, creepage[j, 0], creepage[j, 1],
-                                       creepage[j, 2], loads[j], mu, law)
-            Fc, Mc = _contact_wrench(arms[j], t_x[j], t_y[j], nrm[j], 0.0, Fx, Fy, Mz)
+            Fx, Fy, Mz, Fc, Mc = _contact_creep_wrench(j, cf, hertz, hz, N_ref, loads, creepage, mu, law, arms,
+                                                       t_x, t_y, nrm)
             M_r += Mc
             F_r += Fc
             if out.shape[0] >= 14:
