@@ -20,16 +20,7 @@ from railcore.case_file import case_from_mapping, get_parameter, load_case, with
 from railcore.contact_loads import static_creep_coefficients
 from railcore.profiles import PROFILE_DIR
 
-# A small table (+-2 mm, 41 entries) keeps a new pair cheap (tests/test_case_file_profiles.py's case).
-GOOD = {
-    "case": {"name": "prof", "model": "suspended_wheelset"},
-    "wheelset": {"m_w": 1022.0, "I_x_w": 678.0, "I_y_w": 120.0, "I_z_w": 678.0, "r_0": 0.46,
-                 "W": 133400.0, "profile": "profiles"},
-    "profiles": {"wheel": "MBench_S1002_v3", "rail": "MBench_UIC60_v3", "y_max": 0.002, "n_table": 41},
-    "material": {"E": 210e9, "nu": 0.25},
-    "primary": {"k_x_p": 0.5e6, "k_y_p": 1.0e6, "c_x_p": 0.0, "c_y_p": 0.0, "d_p": 0.62},
-    "speed": {"V_min": 5.0, "V_max": 150.0},
-}
+from profile_cases import GOOD
 
 
 def changed(section, key, value):
