@@ -528,21 +528,28 @@ def _vkinematics_t(state, V, regions, M, tc, tg, ta, x, a, track):
         cd[b] = v_G
     th, thd, E = np.empty(6), np.empty(6), np.empty((3, 3))
     for b in range(nb):
-        if bi[b, 0] != 1:
-            continue
-        th[:], thd[:] = 0.0, 0.0
-        off = bi[b, 1]
-        for k in range(bi[b, 2]):  # locked joints stay at the reference (eq. V3)
-            th[bi[b, 4 + k]] = state[off + k]
-            thd[bi[b, 4 + k]] = state[n + off + k]
-        _floating_pose_into(th, thd, R[b], E, om[b])
-        for i in range(3):
-            # the displacement as the floating chain forms it, (c_ref + x) - c_ref: the same rounding
-            # as the reference (1e-15 m at a 9.5 m bogie position, which the 3e7 N/m longitudinal
-            # primary turns into 1e-11 m/s^2 of the wheelsets' x'' otherwise)
-            dc[b, i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
-            cd[b, i] = thd[i]
+        if bi[b, 0] == 1:
+            _floating_motion_into(bi, bf, state, n, b, th, thd, E, R[b], om[b], dc[b], cd[b])
     return dc, R, om, cd, WS, Wsd, Wax, Wvec, Wsc, Wpts, Whz, Wtx, Wlat, Wfl, Wrv
+
+
+@_jit
+def _floating_motion_into(bi, bf, state, n, b, th, thd, E, R_b, om_b, dc_b, cd_b):
+    """Floating body b's pose and motion at ``state`` = [q; q'; ...] (n coordinates): its rotation
+    R_b, angular velocity om_b, displacement dc_b and velocity cd_b of the CG (eq. V1), with
+    ``th``, ``thd`` (6) its six joint values and rates and ``E`` (3 x 3) as scratch."""
+    th[:], thd[:] = 0.0, 0.0
+    off = bi[b, 1]
+    for k in range(bi[b, 2]):  # locked joints stay at the reference (eq. V3)
+        th[bi[b, 4 + k]] = state[off + k]
+        thd[bi[b, 4 + k]] = state[n + off + k]
+    _floating_pose_into(th, thd, R_b, E, om_b)
+    for i in range(3):
+        # the displacement as the floating chain forms it, (c_ref + x) - c_ref: the same rounding
+        # as the reference (1e-15 m at a 9.5 m bogie position, which the 3e7 N/m longitudinal
+        # primary turns into 1e-11 m/s^2 of the wheelsets' x'' otherwise)
+        dc_b[i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
+        cd_b[i] = thd[i]
 
 
 @_jit

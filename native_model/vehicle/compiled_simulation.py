@@ -82,6 +82,28 @@ def car_groups(model: VehicleModel) -> tuple[np.ndarray, int]:
     return np.ascontiguousarray(np.concatenate([q, q, s])), len(cars)
 
 
+def integrator_codes(cv: CompiledVehicle, crossing: str, loads: str) -> tuple[int, int]:
+    """The kernel's codes of the integrator's options (:func:`simulate_compiled`'s ``crossing`` and
+    ``loads``): the crossing's index in :data:`CROSSINGS` and the load solve (0 the loads kept at
+    their start, the law needs none; 1 the plain loop; 2 the fast passes).
+
+    Raises
+    ------
+    ValueError
+        An option not among :data:`CROSSINGS` or :data:`LOAD_SOLVERS`.
+    """
+    if crossing not in CROSSINGS:
+        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
+    if loads not in LOAD_SOLVERS:
+        raise ValueError(f"loads must be one of {', '.join(map(repr, LOAD_SOLVERS))}, got {loads!r}")
+    return CROSSINGS.index(crossing), (2 if loads == "fast" else 1) if cv.loads_iterate else 0
+
+
+def start_loads(cv: CompiledVehicle) -> np.ndarray:
+    """The normal-load iteration's first start (n_w x 2, N): W_j / 2 on each wheel, as the reference."""
+    return np.ascontiguousarray(np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2))
+
+
 def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float = 5.0, *, y0: float | None = None,
                       offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, progress=None, derived: bool = True,
@@ -159,11 +181,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
                          f"{chunk_steps!r}")
     if error_norm not in ("state", "car"):
         raise ValueError(f"error_norm must be 'state' or 'car', got {error_norm!r}")
-    if crossing not in CROSSINGS:
-        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
-    if loads not in LOAD_SOLVERS:
-        raise ValueError(f"loads must be one of {', '.join(map(repr, LOAD_SOLVERS))}, got {loads!r}")
-    solve = (2 if loads == "fast" else 1) if cv.loads_iterate else 0
+    crossing_code, solve = integrator_codes(cv, crossing, loads)
     group, n_groups = car_groups(model) if error_norm == "car" else (np.zeros(n_s, np.int64), 1)
     V0 = float(V)
     check_track(track, V0, rate, t_end)
@@ -179,7 +197,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     climb = _cone_climb_limit(model)
     state = s0.copy()
     regions = cv.regions(state[:n])
-    guess = np.ascontiguousarray(np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2))  # W_j / 2, as the reference
+    guess = start_loads(cv)
     f0 = np.empty(n_s)
     carry = np.array([1e-4, 0.0, 0.0])  # error norm, last trial rejected, f0 valid
     counters = np.zeros(6, dtype=np.int64)
@@ -194,7 +212,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
             state, t, float(t_end), h, regions, V0, float(rate), float(rtol), float(atol), t_out, out, n_done,
             -1.0 if y_stop is None else float(y_stop), -1.0 if climb is None else float(climb), int(chunk_steps),
             cv.arrays, solve, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T, group, n_groups,
-            CROSSINGS.index(crossing), CONTROL,
+            crossing_code, CONTROL,
             _NO_HELD_ROWS, _NO_HELD, 0.0)
         if code != CHUNK_END:
             break
@@ -237,4 +255,4 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
     return response(model, tt, qs, speeds, points, frame, der, event, stats, track)
 
 
-__all__ = ["car_groups", "compiled", "simulate_compiled"]
+__all__ = ["car_groups", "compiled", "integrator_codes", "simulate_compiled", "start_loads"]

@@ -44,9 +44,11 @@ from dataclasses import dataclass, replace
 import numba
 import numpy as np
 
-from native_model.vehicle.compiled_kernels import (CHUNK_END, DONE, _floating_pose_into, _hold_couplers,
-                                                   _point_motion, _vintegrate, _vrhs)
-from native_model.vehicle.compiled_simulation import CONTROL, CROSSINGS, _A, _B, _C, _E, _P, compiled
+from native_model.vehicle.compiled_kernels import (CHUNK_END, DONE, _floating_motion_into, _hold_couplers, _n_dof,
+                                                   _point_motion, _spring_damper_force_into, _vintegrate, _vrhs)
+from native_model.vehicle.compiled_simulation import (CONTROL, _A, _B, _C, _E, _P, compiled, integrator_codes,
+                                                     start_loads)
+from native_model.denoc._spatial import skew
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.response import full_state
 from railcore.modal_energy import car_of
@@ -60,7 +62,6 @@ class _Car:
     model: VehicleModel
     index: np.ndarray  # its components in the trainset's state [q; q'; s]
     rows: list  # (row of ef, base preload (3), k (3), c (3), neighbour car, neighbour body, neighbour arm (3))
-    carbody: int
 
 
 def car_models(model: VehicleModel) -> list[_Car]:
@@ -112,8 +113,7 @@ def car_models(model: VehicleModel) -> list[_Car]:
         rows = [(len(own) + r, np.asarray(e.preload, float).copy(), np.asarray(e.k, float), np.asarray(e.c, float),
                  names.index(car_of(nb)), nb, np.ascontiguousarray(arm, dtype=float))
                 for r, (e, nb, arm) in enumerate(cross)]
-        carbody = [i for i, p in enumerate(parts) if p.body.kind == "carbody"]
-        cars.append(_Car(c, sub, index, rows, carbody[0] if carbody else -1))
+        cars.append(_Car(c, sub, index, rows))
     for car in cars:  # the neighbour's body as an index of its own sub-model
         car.rows = [(r, f0, k, cc, nc, cars[nc].model.index(nb), arm) for r, f0, k, cc, nc, nb, arm in car.rows]
     return cars
@@ -122,8 +122,7 @@ def car_models(model: VehicleModel) -> list[_Car]:
 def _point_stiffness(arm, k):
     """The 6 x 6 stiffness [moment; force] over [rotation; translation] of a spring k (3, per
     axis) at body arm ``arm`` (m): G^T diag(k) G with G = [-skew(arm), I] (small motions)."""
-    sk = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]], [-arm[1], arm[0], 0.0]])
-    G = np.hstack([-sk, np.eye(3)])
+    G = np.hstack([-skew(arm), np.eye(3)])
     return G.T @ np.diag(k) @ G
 
 
@@ -153,28 +152,15 @@ def coupling_rate(model: VehicleModel) -> tuple[float, float]:
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _held_preload(bi, bf, state, b, arm, f0, k, c, out):
     """Eq. (P1) into ``out`` (3): f_0 + k o u + c o u' of the point at body-axes ``arm`` of the
-    floating body ``b`` (a carbody) of the compiled model (bi, bf) at ``state`` = [q; q'; ...].
-    u, u' (eq. V4) by the kernel's kinematics: the carbody loop of
-    :func:`~native_model.vehicle.compiled_kernels._vkinematics_t` (its floating pose) and its
-    ``_point_motion``, without the wheelsets' linkage solve."""
-    n = 0
-    for i in range(bi.shape[0]):
-        n += bi[i, 2]
-    th, thd = np.zeros(6), np.zeros(6)
-    off = bi[b, 1]
-    for j in range(bi[b, 2]):  # locked joints stay at the reference (eq. V3)
-        th[bi[b, 4 + j]] = state[off + j]
-        thd[bi[b, 4 + j]] = state[n + off + j]
-    R, E, om = np.empty((1, 3, 3)), np.empty((3, 3)), np.empty((1, 3))
-    _floating_pose_into(th, thd, R[0], E, om[0])
-    dc, cd = np.empty((1, 3)), np.empty((1, 3))
-    for i in range(3):
-        dc[0, i] = (bf[b, 4 + i] + th[i]) - bf[b, 4 + i]
-        cd[0, i] = thd[i]
-    r, u, v = np.empty(3), np.empty(3), np.empty(3)
+    floating body ``b`` (a carbody) of the compiled model (bi, bf) at ``state`` = [q; q'; ...]:
+    law (A1) with the lower end at rest. u, u' (eq. V4) by the kernel's kinematics of a floating
+    body (its pose and ``_point_motion``), without the wheelsets' linkage solve."""
+    th, thd, E = np.empty(6), np.empty(6), np.empty((3, 3))
+    R, om, dc, cd = np.empty((1, 3, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3))
+    _floating_motion_into(bi, bf, state, _n_dof(bi), b, th, thd, E, R[0], om[0], dc[0], cd[0])
+    r, u, v, rest = np.empty(3), np.empty(3), np.empty(3), np.zeros(3)
     _point_motion(dc, R, om, cd, 0, arm, r, u, v)
-    for i in range(3):
-        out[i] = f0[i] + k[i] * u[i] + c[i] * v[i]
+    _spring_damper_force_into(f0, k, c, rest, u, rest, v, out)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -233,8 +219,6 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
     RuntimeError
         A car's integrator stopped (non-finite, step collapse, left its table, climbed).
     """
-    if crossing not in CROSSINGS:
-        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
     if not (t_end > 0.0 and h_factor > 0.0 and iterations >= 0):
         raise ValueError(f"t_end, h_factor must be positive and iterations >= 0, got {t_end!r}, {h_factor!r}, "
                          f"{iterations!r}")
@@ -259,12 +243,12 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
     runs = []
     for car in cars:
         cv = compiled(car.model)
+        crossing_code, solve = integrator_codes(cv, crossing, loads)
         st = np.ascontiguousarray(s_full[car.index])
         runs.append(dict(cv=cv, M=_shared_arrays(cv.arrays, [r["M"] for r in runs]), state=st,
-                         regions=cv.regions(st[:car.model.n_dof]),
-                         guess=np.ascontiguousarray(np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2)),
+                         regions=cv.regions(st[:car.model.n_dof]), guess=start_loads(cv),
                          carry=np.array([1e-4, 0.0, 0.0]), counters=np.zeros(6, np.int64), f0=np.empty(st.size),
-                         h=min(1e-4, H), solve=(2 if loads == "fast" else 1) if cv.loads_iterate else 0,
+                         h=min(1e-4, H), solve=solve,
                          group=np.zeros(st.size, np.int64), n=car.model.n_dof, T=cv.track_arrays(None),
                          out=np.empty((3, st.size)), where=np.zeros(1, np.int64)))
     for car, run in zip(cars, runs):
@@ -309,7 +293,7 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
                         run["state"], t, T1, h, run["regions"], V0, 0.0, float(rtol), float(atol), t_out, out,
                         n_done, -1.0, -1.0, int(chunk_steps), run["M"], run["solve"], _A, _B, _C, _E, _P,
                         run["counters"], run["carry"], run["guess"], run["f0"], run["where"], T,
-                        run["group"], 1, CROSSINGS.index(crossing), CONTROL, run["rows"], run["hold"], T0)
+                        run["group"], 1, crossing_code, CONTROL, run["rows"], run["hold"], T0)
                     macro_calls += 1
                     if code != CHUNK_END:
                         break
