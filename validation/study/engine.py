@@ -93,7 +93,7 @@ def batch_sizes(n_missing: int, n_workers: int, largest: int = MAX_AUTO_BATCH) -
     smallest = max(1, math.ceil(n_missing / (64 * w)))
     sizes, left = [], int(n_missing)
     while left > 0:
-        size = min(left, largest, max(smallest, math.ceil(left / (8 * w))))
+        size = min(left, largest, max(smallest, auto_batch_size(left, w, largest)))
         sizes.append(size)
         left -= size
     return sizes
