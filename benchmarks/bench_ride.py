@@ -67,11 +67,6 @@ OUTPUT_PERIOD = 2e-3  # s, derived outputs / Exudyn sensors
 QUANTITIES = ("N_MV", "EN 14363", *(f"NRMS {s}" for s in SIGNALS))
 
 
-def worst_ratio(a) -> float:
-    """The largest EN 14363 ratio (rms / limit) of an assessment, normal and simplified methods."""
-    return max(c.ratio for c in (*a.normal, *a.simplified))
-
-
 class RowStore:
     """Finished runs of part (b) in a directory: ``rows.json`` (key -> row) and ``<n>.npz`` (the run's
     time and :data:`SIGNALS`); None keeps them in memory only. Each ``put`` re-reads the file first,
@@ -127,7 +122,7 @@ def _row_of(response, assessment, cpu: float, wall: float, t_skip: float, stats:
     t = np.asarray(response.t)
     keep = t >= t_skip
     series = {"t": t[keep], **{s: np.asarray(response.series(s))[keep] for s in SIGNALS}}
-    row = {"N_MV": float(assessment.N_MV), "EN 14363": worst_ratio(assessment), "cpu_s": float(cpu),
+    row = {"N_MV": float(assessment.N_MV), "EN 14363": assessment.worst_ratio, "cpu_s": float(cpu),
            "wall_s": float(wall), "load": os.getloadavg()[0], "git": _git_head(),
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "stats": stats}
     return row, series
@@ -381,7 +376,7 @@ def main(argv=None) -> int:
                   f"{s.get('wall_time_s', float('nan')):.2f} s + derived outputs "
                   f"{s.get('derived_wall_time_s', float('nan')):.2f} s wall; {t_end / cpu:.2f} x real time on CPU "
                   f"(target >= 10: {'PASS' if t_end / cpu >= 10 else 'MISS'}), {t_end / med:.2f} x on wall; "
-                  f"N_MV {a.N_MV:.6f}, EN 14363 worst ratio {worst_ratio(a):.6f}; load {os.getloadavg()[0]:.2f}",
+                  f"N_MV {a.N_MV:.6f}, EN 14363 worst ratio {a.worst_ratio:.6f}; load {os.getloadavg()[0]:.2f}",
                   flush=True)
             print(f"    evaluations {s.get('nfev', '?')}, accepted / rejected steps {s.get('accepted_steps', '?')} / "
                   f"{s.get('rejected_steps', '?')}, crossings {s.get('breakpoint_crossings', '?')}, cut-backs "
@@ -393,7 +388,7 @@ def main(argv=None) -> int:
                 continue
             a = rows[rtol]
             print(f"  accuracy rtol {rtol:g} vs {args.reference_rtol:g}: N_MV {a.N_MV / ref.N_MV - 1:+.2e}, worst "
-                  f"EN 14363 ratio {worst_ratio(a) / worst_ratio(ref) - 1:+.2e}")
+                  f"EN 14363 ratio {a.worst_ratio / ref.worst_ratio - 1:+.2e}")
     if args.skip_exudyn:
         return 0
     return exudyn_part(args, case, model, track, V, rtols, native, settings)

@@ -34,11 +34,6 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 
-def worst_ratio(a) -> float:
-    """The largest EN 14363 ratio (rms / limit) of an assessment, normal and simplified methods."""
-    return max(c.ratio for c in (*a.normal, *a.simplified))
-
-
 def parse_options(text: str) -> dict:
     """``"a=1,b=x"`` -> {"a": 1, "b": "x"} (numbers as float, else strings); ``""`` -> {}."""
     out = {}
@@ -103,7 +98,7 @@ def main(argv=None) -> int:
         r, cpu = run(args.reference_rtol, {})
         a = assess_run(r, V, case.vehicle, settings)
         ref = {"rtol": args.reference_rtol, "length": args.length, "case": case.name, "N_MV": a.N_MV,
-               "worst": worst_ratio(a), "cpu": cpu, "nfev": r.stats["nfev"]}
+               "worst": a.worst_ratio, "cpu": cpu, "nfev": r.stats["nfev"]}
         if args.reference_json:
             with open(args.reference_json, "w") as fh:
                 json.dump(ref, fh)
@@ -123,7 +118,7 @@ def main(argv=None) -> int:
             print(f"{rtol:6.0e} {name:>28} {s['nfev']:8d} {s['accepted_steps']:6d}/{s['rejected_steps']:<6d} "
                   f"{s['breakpoint_crossings']:6d} {s['cut_backs']:5d} {s['load_passes_per_evaluation']:6.2f} "
                   f"{cpu:6.2f} {s['wall_time_s']:6.2f} {s['derived_wall_time_s']:5.2f} {t_end / cpu:5.2f} "
-                  f"{a.N_MV / ref['N_MV'] - 1:+9.1e} {worst_ratio(a) / ref['worst'] - 1:+9.1e}  "
+                  f"{a.N_MV / ref['N_MV'] - 1:+9.1e} {a.worst_ratio / ref['worst'] - 1:+9.1e}  "
                   + " ".join(f"{c:.2f}" for c in cpus), flush=True)
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} at the end")
     return 0

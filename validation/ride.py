@@ -271,6 +271,12 @@ class RunAssessment:
         return max((p.N_MV for p in self.comfort), default=None)
 
     @property
+    def worst_ratio(self) -> float | None:
+        """The largest EN 14363 ratio (sliding r.m.s. over its limit) of the normal and the
+        simplified method (None when neither is assessed)."""
+        return max((c.ratio for c in (*self.normal, *self.simplified)), default=None)
+
+    @property
     def wz_max(self) -> float | None:
         """The largest block Wz of any point and direction."""
         return max((max(p.wz_lateral[1], p.wz_vertical[1]) for p in self.comfort), default=None)

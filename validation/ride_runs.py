@@ -327,7 +327,7 @@ def speed_line(r: SpeedResult) -> str:
         return f"{head}: FAILED: {r.failure.describe()}{' [stored]' if r.stored else f' (after {r.wall_time:.1f} s)'}"
     a = r.assessment
     nmv = "-" if a.N_MV is None else f"{a.N_MV:.3f}"
-    worst = max((c.ratio for c in (*a.normal, *a.simplified)), default=float("nan"))
+    worst = float("nan") if a.worst_ratio is None else a.worst_ratio
     return f"{head}: N_MV {nmv}, EN 14363 worst ratio {worst:.3f}{tail}"
 
 
