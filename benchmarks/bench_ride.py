@@ -4,6 +4,7 @@ native (compiled) against Exudyn (benchmarks/README.md, "bench_ride.py").
     .venv/bin/python benchmarks/bench_ride.py                      # ~2 min native + ~45 CPU min Exudyn
     .venv/bin/python benchmarks/bench_ride.py --skip-exudyn        # the native part only
     .venv/bin/python benchmarks/bench_ride.py --skip-exudyn --rtols 1e-2,1e-3,1e-4,1e-6 --reference-rtol 1e-8
+    .venv/bin/python benchmarks/bench_ride.py --skip-exudyn --rtols 1e-3 --option crossing=redo,loads=plain --option ""
     .venv/bin/python benchmarks/bench_ride.py --out DIR --skip-native --exudyn-only --exudyn-steps 1.25e-4 &
     .venv/bin/python benchmarks/bench_ride.py --out DIR --skip-native --exudyn-only --exudyn-steps 1e-3,5e-4,2.5e-4
     .venv/bin/python benchmarks/bench_ride.py --out DIR --skip-native --rtols 1e-2,1e-3,1e-4,1e-6  # the table
@@ -19,7 +20,11 @@ rtol x 1e-3 throughout, single-threaded (OMP/MKL/OpenBLAS/NUMBA threads 1). Per 
 and CPU time (``time.process_time``), the integrator's counts (evaluations, accepted / rejected
 steps, crossings, cut-backs, normal-load passes per evaluation), the real-time factor on CPU
 (simulated / CPU s) against the issue's target of 10, and the accuracy: N_MV and the largest EN 14363
-ratio against the reference run's.
+ratio against the reference run's. Each ``--option`` (keyword=value of
+:func:`native_model.vehicle.compiled_simulation.simulate_compiled`, e.g. ``crossing=redo``,
+``loads=plain``, several of one variant joined by commas; ``""``: the defaults; none given: the
+defaults only) is one variant of the integrator timed at each rtol, so that a setting and its exact
+twin are measured in the same run; the reference always runs with the defaults.
 (b) Exudyn at the same accuracy: over the first ``--exudyn-length`` m (default 1000 m: 18 s at
 200 km/h, three 5-s blocks of N_MV after the fade-in) of the same track, each formulation's own
 discretization error against its own converged run: the native at each of ``--rtols`` against
@@ -277,6 +282,24 @@ def exudyn_part(args, case, model, track, V, rtols, native, settings) -> int:
     return 0
 
 
+def parse_options(text: str) -> dict:
+    """``"a=1,b=x"`` -> {"a": 1.0, "b": "x"} (numbers as float, else strings); ``""`` -> {}."""
+    out = {}
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        if "=" not in item:
+            raise ValueError(f"--option: keyword=value, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            out[k.strip()] = v.strip()
+    return out
+
+
+def _option_name(opts: dict) -> str:
+    return ",".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in opts.items()) or "defaults"
+
+
 def _floats(p, text: str, name: str) -> list[float]:
     try:
         out = [float(x) for x in text.split(",") if x.strip()]
@@ -313,8 +336,15 @@ def main(argv=None) -> int:
                         "railhunt ride runs)")
     p.add_argument("--reference-rtol", type=float, default=1e-8,
                    help="the native reference's rtol, run once (default 1e-8); atol = rtol x 1e-3 throughout")
+    p.add_argument("--option", action="append", default=None,
+                   help="part (a): one integrator variant, simulate_compiled keyword=value[,keyword=value] "
+                        "(repeatable; \"\" for the defaults)")
     args = p.parse_args(argv)
     rtols = _floats(p, args.rtols, "--rtols")
+    try:
+        variants = [parse_options(o) for o in (args.option or [""])]
+    except ValueError as exc:
+        p.error(str(exc))
     args.exudyn_steps = _floats(p, args.exudyn_steps, "--exudyn-steps")
     if not args.reference_rtol > 0.0:
         p.error(f"--reference-rtol: a positive number, got {args.reference_rtol!r}")
@@ -326,8 +356,10 @@ def main(argv=None) -> int:
     if not args.skip_exudyn and not 0.0 < args.exudyn_length <= args.length:
         p.error(f"--exudyn-length: in (0, --length = {args.length:g}] m, got {args.exudyn_length:g}")
 
+    from native_model.vehicle.compiled_dynamics import kernel_track
+    from native_model.vehicle.compiled_simulation import simulate_compiled
     from native_model.vehicle.model import vehicle_model
-    from native_model.vehicle.simulation import VehicleSimulationError, simulate
+    from native_model.vehicle.simulation import VehicleSimulationError
     from railcore.case_file import load_case
     from railcore.track_input import wheelset_arms
     from validation.ride import RideSettings, assess_run
@@ -341,10 +373,12 @@ def main(argv=None) -> int:
     # skip until the last wheelset is past the 20 m fade-in
     settings = RideSettings(t_skip=(20.0 - float(wheelset_arms(model.assembly).min())) / V)
 
-    def native(rtol, length_t=t_end, gauge_pose="pair"):
+    def native(rtol, length_t=t_end, gauge_pose="pair", options=None):
+        """The run of ``simulate(..., engine="compiled")`` (what ``railhunt ride`` runs), with the
+        integrator's ``options`` passed on."""
         t0, c0 = time.perf_counter(), time.process_time()
-        r = simulate(model, V, t_end=length_t, output_period=OUTPUT_PERIOD, rtol=rtol, atol=rtol * 1e-3,
-                     engine="compiled", track=track.track, gauge_pose=gauge_pose)
+        r = simulate_compiled(model, V, t_end=length_t, output_period=OUTPUT_PERIOD, rtol=rtol, atol=rtol * 1e-3,
+                              track=kernel_track(model, track.track, gauge_pose, "material"), **(options or {}))
         return r, time.perf_counter() - t0, time.process_time() - c0
 
     print(f"railhunt ride benchmark: {case.name}, {track.irregularity.source}, {args.length:g} m at "
@@ -357,23 +391,28 @@ def main(argv=None) -> int:
         print(f"(a) native, compiled engine, single-threaded; reference rtol {args.reference_rtol:g} "
               f"(atol = rtol x 1e-3)")
         rows = {}
-        for rtol in sorted(set(rtols) | {args.reference_rtol}, reverse=True):
+        # each rtol of --rtols with each variant, --repeats times; the reference (defaults) once unless timed
+        runs = [(rtol, opts) for rtol in sorted(set(rtols) | {args.reference_rtol}, reverse=True)
+                for opts in (variants if rtol in rtols else [{}])]
+        if (args.reference_rtol, {}) not in runs:
+            runs.append((args.reference_rtol, {}))
+        for rtol, opts in runs:
             walls, cpus = [], []
             for _ in range(args.repeats if rtol in rtols else 1):
                 try:
-                    r, wall, cpu = native(rtol)
+                    r, wall, cpu = native(rtol, options=opts)
                 except VehicleSimulationError as exc:  # the car leaves its table: no benchmark at this speed
-                    print(f"  rtol {rtol:g}: FAILED ({exc.kind}): {exc}")
+                    print(f"  rtol {rtol:g}, {_option_name(opts)}: FAILED ({exc.kind}): {exc}")
                     return 1
                 walls.append(wall)
                 cpus.append(cpu)
             a = assess_run(r, V, case.vehicle, settings)
-            rows[rtol] = a
+            rows[rtol, _option_name(opts)] = a
             med, cpu = statistics.median(walls), statistics.median(cpus)
             s = r.stats
-            print(f"  rtol {rtol:g}: wall {med:.2f} s, CPU {cpu:.2f} s (medians of {len(walls)}: wall "
-                  f"{', '.join(f'{w:.2f}' for w in walls)}; CPU {', '.join(f'{c:.2f}' for c in cpus)}), integration "
-                  f"{s.get('wall_time_s', float('nan')):.2f} s + derived outputs "
+            print(f"  rtol {rtol:g}, {_option_name(opts)}: wall {med:.2f} s, CPU {cpu:.2f} s (medians of {len(walls)}: "
+                  f"wall {', '.join(f'{w:.2f}' for w in walls)}; CPU {', '.join(f'{c:.2f}' for c in cpus)}), "
+                  f"integration {s.get('wall_time_s', float('nan')):.2f} s + derived outputs "
                   f"{s.get('derived_wall_time_s', float('nan')):.2f} s wall; {t_end / cpu:.2f} x real time on CPU "
                   f"(target >= 10: {'PASS' if t_end / cpu >= 10 else 'MISS'}), {t_end / med:.2f} x on wall; "
                   f"N_MV {a.N_MV:.6f}, EN 14363 worst ratio {a.worst_ratio:.6f}; load {os.getloadavg()[0]:.2f}",
@@ -382,13 +421,12 @@ def main(argv=None) -> int:
                   f"{s.get('rejected_steps', '?')}, crossings {s.get('breakpoint_crossings', '?')}, cut-backs "
                   f"{s.get('cut_backs', '?')}, load passes per evaluation "
                   f"{s.get('load_passes_per_evaluation', float('nan')):.3f}", flush=True)
-        ref = rows[args.reference_rtol]
-        for rtol in rtols:
-            if rtol == args.reference_rtol:
+        ref = rows[args.reference_rtol, _option_name({})]
+        for (rtol, name), a in rows.items():
+            if (rtol, name) == (args.reference_rtol, _option_name({})):
                 continue
-            a = rows[rtol]
-            print(f"  accuracy rtol {rtol:g} vs {args.reference_rtol:g}: N_MV {a.N_MV / ref.N_MV - 1:+.2e}, worst "
-                  f"EN 14363 ratio {a.worst_ratio / ref.worst_ratio - 1:+.2e}")
+            print(f"  accuracy rtol {rtol:g}, {name} vs {args.reference_rtol:g}: N_MV {a.N_MV / ref.N_MV - 1:+.2e}, "
+                  f"worst EN 14363 ratio {a.worst_ratio / ref.worst_ratio - 1:+.2e}")
     if args.skip_exudyn:
         return 0
     return exudyn_part(args, case, model, track, V, rtols, native, settings)
