@@ -32,7 +32,6 @@ import functools
 import math
 import sys
 import weakref
-from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -51,6 +50,7 @@ from railcore.creep.contact_coefficients import CREEP_COEFFICIENT_MODES
 from railcore.creep.saturation import SATURATION_LAWS
 from railcore.flange import COOPERRIDER_FLANGE_CLEARANCE, COOPERRIDER_FLANGE_STIFFNESS
 from railcore.errors import CaseError, ModelError
+from railcore.identity_cache import IdentityCache
 from railcore.parameters import (
     GRAVITY,
     ConicalProfile,
@@ -399,25 +399,13 @@ def _profiles(source: str, data: Mapping[str, Any], r_0: float, base_dir: Path,
     # caches them by path, size and modification time), so a pair of the same profile objects, table
     # settings, layout and wear is the pair built before: a study's every sample would otherwise
     # place, hash and check the same contact table again (with_parameters reads the whole case).
-    key = (id(wheel), wheel_path, id(rail), rail_path, r_0, hollow, tuple(sorted(p.items())))
-    try:
-        hit = _PAIRS.get(key)
-    except TypeError:  # a value that is not hashable: built, not kept
-        return _new_profiles(source, p, r_0, wheel, wheel_path, rail, rail_path, hollow, hollow_where)
-    if hit is not None and hit[0] is wheel and hit[1] is rail:
-        _PAIRS.move_to_end(key)
-        return hit[2]
-    profiles = _new_profiles(source, p, r_0, wheel, wheel_path, rail, rail_path, hollow, hollow_where)
-    _PAIRS[key] = (wheel, rail, profiles)  # the profiles kept alive with their ids
-    while len(_PAIRS) > _PAIRS_SIZE:
-        _PAIRS.popitem(last=False)
-    return profiles
+    return _PAIRS.get((wheel, rail), (wheel_path, rail_path, r_0, hollow, tuple(sorted(p.items()))),
+                      lambda: _new_profiles(source, p, r_0, wheel, wheel_path, rail, rail_path, hollow, hollow_where))
 
 
-#: :func:`_profiles`' pairs built in this process (most recent last), by the profile objects (their ids,
-#: kept alive in the entry), paths, r_0, wear and the [profiles] values: see :func:`_profiles`
-_PAIRS: "OrderedDict[tuple, tuple]" = OrderedDict()
-_PAIRS_SIZE = 64
+#: :func:`_profiles`' pairs built in this process, by the profile objects (by identity), paths, r_0,
+#: wear and the [profiles] values: see :func:`_profiles`
+_PAIRS = IdentityCache(64, "railcore.case_file profile pairs")
 
 
 def _new_profiles(source: str, p: dict, r_0: float, wheel, wheel_path: str, rail, rail_path: str, hollow: tuple,

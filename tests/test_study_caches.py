@@ -31,13 +31,12 @@ def changed(section, key, value):
 
 def fresh(data, **kw):
     """The case read with the pair cache empty (what the reader built before the cache)."""
-    saved = dict(case_file._PAIRS)
+    saved = case_file._PAIRS.snapshot()
     case_file._PAIRS.clear()
     try:
         return case_from_mapping(data, "p.toml", **kw)
     finally:
-        case_file._PAIRS.clear()
-        case_file._PAIRS.update(saved)
+        case_file._PAIRS.restore(saved)
 
 
 def test_profile_pair_reused_for_the_same_inputs_and_rebuilt_for_changed_ones():
@@ -146,3 +145,40 @@ def test_wheelset_on_a_known_pair_reuses_its_contact_part_and_equals_its_own_bui
     # a changed mass and stiffness are in the reused model (not the known one's)
     assert b.case.wheelset.m_w == 1.05 * a.case.wheelset.m_w and b.chain.links[4].mass == b.case.wheelset.m_w
     assert b.case.primary.k_y_p == 0.8e6 != a.case.primary.k_y_p
+
+
+def test_identity_cache_is_a_bounded_lru_keyed_on_identity_and_values():
+    from railcore.identity_cache import IdentityCache
+
+    cache = IdentityCache(2, "test")
+    a, a_twin, b = [1.0], [1.0], [2.0]  # a_twin == a but another object
+    calls = []
+
+    def build(tag):
+        return lambda: calls.append(tag) or tag
+
+    assert cache.get((a,), ("x", 1), build("a1")) == "a1"
+    assert cache.get((a,), ("x", 1), build("again")) == "a1"  # hit: same object, equal values
+    assert cache.get((a_twin,), ("x", 1), build("twin")) == "twin"  # an equal object is not the same one
+    assert cache.get((a,), ("x", 2), build("a2")) == "a2"  # another value; evicts the least recent (a, 1)
+    assert len(cache) == 2 and calls == ["a1", "twin", "a2"]
+    assert cache.get((a,), ("x", 1), build("a1 rebuilt")) == "a1 rebuilt"  # evicted, so rebuilt
+    assert cache.get((a,), ("x", 2), build("no")) == "a2"  # kept: that rebuild evicted the twin
+    assert cache.get((a_twin,), ("x", 1), build("twin rebuilt")) == "twin rebuilt"  # evicted
+    # an unhashable value is built every time and not kept
+    assert cache.get((b,), ([1],), build("u1")) == "u1" and cache.get((b,), ([1],), build("u2")) == "u2"
+    assert len(cache) == 2 and (cache.hits, cache.misses) == (2, 7)
+    # an entry keeps its objects alive, so a recycled id cannot alias another object
+    cache.clear()
+    cache.get((object(),), (), build("first"))
+    assert cache.get((object(),), (), build("second")) == "second"
+    with pytest.raises(ValueError, match="size must be >= 1"):
+        IdentityCache(0)
+
+
+def test_profile_pairs_and_pair_models_share_the_identity_cache_type():
+    from native_model.vehicle import model as vm
+    from railcore.identity_cache import IdentityCache
+
+    assert isinstance(case_file._PAIRS, IdentityCache) and isinstance(vm._PAIR_MODELS, IdentityCache)
+    assert case_file._PAIRS.size == vm._PAIR_MODELS.size == 64

@@ -20,6 +20,7 @@ from native_model.vehicle.wheelset_linkage import free_coordinates, side_creep, 
 from native_model.wheelset.mechanism import FRAME_LINK, wheelset_chain
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ModelError
+from railcore.identity_cache import IdentityCache
 from railcore.parameters import GRAVITY, SpeedRange, SuspendedWheelsetCase, WheelRailProfiles
 from railcore.vehicle import SidedWheelProfiles, Vehicle, VehicleCase, vehicle_of_suspended_wheelset
 from railcore.vehicle_assembly import WHEELSET, Body, MaxwellDamper, SpringDamper, VehicleAssembly, assemble
@@ -150,9 +151,9 @@ def _shared_submodel(vehicle: Vehicle, j: int, kinematics: str, forces, speed, n
     return wm
 
 
-#: Wheelset sub-assemblies built in this process, by the id of their profile pair (kept alive in
-#: the entry) and their kinematics and contact-force model: the source of :func:`_on_known_pair`.
-_PAIR_MODELS: dict = {}
+#: Wheelset sub-assemblies built in this process, by their profile pair (by identity) and their
+#: kinematics and contact-force model: the source of :func:`_on_known_pair`.
+_PAIR_MODELS = IdentityCache(64, "native_model.vehicle.model wheelsets on known pairs")
 
 
 def _on_known_pair(vehicle: Vehicle, j: int, kinematics: str, forces, speed, name: str):
@@ -172,18 +173,16 @@ def _on_known_pair(vehicle: Vehicle, j: int, kinematics: str, forces, speed, nam
     w = vehicle.wheelset(j)
     if not isinstance(w.profile, (WheelRailProfiles, SidedWheelProfiles)) or forces.creep_coefficients == "hertz":
         return wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
-    key = (id(w.profile), kinematics, forces)
-    try:
-        hit = _PAIR_MODELS.get(key)
-    except TypeError:  # an unhashable force model: built whole
-        return wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
-    if hit is None or hit[0] is not w.profile:
-        wm = wheelset_submodel(vehicle, j, kinematics, forces, speed, name)
-        if len(_PAIR_MODELS) >= 64:
-            _PAIR_MODELS.clear()
-        _PAIR_MODELS[key] = (w.profile, wm)
-        return wm
-    return replace(hit[1], case=wheelset_subcase(vehicle, j, kinematics, speed, name), chain=wheelset_chain(w),
+    fresh = []
+
+    def build():
+        fresh.append(wheelset_submodel(vehicle, j, kinematics, forces, speed, name))
+        return fresh[0]
+
+    known = _PAIR_MODELS.get((w.profile,), (kinematics, forces), build)
+    if fresh:  # built now, whole (kept unless the force model cannot be hashed): the wheelset's own
+        return fresh[0]
+    return replace(known, case=wheelset_subcase(vehicle, j, kinematics, speed, name), chain=wheelset_chain(w),
                    side_creep=side_creep(vehicle, j))
 
 
