@@ -182,3 +182,73 @@ def test_profile_pairs_and_pair_models_share_the_identity_cache_type():
 
     assert isinstance(case_file._PAIRS, IdentityCache) and isinstance(vm._PAIR_MODELS, IdentityCache)
     assert case_file._PAIRS.size == vm._PAIR_MODELS.size == 64
+
+
+def _uneven_car_samples():
+    """The built-in car and two of its samples that change every wheelset's and frame's masses and
+    inertias (the profile pair, and so the wheelsets' kinematics objects, stay the base case's)."""
+    base = load_case("manchester_car")
+    changes = {}
+    for j, f in enumerate((1.03, 0.97, 1.05, 0.95), start=1):
+        for key in ("m_w", "I_x_w", "I_y_w", "I_z_w"):
+            changes[f"wheelset.w{j}.{key}"] = f * get_parameter(base, f"wheelset.w{j}.{key}")
+    for b, f in (("b1", 1.04), ("b2", 0.96)):
+        for key in ("m_b", "I_x_b", "I_z_b"):
+            changes[f"bogie.{b}.{key}"] = f * get_parameter(base, f"bogie.{b}.{key}")
+    changes["carbody.m_c"] = 1.02 * get_parameter(base, "carbody.m_c")
+    return base, with_parameters(base, changes)
+
+
+def test_mass_matrix_from_kept_pose_kinematics_equals_its_fresh_build_and_follows_the_inertias():
+    import numpy as np
+
+    from native_model.vehicle import part_jacobians as pj
+    from native_model.vehicle.model import vehicle_model
+
+    base, sample = _uneven_car_samples()
+    rng = np.random.default_rng(3)
+    models = [vehicle_model(base), vehicle_model(sample)]
+    assert models[1].parts[0].wheelset.kinematics is models[0].parts[0].wheelset.kinematics  # the kept key
+    blocks = {}
+    for model in models:
+        for q0 in (None, 1e-3 * rng.standard_normal(model.n_dof)):
+            M = pj.mass_matrix(model, q0)
+            x = np.zeros(model.n_dof) if q0 is None else q0
+            for part, s in zip(model.parts, model.slices().values()):
+                direct = pj._mass_block_direct(part, x[s])  # the exact twin, no kept kinematics
+                assert np.array_equal(M[s, s], direct), part.body.name  # entry by entry, bit for bit
+                assert np.array_equal(pj._mass_block(part, x[s]), direct), part.body.name
+                blocks.setdefault((part.body.name, q0 is None), []).append(direct)
+    # a changed mass or inertia changes its block though the pose kinematics are the kept ones
+    for (name, _), (a, b) in blocks.items():
+        assert not np.array_equal(a, b), name
+    hits = pj._POSES.hits
+    pj.mass_matrix(models[1])
+    assert pj._POSES.hits > hits  # the second model's blocks came from the kept kinematics
+
+
+def test_pose_kinematics_key_follows_the_pose_and_the_chain_geometry():
+    import numpy as np
+
+    from native_model.vehicle import part_jacobians as pj
+    from native_model.vehicle.model import vehicle_model
+
+    base = load_case("manchester_car")
+    model = vehicle_model(base)
+    wheelset = next(p for p in model.parts if p.is_wheelset)
+    frame = next(p for p in model.parts if not p.is_wheelset)
+    for part in (wheelset, frame):
+        k = len(part.free)
+        x0, x1 = np.zeros(k), np.full(k, 2e-3)
+        d0, N0, _ = pj._pose_kinematics(part, x0)
+        d1, N1, _ = pj._pose_kinematics(part, x1)
+        assert not np.array_equal(N0, N1) or not np.array_equal(d0.R, d1.R)  # another pose, other kinematics
+        assert np.array_equal(pj._mass_block(part, x1), pj._mass_block_direct(part, x1))
+    # a floating body moved (another chain geometry): its own kinematics, not the kept ones
+    higher = with_parameters(base, {"carbody.h_c": 1.1 * get_parameter(base, "carbody.h_c")})
+    c0 = model.part("c")
+    c1 = vehicle_model(higher).part("c")
+    assert pj._chain_geometry(c0.chain) != pj._chain_geometry(c1.chain)
+    x = np.full(len(c1.free), 1e-2)
+    assert pj._pose_kinematics(c0, x)[0] is not pj._pose_kinematics(c1, x)[0]
+    assert np.array_equal(pj._mass_block(c1, x), pj._mass_block_direct(c1, x))

@@ -12,9 +12,11 @@ stiffness.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
-from native_model.denoc import forward_kinematics, generalized_inertia
+from native_model.denoc import forward_kinematics, generalized_inertia, natural_orthogonal_complement
 from native_model.vehicle.equations_of_motion import (
     body_residual,
     body_state,
@@ -27,6 +29,7 @@ from native_model.vehicle.floating_chain import selection
 from native_model.vehicle.maxwell import damper_elongation, damper_rate
 from native_model.vehicle.model import VehicleModel
 from native_model.wheelset.equations_of_motion import joint_map
+from railcore.identity_cache import IdentityCache
 from railcore.linear_system import FirstOrderStates
 
 _H = 1e-30
@@ -54,9 +57,10 @@ def _base(model: VehicleModel, q0) -> np.ndarray:
     return q0
 
 
-def _mass_block(part, x0: np.ndarray) -> np.ndarray:
-    """S^T I S of one body at its pose x0: positions only (the generalized inertia does not depend on
-    the rates), the wheelset's N from its joint map used for I (the same product, not formed twice)."""
+def _mass_block_direct(part, x0: np.ndarray) -> np.ndarray:
+    """S^T I S of one body at its pose x0, its kinematics solved afresh: the exact twin of
+    :func:`_mass_block` (positions only: the generalized inertia does not depend on the rates; the
+    wheelset's N from its joint map used for I, the same product, not formed twice)."""
     if part.is_wheelset:
         free = list(part.free)
         q3 = np.zeros(3)
@@ -68,6 +72,54 @@ def _mass_block(part, x0: np.ndarray) -> np.ndarray:
     data = part.chain.create_data()
     forward_kinematics(part.chain, data, S @ x0)
     return S.T @ generalized_inertia(part.chain, data) @ S
+
+
+#: The pose kinematics of a body (its chain's workspace after forward kinematics, N and S) by what
+#: they depend on: the wheelset's kinematics object (by identity: the one object a vehicle model
+#: shares across a study's samples on a profile pair), the chain's geometry (joint types, axes,
+#: origins, mass centres), the free coordinates and the pose. Not the links' masses and inertias,
+#: which a study's samples change: :func:`_mass_block` rotates those at every call.
+_POSES = IdentityCache(256, "native_model.vehicle.part_jacobians pose kinematics")
+
+
+def _chain_geometry(chain) -> tuple:
+    return (chain.revolute.tobytes(), chain.axes.tobytes(), chain.origins.tobytes(), chain.coms.tobytes())
+
+
+def _pose_kinematics(part, x0: np.ndarray) -> tuple:
+    """(ChainData after forward kinematics, N, S) of one body at its pose x0, as
+    :func:`_mass_block_direct` computes them, kept in :data:`_POSES` (read only: not to be changed)."""
+    chain, free = part.chain, part.free
+    if part.is_wheelset:
+        def build():
+            q3 = np.zeros(3)
+            q3[list(free)] = x0
+            _, data, N, S = joint_map(part.wheelset, q3)
+            return data, N, S[:, list(free)]
+
+        return _POSES.get((part.wheelset.kinematics,), ("wheelset", _chain_geometry(chain), free, x0.tobytes()),
+                          build)
+
+    def build():
+        S = selection(free)
+        data = chain.create_data()
+        forward_kinematics(chain, data, S @ x0)
+        return data, natural_orthogonal_complement(chain, data), S
+
+    return _POSES.get((), ("floating", _chain_geometry(chain), free, x0.tobytes()), build)
+
+
+def _mass_block(part, x0: np.ndarray) -> np.ndarray:
+    """S^T I S of one body at its pose x0 (kg, kg m^2): its pose kinematics kept
+    (:func:`_pose_kinematics`), its links' inertias rotated into the world as forward kinematics
+    does (R I R^T, the same products), so that the block is :func:`_mass_block_direct`'s bit for bit."""
+    data, N, S = _pose_kinematics(part, x0)
+    chain = part.chain
+    own = copy.copy(data)  # the kept positions, this chain's own inertias
+    own.inertia_world = np.zeros_like(data.inertia_world)
+    for k, link in enumerate(chain.links):
+        own.inertia_world[k] = data.R[k] @ link.inertia @ data.R[k].T
+    return S.T @ generalized_inertia(chain, own, N) @ S
 
 
 def _mass_key(part, x0: np.ndarray, reprs: dict | None = None):
