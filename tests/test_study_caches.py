@@ -252,3 +252,47 @@ def test_pose_kinematics_key_follows_the_pose_and_the_chain_geometry():
     x = np.full(len(c1.free), 1e-2)
     assert pj._pose_kinematics(c0, x)[0] is not pj._pose_kinematics(c1, x)[0]
     assert np.array_equal(pj._mass_block(c1, x), pj._mass_block_direct(c1, x))
+
+
+def test_packed_wheelset_tables_are_kept_per_table_and_flange_and_equal_a_fresh_pack():
+    import numpy as np
+
+    from native_model.vehicle.model import vehicle_model
+    from native_model.wheelset import compiled_dynamics as wc
+    from railcore.contact_model import ContactForceModel
+    from railcore.flange import FlangeContact
+
+    base, sample = _uneven_car_samples()
+    fields = ("breakpoints", "reg_interval", "edges", "reg_flange", "origin", "coef")
+
+    def packed(wm):
+        cw = wc.compile_wheelset(wm)
+        return [getattr(cw, k) for k in fields], cw.params
+
+    def fresh(wm):
+        fl = wm.forces.flange
+        return list(wc._pack_tables(wm.kinematics, wm.creep_table, fl))
+
+    flanged = ContactForceModel(flange=FlangeContact())
+    narrower = ContactForceModel(flange=FlangeContact(clearance=0.8 * FlangeContact().clearance))
+    runs = {}
+    for name, case, forces in (("base", base, None), ("sample", sample, None), ("flange", base, flanged),
+                               ("narrower", base, narrower)):
+        wm = vehicle_model(case, forces=forces).parts[0].wheelset
+        got, params = packed(wm)
+        again, _ = packed(wm)
+        assert all(a is not b for a, b in zip(got, again))  # each packed wheelset has its own arrays
+        for k, a, b in zip(fields, got, fresh(wm)):  # bit for bit the packing done afresh
+            assert np.array_equal(a, b) and a.dtype == b.dtype and a.flags.c_contiguous, (name, k)
+        runs[name] = (wm, got, params)
+    # the sample's wheelset: the same table (a hit), its own masses in params
+    assert runs["sample"][0].kinematics is runs["base"][0].kinematics
+    assert not np.array_equal(runs["sample"][2], runs["base"][2])
+    # on the very same table, a flange cuts the regions and its clearance moves the cuts: other packings
+    from dataclasses import replace
+
+    wm = runs["base"][0]
+    cuts = [wc.compile_wheelset(replace(wm, forces=f)).breakpoints for f in (ContactForceModel(), flanged, narrower)]
+    assert cuts[1].size > cuts[0].size and cuts[1].size == cuts[2].size and not np.array_equal(cuts[1], cuts[2])
+    for f, got in zip((ContactForceModel(), flanged, narrower), cuts):
+        assert np.array_equal(got, wc._pack_tables(wm.kinematics, wm.creep_table, f.flange)[0])

@@ -51,6 +51,7 @@ from native_model.wheelset.profile_kinematics import _QUANTITIES, TabulatedProfi
 from native_model.wheelset.compiled_kernels import _dynamics, _heights
 from railcore.contact_law import LAW_IDS
 from railcore.errors import ContactTableRangeError, ModelError
+from railcore.identity_cache import IdentityCache
 
 #: saturation law names -> kernel codes (the one law's)
 _LAWS = LAW_IDS
@@ -140,8 +141,44 @@ def compile_wheelset(model) -> CompiledWheelset:
     if not isinstance(kin, TabulatedProfileKinematics):
         raise ModelError(f"the compiled wheelset needs tabulated profile contact; kinematics "
                          f"{type(kin).__name__} runs on the reference DeNOC path only")
-    edges, origin, coef = [], [], []
     creep = model.creep_table
+    case = model.case
+    w, p, f = case.wheelset, case.primary, model.forces
+    c = case.creep.coefficients
+    if c.f22 is None:
+        raise ModelError("the compiled wheelset needs the spin coefficient f22 (C33)")
+    fl = f.flange
+    packed = _TABLES.get((kin, creep), None if fl is None else (fl.clearance, fl.smoothing_width),
+                         lambda: _pack_tables(kin, creep, fl))
+    # copies: a packed wheelset's arrays are its own (the kept ones are shared by every wheelset on the table)
+    breakpoints, reg_interval, edges, reg_flange, origin, coef = (a.copy() for a in packed)
+    wf = 0.0 if fl is None else fl.smoothing_width
+    dl = 0.0 if fl is None else fl.clearance
+    params = np.array([
+        w.m_w, w.I_x_w, w.I_y_w, w.I_z_w, w.W,
+        p.k_x_p, p.k_y_p, p.k_z_p, p.c_x_p, p.c_y_p, p.c_z_p, p.d_p, model.z_ref,
+        c.f11, c.f12, c.f22, c.f33, model.rolling_radius or w.r_0,
+        _LAWS[f.saturation], f.mu,
+        0.0 if fl is None else 1.0, dl, 0.0 if fl is None else fl.stiffness, wf,
+        0.0 if creep is None else 1.0, 1.0 if creep is None else creep.N_ref,
+    ], dtype=float)
+    return CompiledWheelset(model=model, breakpoints=breakpoints, reg_interval=reg_interval, edges=edges,
+                            reg_flange=reg_flange, origin=origin, coef=coef, y_range=(kin.y_min, kin.y_max),
+                            params=params)
+
+
+#: :func:`_pack_tables` by the kinematics and creep-table objects (by identity: the contact table a
+#: vehicle model shares across a study's samples on one profile pair) and the flange's clearance and
+#: smoothing width (the region cuts): the splines of every wheelset on a table packed once.
+_TABLES = IdentityCache(64, "native_model.wheelset.compiled_dynamics packed tables")
+
+
+def _pack_tables(kin, creep, fl) -> tuple:
+    """(breakpoints, reg_interval, edges, reg_flange, origin, coef) of :class:`CompiledWheelset`:
+    what depends on the contact table ``kin`` (its splines), the creep table ``creep`` (None, or
+    its splines on the same nodes) and the flange ``fl`` (None or its clearance and smoothing
+    width), not on the wheelset's masses, suspension or creep coefficients."""
+    edges, origin, coef = [], [], []
     if creep is not None:  # its splines must share the contact functions' nodes (the same table)
         assert all(np.array_equal(a.x, b.x) for a, b in zip(kin.segments, creep.segments))
     segments = kin.segments if creep is None else [
@@ -154,12 +191,6 @@ def compile_wheelset(model) -> CompiledWheelset:
         origin.extend(seg.x[:n])
         coef.extend(np.transpose(seg.c, (1, 0, 2)))
     edges = np.array(edges, float)
-    case = model.case
-    w, p, f = case.wheelset, case.primary, model.forces
-    c = case.creep.coefficients
-    if c.f22 is None:
-        raise ModelError("the compiled wheelset needs the spin coefficient f22 (C33)")
-    fl = f.flange
     # the spline nodes are not breakpoints: the contact functions are C2 there, and restarting at
     # each node was measured to cost more steps than it saves (75e3 against 49e3 evaluations for
     # 10 s of S1002 hunting at rtol 1e-6)
@@ -180,18 +211,8 @@ def compile_wheelset(model) -> CompiledWheelset:
     wf = 0.0 if fl is None else fl.smoothing_width
     dl = 0.0 if fl is None else fl.clearance
     reg_flange = np.array([[_flange_branch(m - dl, wf), _flange_branch(-m - dl, wf)] for m in mid], np.int64)
-    params = np.array([
-        w.m_w, w.I_x_w, w.I_y_w, w.I_z_w, w.W,
-        p.k_x_p, p.k_y_p, p.k_z_p, p.c_x_p, p.c_y_p, p.c_z_p, p.d_p, model.z_ref,
-        c.f11, c.f12, c.f22, c.f33, model.rolling_radius or w.r_0,
-        _LAWS[f.saturation], f.mu,
-        0.0 if fl is None else 1.0, dl, 0.0 if fl is None else fl.stiffness, wf,
-        0.0 if creep is None else 1.0, 1.0 if creep is None else creep.N_ref,
-    ], dtype=float)
-    return CompiledWheelset(model=model, breakpoints=breakpoints, reg_interval=reg_interval, edges=edges,
-                            reg_flange=reg_flange, origin=np.array(origin, float),
-                            coef=np.ascontiguousarray(np.array(coef, float)),
-                            y_range=(kin.y_min, kin.y_max), params=params)
+    return (breakpoints, reg_interval, edges, reg_flange, np.array(origin, float),
+            np.ascontiguousarray(np.array(coef, float)))
 
 
 __all__ = ["CompiledWheelset", "compile_wheelset"]
