@@ -296,3 +296,18 @@ def test_packed_wheelset_tables_are_kept_per_table_and_flange_and_equal_a_fresh_
     assert cuts[1].size > cuts[0].size and cuts[1].size == cuts[2].size and not np.array_equal(cuts[1], cuts[2])
     for f, got in zip((ContactForceModel(), flanged, narrower), cuts):
         assert np.array_equal(got, wc._pack_tables(wm.kinematics, wm.creep_table, f.flange)[0])
+
+
+def test_hertz_axis_ratio_kept_by_curvature_ratio_equals_its_root_solved_afresh():
+    from railcore.contact import hertz
+
+    for y in (0.05, 0.3, 0.3 + 1e-12, 0.77):
+        first, again = hertz.hertz_axis_ratio(y), hertz.hertz_axis_ratio(y)
+        assert first == again == hertz._axis_ratio_root(y)  # bit for bit the fresh brentq
+    assert hertz.hertz_axis_ratio(0.3) != hertz.hertz_axis_ratio(0.3 + 1e-12)  # another ratio, its own root
+    assert hertz.hertz_axis_ratio(1.0) == 1.0
+    # a sample of the car with a heavier wheelset (another load, the same curvatures) takes the kept root
+    base = load_case("manchester_car")
+    hits = hertz._AXIS_RATIOS.hits
+    with_parameters(base, {"wheelset.w1.m_w": 1.01 * get_parameter(base, "wheelset.w1.m_w")})
+    assert hertz._AXIS_RATIOS.hits > hits

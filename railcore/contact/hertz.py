@@ -58,6 +58,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from railcore.identity_cache import IdentityCache
+
 # scipy.optimize and scipy.special are imported where they are used: this module is imported by
 # every case load (railcore.parameters), also by `railhunt cases` and `--help`, which never
 # compute a contact ellipse, and the two cost about 1 s of start-up
@@ -202,6 +204,16 @@ def hertz_axis_ratio(curvature_ratio: float) -> float:
         raise ValueError(f"curvature_ratio must lie in (0, 1], got {y!r}")
     if y == 1.0:
         return 1.0
+    # the root depends on y alone (not on the load): a study's samples meet the same few contacts
+    return _AXIS_RATIOS.get((), y, lambda: _axis_ratio_root(y))
+
+
+#: :func:`_axis_ratio_root` by the curvature ratio (a bounded LRU, :class:`railcore.identity_cache.IdentityCache`)
+_AXIS_RATIOS = IdentityCache(256, "railcore.contact.hertz axis ratios")
+
+
+def _axis_ratio_root(y: float) -> float:
+    """The root g of _curvature_ratio(g) = y for a curvature ratio y in (0, 1), solved afresh."""
     f = lambda g: _curvature_ratio(g) - y  # noqa: E731
     lo = 1e-3
     while f(lo) > 0.0:  # ratio ~ g^2 ln(4/g): shrink until bracketed
