@@ -42,7 +42,7 @@ per N beside the evaluations.
 ``--engine partitioned`` runs :func:`native_model.vehicle.partitioned_simulation.simulate_partitioned`
 instead: one DOPRI5 per car (each with its own steps and crossings, its own RMS norm: the
 ``car`` norm), the cars coupled through the couplers over macro steps of ``--macro-step`` H
-(default 10 ms, within the couplers' bound; ``docs/trainsets.md``, "Partitioned time
+(default the engine's, 5 ms for these couplers; ``docs/trainsets.md``, "Partitioned time
 simulation"). Its evaluations are car evaluations (summed over the cars); the monolithic's are
 trainset evaluations, so the cost per car and evaluation is CPU / (N evaluations) for the
 monolithic run and CPU / evaluations for the partitioned one; the crossings are summed over the cars' integrators alike (and over
@@ -79,7 +79,8 @@ def main(argv=None) -> int:
                    help="3 mm on the leading wheelset only, or on every car's leading wheelset")
     p.add_argument("--engine", choices=("monolithic", "partitioned"), default="monolithic",
                    help="one integrator over the trainset, or one per car coupled over macro steps")
-    p.add_argument("--macro-step", type=float, default=10e-3, help="the partitioned run's macro step H, s")
+    p.add_argument("--macro-step", type=float, default=None,
+                   help="the partitioned run's macro step H, s (default the engine's: 5 ms here)")
     p.add_argument("--iterations", type=int, default=0, help="the partitioned run's waveform-relaxation passes")
     args = p.parse_args(argv)
 
@@ -100,7 +101,8 @@ def main(argv=None) -> int:
     print(f"{args.case}: single car V_cr {crit.speed:.3f} m/s; runs at {V:.3f} m/s ({args.fraction:g} V_cr), "
           f"y0 3 mm on {'c1.w1' if args.disturb == 'lead' else 'every car' + chr(39) + 's w1'}, t_end {args.t_end:g} s, rtol {args.rtol:g} (atol rtol x 1e-3), error norm "
           f"{args.norm!r}, crossing {args.crossing!r}, compiled, derived off, engine {args.engine!r}"
-          + (f" (macro step {args.macro_step * 1e3:g} ms, {args.iterations} relaxation passes)"
+          + (f" (macro step {'default' if args.macro_step is None else f'{args.macro_step * 1e3:g} ms'}, "
+             f"{args.iterations} relaxation passes)"
              if args.engine == "partitioned" else ""))
     print(f"python {platform.python_version()}, {platform.machine()}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")

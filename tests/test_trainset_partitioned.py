@@ -46,7 +46,7 @@ def _start(model, n):
     return s0
 
 
-def _mono(model, s0, t_end, rtol, period=2e-3):
+def _mono(model, s0, t_end, rtol, period=1e-3):
     r = simulate_compiled(model, V, s0, t_end=t_end, rtol=rtol, atol=rtol * 1e-3, derived=False, error_norm="car",
                           output_period=period)
     return r.t, np.vstack([r.q, r.q_dot])
@@ -85,7 +85,7 @@ def test_three_cars_as_accurate_as_the_monolithic_run(base):
     e6_q, e6_v = _errors(ref, *_mono(m, s0, t_end, 1e-6), n)
     assert e6_q < e_q and e6_v < e_v
     p = ps.simulate_partitioned(m, V, s0, t_end, rtol=1e-6, atol=1e-9)
-    assert p["stats"]["macro_step"] == pytest.approx(0.01)
+    assert p["stats"]["macro_step"] == pytest.approx(0.005)
     assert p["stats"]["breakpoint_crossings"] > 3 * 10  # every car crosses its jumps on its own
     P = p["states"][1:, :2 * n].T
     p_q, p_v = _errors(ref, p["t"][1:], P, n)
@@ -99,7 +99,7 @@ def test_three_cars_as_accurate_as_the_monolithic_run(base):
 
 
 def test_stiff_couplers_shorten_the_macro_step(base):
-    """Couplers 100 x stiffer (k_y, k_psi): omega_c 10 x, the default macro step 0.3 / omega_c, its
+    """Couplers 100 x stiffer (k_y, k_psi): omega_c 10 x, the default macro step 0.15 / omega_c, its
     error at most the monolithic rtol 1e-5 run's; a 10 ms macro step is refused."""
     c = trainset_of(base, 3).vehicle.couplers[0]
     m = _model(base, 3, {"coupler.k_y": 100 * c.k_y, "coupler.k_psi": 100 * c.k_psi})
@@ -110,7 +110,7 @@ def test_stiff_couplers_shorten_the_macro_step(base):
         ps.simulate_partitioned(m, V, s0, t_end, macro_step=0.01)
     p = ps.simulate_partitioned(m, V, s0, t_end, rtol=1e-6, atol=1e-9)
     H = p["stats"]["macro_step"]
-    assert H <= 0.3 / omega
+    assert H <= 0.15 / omega
     ref = _mono(m, s0, t_end, 1e-10, period=H)  # output at the macro steps' ends
     e_q, e_v = _errors(ref, *_mono(m, s0, t_end, 1e-5, period=H), n)
     p_q, p_v = _errors(ref, p["t"][1:], p["states"][1:, :2 * n].T, n)

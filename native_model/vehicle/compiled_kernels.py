@@ -751,6 +751,14 @@ def _vrhs(state, V, regions, M, guess, solve, out, T, x, a):
 
 
 @_jit
+def _dense_rate(Q, x, out):
+    """The rate of the dense output (:func:`native_model.wheelset.compiled_kernels._dense`) at x:
+    d/dt [s_old + h Q [x, x^2, x^3, x^4]] = Q [1, 2 x, 3 x^2, 4 x^3]."""
+    for i in range(Q.shape[0]):
+        out[i] = Q[i, 0] + x * (2.0 * Q[i, 1] + x * (3.0 * Q[i, 2] + x * 4.0 * Q[i, 3]))
+
+
+@_jit
 def _hold_couplers(M, rows, hold, t0, t):
     """Set the elements' (M[7]) rows ``rows`` to their held preloads at time t: the cubic ``hold``
     (n_r x 4 x 3; N, N/s, N/s^2, N/s^3) in t - t0 (eq. P2 of docs/trainsets.md, the partitioned
@@ -813,7 +821,7 @@ def _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, acc):
 @_jit
 def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n_done, y_stop, climb,
                 max_steps, M, solve, A, B, C, E, P, counters, carry, guess, f0, where, T, group, n_groups, crossing,
-                ctrl, rows, hold, t0):
+                ctrl, rows, hold, t0, t_pause, dout):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps:
     the suspended wheelset's integrator (native_model.wheelset.compiled_kernels._integrate) with
     one region per wheelset.
@@ -832,7 +840,10 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     (2n + n_d), ``n_groups``: the error norm's groups of state components (one: SciPy's RMS norm
     of the whole state; :func:`_group_error_norm`). ``rows``, ``hold``, ``t0``: elements held at
     given preloads at every evaluation (:func:`_hold_couplers`; a partitioned trainset's car, its
-    couplers to the neighbours; none in a monolithic run)."""
+    couplers to the neighbours; none in a monolithic run). ``t_pause``: the call also ends (CHUNK_END)
+    after the first accepted step that ends at or past it, the step not cut to it (a partitioned
+    car's macro boundary, read from the dense output; t_end for none). ``dout`` (n_out x 2n, or
+    0 rows for none): the dense output's rate d/dt [q; q'; s] at the output times."""
     bi, bf, wi, wf, wcf, wr, ei, ef, brk, reg_interval, reg_flange, edges, origin, coef, gv, di, df = M
     n = state.size
     nw = wi.shape[0]
@@ -857,7 +868,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     h_pre = h
     code = DONE
     while t < t_end:
-        if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
+        if (steps >= max_steps or t >= t_pause) and not landing:  # a chunk ends between steps, never inside a cut
             code = CHUNK_END
             break
         finite = True
@@ -949,6 +960,8 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
         while n_done < t_out.size and t_out[n_done] <= t_new:
             _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
             out[n_done] = tmp
+            if dout.shape[0] > 0:
+                _dense_rate(Q, (t_out[n_done] - t) / h, dout[n_done])
             n_done += 1
         if stop:
             _dense(state, Q, x_end, h, tmp)

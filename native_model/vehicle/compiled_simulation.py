@@ -54,6 +54,8 @@ CONTROL = np.array([1.0, _EXPO, _BETA, _SAFETY, 1.0])
 #: no element held at given preloads (the partitioned trainset's per-car runs hold their couplers)
 _NO_HELD_ROWS = np.empty(0, np.int64)
 _NO_HELD = np.empty((0, 4, 3))
+#: no dense-output rates (a partitioned car reads its neighbours' at the macro boundaries)
+_NO_RATES = np.empty((0, 0))
 
 #: a model is packed once (the packing copies its contact tables); keyed by the model object
 _PACKED: "weakref.WeakKeyDictionary[VehicleModel, CompiledVehicle]" = weakref.WeakKeyDictionary()
@@ -213,7 +215,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
             -1.0 if y_stop is None else float(y_stop), -1.0 if climb is None else float(climb), int(chunk_steps),
             cv.arrays, solve, _A, _B, _C, _E, _P, counters, carry, guess, f0, where, T, group, n_groups,
             crossing_code, CONTROL,
-            _NO_HELD_ROWS, _NO_HELD, 0.0)
+            _NO_HELD_ROWS, _NO_HELD, 0.0, float(t_end), _NO_RATES)
         if code != CHUNK_END:
             break
         if progress is not None and t - reported >= 0.01 * t_end:

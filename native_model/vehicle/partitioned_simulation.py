@@ -22,17 +22,24 @@ the macro step p_i is the cubic in t - T0 through (P1) at T0 + (0, 1/3, 2/3, 1) 
 at the neighbour's predicted states: the cubic Hermite of its [q; q'; s] through its states and
 rates at T0 - H and T0, extrapolated to [T0, T0 + H] (second-order Taylor in the first macro
 step)                                                                                      (P3)
-so the held force's error is the extrapolation's, O(H^4) per macro step. With ``iterations`` >= 1
-the macro step is redone from T0 with the neighbours' dense output of the previous pass at the
-nodes (waveform relaxation). The neighbour's point motion u, u' is the kernel's (the floating
-pose and ``_point_motion`` of :mod:`~native_model.vehicle.compiled_kernels`).
+so the held force's error is the extrapolation's, O(H^4) per macro step. The cars' integrators
+are not stopped at the boundaries: a car's step that crosses T0 + H is taken whole on the held
+cubic (continued past T0 + H, at most H: the step is cut only there), the car's state and rate
+at T0 + H are its dense output's there, and it goes on from the step's end with its own step size
+and first-same-as-last evaluation on the next macro step's cubic, whose value at T0 + H is the
+last one's there                                                                           (P4)
+(so no landing steps and no restarts: a car's evaluations are the lone car's). With
+``iterations`` >= 1 the macro step is redone with the neighbours' dense output of the previous
+pass at the nodes (waveform relaxation). The neighbour's point motion u, u' is the kernel's (the
+floating pose and ``_point_motion`` of :mod:`~native_model.vehicle.compiled_kernels`).
 
 Macro step. The held neighbour lags the coupled carbody modes: :func:`coupling_rate` is omega_c
 (the largest sqrt(lambda(M^-1 K)) of the couplers' 6 x 6 stiffness on a carbody, doubled for the
 relative mode of two equal cars) and the damping rate lambda(M^-1 C) alike; the macro step is at
-most ``h_factor`` / max(omega_c, rate_c) (default 0.3, and 10 ms), where the coupling's error was
-measured at or below the monolithic run's own at rtol 1e-6 (``docs/trainsets.md``, "Partitioned
-time simulation"); a longer one is refused.
+most ``h_factor`` / max(omega_c, rate_c) (default 0.15, and 5 ms: a crossing step reaches 2 H past
+the last boundary's data, the 0.3 / omega_c of the landing scheme before), where the coupling's
+error was measured at or below the monolithic run's own at rtol 1e-6 (``docs/trainsets.md``,
+"Partitioned time simulation"); a longer one is refused.
 """
 
 from __future__ import annotations
@@ -185,7 +192,7 @@ def _held_cubic(bi, bf, path, b, arm, f0, k, c, Vinv, first, out):
 
 
 def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *, rtol: float = 1e-6,
-                         atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.3,
+                         atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.15,
                          iterations: int = 0, crossing: str = "dense", loads: str = "fast", chunk_steps: int = 500):
     """Run the trainset ``model`` at constant speed V (m/s) from ``state0`` to ``t_end`` (s), one
     DOPRI5 per car coupled over macro steps H (module docstring, eqs. P1-P3).
@@ -199,7 +206,7 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
         Each car's DOPRI5 tolerances (its own RMS norm: the monolithic ``error_norm="car"``).
     macro_step : float, optional
         H, s; at most ``h_factor / max(omega_c, rate_c)`` (:func:`coupling_rate`; default that and
-        at most 10 ms; one macro step for a single car); t_end is split into equal macro steps no
+        at most 5 ms; one macro step for a single car); t_end is split into equal macro steps no
         longer than it.
     iterations : int
         Waveform-relaxation passes per macro step after the predictor (0: Jacobi on the extrapolated
@@ -230,7 +237,7 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
         h_bound = macro_step = float(t_end)
         iterations = 0
     if macro_step is None:
-        macro_step = min(10e-3, h_bound)
+        macro_step = min(5e-3, h_bound)
     elif not (0.0 < macro_step <= h_bound * (1.0 + 1e-12)):
         raise ValueError(f"macro_step {macro_step!r} s is outside (0, {h_bound:.4g}] s: the couplers' fastest mode "
                          f"(omega_c {omega:.4g} rad/s, damping rate {rate:.4g} 1/s) lag the explicitly coupled "
@@ -250,67 +257,80 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
                          carry=np.array([1e-4, 0.0, 0.0]), counters=np.zeros(6, np.int64), f0=np.empty(st.size),
                          h=min(1e-4, H), solve=solve,
                          group=np.zeros(st.size, np.int64), n=car.model.n_dof, T=cv.track_arrays(None),
-                         out=np.empty((3, st.size)), where=np.zeros(1, np.int64)))
+                         where=np.zeros(1, np.int64)))
+    bounds = H * np.arange(n_macro + 1.0)  # the macro boundaries T_k
+    # each car's dense output is read at T_k + (1/3, 2/3, 1) H of every macro step (the boundary exact)
+    t_nodes = (bounds[:-1, None] + H * np.array([1.0 / 3.0, 2.0 / 3.0, 1.0])).ravel()
+    t_nodes[2::3] = bounds[1:]
     for car, run in zip(cars, runs):
         run["rows"] = np.array([r[0] for r in car.rows], np.int64)
         run["hold"] = np.zeros((len(car.rows), 4, 3))
-        run["first"] = np.full((len(car.rows), 3), np.nan)  # node 0 of the next cubic (NaN: from the path)
+        run["t"], run["t0"], run["n_done"] = 0.0, 0.0, 0
+        run["out"], run["dout"] = (np.empty((t_nodes.size, run["state"].size)) for _ in range(2))
     times, states = [0.0], [s_full.copy()]
     wall, cpu = time.perf_counter(), time.process_time()
     macro_calls = 0
     taus = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]) * H
     W = _hermite_weights(taus, H)
     Vinv = np.ascontiguousarray(np.linalg.inv(np.vander(taus, 4, increasing=True)))
+    no_first = np.full((max(len(car.rows) for car in cars), 3), np.nan)
     prev = [None] * len(runs)  # each car's (s, f) at the previous macro boundary
     for m in range(n_macro):
-        T0, T1 = m * H, (m + 1) * H
+        T0, T1 = bounds[m], bounds[m + 1]
+        last = m == n_macro - 1
         if m == 0:  # f at the start, the couplers held at the start's motion
             for car, run in zip(cars, runs):
-                _fit_hold(car, run, runs, [np.ascontiguousarray(np.tile(r["state"], (4, 1))) for r in runs], Vinv,
-                          run["first"])
+                start = [np.ascontiguousarray(np.tile(r["state"], (4, 1))) for r in runs]
+                _fit_hold(car, run, runs, start, Vinv, no_first)
                 _hold_couplers(run["M"], run["rows"], run["hold"], 0.0, 0.0)
                 _vrhs(run["state"], V0, run["regions"], run["M"], run["guess"], run["solve"], run["f0"], run["T"], 0.0,
                       0.0)
                 run["counters"][0] += 1
                 run["carry"][2] = 1.0
-        cur = [(run["state"].copy(), run["f0"].copy()) for run in runs]
-        # every car's motion over [T0, T1] predicted (eq. P3): the cubic Hermite through its last
-        # two boundaries, extrapolated; Taylor at the first macro step
+            cur = [(run["state"].copy(), run["f0"].copy()) for run in runs]
+        else:  # each car's state and rate at T0 from its dense output (its integrator ran past T0)
+            cur = [(run["out"][3 * m - 1].copy(), run["dout"][3 * m - 1].copy()) for run in runs]
+        # every car's motion over [T0, T1] predicted (eq. P3): the cubic Hermite through its last two
+        # boundaries, extrapolated; Taylor at the first macro step
         paths = [_extrapolated(pv, cu, run["n"], taus, H, W) for pv, cu, run in zip(prev, cur, runs)]
         saved = [_save(run) for run in runs] if iterations else None
         for it in range(iterations + 1):
             if it:
                 for run, sv in zip(runs, saved):
                     _restore(run, sv)
-            new_paths = []
-            for car, run, cu in zip(cars, runs, cur):
-                _fit_hold(car, run, runs, paths, Vinv, run["first"])
-                t_out = T0 + taus[1:]
-                out, T = run["out"], run["T"]
-                t, h, n_done = T0, run["h"], 0
+            for car, run in zip(cars, runs):
+                # the held cubic over [T0, T1] through (P1) at T0 + (0, 1/3, 2/3, 1) H (P2), its value at T0
+                # the previous cubic's (the car's step that crossed T0 had run on it up to past T0)
+                first = no_first if m == 0 else _cubic_at(run["hold"], T0 - run["t0"])
+                _fit_hold(car, run, runs, paths, Vinv, first)
+                run["t0"] = T0
+                # the step that crosses T1 is not cut to it (it ends at most H past it), except at the end
+                t_stop = T1 if last else min(T1 + H, bounds[-1])
+                T = run["T"]
+                t, h, n_done = run["t"], run["h"], run["n_done"]
                 while True:
                     code, t, h, n_done = _vintegrate(
-                        run["state"], t, T1, h, run["regions"], V0, 0.0, float(rtol), float(atol), t_out, out,
-                        n_done, -1.0, -1.0, int(chunk_steps), run["M"], run["solve"], _A, _B, _C, _E, _P,
+                        run["state"], t, t_stop, h, run["regions"], V0, 0.0, float(rtol), float(atol), t_nodes,
+                        run["out"], n_done, -1.0, -1.0, int(chunk_steps), run["M"], run["solve"], _A, _B, _C, _E, _P,
                         run["counters"], run["carry"], run["guess"], run["f0"], run["where"], T,
-                        run["group"], 1, crossing_code, CONTROL, run["rows"], run["hold"], T0)
+                        run["group"], 1, crossing_code, CONTROL, run["rows"], run["hold"], T0, T1, run["dout"])
                     macro_calls += 1
-                    if code != CHUNK_END:
+                    if code != CHUNK_END or t >= T1:
                         break
-                if code != DONE:
+                if code not in (DONE, CHUNK_END):
                     raise RuntimeError(f"{model.name}: car {car.name} stopped at t = {t:.5f} s (kernel code {code})")
-                # the last step was cut to land on T1: the next macro step starts from the controller's
-                # step before the cut, not from the landing's (a boundary is not an accuracy limit)
-                run["h"] = max(h, run["h"]) if h < 0.5 * run["h"] else h
-                # the last node is the landed state itself (T1 may fall a rounding after the last step's end)
-                new_paths.append(np.ascontiguousarray(np.stack([cu[0], out[0], out[1], run["state"]])))
-            paths = new_paths
-        for run in runs:  # the cubics' ends: the next macro step's node 0 (the held force continuous)
-            run["first"][:] = np.einsum("ikd,k->id", run["hold"], H ** np.arange(4.0))
+                if code == DONE and not last:
+                    # the step was cut to H past T1: the next one starts from the controller's step
+                    # before the cut, not from the cut's (that bound is not an accuracy limit)
+                    h = max(h, run["h"]) if h < 0.5 * run["h"] else h
+                run["t"], run["h"], run["n_done"] = t, h, n_done
+            if iterations:  # the next pass holds the neighbours' dense output of this one
+                paths = [np.ascontiguousarray(np.vstack([cu[0], run["out"][3 * m:3 * m + 3]]))
+                         for cu, run in zip(cur, runs)]
         prev = cur
         full = np.empty_like(s_full)
         for car, run in zip(cars, runs):
-            full[car.index] = run["state"]
+            full[car.index] = run["state"] if run["t"] == T1 else run["out"][3 * m + 2]
         times.append(T1)
         states.append(full)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
@@ -373,10 +393,15 @@ def _fit_hold(car, run, runs, paths, Vinv, first):
         run["M"][7][row, 12:15] = run["hold"][i, 0]
 
 
+def _cubic_at(hold, tau):
+    """The held cubics ``hold`` (n_r x 4 x 3, monomials in t - t0) at t - t0 = ``tau`` (n_r x 3)."""
+    return hold[:, 0] + tau * (hold[:, 1] + tau * (hold[:, 2] + tau * hold[:, 3]))
+
+
 def _save(run):
     """A car's integrator state at the start of a macro step (its evaluation counters run on)."""
     return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in run.items()
-            if k not in ("cv", "M", "group", "counters", "T", "out", "where")}
+            if k not in ("cv", "M", "group", "counters", "T", "out", "dout", "where")}
 
 
 def _restore(run, saved):
