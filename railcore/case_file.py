@@ -507,12 +507,20 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
     CaseError
         On any missing, unknown, mistyped or out-of-range key.
     """
+    return _case_from_mapping(data, source, base_dir)
+
+
+def _case_from_mapping(data: Mapping[str, Any], source: str, base_dir: str | Path | None,
+                       document: CaseDocument | None = None):
+    """:func:`case_from_mapping`; ``document``: ``data`` as a :class:`CaseDocument` already (a private
+    copy that nothing changes, as :func:`with_parameters` makes it), kept on the case instead of a
+    new deep copy of ``data``."""
     base_dir = Path(".") if base_dir is None else Path(base_dir)
     header = data.get("case")
     if isinstance(header, Mapping) and header.get("model") == "trainset":
         return read_trainset(data, source, base_dir)  # N cars and their couplers (docs/trainsets.md)
     if isinstance(header, Mapping) and header.get("model") in VEHICLE_MODELS:
-        return _vehicle_case(data, source, base_dir)
+        return _vehicle_case(data, source, base_dir, document)
     for section in data:
         if section not in SCHEMA:
             raise CaseError(source, section,
@@ -533,7 +541,8 @@ def case_from_mapping(data: Mapping[str, Any], source: str = "<mapping>",
     fields = dict(
         name=case["name"], wheelset=wheelset, creep=creep, primary=primary, speed=speed,
         kinematics=case["kinematics"], description=case["description"], source=case["source"],
-        origin=source, model=case["model"], document=CaseDocument.from_mapping(data, base_dir),
+        origin=source, model=case["model"],
+        document=CaseDocument.from_mapping(data, base_dir) if document is None else document,
     )
     if "contact_forces" in data:  # without the table: contact_forces is not set, today's defaults apply
         from railcore.vehicle import SuspendedWheelsetCaseWithForces
@@ -931,7 +940,7 @@ def _value(resolved: dict, key: str) -> Any:
     return resolved[key][0]
 
 
-def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
+def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path, document: CaseDocument | None = None):
     """Read a ``model = "bogie"`` or ``"car"`` case (see :func:`case_from_mapping`)."""
     from railcore import vehicle as V
 
@@ -1097,7 +1106,8 @@ def _vehicle_case(data: Mapping[str, Any], source: str, base_dir: Path):
     forces = _contact_forces(source, data, "contact_forces", conical=not any_profiles)
     return V.VehicleCase(name=case["name"], model=model, vehicle=vehicle, contact_forces=forces,
                          speed=SpeedRange(**s), kinematics=case["kinematics"], description=case["description"],
-                         source=case["source"], origin=source, document=CaseDocument.from_mapping(data, base_dir))
+                         source=case["source"], origin=source,
+                         document=CaseDocument.from_mapping(data, base_dir) if document is None else document)
 
 
 def require_model_implementation(case: Any, command: str | None = None) -> Any:
@@ -1206,6 +1216,19 @@ def _resolve(source: str, path: str, model: str = "suspended_wheelset") -> tuple
         raise CaseError(source, path, f"[{path}] is a table, not a key; keys in it: "
                         + ", ".join(k for k, v in node.items() if isinstance(v, Key)))
     return parts, node
+
+
+#: :func:`_resolve`'s table names and key of the paths resolved so far, by (path, model): the schema
+#: is constant per model, and a study resolves the same paths for every sample (a bad path is not
+#: kept: it raises with its own source every time)
+_PATHS = IdentityCache(1024, "railcore.case_file resolved parameter paths")
+
+
+def _resolved_parts(source: str, path: str, model: str) -> tuple[str, ...]:
+    """``_resolve(source, path, model)[0]``, kept by (path, model)."""
+    if not isinstance(path, str):
+        return _resolve(source, path, model)[0]
+    return _PATHS.get((), (path, model), lambda: _resolve(source, path, model)[0])
 
 
 def _document(case: SuspendedWheelsetCase) -> CaseDocument:
@@ -1343,10 +1366,11 @@ def with_parameters(case: SuspendedWheelsetCase, changes: Mapping[str, Any]) -> 
                         "with dataclasses.replace?), so with_parameters would lose that change; make every "
                         "change with with_parameters")
     model = _model_of(case)
-    resolved = [(_resolve(case.origin, path, model)[0], _python_scalar(value)) for path, value in dict(changes).items()]
+    resolved = [(_resolved_parts(case.origin, path, model), _python_scalar(value)) for path, value in dict(changes).items()]
     for parts, value in resolved:
         document = document.with_value(parts, value)
-    changed = case_from_mapping(document.tables, case.origin, base_dir=base_dir)
+    # the changed document is a private copy already (CaseDocument.with_value): kept as it is
+    changed = _case_from_mapping(document.tables, case.origin, base_dir, CaseDocument(document.tables, str(base_dir)))
     names = ", ".join(".".join(parts) for parts, _ in resolved)
     return replace(changed, origin=f"{case.origin} + with_parameters({names})" if names else case.origin)
 

@@ -311,3 +311,32 @@ def test_hertz_axis_ratio_kept_by_curvature_ratio_equals_its_root_solved_afresh(
     hits = hertz._AXIS_RATIOS.hits
     with_parameters(base, {"wheelset.w1.m_w": 1.01 * get_parameter(base, "wheelset.w1.m_w")})
     assert hertz._AXIS_RATIOS.hits > hits
+
+
+def test_with_parameters_keeps_its_changed_document_and_resolved_paths_and_equals_a_fresh_read():
+    from dataclasses import replace
+
+    from railcore.case_document import plain_tables
+    from railcore.errors import CaseError
+
+    base = load_case("manchester_car")
+    before = plain_tables(base.document.tables)
+    m_w = get_parameter(base, "wheelset.w2.m_w")
+    sample = with_parameters(base, {"wheelset.w2.m_w": 1.02 * m_w, "primary.w1.k_x_p": 9e6})
+    # the case is the one a fresh read of its tables gives (its own deep copy), its document those tables
+    fresh_read = case_from_mapping(sample.document.to_dict(), sample.origin, base_dir=sample.document.base_dir)
+    assert fresh_read == replace(sample, document=fresh_read.document)
+    assert fresh_read.document.tables == sample.document.tables
+    assert fresh_read.document.base_dir == sample.document.base_dir
+    assert sample.document.tables["wheelset"]["w2"]["m_w"] == 1.02 * m_w
+    assert sample.vehicle.wheelsets[1].m_w == 1.02 * m_w and sample.vehicle.primary[0].k_x_p == 9e6
+    assert base.document.tables == before  # the base's document is not changed by the sample's
+    assert get_parameter(base, "wheelset.w2.m_w") == m_w
+    # a resolved path is kept (the same parts), another path resolves to its own, a bad one raises each time
+    assert case_file._resolved_parts("a", "wheelset.w2.m_w", "car") == ("wheelset", "w2", "m_w")
+    assert case_file._resolved_parts("b", "wheelset.w3.m_w", "car") == ("wheelset", "w3", "m_w")
+    for source in ("first.toml", "second.toml"):
+        with pytest.raises(CaseError, match=f"{source}: wheelset.w9.m_w: unknown component"):
+            case_file._resolved_parts(source, "wheelset.w9.m_w", "car")
+    with pytest.raises(CaseError, match="wheelset.w9.m_w: unknown component"):
+        with_parameters(base, {"wheelset.w9.m_w": 1.0})
