@@ -3,6 +3,7 @@ Dask (1 and 2 workers) against a plain loop over the same samples.
 
     .venv/bin/python benchmarks/bench_study.py [--samples N] [--small N0] [--workers 1 2] [--repeats R]
     .venv/bin/python benchmarks/bench_study.py --quick      # N = 120, N0 = 40 (smoke test)
+    .venv/bin/python benchmarks/bench_study.py --full       # also the real 10 000-sample study (~2 min more)
 
 The study is the built-in one's 32 parameters and ranges with its design replaced by a Latin
 hypercube of N samples (default 400), and a second one of N0 samples (default N / 4). Printed:
@@ -27,6 +28,10 @@ scheduler, nannies, Parquet) with its marginal per sample over N - N0 and its ov
 plain loop's ("client": this process's share of the marginal); "10 000 idle" is 10 000 samples
 at what the marginal CPU would give as wall on as many idle cores (fixed as measured + 10 000 x
 marginal CPU / workers): an estimate for a loaded machine, not a measurement.
+
+(e) with ``--full``: the real study of ``--full-samples`` samples (default 10 000, a Latin hypercube of
+its own) on 2 workers, from the folder's creation to the last batch written, its wall and CPU time,
+against the 120 s target; and its first samples against the plain loop's of the same design.
 
 Targets of the study issue, printed with PASS/MISS: 10 000 samples in under 2 minutes on 2 cores
 (fixed + 10 000 x marginal of 2 workers), 1 -> 2 workers speed-up >= 1.7 (marginal), overhead per
@@ -117,6 +122,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=1, help="runs of each configuration, interleaved (medians)")
     ap.add_argument("--study", default="uneven_wear_car")
     ap.add_argument("--quick", action="store_true", help="N = 120, N0 = 40")
+    ap.add_argument("--full", action="store_true", help="also run the real study of --full-samples on 2 workers")
+    ap.add_argument("--full-samples", type=int, default=10_000)
     args = ap.parse_args()
     if args.quick:
         args.samples, args.small = 120, 40
@@ -199,8 +206,36 @@ def main() -> None:
               f"(fixed {fixed[2]:.1f} s + 10 000 x {marginal[2] * 1e3:.2f} ms)  {pf(total < 120)}; speed-up 1 -> 2 "
               f"workers {up:.2f} >= 1.7  {pf(up >= 1.7)}; overhead per sample (1 worker) {100 * ov1:.0f} % <= 10 %  "
               f"{pf(ov1 <= 0.10)}")
+    if args.full:
+        same &= full_study(args.study, args.full_samples, tmp)
     print(f"load average at end {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({time.strftime('%H:%M:%S')})")
     raise SystemExit(0 if same else 1)
+
+
+def full_study(name: str, n: int, tmp: Path, workers: int = 2, check: int = 40) -> bool:
+    """(e): the real n-sample study on ``workers`` workers, timed from the folder's creation to the
+    last batch written; True when its first ``check`` samples equal the plain loop's."""
+    from validation.study.engine import run_plain, run_study
+
+    study = lhs_study(name, n, tmp)
+    print(f"\n(e) the real study: {n} samples on {workers} workers (load average at start "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}, {time.strftime('%H:%M:%S')})", flush=True)
+    t0, (me0, kids0) = time.perf_counter(), cpu_times()
+    r = run_study(study, tmp / f"full-w{workers}-{n}.study", workers=workers, new=True, stream=io.StringIO())
+    wall = time.perf_counter() - t0
+    me1, kids1 = cpu_times()
+    assert r.complete, "incomplete study"
+    cpu = (me1 - me0) + (kids1 - kids0)
+    busy = float(r.frame["elapsed_s"].sum()) / (wall * workers)
+    failed = int((r.frame["status"] == "failed").sum())
+    plain = run_plain(study, samples=range(check))
+    same = bool(np.array_equal(r.frame["V_cr_m_s"].to_numpy()[:check], plain["V_cr_m_s"].to_numpy(), equal_nan=True))
+    print(f"    wall {wall:.1f} s ({n / wall:.0f} samples/s), CPU {cpu:.1f} s ({cpu / n * 1e3:.2f} ms per sample: "
+          f"workers {(kids1 - kids0):.1f} s, this process {(me1 - me0):.1f} s), busy {busy:.2f}, {failed} failed; "
+          f"first {check} == plain loop: {same}")
+    print(f"    target: {n} samples in < 120 s on {workers} workers: {wall:.0f} s  {pf(wall < 120)}"
+          + ("" if n == 10_000 else f" (for {n} samples, not 10 000)"))
+    return same
 
 
 if __name__ == "__main__":
