@@ -1020,6 +1020,192 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     return code, t, h, n_done
 
 
+@_jit
+def _held_preload(bi, bf, state, b, arm, f0, k, c, out):
+    """Eq. (P1) of docs/trainsets.md into ``out`` (3): f_0 + k o u + c o u' of the point at body-axes
+    ``arm`` of the floating body ``b`` (a carbody) of the compiled model (bi, bf) at ``state`` =
+    [q; q'; ...]: law (A1) with the lower end at rest. u, u' (eq. V4) by the kernels' kinematics of
+    a floating body (its pose and :func:`_point_motion`), without the wheelsets' linkage solve."""
+    th, thd, E = np.empty(6), np.empty(6), np.empty((3, 3))
+    R, om, dc, cd = np.empty((1, 3, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3))
+    _floating_motion_into(bi, bf, state, _n_dof(bi), b, th, thd, E, R[0], om[0], dc[0], cd[0])
+    r, u, v, rest = np.empty(3), np.empty(3), np.empty(3), np.zeros(3)
+    _point_motion(dc, R, om, cd, 0, arm, r, u, v)
+    _spring_damper_force_into(f0, k, c, rest, u, rest, v, out)
+
+
+@_jit
+def _held_cubic(bi, bf, path, b, arm, f0, k, c, Vinv, first, out):
+    """Eq. (P2) into ``out`` (4 x 3): the monomial coefficients of the cubic through (P1) at the
+    neighbour's states ``path`` (4 x n_s) at the nodes (``Vinv`` the inverse of their Vandermonde
+    matrix); node 0's value ``first`` (3) instead when finite (the previous macro step's cubic
+    there: the held force continuous, the integrator's first-same-as-last evaluation still valid)."""
+    vals = np.empty((4, 3))
+    for j in range(4):
+        _held_preload(bi, bf, path[j], b, arm, f0, k, c, vals[j])
+    if math.isfinite(first[0]):
+        for d in range(3):
+            vals[0, d] = first[d]
+    for i in range(4):
+        for d in range(3):
+            acc = 0.0
+            for j in range(4):
+                acc += Vinv[i, j] * vals[j, d]
+            out[i, d] = acc
+
+
+@_jit
+def _predicted_path(hist, n, taus, H, W, hermite, out):
+    """Eq. (P3) into ``out`` (4 x n_s): a car's states at T0 + ``taus`` from ``hist`` = [s(T0 - H);
+    f(T0 - H); s(T0); f(T0)] (4 x n_s): the cubic Hermite (weights ``W``, 4 x 4) with ``hermite``,
+    else the Taylor polynomial q + tau q' + tau^2 / 2 q'', q' + tau q'' from T0."""
+    n_s = out.shape[1]
+    for j in range(4):
+        tau = taus[j]
+        for i in range(n_s):
+            if hermite:
+                out[j, i] = W[j, 0] * hist[0, i] + W[j, 1] * H * hist[1, i] + W[j, 2] * hist[2, i] \
+                    + W[j, 3] * H * hist[3, i]
+            else:
+                out[j, i] = hist[2, i] + tau * hist[3, i]
+        if not hermite:
+            for i in range(n):
+                out[j, i] += 0.5 * tau * tau * hist[3, n + i]
+
+
+@_jit
+def _fit_holds(c, Ms, paths, holds, t0s, cpl_start, cpl_nc, cpl_nb, cpl_par, Vinv, T0, continuous):
+    """Car c's held coupler cubics (eq. P2 at the neighbours' ``paths``) into ``holds[c]``, in t - T0;
+    with ``continuous`` each one's value at T0 the car's previous cubic's there (in t - ``t0s[c]``)."""
+    first = np.empty(3)
+    hold = holds[c]
+    for r in range(cpl_start[c], cpl_start[c + 1]):
+        i = r - cpl_start[c]
+        if continuous:
+            tau = T0 - t0s[c]
+            for d in range(3):
+                first[d] = hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
+        else:
+            first[0] = np.nan
+        nc = cpl_nc[r]
+        _held_cubic(Ms[nc][0], Ms[nc][1], paths[nc], cpl_nb[r], cpl_par[r, 9:12], cpl_par[r, 0:3],
+                    cpl_par[r, 3:6], cpl_par[r, 6:9], Vinv, first, hold[i])
+    t0s[c] = T0
+
+
+@_jit
+def _vpartitioned(Ms, states, regions, guesses, f0s, Ts, groups, rows, holds, outs, douts, hist, paths, solve,
+                  carry, counters, where, ts, hs, t0s, n_done, cpl_start, cpl_nc, cpl_nb, cpl_par, index, full,
+                  bounds, t_nodes, taus, W, Vinv, V0, rtol, atol, chunk_steps, crossing, iterations, A, B, C, E, P,
+                  ctrl, saved):
+    """The partitioned trainset's macro loop (docs/trainsets.md, "Partitioned time simulation", eqs.
+    P1-P4): every car c its own :func:`_vintegrate` on its packed model ``Ms[c]``, its couplers
+    held (``rows[c]``, ``holds[c]``) at the neighbours' predicted motion over the macro steps
+    between ``bounds`` (n_macro + 1, s; H = bounds[1] - bounds[0]).
+
+    Per car (typed lists): state, regions, load guess, f0, track arrays, error-norm groups, the held
+    rows and cubics (n_r x 4 x 3), the dense output and its rate at ``t_nodes`` (T_k + (1, 2, 3) H
+    / 3; 3 n_macro x n_s), ``hist`` (4 x n_s: s, f at the last two boundaries), ``paths`` (4 x n_s,
+    its states at T0 + ``taus``), and ``saved`` (its integrator's state for the relaxation
+    passes). Per car (arrays, rows by car): ``solve``, ``carry`` (n x 3), ``counters`` (n x 6),
+    ``where`` (n x 1), time ``ts``, step ``hs``, the held cubics' origin ``t0s``, ``n_done``.
+    The couplers: car c's rows ``cpl_start[c]:cpl_start[c + 1]`` of the neighbour car ``cpl_nc``,
+    its body ``cpl_nb`` and ``cpl_par`` (f0, k, c, arm; 12 each). ``index[c]``: the car's
+    components in the trainset's state; ``full`` (n_macro + 1 x n_full) receives the boundaries'
+    states (row 0 is the caller's). ``W``, ``Vinv``: the Hermite weights at T0 + taus and the inverse
+    Vandermonde matrix of ``taus``. Returns (code, car, t, kernel calls): DONE, or a car's
+    integrator's stop code, that car and its time."""
+    N = len(Ms)
+    n_macro = bounds.size - 1
+    H = bounds[1] - bounds[0]
+    calls = 0
+    for m in range(n_macro):
+        T0, T1 = bounds[m], bounds[m + 1]
+        last = m == n_macro - 1
+        if m == 0:  # f at the start, the couplers held at the start's motion
+            for c in range(N):
+                for j in range(4):
+                    paths[c][j] = states[c]
+            for c in range(N):
+                _fit_holds(c, Ms, paths, holds, t0s, cpl_start, cpl_nc, cpl_nb, cpl_par, Vinv, 0.0, False)
+                _hold_couplers(Ms[c], rows[c], holds[c], 0.0, 0.0)
+                _vrhs(states[c], V0, regions[c], Ms[c], guesses[c], solve[c], f0s[c], Ts[c], 0.0, 0.0)
+                counters[c, 0] += 1
+                carry[c, 2] = 1.0
+                hist[c][2] = states[c]
+                hist[c][3] = f0s[c]
+        else:  # each car's state and rate at T0 from its dense output (it ran past T0, eq. P4)
+            for c in range(N):
+                hist[c][0] = hist[c][2]
+                hist[c][1] = hist[c][3]
+                hist[c][2] = outs[c][3 * m - 1]
+                hist[c][3] = douts[c][3 * m - 1]
+        for c in range(N):
+            _predicted_path(hist[c], _n_dof(Ms[c][0]), taus, H, W, m > 0, paths[c])
+        if iterations > 0:
+            for c in range(N):
+                sv = saved[c]
+                n_s = states[c].size
+                sv[0, :n_s] = states[c]
+                sv[1, :n_s] = f0s[c]
+                sv[2, :regions[c].size] = regions[c]
+                sv[3, :2 * guesses[c].shape[0]] = guesses[c].ravel()
+                sv[4, :holds[c].size] = holds[c].ravel()
+                sv[5, :3] = carry[c]
+                sv[5, 3], sv[5, 4], sv[5, 5], sv[5, 6] = ts[c], hs[c], t0s[c], n_done[c]
+        for it in range(iterations + 1):
+            if it > 0:
+                for c in range(N):
+                    sv = saved[c]
+                    n_s = states[c].size
+                    states[c][:] = sv[0, :n_s]
+                    f0s[c][:] = sv[1, :n_s]
+                    for j in range(regions[c].size):
+                        regions[c][j] = int(sv[2, j])
+                    g = guesses[c]
+                    for j in range(g.shape[0]):
+                        g[j, 0], g[j, 1] = sv[3, 2 * j], sv[3, 2 * j + 1]
+                    hd = holds[c]
+                    for j in range(hd.shape[0]):
+                        for p in range(4):
+                            for d in range(3):
+                                hd[j, p, d] = sv[4, 12 * j + 3 * p + d]
+                    carry[c, :] = sv[5, :3]
+                    ts[c], hs[c], t0s[c], n_done[c] = sv[5, 3], sv[5, 4], sv[5, 5], int(sv[5, 6])
+            for c in range(N):
+                _fit_holds(c, Ms, paths, holds, t0s, cpl_start, cpl_nc, cpl_nb, cpl_par, Vinv, T0, m > 0)
+                # the step that crosses T1 is not cut to it (it ends at most H past it), except at the end
+                t_stop = T1 if last else min(T1 + H, bounds[n_macro])
+                t, h, nd = ts[c], hs[c], n_done[c]
+                h_before = h
+                while True:
+                    code, t, h, nd = _vintegrate(
+                        states[c], t, t_stop, h, regions[c], V0, 0.0, rtol, atol, t_nodes, outs[c], nd, -1.0, -1.0,
+                        chunk_steps, Ms[c], solve[c], A, B, C, E, P, counters[c], carry[c], guesses[c], f0s[c],
+                        where[c], Ts[c], groups[c], 1, crossing, ctrl, rows[c], holds[c], T0, T1, douts[c])
+                    calls += 1
+                    if code != CHUNK_END or t >= T1:
+                        break
+                if code != DONE and code != CHUNK_END:
+                    return code, c, t, calls
+                if code == DONE and not last and h < 0.5 * h_before:
+                    # the step was cut to H past T1: the next one starts from the controller's step
+                    # before the cut, not from the cut's (that bound is not an accuracy limit)
+                    h = h_before
+                ts[c], hs[c], n_done[c] = t, h, nd
+            if iterations > 0:  # the next pass holds the neighbours' dense output of this one
+                for c in range(N):
+                    paths[c][0] = hist[c][2]
+                    for j in range(3):
+                        paths[c][1 + j] = outs[c][3 * m + j]
+        for c in range(N):  # the boundary's state: the landed one, or the dense output's at T1
+            src = states[c] if ts[c] == T1 else outs[c][3 * m + 2]
+            ix = index[c]
+            for i in range(ix.size):
+                full[m + 1, ix[i]] = src[i]
+    return DONE, -1, bounds[n_macro], calls
+
+
 __all__ = ["CHUNK_END", "CLIMBED", "DONE", "GAUGE_POSE_SHA256", "LEFT_TABLE", "NOT_FINITE", "RAIL_VELOCITY_SHA256",
            "STEP_COLLAPSE", "STOPPED", "TRACK_INPUT_SHA256", "WHEELSET_KERNELS_SHA256", "gauge_pose_source_hash",
            "rail_velocity_source_hash", "track_input_source_hash", "wheelset_kernels_source_hash"]

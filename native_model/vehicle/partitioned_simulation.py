@@ -44,15 +44,14 @@ error was measured at or below the monolithic run's own at rtol 1e-6 (``docs/tra
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, replace
 
-import numba
 import numpy as np
 
-from native_model.vehicle.compiled_kernels import (CHUNK_END, DONE, _floating_motion_into, _hold_couplers, _n_dof,
-                                                   _point_motion, _spring_damper_force_into, _vintegrate, _vrhs)
+from numba.typed import List
+
+from native_model.vehicle.compiled_kernels import DONE, _held_cubic, _held_preload, _vpartitioned  # noqa: F401
 from native_model.vehicle.compiled_simulation import (CONTROL, _A, _B, _C, _E, _P, compiled, integrator_codes,
                                                      start_loads)
 from native_model.denoc._spatial import skew
@@ -156,41 +155,6 @@ def coupling_rate(model: VehicleModel) -> tuple[float, float]:
     return omega, rate
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _held_preload(bi, bf, state, b, arm, f0, k, c, out):
-    """Eq. (P1) into ``out`` (3): f_0 + k o u + c o u' of the point at body-axes ``arm`` of the
-    floating body ``b`` (a carbody) of the compiled model (bi, bf) at ``state`` = [q; q'; ...]:
-    law (A1) with the lower end at rest. u, u' (eq. V4) by the kernel's kinematics of a floating
-    body (its pose and ``_point_motion``), without the wheelsets' linkage solve."""
-    th, thd, E = np.empty(6), np.empty(6), np.empty((3, 3))
-    R, om, dc, cd = np.empty((1, 3, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3))
-    _floating_motion_into(bi, bf, state, _n_dof(bi), b, th, thd, E, R[0], om[0], dc[0], cd[0])
-    r, u, v, rest = np.empty(3), np.empty(3), np.empty(3), np.zeros(3)
-    _point_motion(dc, R, om, cd, 0, arm, r, u, v)
-    _spring_damper_force_into(f0, k, c, rest, u, rest, v, out)
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _held_cubic(bi, bf, path, b, arm, f0, k, c, Vinv, first, out):
-    """Eq. (P2) into ``out`` (4 x 3): the monomial coefficients of the cubic through (P1) at the
-    neighbour's states ``path`` (4 x n_s) at the nodes (``Vinv`` the inverse of their Vandermonde
-    matrix); node 0's value ``first`` (3) instead when finite (the previous macro step's cubic at
-    its end: the held force continuous, the integrator's first-same-as-last evaluation still valid)."""
-    vals = np.empty((4, 3))
-    for j in range(4):
-        _held_preload(bi, bf, path[j], b, arm, f0, k, c, vals[j])
-    if math.isfinite(first[0]):
-        for d in range(3):
-            vals[0, d] = first[d]
-    for i in range(4):
-        for d in range(3):
-            acc = 0.0
-            for j in range(4):
-                acc += Vinv[i, j] * vals[j, d]
-            out[i, d] = acc
-
-
-
 def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *, rtol: float = 1e-6,
                          atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.15,
                          iterations: int = 0, crossing: str = "dense", loads: str = "fast", chunk_steps: int = 500):
@@ -247,102 +211,62 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
     H = t_end / n_macro
     s_full = full_state(model, state0)
     V0 = float(V)
-    runs = []
-    for car in cars:
-        cv = compiled(car.model)
-        crossing_code, solve = integrator_codes(cv, crossing, loads)
-        st = np.ascontiguousarray(s_full[car.index])
-        runs.append(dict(cv=cv, M=_shared_arrays(cv.arrays, [r["M"] for r in runs]), state=st,
-                         regions=cv.regions(st[:car.model.n_dof]), guess=start_loads(cv),
-                         carry=np.array([1e-4, 0.0, 0.0]), counters=np.zeros(6, np.int64), f0=np.empty(st.size),
-                         h=min(1e-4, H), solve=solve,
-                         group=np.zeros(st.size, np.int64), n=car.model.n_dof, T=cv.track_arrays(None),
-                         where=np.zeros(1, np.int64)))
+    N = len(cars)
     bounds = H * np.arange(n_macro + 1.0)  # the macro boundaries T_k
     # each car's dense output is read at T_k + (1/3, 2/3, 1) H of every macro step (the boundary exact)
     t_nodes = (bounds[:-1, None] + H * np.array([1.0 / 3.0, 2.0 / 3.0, 1.0])).ravel()
     t_nodes[2::3] = bounds[1:]
-    for car, run in zip(cars, runs):
-        run["rows"] = np.array([r[0] for r in car.rows], np.int64)
-        run["hold"] = np.zeros((len(car.rows), 4, 3))
-        run["t"], run["t0"], run["n_done"] = 0.0, 0.0, 0
-        run["out"], run["dout"] = (np.empty((t_nodes.size, run["state"].size)) for _ in range(2))
-    times, states = [0.0], [s_full.copy()]
-    wall, cpu = time.perf_counter(), time.process_time()
-    macro_calls = 0
     taus = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0]) * H
-    W = _hermite_weights(taus, H)
+    W = np.ascontiguousarray(_hermite_weights(taus, H))
     Vinv = np.ascontiguousarray(np.linalg.inv(np.vander(taus, 4, increasing=True)))
-    no_first = np.full((max(len(car.rows) for car in cars), 3), np.nan)
-    prev = [None] * len(runs)  # each car's (s, f) at the previous macro boundary
-    for m in range(n_macro):
-        T0, T1 = bounds[m], bounds[m + 1]
-        last = m == n_macro - 1
-        if m == 0:  # f at the start, the couplers held at the start's motion
-            for car, run in zip(cars, runs):
-                start = [np.ascontiguousarray(np.tile(r["state"], (4, 1))) for r in runs]
-                _fit_hold(car, run, runs, start, Vinv, no_first)
-                _hold_couplers(run["M"], run["rows"], run["hold"], 0.0, 0.0)
-                _vrhs(run["state"], V0, run["regions"], run["M"], run["guess"], run["solve"], run["f0"], run["T"], 0.0,
-                      0.0)
-                run["counters"][0] += 1
-                run["carry"][2] = 1.0
-            cur = [(run["state"].copy(), run["f0"].copy()) for run in runs]
-        else:  # each car's state and rate at T0 from its dense output (its integrator ran past T0)
-            cur = [(run["out"][3 * m - 1].copy(), run["dout"][3 * m - 1].copy()) for run in runs]
-        # every car's motion over [T0, T1] predicted (eq. P3): the cubic Hermite through its last two
-        # boundaries, extrapolated; Taylor at the first macro step
-        paths = [_extrapolated(pv, cu, run["n"], taus, H, W) for pv, cu, run in zip(prev, cur, runs)]
-        saved = [_save(run) for run in runs] if iterations else None
-        for it in range(iterations + 1):
-            if it:
-                for run, sv in zip(runs, saved):
-                    _restore(run, sv)
-            for car, run in zip(cars, runs):
-                # the held cubic over [T0, T1] through (P1) at T0 + (0, 1/3, 2/3, 1) H (P2), its value at T0
-                # the previous cubic's (the car's step that crossed T0 had run on it up to past T0)
-                first = no_first if m == 0 else _cubic_at(run["hold"], T0 - run["t0"])
-                _fit_hold(car, run, runs, paths, Vinv, first)
-                run["t0"] = T0
-                # the step that crosses T1 is not cut to it (it ends at most H past it), except at the end
-                t_stop = T1 if last else min(T1 + H, bounds[-1])
-                T = run["T"]
-                t, h, n_done = run["t"], run["h"], run["n_done"]
-                while True:
-                    code, t, h, n_done = _vintegrate(
-                        run["state"], t, t_stop, h, run["regions"], V0, 0.0, float(rtol), float(atol), t_nodes,
-                        run["out"], n_done, -1.0, -1.0, int(chunk_steps), run["M"], run["solve"], _A, _B, _C, _E, _P,
-                        run["counters"], run["carry"], run["guess"], run["f0"], run["where"], T,
-                        run["group"], 1, crossing_code, CONTROL, run["rows"], run["hold"], T0, T1, run["dout"])
-                    macro_calls += 1
-                    if code != CHUNK_END or t >= T1:
-                        break
-                if code not in (DONE, CHUNK_END):
-                    raise RuntimeError(f"{model.name}: car {car.name} stopped at t = {t:.5f} s (kernel code {code})")
-                if code == DONE and not last:
-                    # the step was cut to H past T1: the next one starts from the controller's step
-                    # before the cut, not from the cut's (that bound is not an accuracy limit)
-                    h = max(h, run["h"]) if h < 0.5 * run["h"] else h
-                run["t"], run["h"], run["n_done"] = t, h, n_done
-            if iterations:  # the next pass holds the neighbours' dense output of this one
-                paths = [np.ascontiguousarray(np.vstack([cu[0], run["out"][3 * m:3 * m + 3]]))
-                         for cu, run in zip(cur, runs)]
-        prev = cur
-        full = np.empty_like(s_full)
-        for car, run in zip(cars, runs):
-            full[car.index] = run["state"] if run["t"] == T1 else run["out"][3 * m + 2]
-        times.append(T1)
-        states.append(full)
+    lists = {k: List() for k in ("M", "state", "regions", "guess", "f0", "T", "group", "rows", "hold", "out", "dout",
+                                 "hist", "path", "index", "saved")}
+    solve = np.empty(N, np.int64)
+    crossing_code = 0
+    packed = []
+    for c, car in enumerate(cars):
+        cv = compiled(car.model)
+        crossing_code, solve[c] = integrator_codes(cv, crossing, loads)
+        M = _shared_arrays(cv.arrays, packed)
+        packed.append(M)
+        st = np.ascontiguousarray(s_full[car.index])
+        n_s, n_r = st.size, len(car.rows)
+        guess = start_loads(cv)
+        for key, value in (("M", M), ("state", st), ("regions", cv.regions(st[:car.model.n_dof])),
+                           ("guess", guess), ("f0", np.empty(n_s)), ("T", cv.track_arrays(None)),
+                           ("group", np.zeros(n_s, np.int64)), ("rows", np.array([r[0] for r in car.rows], np.int64)),
+                           ("hold", np.zeros((n_r, 4, 3))), ("out", np.empty((t_nodes.size, n_s))),
+                           ("dout", np.empty((t_nodes.size, n_s))), ("hist", np.zeros((4, n_s))),
+                           ("path", np.empty((4, n_s))), ("index", np.ascontiguousarray(car.index, np.int64)),
+                           ("saved", np.zeros((6, max(n_s, 12 * n_r, guess.size, 7))))):
+            lists[key].append(value)
+    rows = [r for car in cars for r in car.rows]
+    cpl_start = np.cumsum([0] + [len(car.rows) for car in cars]).astype(np.int64)
+    cpl_nc = np.array([r[4] for r in rows], np.int64)
+    cpl_nb = np.array([r[5] for r in rows], np.int64)
+    cpl_par = np.array([np.concatenate([r[1], r[2], r[3], r[6]]) for r in rows], float).reshape(len(rows), 12)
+    full = np.empty((n_macro + 1, s_full.size))
+    full[0] = s_full
+    carry = np.tile([1e-4, 0.0, 0.0], (N, 1))  # each car's [error norm, last trial rejected, f0 valid]
+    counters = np.zeros((N, 6), np.int64)
+    ts, hs, t0s, n_done = np.zeros(N), np.full(N, min(1e-4, H)), np.zeros(N), np.zeros(N, np.int64)
+    wall, cpu = time.perf_counter(), time.process_time()
+    code, which, t, calls = _vpartitioned(
+        lists["M"], lists["state"], lists["regions"], lists["guess"], lists["f0"], lists["T"], lists["group"],
+        lists["rows"], lists["hold"], lists["out"], lists["dout"], lists["hist"], lists["path"], solve, carry,
+        counters, np.zeros((N, 1), np.int64), ts, hs, t0s, n_done, cpl_start, cpl_nc, cpl_nb, cpl_par,
+        lists["index"], full, bounds, t_nodes, taus, W, Vinv, V0, float(rtol), float(atol), int(chunk_steps),
+        crossing_code, int(iterations), _A, _B, _C, _E, _P, CONTROL, lists["saved"])
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    if code != DONE:
+        raise RuntimeError(f"{model.name}: car {cars[which].name} stopped at t = {t:.5f} s (kernel code {code})")
     stats = {"engine": "partitioned", "macro_step": H, "n_macro": n_macro, "omega_c": omega, "rate_c": rate,
              "iterations": iterations, "rtol": rtol, "atol": atol,
-             "nfev": int(sum(r["counters"][0] for r in runs)),
-             "accepted_steps": int(sum(r["counters"][1] for r in runs)),
-             "rejected_steps": int(sum(r["counters"][2] for r in runs)),
-             "breakpoint_crossings": int(sum(r["counters"][3] for r in runs)),
-             "nfev_per_car": [int(r["counters"][0]) for r in runs], "kernel_calls": macro_calls,
+             "nfev": int(counters[:, 0].sum()), "accepted_steps": int(counters[:, 1].sum()),
+             "rejected_steps": int(counters[:, 2].sum()), "breakpoint_crossings": int(counters[:, 3].sum()),
+             "nfev_per_car": [int(x) for x in counters[:, 0]], "kernel_calls": int(calls),
              "wall_time_s": wall, "cpu_time_s": cpu}
-    return {"t": np.array(times), "states": np.array(states), "stats": stats, "cars": [c.name for c in cars]}
+    return {"t": bounds.copy(), "states": full, "stats": stats, "cars": [c.name for c in cars]}
 
 
 def _shared_arrays(M, others):
@@ -367,49 +291,6 @@ def _hermite_weights(taus, H):
     th = 1.0 + np.asarray(taus, float) / H  # T0 - H at 0, T0 at 1
     return np.column_stack([2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th, -2 * th ** 3 + 3 * th ** 2,
                             th ** 3 - th ** 2])
-
-
-def _extrapolated(prev, cur, n, taus, H, W):
-    """A car's states at T0 + ``taus`` (eq. P3; 4 x n_s): the cubic Hermite of [q; q'; s] through its
-    (s, f) at T0 - H (``prev``) and T0 (``cur``) (weights ``W``, :func:`_hermite_weights`), or with
-    no ``prev`` the Taylor polynomial q + tau q' + tau^2 / 2 q'', q' + tau q''."""
-    s1, f1 = cur
-    if prev is None:
-        tau = taus[:, None]
-        x = s1 + tau * f1
-        x[:, :n] += 0.5 * tau * tau * f1[n:2 * n]
-        return np.ascontiguousarray(x)
-    s0, f0 = prev
-    return W @ np.vstack([s0, H * f0, s1, H * f1])
-
-
-def _fit_hold(car, run, runs, paths, Vinv, first):
-    """Car ``car``'s held coupler preloads (eq. P1 at the neighbours' states ``paths``, 4 x n_s each,
-    at the nodes) as the interpolating cubic in t - T0 into ``run["hold"]`` (n_r x 4 x 3, eq. P2);
-    node 0 at ``first`` (n_r x 3) where finite. Sets the rows of ef at T0, as the kernel does."""
-    for i, (row, f0, k, c, nc, nb, arm) in enumerate(car.rows):
-        M = runs[nc]["M"]
-        _held_cubic(M[0], M[1], paths[nc], nb, arm, f0, k, c, Vinv, first[i], run["hold"][i])
-        run["M"][7][row, 12:15] = run["hold"][i, 0]
-
-
-def _cubic_at(hold, tau):
-    """The held cubics ``hold`` (n_r x 4 x 3, monomials in t - t0) at t - t0 = ``tau`` (n_r x 3)."""
-    return hold[:, 0] + tau * (hold[:, 1] + tau * (hold[:, 2] + tau * hold[:, 3]))
-
-
-def _save(run):
-    """A car's integrator state at the start of a macro step (its evaluation counters run on)."""
-    return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in run.items()
-            if k not in ("cv", "M", "group", "counters", "T", "out", "dout", "where")}
-
-
-def _restore(run, saved):
-    for k, v in saved.items():
-        if isinstance(v, np.ndarray):
-            run[k][...] = v
-        else:
-            run[k] = v
 
 
 __all__ = ["car_models", "coupling_rate", "simulate_partitioned"]
