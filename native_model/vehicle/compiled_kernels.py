@@ -1041,11 +1041,13 @@ def _held_cubic(bi, bf, path, b, arm, f0, k, c, Vinv, first, out):
     matrix); node 0's value ``first`` (3) instead when finite (the previous macro step's cubic
     there: the held force continuous, the integrator's first-same-as-last evaluation still valid)."""
     vals = np.empty((4, 3))
+    given = math.isfinite(first[0])
     for j in range(4):
-        _held_preload(bi, bf, path[j], b, arm, f0, k, c, vals[j])
-    if math.isfinite(first[0]):
-        for d in range(3):
-            vals[0, d] = first[d]
+        if j == 0 and given:
+            for d in range(3):
+                vals[0, d] = first[d]
+        else:
+            _held_preload(bi, bf, path[j], b, arm, f0, k, c, vals[j])
     for i in range(4):
         for d in range(3):
             acc = 0.0
