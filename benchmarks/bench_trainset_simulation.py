@@ -5,7 +5,7 @@
                                                              [--norm car|state] [--disturb lead|every]
                                                              [--crossing dense|redo]
                                                              [--engine monolithic|partitioned] [--macro-step H]
-                                                             [--iterations K]
+                                                             [--iterations K] [--statistic best|median]
 
 The native compiled path (:func:`native_model.vehicle.compiled_simulation.simulate_compiled`) runs
 the trainset as one forest of DeNOC chains whose force elements join the cars; its recursive
@@ -14,8 +14,10 @@ N. For each N the trainset ``--case`` (default ``manchester_trainset_3``: Manche
 S1002/UIC60 with the built-in couplers) rebuilt with N cars, run at ``--fraction`` (default 0.8)
 of the single car's linear critical speed from a 3 mm lateral disturbance of the leading wheelset,
 saturating contact forces of the case, derived outputs off, one thread. Printed per N: the
-coordinates, right-hand-side evaluations, wall and CPU time (best of ``--repeats`` after a
-warm-up run that loads or compiles the numba kernels), cost per car per simulated second (CPU
+coordinates, right-hand-side evaluations, wall and CPU time (best of ``--repeats``, or their
+median with ``--statistic median``, after a warm-up run that loads or compiles the numba kernels;
+every N is built and warmed up first, then the repeats go round-robin over N, so that a burst of
+another job's load on the shared machine falls on all N alike), cost per car per simulated second (CPU
 time: the machine is shared) and its ratio to N = 1 (target: flat within 20 %), the cost per car
 and evaluation, the leading wheelset's amplitude at the end (the runs decay: a stable speed keeps
 the step-size control comparable between N).
@@ -82,6 +84,8 @@ def main(argv=None) -> int:
     p.add_argument("--macro-step", type=float, default=None,
                    help="the partitioned run's macro step H, s (default the engine's: 5 ms here)")
     p.add_argument("--iterations", type=int, default=0, help="the partitioned run's waveform-relaxation passes")
+    p.add_argument("--statistic", choices=("best", "median"), default="best",
+                   help="the repeats' CPU and wall times: the best or the median")
     args = p.parse_args(argv)
 
     from native_model.vehicle.compiled_simulation import simulate_compiled
@@ -106,18 +110,18 @@ def main(argv=None) -> int:
              if args.engine == "partitioned" else ""))
     print(f"python {platform.python_version()}, {platform.machine()}, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
+    print(f"{args.statistic} of {args.repeats} repeats, round-robin over N")
     print(f"{'N':>4} {'coords':>7} {'evals':>8} {'wall s':>8} {'CPU s':>8} {'s/(car sim s)':>14} {'ratio':>6} "
           f"{'us/(car eval)':>14} {'crossings':>9} {'|y| end mm':>11}")
-    rows = []
-    for n in args.cars:
+    runs = []
+    for n in args.cars:  # every N built and warmed up first; then the repeats round-robin over N
         case = trainset_of(base, n)
         model = vehicle_model(case, forces=case.contact_forces)
-
         state0 = np.zeros(2 * model.n_dof)
         for i in range(1, n + 1) if args.disturb == "every" else (1,):
             state0[model.coordinates.index(f"c{i}.w1.y")] = 3e-3
 
-        def run():
+        def run(model=model, state0=state0):
             if args.engine == "partitioned":
                 return simulate_partitioned(model, V, state0, args.t_end, rtol=args.rtol, atol=args.rtol * 1e-3,
                                             macro_step=args.macro_step, iterations=args.iterations,
@@ -127,14 +131,18 @@ def main(argv=None) -> int:
 
         t0 = time.perf_counter()
         r = run()
-        warm = time.perf_counter() - t0
-        walls, cpus = [], []
-        for _ in range(args.repeats):
+        runs.append(dict(n=n, model=model, run=run, warm=time.perf_counter() - t0, result=r, walls=[], cpus=[]))
+    for _ in range(args.repeats):
+        for x in runs:
             t0, c0 = time.perf_counter(), time.process_time()
-            r = run()
-            walls.append(time.perf_counter() - t0)
-            cpus.append(time.process_time() - c0)
-        wall, cpu = min(walls), min(cpus)
+            x["result"] = x["run"]()
+            x["walls"].append(time.perf_counter() - t0)
+            x["cpus"].append(time.process_time() - c0)
+    pick = min if args.statistic == "best" else np.median
+    rows = []
+    for x in runs:
+        n, model, r = x["n"], x["model"], x["result"]
+        wall, cpu = float(pick(x["walls"])), float(pick(x["cpus"]))
         per = cpu / (n * args.t_end)
         rows.append((n, per))
         if args.engine == "partitioned":  # car evaluations; the end state's c1.w1.y
@@ -143,8 +151,8 @@ def main(argv=None) -> int:
         else:
             stats, evals, y_end = r.stats, r.stats["nfev"], r.lateral("c1.w1")[-1]
         print(f"{n:4d} {model.n_dof:7d} {stats['nfev']:8d} {wall:8.3f} {cpu:8.3f} {per:14.4f} {per / rows[0][1]:6.2f} "
-              f"{cpu / (n * evals) * 1e6:14.1f} {stats['breakpoint_crossings']:9d} {abs(y_end) * 1e3:11.4f}   (first run {warm:.2f} s)",
-              flush=True)
+              f"{cpu / (n * evals) * 1e6:14.1f} {stats['breakpoint_crossings']:9d} {abs(y_end) * 1e3:11.4f}"
+              f"   (first run {x['warm']:.2f} s)", flush=True)
     ratios = [per / rows[0][1] for _, per in rows]
     spread = max(ratios) / min(ratios) - 1.0
     print(f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())} at the end")
