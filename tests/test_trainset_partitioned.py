@@ -4,10 +4,11 @@ Reference: the monolithic run (:func:`native_model.vehicle.compiled_simulation.s
 one DOPRI5 over the trainset) at rtol 1e-10. Tolerance: the partitioned run at rtol 1e-6 must be
 of the order of the monolithic run at rtol 1e-6, i.e. at most the monolithic run's error at a
 tolerance one decade looser (rtol 1e-5): the coupling error it adds (the neighbours' motion
-extrapolated over a macro step, O(H^4) per step) may not cost a decade of tolerance. Measured
-(3 cars, 0.5 s): partitioned 5e-9 m, monolithic 1.1e-9 m at rtol 1e-6 and 2.1e-8 m at rtol 1e-5;
-over 2 s (5 cars) 1.1e-8 m against 6.0e-9 and 8.4e-8 m. The check fails at a 50 ms macro step
-(tested below).
+extrapolated over a macro step, O(H^4) per step) may not cost a decade of tolerance; and at the
+default macro step at most twice the monolithic rtol 1e-6 run's. Measured (3 cars, 0.5 s, H 5 ms):
+partitioned 1.5e-9 m and 1.7e-7 m/s, monolithic 1.1e-9 m and 1.9e-7 m/s at rtol 1e-6, 2.1e-8 m at
+rtol 1e-5; over 2 s (5 cars) 5.6e-9 m against 6.2e-9 and 8.7e-8 m. The check fails at a 50 ms
+macro step (tested below).
 """
 
 from __future__ import annotations
@@ -90,6 +91,12 @@ def test_three_cars_as_accurate_as_the_monolithic_run(base):
     P = p["states"][1:, :2 * n].T
     p_q, p_v = _errors(ref, p["t"][1:], P, n)
     assert p_q <= e_q and p_v <= e_v, (p_q, e_q, p_v, e_v)
+    assert p_q <= 2 * e6_q and p_v <= 2 * e6_v, (p_q, e6_q, p_v, e6_v)  # measured 1.35 x and 0.94 x
+    # the cars' integrators run past the macro boundaries (eq. P4): no landing steps, each car's
+    # evaluations the lone car's (measured 2214 each against 2214; landing on them cost 2456)
+    one = _model(base, 1)
+    lone = ps.simulate_partitioned(one, V, _start(one, 1), t_end, rtol=1e-6, atol=1e-9)["stats"]["nfev"]
+    assert max(p["stats"]["nfev_per_car"]) <= 1.02 * lone, (p["stats"]["nfev_per_car"], lone)
     it = ps.simulate_partitioned(m, V, s0, t_end, rtol=1e-6, atol=1e-9, iterations=1)
     i_q, i_v = _errors(ref, it["t"][1:], it["states"][1:, :2 * n].T, n)
     assert i_q <= e6_q and i_v <= e6_v, (i_q, e6_q, i_v, e6_v)
@@ -158,3 +165,18 @@ def test_refuses_yaw_dampers_between_cars(base):
     assert any(d.upper is not None and d.upper.split(".")[0] != d.lower.split(".")[0] for d in m.dampers)
     with pytest.raises(ValueError, match="joins two cars"):
         ps.car_models(m)
+
+
+def test_dense_output_rate_is_the_derivative_of_the_dense_output():
+    """The rate at a macro boundary (eq. P4) is d/dt of the step's dense output: against central
+    differences of the kernel's dense output (step 1e-6 of the step: O(1e-12) truncation)."""
+    from native_model.wheelset.compiled_kernels import _dense
+    rng = np.random.default_rng(3)
+    s_old, Q, h = rng.normal(size=5), rng.normal(size=(5, 4)), 2e-3
+    rate, up, down = np.empty(5), np.empty(5), np.empty(5)
+    for x in (0.0, 0.3, 1.0):
+        ck._dense_rate(Q, x, rate)
+        dx = 1e-6
+        _dense(s_old, Q, x + dx, h, up)
+        _dense(s_old, Q, x - dx, h, down)
+        np.testing.assert_allclose(rate, (up - down) / (2 * dx * h), rtol=1e-7, atol=1e-7)
