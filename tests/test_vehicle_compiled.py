@@ -243,3 +243,27 @@ def test_textbook_is_refused_with_the_reason_and_yaw_dampers_run_compiled():
     m = vehicle_model(load_case("manchester_bogie"))
     sims = vehicle_simulator(m), vehicle_simulator(m, engine="reference")
     assert sims[0].engine == "compiled" and sims[0].fingerprint != sims[1].fingerprint
+
+
+def test_dynamics_rows_are_the_single_calls():
+    """_vdynamics_rows (the linearization's evaluations in one call) equals one _vdynamics call per
+    row, bit for bit, q'' and the dashpot rates s' (a 2-car trainset with inter-car yaw dampers)."""
+    from railcore.case_file import trainset_with_parameters
+    from validation.trainset_convergence import trainset_of
+    case = trainset_with_parameters(trainset_of(load_case("manchester_trainset_3"), 2), {"coupler.c_yd": 1e5})
+    model = vehicle_model(case, forces=case.contact_forces)
+    cv = compile_vehicle(model)
+    n, m = model.n_dof, len(model.dampers)
+    assert m > 0
+    rng = np.random.default_rng(5)
+    X = np.array([np.concatenate([*_random_state(model, cv, rng), 1e-4 * rng.standard_normal(m)]) for _ in range(4)])
+    y = list(cv.y_index)
+    X[:, y] = X[0, y]  # every row in the first row's regions
+    regions = cv.regions(X[0, :n])
+    guess = np.column_stack([0.5 * cv.arrays[3][:, 12]] * 2)
+    scratch = (np.empty(n), np.empty((cv.n_wheelsets, 5)), np.empty(m), np.empty(m))
+    got = np.empty((4, n + m))
+    vk._vdynamics_rows(X, 60.0, regions, cv.arrays, guess.copy(), *scratch, got)
+    for i in range(4):
+        vk._vdynamics(X[i], 60.0, regions, cv.arrays, guess.copy(), False, *scratch)
+        np.testing.assert_array_equal(got[i], np.concatenate([scratch[0], scratch[2]]))

@@ -608,6 +608,20 @@ def _vdynamics(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce):
 
 
 @_jit
+def _vdynamics_rows(X, V, regions, M, guess, qdd, wout, sdot, dforce, out):
+    """:func:`_vdynamics` (loads not solved) at every row of ``X`` (k x [q; q'; s]): row i of ``out``
+    (k x (n + n_d)) is [q''; s'] there, ``qdd``, ``wout``, ``sdot``, ``dforce`` the scratch of each
+    call (the linearization's many evaluations in one call instead of one dispatch each)."""
+    n = qdd.shape[0]
+    for i in range(X.shape[0]):
+        _vdynamics(X[i], V, regions, M, guess, False, qdd, wout, sdot, dforce)
+        for j in range(n):
+            out[i, j] = qdd[j]
+        for j in range(sdot.shape[0]):
+            out[i, n + j] = sdot[j]
+
+
+@_jit
 def _vdynamics_t(state, V, regions, M, guess, solve, qdd, wout, sdot, dforce, tc, tg, ta, x, a, track):
     """The vehicle's forward dynamics at ``state`` = [q; q'; s]: q'' into ``qdd`` (n), and per
     wheelset into ``wout`` (n_w x 5, or 7) its normal loads (left, right; N), the balance residual of
