@@ -6,11 +6,13 @@ kinematics object: equal objects are the same object while they live) and by pla
 settings, a pose). An object's ``id`` alone is not a key (it is reused once the object dies), so
 each entry keeps its objects alive and a hit checks them by ``is``; a value that cannot be hashed
 is built and not kept. One type, so that every such cache evicts alike: the least recently used
-entry goes once ``size`` is reached.
+entry goes once ``size`` is reached. The look-ups and updates hold a lock (a Dask worker of
+several threads shares the caches); a value is built outside it.
 """
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from typing import Any, Callable, Hashable
 
@@ -39,6 +41,7 @@ class IdentityCache:
         self.hits = 0
         self.misses = 0
         self._entries: "OrderedDict[tuple, tuple]" = OrderedDict()
+        self._lock = threading.Lock()
 
     def get(self, objects: tuple, values: Hashable, build: Callable[[], Any]) -> Any:
         """The value kept for ``objects`` (compared by identity) and ``values`` (by equality), or
@@ -46,34 +49,41 @@ class IdentityCache:
         objects = tuple(objects)
         key = (tuple(id(o) for o in objects), values)
         try:
-            hit = self._entries.get(key)
+            hash(key)
         except TypeError:  # an unhashable value: built, not kept
-            self.misses += 1
+            with self._lock:
+                self.misses += 1
             return build()
-        if hit is not None and all(a is b for a, b in zip(hit[0], objects)):
-            self._entries.move_to_end(key)
-            self.hits += 1
-            return hit[1]
-        self.misses += 1
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is not None and all(a is b for a, b in zip(hit[0], objects)):
+                self._entries.move_to_end(key)
+                self.hits += 1
+                return hit[1]
+            self.misses += 1
         value = build()
-        self._entries[key] = (objects, value)  # the objects kept alive with their ids
-        self._entries.move_to_end(key)
-        while len(self._entries) > self.size:
-            self._entries.popitem(last=False)
+        with self._lock:
+            self._entries[key] = (objects, value)  # the objects kept alive with their ids
+            self._entries.move_to_end(key)
+            while len(self._entries) > self.size:
+                self._entries.popitem(last=False)
         return value
 
     def clear(self) -> None:
         """Forget every entry (the counters too)."""
-        self._entries.clear()
-        self.hits = self.misses = 0
+        with self._lock:
+            self._entries.clear()
+            self.hits = self.misses = 0
 
     def snapshot(self) -> "OrderedDict[tuple, tuple]":
         """A copy of the entries, for :meth:`restore` (tests that need an empty cache for a while)."""
-        return OrderedDict(self._entries)
+        with self._lock:
+            return OrderedDict(self._entries)
 
     def restore(self, entries: "OrderedDict[tuple, tuple]") -> None:
         """The entries of an earlier :meth:`snapshot` back."""
-        self._entries = OrderedDict(entries)
+        with self._lock:
+            self._entries = OrderedDict(entries)
 
     def __len__(self) -> int:
         return len(self._entries)

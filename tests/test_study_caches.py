@@ -340,3 +340,28 @@ def test_with_parameters_keeps_its_changed_document_and_resolved_paths_and_equal
             case_file._resolved_parts(source, "wheelset.w9.m_w", "car")
     with pytest.raises(CaseError, match="wheelset.w9.m_w: unknown component"):
         with_parameters(base, {"wheelset.w9.m_w": 1.0})
+
+
+def test_identity_cache_shared_by_threads_keeps_its_bound_and_its_values():
+    import threading
+
+    from railcore.identity_cache import IdentityCache
+
+    cache = IdentityCache(8, "threads")
+    keys = [object() for _ in range(20)]
+    errors = []
+
+    def work(offset):
+        try:
+            for i in range(2000):
+                k = keys[(i + offset) % len(keys)]
+                assert cache.get((k,), ("v",), lambda k=k: id(k)) == id(k)
+        except Exception as exc:  # pragma: no cover - what the test is for
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(t,)) for t in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and len(cache) <= 8 and cache.hits + cache.misses == 8000
