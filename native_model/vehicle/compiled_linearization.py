@@ -78,7 +78,7 @@ import functools
 import numpy as np
 
 from native_model.vehicle.compiled_dynamics import compile_vehicle, compiled_path_refusal
-from native_model.vehicle.compiled_kernels import _vdynamics
+from native_model.vehicle.compiled_kernels import _vdynamics, _vdynamics_rows
 from native_model.vehicle.model import VehicleModel, vehicle_model
 from native_model.vehicle.part_jacobians import mass_matrix
 from native_model.vehicle.steady_state import EQUILIBRIUM_RTOL, equilibrium_tolerance, speed_independent, steady_state
@@ -152,7 +152,16 @@ class _Kernel:
         return np.concatenate([self._qdd, self._sdot]) if self.m else self._qdd.copy()
 
     def rows(self, X: np.ndarray, V: float) -> np.ndarray:
-        """f at every row of ``X`` ((k, 2n + m) states), as rows of a (k, n + m) array."""
+        """f at every row of ``X`` ((k, 2n + m) states), as rows of a (k, n + m) array: the kernel's
+        own loop over the rows (:func:`~native_model.vehicle.compiled_kernels._vdynamics_rows`, one
+        dispatch of the packed model instead of one per row), bit for bit :meth:`rows_each`."""
+        out = np.empty((X.shape[0], self.n + self.m))
+        _vdynamics_rows(np.ascontiguousarray(X, dtype=float), float(V), self.regions, self.arrays, self.guess,
+                        self._qdd, self._wout, self._sdot, self._force, out)
+        return out
+
+    def rows_each(self, X: np.ndarray, V: float) -> np.ndarray:
+        """:meth:`rows` by one kernel call per row from Python: its exact twin."""
         n, m = self.n, self.m
         out = np.empty((X.shape[0], n + m))
         regions, arrays, guess, qdd, wout, sdot, force = (self.regions, self.arrays, self.guess, self._qdd,
