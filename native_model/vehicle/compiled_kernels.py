@@ -1121,10 +1121,12 @@ def _vpartitioned(Ms, states, regions, guesses, f0s, Ts, groups, rows, holds, ou
 
     Per car (typed lists): state, regions, load guess, f0, track arrays, error-norm groups, the held
     rows and cubics (n_r x 4 x 3), the dense output and its rate at ``t_nodes`` (T_k + (1, 2, 3) H
-    / 3; 3 n_macro x n_s), ``hist`` (4 x n_s: s, f at the last two boundaries), ``paths`` (4 x n_s,
+    / 3, 3 n_macro) of the current macro step and the next (6 x n_s, a window moved on by a macro
+    step at each boundary, so that the cars' outputs stay in the caches), ``hist`` (4 x n_s: s, f at the last two boundaries), ``paths`` (4 x n_s,
     its states at T0 + ``taus``), and ``saved`` (its integrator's state for the relaxation
     passes). Per car (arrays, rows by car): ``solve``, ``carry`` (n x 3), ``counters`` (n x 6),
-    ``where`` (n x 1), time ``ts``, step ``hs``, the held cubics' origin ``t0s``, ``n_done``.
+    ``where`` (n x 1), time ``ts``, step ``hs``, the held cubics' origin ``t0s``, ``n_done`` (rows
+    of the window written).
     The couplers: car c's rows ``cpl_start[c]:cpl_start[c + 1]`` of the neighbour car ``cpl_nc``,
     its body ``cpl_nb`` and ``cpl_par`` (f0, k, c, arm; 12 each). ``index[c]``: the car's
     components in the trainset's state; ``full`` (n_macro + 1 x n_full) receives the boundaries'
@@ -1135,9 +1137,12 @@ def _vpartitioned(Ms, states, regions, guesses, f0s, Ts, groups, rows, holds, ou
     n_macro = bounds.size - 1
     H = bounds[1] - bounds[0]
     calls = 0
+    t_win = np.empty(6)  # the output times of the window: this macro step's nodes and the next one's
     for m in range(n_macro):
         T0, T1 = bounds[m], bounds[m + 1]
         last = m == n_macro - 1
+        for j in range(6):
+            t_win[j] = t_nodes[3 * m + j] if 3 * m + j < t_nodes.size else np.inf
         if m == 0:  # f at the start, the couplers held at the start's motion
             for c in range(N):
                 for j in range(4):
@@ -1154,8 +1159,12 @@ def _vpartitioned(Ms, states, regions, guesses, f0s, Ts, groups, rows, holds, ou
             for c in range(N):
                 hist[c][0] = hist[c][2]
                 hist[c][1] = hist[c][3]
-                hist[c][2] = outs[c][3 * m - 1]
-                hist[c][3] = douts[c][3 * m - 1]
+                hist[c][2] = outs[c][2]
+                hist[c][3] = douts[c][2]
+                for j in range(3, n_done[c]):  # the window moves on by a macro step
+                    outs[c][j - 3] = outs[c][j]
+                    douts[c][j - 3] = douts[c][j]
+                n_done[c] -= 3
         for c in range(N):
             _predicted_path(hist[c], _n_dof(Ms[c][0]), taus, H, W, m > 0, paths[c])
         if iterations > 0:
@@ -1196,7 +1205,7 @@ def _vpartitioned(Ms, states, regions, guesses, f0s, Ts, groups, rows, holds, ou
                 h_before = h
                 while True:
                     code, t, h, nd = _vintegrate(
-                        states[c], t, t_stop, h, regions[c], V0, 0.0, rtol, atol, t_nodes, outs[c], nd, -1.0, -1.0,
+                        states[c], t, t_stop, h, regions[c], V0, 0.0, rtol, atol, t_win, outs[c], nd, -1.0, -1.0,
                         chunk_steps, Ms[c], solve[c], A, B, C, E, P, counters[c], carry[c], guesses[c], f0s[c],
                         where[c], Ts[c], groups[c], 1, crossing, ctrl, rows[c], holds[c], T0, T1, douts[c])
                     calls += 1
@@ -1213,9 +1222,9 @@ def _vpartitioned(Ms, states, regions, guesses, f0s, Ts, groups, rows, holds, ou
                 for c in range(N):
                     paths[c][0] = hist[c][2]
                     for j in range(3):
-                        paths[c][1 + j] = outs[c][3 * m + j]
+                        paths[c][1 + j] = outs[c][j]
         for c in range(N):  # the boundary's state: the landed one, or the dense output's at T1
-            src = states[c] if ts[c] == T1 else outs[c][3 * m + 2]
+            src = states[c] if ts[c] == T1 else outs[c][2]
             ix = index[c]
             for i in range(ix.size):
                 full[m + 1, ix[i]] = src[i]

@@ -235,8 +235,8 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
         for key, value in (("M", M), ("state", st), ("regions", cv.regions(st[:car.model.n_dof])),
                            ("guess", guess), ("f0", np.empty(n_s)), ("T", cv.track_arrays(None)),
                            ("group", np.zeros(n_s, np.int64)), ("rows", np.array([r[0] for r in car.rows], np.int64)),
-                           ("hold", np.zeros((n_r, 4, 3))), ("out", np.empty((t_nodes.size, n_s))),
-                           ("dout", np.empty((t_nodes.size, n_s))), ("hist", np.zeros((4, n_s))),
+                           ("hold", np.zeros((n_r, 4, 3))), ("out", np.empty((6, n_s))),
+                           ("dout", np.empty((6, n_s))), ("hist", np.zeros((4, n_s))),
                            ("path", np.empty((4, n_s))), ("index", np.ascontiguousarray(car.index, np.int64)),
                            ("saved", np.zeros((6, max(n_s, 12 * n_r, guess.size, 7))))):
             lists[key].append(value)
