@@ -7,7 +7,8 @@ own compiled sub-model (:func:`car_models`) advanced by its own DOPRI5 with its 
 crossings and error norm (the monolithic ``error_norm="car"`` norm of that car): the compiled
 integrator :func:`~native_model.vehicle.compiled_kernels._vintegrate` itself, given the coupler
 rows whose preloads it sets at every evaluation's time
-(:func:`~native_model.vehicle.compiled_kernels._hold_couplers`).
+(:func:`~native_model.vehicle.compiled_kernels._hold_couplers`), and the macro loop below is
+compiled too (:func:`~native_model.vehicle.compiled_kernels._vpartitioned`, one call per run).
 
 Coupling (Jacobi over macro steps [T0, T0 + H]). A coupler element between carbodies i (lower)
 and j (upper) is law (A1), f_i = f_0 - k o (u_i - u_j) - c o (u_i' - u_j'), f_j = -f_i. In car i's
@@ -159,7 +160,7 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
                          atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.15,
                          iterations: int = 0, crossing: str = "dense", loads: str = "fast", chunk_steps: int = 500):
     """Run the trainset ``model`` at constant speed V (m/s) from ``state0`` to ``t_end`` (s), one
-    DOPRI5 per car coupled over macro steps H (module docstring, eqs. P1-P3).
+    DOPRI5 per car coupled over macro steps H (module docstring, eqs. P1-P4).
 
     Parameters
     ----------
@@ -180,8 +181,8 @@ def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *,
     -------
     dict
         ``t`` (macro boundaries, s), ``states`` (n_t x n_s, the trainset's [q; q'; s] order),
-        ``stats`` (evaluations, steps, crossings summed over the cars and the passes, H, omega_c,
-        wall and CPU time).
+        ``stats`` (evaluations, steps, crossings summed over the cars and the passes, each car's
+        evaluations, H, omega_c, the integrator's calls, wall and CPU time).
 
     Raises
     ------
