@@ -65,14 +65,16 @@ from railcore import rail_velocity as _rail_velocity_module
 from railcore.rail_velocity import MATERIAL, RAIL_GEOMETRY, rail_velocity
 from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
-                                                     STOPPED, _MAX_FACTOR, _MIN_FACTOR, _cone_linkage, _dense,
+                                                     STOPPED, _CUT_BACK, _DENSE_CROSS, _STOP, _SWITCH_NOW,
+                                                     _cone_linkage, _dense, _dense_rate, _event_action,
                                                      _first_exit_at, _interval, _linkage_motion_into, _linkage_solve,
-                                                     _ramp, _rk_dense_coefficients,
-                                                     _rk_error_norm, _solve, _table, _table_contact_side,
-                                                     _table_linkage_into, _table_row)
+                                                     _next_h, _ramp, _rejected_h, _rk_dense_coefficients,
+                                                     _rk_error_norm, _rk_solution, _solve, _step_checks, _table,
+                                                     _table_contact_side, _table_linkage_into, _table_row,
+                                                     _write_outputs)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "c7177906cff08308a1ee06a34415c2016c4d4f667f98a2e84a9cc15bbc8b7b67"
+WHEELSET_KERNELS_SHA256 = "c220ce10ba225e97d388b4f536b86e0bacc30a094b229e9f3063e16522581750"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
@@ -765,14 +767,6 @@ def _vrhs(state, V, regions, M, guess, solve, out, T, x, a):
 
 
 @_jit
-def _dense_rate(Q, x, out):
-    """The rate of the dense output (:func:`native_model.wheelset.compiled_kernels._dense`) at x:
-    d/dt [s_old + h Q [x, x^2, x^3, x^4]] = Q [1, 2 x, 3 x^2, 4 x^3]."""
-    for i in range(Q.shape[0]):
-        out[i] = Q[i, 0] + x * (2.0 * Q[i, 1] + x * (3.0 * Q[i, 2] + x * 4.0 * Q[i, 3]))
-
-
-@_jit
 def _hold_couplers(M, rows, hold, t0, t):
     """Set the elements' (M[7]) rows ``rows`` to their held preloads at time t: the cubic ``hold``
     (n_r x 4 x 3; N, N/s, N/s^2, N/s^3) in t - t0 (eq. P2 of docs/trainsets.md, the partitioned
@@ -871,7 +865,6 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     norm_acc = np.empty(2 * max(n_groups, 1))
     err_old = carry[0]
     rejected = carry[1] != 0.0
-    expo, beta, safety = ctrl[1], ctrl[2], ctrl[3]
     if carry[2] == 0.0:
         _hold_couplers(M, rows, hold, t0, t)
         _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
@@ -882,30 +875,12 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
     h_pre = h
     code = DONE
     while t < t_end:
-        if (steps >= max_steps or t >= t_pause) and not landing:  # a chunk ends between steps, never inside a cut
-            code = CHUNK_END
+        code, h, h_min = _step_checks(f0, t, t_end, h, steps, max_steps, t_pause, landing)
+        if code != DONE:
             break
-        finite = True
-        for i in range(n):
-            if not math.isfinite(f0[i]):
-                finite = False
-                break
-        if not finite:
-            code = NOT_FINITE
-            break
-        h_min = 10.0 * (np.nextafter(t, np.inf) - t)
-        if h < h_min:
-            code = STEP_COLLAPSE
-            break
-        if t + h > t_end:
-            h = t_end - t
         K[0] = f0
         _vstages(t, state, h, V0, rate, regions, M, guess, solve, K, A, C, T, rows, hold, t0)
-        for i in range(n):
-            acc = 0.0
-            for j in range(6):
-                acc += B[j] * K[j, i]
-            s_new[i] = state[i] + h * acc
+        _rk_solution(state, h, K, B, s_new)
         _hold_couplers(M, rows, hold, t0, t + h)
         wo = _vrhs(s_new, V0 + rate * (t + h), regions, M, guess, solve, tmp, T, V0 * (t + h) + 0.5 * rate * (t + h) ** 2,
                    rate)
@@ -915,10 +890,7 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             counters[5] += int(wo[j, 3])
         norm = _group_error_norm(E, K, state, s_new, h, atol, rtol, group, n_groups, norm_acc)
         if not math.isfinite(norm) or norm > 1.0:
-            cut = _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, safety * norm ** -expo)
-            if rejected:  # a repeated rejection: the error grows faster than h^5 near the stability limit
-                cut = min(cut, ctrl[4])
-            h *= cut
+            h = _rejected_h(norm, h, rejected, ctrl)
             counters[2] += 1
             landing = False
             rejected = True
@@ -944,39 +916,31 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             x, kind = _first_exit_at(state, Q, h, yi[j], lo, hi, thr)
             if kind != 0 and x < x_ev:
                 x_ev, kind_ev, j_ev, climb_ev = x, kind, j, is_climb
-        if kind_ev == 1 or kind_ev == -1:
-            if x_ev * h < h_min:  # on its boundary already (to rounding): switch now, redo
-                regions[j_ev] += kind_ev
-                _hold_couplers(M, rows, hold, t0, t)
-                _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
-                counters[0] += 1
-                continue
-            if crossing == 0:
-                if not landing:
-                    h_pre = h  # the step the controller wanted before the cut
-                h = x_ev * h  # redo the step up to the crossing on this region's polynomials
-                landing, tj, tk = True, j_ev, kind_ev
-                counters[4] += 1
-                continue
-        x_end, stop = 1.0, False
-        switched = landing
-        dense_cross = False
-        if kind_ev == 2:
-            x_end, stop = x_ev, True
-        elif kind_ev != 0:
-            # "dense": the step was taken on the old region's smooth continuation and accepted by
-            # its error estimate; its dense output up to the crossing is that solution: accept
-            # the step up to there and go on in the next region from the crossing
-            x_end, switched, dense_cross = x_ev, True, True
+        act = _event_action(kind_ev, x_ev, h, h_min, crossing)
+        if act == _SWITCH_NOW:  # on its boundary already (to rounding): switch now, redo
+            regions[j_ev] += kind_ev
+            _hold_couplers(M, rows, hold, t0, t)
+            _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)
+            counters[0] += 1
+            continue
+        if act == _CUT_BACK:  # redo the step up to the crossing on this region's polynomials
+            if not landing:
+                h_pre = h  # the step the controller wanted before the cut
+            h = x_ev * h
+            landing, tj, tk = True, j_ev, kind_ev
+            counters[4] += 1
+            continue
+        # "dense": the step was taken on the old region's smooth continuation and accepted by its
+        # error estimate; its dense output up to the crossing is that solution: accept the step
+        # up to there and go on in the next region from the crossing
+        stop, dense_cross = act == _STOP, act == _DENSE_CROSS
+        switched = landing or dense_cross
+        x_end = x_ev if stop or dense_cross else 1.0
+        if dense_cross:
             tj, tk = j_ev, kind_ev
         landing = False
         t_new = t + x_end * h
-        while n_done < t_out.size and t_out[n_done] <= t_new:
-            _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
-            out[n_done] = tmp
-            if dout.shape[0] > 0:
-                _dense_rate(Q, (t_out[n_done] - t) / h, dout[n_done])
-            n_done += 1
+        n_done = _write_outputs(state, Q, t, h, t_new, t_out, out, n_done, tmp, dout)
         if stop:
             _dense(state, Q, x_end, h, tmp)
             state[:] = tmp
@@ -1008,24 +972,9 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             _hold_couplers(M, rows, hold, t0, t)
             _vrhs(state, V0 + rate * t, regions, M, guess, solve, f0, T, V0 * t + 0.5 * rate * t * t, rate)  # the new polynomials
             counters[0] += 1
-            if dense_cross:  # the controller's next step from this step's error, grown at most ctrl[0]
-                factor = _MAX_FACTOR if norm == 0.0 else min(
-                    _MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
-                if rejected:
-                    factor = min(1.0, factor)
-                h *= min(factor, ctrl[0])
-            else:
-                h = h_pre
         else:
             f0[:] = K[6]  # first same as last
-            # PI control as the wheelset's integrator (Hairer & Wanner's DOPRI5, beta = 0.04)
-            if norm == 0.0:
-                factor = _MAX_FACTOR
-            else:
-                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, safety * norm ** -expo * err_old ** beta))
-            if rejected:
-                factor = min(1.0, factor)
-            h *= factor
+        h = _next_h(h, h_pre, norm, err_old, rejected, switched, dense_cross, ctrl)
         err_old = max(norm, 1e-4)
         rejected = False
     carry[0] = err_old

@@ -27,7 +27,8 @@ from native_model.vehicle.compiled_dynamics import CompiledVehicle, compile_vehi
 from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE, STOPPED,
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
-from native_model.wheelset.compiled_kernels import _BETA, _EXPO, _SAFETY
+#: the step-size controller of :func:`_vintegrate`, the wheelset integrator's (one DOPRI5 step shared by both)
+from native_model.wheelset.compiled_kernels import CONTROL
 from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_limit, _left_table, check_track,
                                            derived_outputs, floor_points, frame_points, full_state, initial_state,
                                            response)
@@ -45,11 +46,6 @@ _P = np.ascontiguousarray(RK45.P, dtype=float)
 CROSSINGS = ("redo", "dense")
 #: the normal-load solvers (``simulate_compiled(loads=...)``)
 LOAD_SOLVERS = ("plain", "fast")
-#: the step-size controller of :func:`_vintegrate`: [largest growth of the step after a crossing
-#: taken from the dense output, the PI exponents alpha and beta, the safety factor, the largest
-#: factor of a step rejected right after a rejection (1: no extra cut)]; alpha, beta and the
-#: safety factor are the wheelset integrator's (Hairer & Wanner's DOPRI5)
-CONTROL = np.array([1.0, _EXPO, _BETA, _SAFETY, 1.0])
 
 #: no element held at given preloads (the partitioned trainset's per-car runs hold their couplers)
 _NO_HELD_ROWS = np.empty(0, np.int64)

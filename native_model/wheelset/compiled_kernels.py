@@ -911,16 +911,134 @@ def _first_exit(s_old, Q, h, lo, hi, y_stop):
     return _first_exit_at(s_old, Q, h, 1, lo, hi, y_stop)
 
 
+# ---------------------------------------------------------------------------------------------
+# the Dormand-Prince 5(4) step shared by both integrators: this file's :func:`_integrate` and the
+# vehicle's native_model.vehicle.compiled_kernels._vintegrate (which imports these; its cache is
+# stamped with this file)
+
+#: the step-size controller's constants ``ctrl`` of both integrators: [largest growth of the step
+#: after a crossing taken from the dense output, the PI exponents alpha and beta, the safety
+#: factor, the largest factor of a step rejected right after a rejection (1: no extra cut)];
+#: alpha, beta and the safety factor are Hairer & Wanner's DOPRI5
+CONTROL = np.array([1.0, _EXPO, _BETA, _SAFETY, 1.0])
+
+#: what an accepted trial step does at its first event (:func:`_event_action`): keep the whole
+#: step, switch region at its start and redo it, cut it back to a crossing and redo it, end at a
+#: stop event, end at a crossing on its dense output
+_ACCEPT, _SWITCH_NOW, _CUT_BACK, _STOP, _DENSE_CROSS = 0, 1, 2, 3, 4
+
+
+@_jit
+def _step_checks(f0, t, t_end, h, steps, max_steps, t_pause, landing):
+    """The checks before a trial step from t with f0 = f(t, state).
+
+    Returns (code, h, h_min): CHUNK_END after ``max_steps`` accepted steps or at t >= ``t_pause``
+    (a chunk ends between steps, never inside a cut back to a crossing, ``landing``), NOT_FINITE
+    (f0 not finite), STEP_COLLAPSE (h below h_min, ten ulps of t, s), or DONE to take the step;
+    h cut to end at t_end.
+    """
+    if (steps >= max_steps or t >= t_pause) and not landing:
+        return CHUNK_END, h, 0.0
+    for i in range(f0.size):
+        if not math.isfinite(f0[i]):
+            return NOT_FINITE, h, 0.0
+    h_min = 10.0 * (np.nextafter(t, np.inf) - t)
+    if h < h_min:
+        return STEP_COLLAPSE, h, h_min
+    if t + h > t_end:
+        h = t_end - t
+    return DONE, h, h_min
+
+
+@_jit
+def _rk_solution(state, h, K, B, s_new):
+    """The 5th-order solution s_new = state + h sum_j B_j K_j (j < 6; B_7 = 0)."""
+    for i in range(state.size):
+        acc = 0.0
+        for j in range(6):
+            acc += B[j] * K[j, i]
+        s_new[i] = state[i] + h * acc
+
+
+@_jit
+def _rejected_h(norm, h, rejected, ctrl):
+    """The step after a rejected trial (error ``norm`` > 1 or not finite): h times
+    max(MIN, safety norm^-alpha) (MIN if not finite), at most ctrl[4] right after a rejection."""
+    cut = _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, ctrl[3] * norm ** -ctrl[1])
+    if rejected:  # a repeated rejection: the error grows faster than h^5 near the stability limit
+        cut = min(cut, ctrl[4])
+    return h * cut
+
+
+@_jit
+def _next_h(h, h_pre, norm, err_old, rejected, switched, dense_cross, ctrl):
+    """The step after an accepted one of error ``norm``: PI control (Hairer & Wanner's DOPRI5,
+    factor safety norm^-alpha err_old^beta within [MIN, MAX]; beta damps the step-size oscillation
+    where stability, not accuracy, limits the step, the creep modes ~ -f/(m V)), no growth right
+    after a rejection (as SciPy and DOPRI5). After a crossing: the controller's step from before the
+    cut back (``h_pre``), or after one on the dense output the PI step grown at most ctrl[0]."""
+    if switched and not dense_cross:
+        return h_pre
+    if norm == 0.0:
+        factor = _MAX_FACTOR
+    else:
+        factor = min(_MAX_FACTOR, max(_MIN_FACTOR, ctrl[3] * norm ** -ctrl[1] * err_old ** ctrl[2]))
+    if rejected:
+        factor = min(1.0, factor)
+    if switched:
+        factor = min(factor, ctrl[0])
+    return h * factor
+
+
+@_jit
+def _event_action(kind, x, h, h_min, crossing):
+    """What an accepted step does at its first event, of ``kind`` (:func:`_first_exit_at`) at x:
+    a crossing at the step's start (x h < h_min, to rounding) switches region there and redoes the
+    step; otherwise ``crossing`` 0 ("redo") cuts the step back to it, 1 ("dense") ends the step
+    there on its dense output. A stop ends the step at x."""
+    if kind == 1 or kind == -1:
+        if x * h < h_min:
+            return _SWITCH_NOW
+        if crossing == 0:
+            return _CUT_BACK
+        return _DENSE_CROSS
+    if kind == 2:
+        return _STOP
+    return _ACCEPT
+
+
+@_jit
+def _dense_rate(Q, x, out):
+    """The rate of the dense output (:func:`_dense`) at x:
+    d/dt [s_old + h Q [x, x^2, x^3, x^4]] = Q [1, 2 x, 3 x^2, 4 x^3]."""
+    for i in range(Q.shape[0]):
+        out[i] = Q[i, 0] + x * (2.0 * Q[i, 1] + x * (3.0 * Q[i, 2] + x * 4.0 * Q[i, 3]))
+
+
+@_jit
+def _write_outputs(state, Q, t, h, t_new, t_out, out, n_done, tmp, dout):
+    """The dense output of the step (t, state, h, Q) at the output times ``t_out[n_done:]`` up to
+    t_new into ``out`` and, if ``dout`` has rows, its rate into ``dout``. Returns n_done."""
+    while n_done < t_out.size and t_out[n_done] <= t_new:
+        _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
+        out[n_done] = tmp
+        if dout.shape[0] > 0:
+            _dense_rate(Q, (t_out[n_done] - t) / h, dout[n_done])
+        n_done += 1
+    return n_done
+
+
 @_jit
 def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_done, y_stop,
-               max_steps, brk, y_lo, y_hi, ri, rf, edges, origin, coef, prm, A, B, C, E, P, counters, carry):
+               max_steps, brk, y_lo, y_hi, ri, rf, edges, origin, coef, prm, A, B, C, E, P, counters, carry, ctrl):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps.
 
     Writes the dense output at the times ``t_out[n_done:]`` into ``out`` (n_out x 6). Returns
     (code, t, h, region, n_done). ``counters`` accumulates [evaluations, accepted, rejected,
     breakpoint crossings, cut-backs to a crossing]; ``carry`` = [previous error norm, normal-load
     guess left, right, last trial rejected, f at the state (6), f valid] goes from one call to the
-    next (the results do not depend on the chunking).
+    next (the results do not depend on the chunking). ``ctrl``: the step-size controller
+    (:data:`CONTROL`).
     """
     n = state.size
     K = np.empty((7, n))
@@ -928,6 +1046,7 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
     s_new = np.empty(n)
     Q = np.empty((n, 4))
     tmp = np.empty(n)
+    no_rates = np.empty((0, 0))
     n_brk = brk.size
     guess = carry[1:3].copy()  # normal loads: each evaluation starts from the last one's
     err_old = carry[0]
@@ -943,74 +1062,54 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
     h_pre = h        # the step the controller wanted before the cut
     code = DONE
     while t < t_end:
-        if steps >= max_steps and not landing:  # a chunk ends between steps, never inside a cut
-            code = CHUNK_END
+        code, h, h_min = _step_checks(f0, t, t_end, h, steps, max_steps, t_end, landing)
+        if code != DONE:
             break
-        if not np.all(np.isfinite(f0)):
-            code = NOT_FINITE
-            break
-        h_min = 10.0 * (np.nextafter(t, np.inf) - t)
-        if h < h_min:
-            code = STEP_COLLAPSE
-            break
-        if t + h > t_end:
-            h = t_end - t
         # one trial step
         K[0] = f0
         _stages(t, state, h, V0, rate, region, ri, rf, edges, origin, coef, prm, guess, K, A, C)
-        for i in range(n):
-            acc = 0.0
-            for j in range(6):
-                acc += B[j] * K[j, i]
-            s_new[i] = state[i] + h * acc
+        _rk_solution(state, h, K, B, s_new)
         _rhs(s_new, V0 + rate * (t + h), region, ri, rf, edges, origin, coef, prm, guess, tmp)
         K[6] = tmp
         counters[0] += 6
         norm = _rk_error_norm(E, K, state, s_new, h, atol, rtol)
         if not math.isfinite(norm) or norm > 1.0:
-            h *= _MIN_FACTOR if not math.isfinite(norm) else max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO)
+            h = _rejected_h(norm, h, rejected, ctrl)
             counters[2] += 1
             landing = False
             rejected = True
             continue
         _rk_dense_coefficients(K, P, Q)
-        lo = brk[region - 1] if region > 0 else -np.inf
-        hi = brk[region] if region < n_brk else np.inf
-        switch = 0
-        x_end = 1.0
-        stop = False
         if landing:
-            switch = target  # the step cut back to the crossing: switch, whatever the rounding
-            x_stop, kind = _first_exit(state, Q, h, -np.inf, np.inf, y_stop)
-            if kind == 2:
-                x_end, stop = x_stop, True
+            lo, hi = -np.inf, np.inf  # cut back to the crossing: switch, whatever the rounding
         else:
             # a step may start a rounding beyond its region (a landing ends at the crossing only
             # to rounding): the region then extends to the start, so that moving back inside is
             # no exit and moving further out is one at once
             y0 = state[1]
-            x, kind = _first_exit(state, Q, h, min(lo, y0), max(hi, y0), y_stop)
-            if kind == 1 or kind == -1:
-                if x * h < h_min:  # on the boundary already (to rounding): switch now, redo
-                    region += kind
-                    _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)
-                    counters[0] += 1
-                    continue
-                h_pre = h
-                h = x * h  # redo the step up to the crossing on this region's polynomials
-                landing = True
-                target = kind
-                counters[4] += 1
-                continue
-            if kind == 2:
-                x_end, stop = x, True
+            lo = min(brk[region - 1] if region > 0 else -np.inf, y0)
+            hi = max(brk[region] if region < n_brk else np.inf, y0)
+        x, kind = _first_exit(state, Q, h, lo, hi, y_stop)
+        act = _event_action(kind, x, h, h_min, 0)
+        if act == _SWITCH_NOW:  # on the boundary already (to rounding): switch now, redo
+            region += kind
+            _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)
+            counters[0] += 1
+            continue
+        if act == _CUT_BACK:  # redo the step up to the crossing on this region's polynomials
+            h_pre = h
+            h = x * h
+            landing = True
+            target = kind
+            counters[4] += 1
+            continue
+        switched = landing
+        stop = act == _STOP
+        x_end = x if stop else 1.0
         landing = False
         # output on the accepted step (up to the stop event if there is one)
         t_new = t + x_end * h
-        while n_done < t_out.size and t_out[n_done] <= t_new:
-            _dense(state, Q, (t_out[n_done] - t) / h, h, tmp)
-            out[n_done] = tmp
-            n_done += 1
+        n_done = _write_outputs(state, Q, t, h, t_new, t_out, out, n_done, tmp, no_rates)
         if stop:
             _dense(state, Q, x_end, h, tmp)
             state[:] = tmp
@@ -1025,24 +1124,14 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
         if s_new[1] < y_lo or s_new[1] > y_hi:
             code = LEFT_TABLE
             break
-        if switch != 0:
-            region += switch
+        if switched:
+            region += target
             counters[3] += 1
             _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)  # the new polynomials
             counters[0] += 1
-            h = h_pre  # the controller's step from before the cut
         else:
             f0[:] = K[6]  # first same as last
-            # PI control (Hairer & Wanner's DOPRI5, beta = 0.04): damps the step-size oscillation
-            # where stability, not accuracy, limits the step (the creep modes, ~ -f/(m V)); no
-            # growth right after a rejection (as SciPy and DOPRI5)
-            if norm == 0.0:
-                factor = _MAX_FACTOR
-            else:
-                factor = min(_MAX_FACTOR, max(_MIN_FACTOR, _SAFETY * norm ** -_EXPO * err_old ** _BETA))
-            if rejected:
-                factor = min(1.0, factor)
-            h *= factor
+        h = _next_h(h, h_pre, norm, err_old, rejected, switched, False, ctrl)
         err_old = max(norm, 1e-4)
         rejected = False
     carry[0] = err_old

@@ -28,8 +28,8 @@ import numpy as np
 from scipy.integrate import RK45
 
 from native_model.wheelset.compiled_dynamics import CompiledWheelset
-from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
-                                                     STOPPED, _integrate)
+from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, DONE, LEFT_TABLE, NOT_FINITE,
+                                                     STEP_COLLAPSE, STOPPED, _integrate)
 from native_model.wheelset.time_grid import output_grid
 
 _C = np.ascontiguousarray(RK45.C, dtype=float)
@@ -97,7 +97,7 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
             state, t, float(t_end), h, region, float(V0), float(rate), float(rtol), float(atol), t_out, out,
             n_done, -1.0 if y_stop is None else float(y_stop), chunk_steps, cw.breakpoints, lo, hi,
             cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params, _A, _B, _C, _E, _P, counters,
-            carry)
+            carry, CONTROL)
         if progress is not None:
             progress(min(t / t_end, 1.0))
         if code != CHUNK_END:
