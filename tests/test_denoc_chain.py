@@ -78,3 +78,69 @@ def test_kinematics_convention():
     assert np.allclose(data.o[1], [0, 2.5, 1])        # origin + theta*axis, rotated
     assert np.allclose(data.t[0], [0, 0, 1, -1, 0, 0])  # omega = z, v = z x (0,1,0)
     assert np.allclose(data.t[1], [0, 0, 1, -2.5, 0, 0])
+
+
+def _link_cases():
+    """(mass, axis, inertia, com) of good and bad links for the two check routes."""
+    rng = np.random.default_rng(7)
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    full = R @ np.diag([2.0, 3.0, 5.0]) @ R.T
+    full = 0.5 * (full + full.T)
+    tilted = np.array([0.0, 0.6, 0.8])
+    inertias = [np.eye(3), np.zeros((3, 3)), np.diag([1200.0, 80.0, 1200.0]), np.diag([1.0, -1e-12, 2.0]),
+                np.diag([1.0, -0.1, 2.0]), np.diag([2e3, -1e-5, 1.0]), np.diag([-0.0, 0.0, 1.0]),
+                np.array([[1.0, -0.0, 0.0], [0.0, 1.0, -0.0], [0.0, 0.0, 1.0]]), full,
+                full + np.diag([0.0, 0.0, -5.0]), full + 1e-12 * np.triu(np.ones((3, 3)), 1),
+                np.array([[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+                np.array([[1.0, 0.0, 2.0], [0.0, 1.0, 0.0], [2.0, 0.0, 1.0]]),  # symmetric, indefinite
+                np.diag([1.0, np.nan, 1.0]), np.diag([np.inf, 1.0, 1.0])]
+    axes = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -0.0, 1.0], tilted, tilted * (1 + 1e-12), [0.0, 0.0, 2.0],
+            [0.0, 1.0, 1.0], [0.0, 0.0, np.nan], [1.0, 1.0, 0.0]]
+    masses = [1.0, 0.0, -1.0, float("nan"), "heavy"]
+    coms = [[0.1, 0.0, 0.0], [np.inf, 0.0, 0.0]]
+    for J in inertias:
+        for axis in axes:
+            yield 1.0, axis, J, coms[0]
+    for m in masses:
+        for com in coms:
+            yield m, axes[0], inertias[2], com
+
+
+def _verdict(check, mass, axis, inertia, com):
+    arrays = {"axis": np.array(axis, dtype=float), "origin": np.zeros(3), "com": np.array(com, dtype=float),
+              "inertia": np.array(inertia, dtype=float)}
+    try:
+        m, out = check("link 'x'", mass, arrays)
+    except ValueError as exc:
+        return str(exc)
+    return m, {k: (v.dtype, v.shape, v.tobytes()) for k, v in out.items()}
+
+
+def test_link_checks_read_off_the_entries_as_the_general_checks():
+    """The checks on Python floats (unit basis axes, diagonal inertias) give every verdict, error
+    message and stored value of the general NumPy checks, bit for bit, on good and bad links."""
+    from native_model.denoc import chain as ch
+
+    n_errors = 0
+    for case in _link_cases():
+        fast, general = _verdict(ch._checked_values, *case), _verdict(ch._checked_values_general, *case)
+        assert fast == general, case
+        n_errors += isinstance(fast, str)
+    assert 20 < n_errors < 120  # both kinds of case are exercised
+
+
+@pytest.mark.parametrize("mass, axis, inertia, com", list(_link_cases()))
+def test_link_built_twice_as_checked_once(mass, axis, inertia, com):
+    """A link's second build (its values looked up among those checked) stores what the first did,
+    and a bad link is refused with the same message both times."""
+    out = []
+    for _ in range(2):
+        try:
+            v = link(mass=mass, axis=np.array(axis, dtype=float), inertia=np.array(inertia, dtype=float), com=com)
+        except ValueError as exc:
+            out.append(str(exc))
+            continue
+        out.append((v.mass, [(getattr(v, k).tobytes(), getattr(v, k).flags.writeable) for k in ("axis", "origin", "com", "inertia")]))
+    assert out[0] == out[1]
+    if not isinstance(out[0], str):
+        assert not any(w for _, w in out[0][1])

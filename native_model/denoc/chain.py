@@ -50,6 +50,104 @@ _CHECKED: dict = {}
 _CHECKED_MAX = 4096
 
 
+_ARRAY_KEYS = ("axis", "origin", "com", "inertia")
+_ARRAY_SHAPES = ((3,), (3,), (3,), (3, 3))
+_FLOAT = np.dtype(float)
+
+
+def _float_array(who: str, key: str, shape: tuple, value) -> np.ndarray:
+    """``value`` as a fresh float array of ``shape``, or the one-line error naming the link and key."""
+    try:
+        out = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{who}: {key} must be a real array of shape {shape}") from exc
+    if out.shape != shape:
+        raise ValueError(f"{who}: {key} must have shape {shape}, got {out.shape}")
+    return out
+
+
+def _checked_values_general(who: str, mass, arrays: dict) -> tuple[float, dict]:
+    """The checks of a link's mass and float arrays (axis, origin, com, inertia, of their shapes):
+    ``(mass, arrays)`` as stored (the axis scaled to unit length, the inertia's symmetric part), or
+    the one-line error. The general twin of :func:`_checked_values`, kept beside it and compared
+    with it on good and bad links in the tests."""
+    for key, value in arrays.items():
+        if not np.isfinite(value).all():
+            raise ValueError(f"{who}: {key} contains non-finite values")
+    axis_norm = np.linalg.norm(arrays["axis"])
+    if abs(axis_norm - 1.0) > _AXIS_UNIT_TOL:
+        raise ValueError(f"{who}: axis must be a unit vector, |axis| = {axis_norm!r}")
+    mass = _checked_mass(who, mass)
+    J = arrays["inertia"]
+    scale = max(1.0, float(np.abs(J).max()))
+    if not (J == J.T).all():
+        if np.max(np.abs(J - J.T)) > _INERTIA_SYM_TOL * scale:
+            raise ValueError(f"{who}: inertia tensor is not symmetric")
+        J = 0.5 * (J + J.T)  # (an exactly symmetric J is its own symmetric part, bit for bit)
+    diagonal = np.diag(J)
+    if np.count_nonzero(J) == np.count_nonzero(diagonal):
+        min_eig = float(diagonal.min())  # a diagonal J's eigenvalues are its diagonal
+    else:
+        min_eig = float(np.min(np.linalg.eigvalsh(J)))
+    _check_psd(who, min_eig, scale)
+    return mass, _stored(arrays, axis_norm, J)
+
+
+def _checked_values(who: str, mass, arrays: dict) -> tuple[float, dict]:
+    """:func:`_checked_values_general`, the same verdicts, messages and stored values, read off the
+    entries as Python floats where that is exact (a car builds some forty links per model, a
+    dozen of them new per sample of a study): the finiteness of every entry; |axis| = 1 for an axis
+    with two zero entries and one of +-1 (its norm is 1.0 exactly); for a diagonal inertia (then
+    exactly symmetric, its eigenvalues its diagonal) its largest magnitude and smallest diagonal
+    entry. Any other axis or inertia takes the general route for it."""
+    values = {key: value.tolist() for key, value in arrays.items()}
+    for key, value in values.items():
+        flat = value if key != "inertia" else value[0] + value[1] + value[2]
+        if not all(map(math.isfinite, flat)):
+            raise ValueError(f"{who}: {key} contains non-finite values")
+    axis = values["axis"]
+    if axis.count(0.0) == 2 and (1.0 in axis or -1.0 in axis):
+        axis_norm = 1.0
+    else:
+        axis_norm = np.linalg.norm(arrays["axis"])
+        if abs(axis_norm - 1.0) > _AXIS_UNIT_TOL:
+            raise ValueError(f"{who}: axis must be a unit vector, |axis| = {axis_norm!r}")
+    mass = _checked_mass(who, mass)
+    (a, b, c), (d, e, f), (g, h, i) = values["inertia"]
+    if b != 0.0 or c != 0.0 or d != 0.0 or f != 0.0 or g != 0.0 or h != 0.0:
+        return _checked_values_general(who, mass, arrays)
+    scale = max(1.0, abs(a), abs(e), abs(i))
+    _check_psd(who, min(a, e, i), scale)
+    return mass, _stored(arrays, axis_norm, arrays["inertia"])
+
+
+def _checked_mass(who: str, mass) -> float:
+    try:
+        mass = float(mass)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{who}: mass must be a real number") from exc
+    if not math.isfinite(mass) or mass < 0.0:
+        raise ValueError(f"{who}: mass must be finite and >= 0, got {mass!r}")
+    return mass
+
+
+def _check_psd(who: str, min_eig: float, scale: float) -> None:
+    if min_eig < -_INERTIA_PSD_TOL * scale:
+        raise ValueError(
+            f"{who}: inertia tensor is not positive semi-definite "
+            f"(smallest eigenvalue {min_eig!r})"
+        )
+
+
+def _stored(arrays: dict, axis_norm, J: np.ndarray) -> dict:
+    """The arrays a checked link stores: the axis of exactly unit length (so Rodrigues stays
+    orthogonal to round-off), the symmetric inertia ``J``."""
+    if axis_norm != 1.0:
+        arrays["axis"] = arrays["axis"] / axis_norm
+    arrays["inertia"] = J
+    return arrays
+
+
 @dataclass(frozen=True, eq=False)
 class Link:
     """One body of a serial chain and the joint that connects it to its parent.
@@ -89,28 +187,22 @@ class Link:
     inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
     def __post_init__(self):
-        # cheap checks (a car builds some forty links per model): the inertia's symmetric and
-        # positive semi-definite tests without an eigensolver where it is exactly symmetric and
-        # diagonal (its eigenvalues are then its diagonal); the stored values are those of the
-        # general checks, bit for bit
         who = f"link {self.name!r}"
         if self.joint not in JOINT_TYPES:
             raise ValueError(
                 f"{who}: unknown joint type {self.joint!r}; expected one of {JOINT_TYPES}"
             )
+        # the look-up key from the given arrays' bytes where they are float arrays of the right
+        # shape already (the bytes of the float copy the checks store are the same, in C order):
+        # a link checked before costs no copies
+        given = [getattr(self, key) for key in _ARRAY_KEYS]
         arrays = {}
-        for key, shape in (("axis", (3,)), ("origin", (3,)), ("com", (3,)), ("inertia", (3, 3))):
-            try:
-                value = np.array(getattr(self, key), dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise ValueError(f"{who}: {key} must be a real array of shape {shape}") from exc
-            if value.shape != shape:
-                raise ValueError(f"{who}: {key} must have shape {shape}, got {value.shape}")
-            arrays[key] = value
-        # a link with the same values was checked already (the virtual links of every wheelset and
-        # floating chain a vehicle builds): its read-only arrays are shared
+        for key, shape, value in zip(_ARRAY_KEYS, _ARRAY_SHAPES, given):
+            if not (type(value) is np.ndarray and value.dtype == _FLOAT and value.shape == shape):
+                arrays[key] = _float_array(who, key, shape, value)
         try:
-            known = (self.joint, float(self.mass), *(a.tobytes() for a in arrays.values()))
+            known = (self.joint, float(self.mass),
+                     *((arrays[k] if k in arrays else v).tobytes() for k, v in zip(_ARRAY_KEYS, given)))
         except (TypeError, ValueError):
             known = None
         if known in _CHECKED:
@@ -119,38 +211,9 @@ class Link:
             for name, value in checked.items():
                 object.__setattr__(self, name, value)
             return
-        for key, value in arrays.items():
-            if not np.isfinite(value).all():
-                raise ValueError(f"{who}: {key} contains non-finite values")
-        axis_norm = np.linalg.norm(arrays["axis"])
-        if abs(axis_norm - 1.0) > _AXIS_UNIT_TOL:
-            raise ValueError(f"{who}: axis must be a unit vector, |axis| = {axis_norm!r}")
-        try:
-            mass = float(self.mass)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{who}: mass must be a real number") from exc
-        if not math.isfinite(mass) or mass < 0.0:
-            raise ValueError(f"{who}: mass must be finite and >= 0, got {mass!r}")
-        J = arrays["inertia"]
-        scale = max(1.0, float(np.abs(J).max()))
-        if not (J == J.T).all():
-            if np.max(np.abs(J - J.T)) > _INERTIA_SYM_TOL * scale:
-                raise ValueError(f"{who}: inertia tensor is not symmetric")
-            J = 0.5 * (J + J.T)  # (an exactly symmetric J is its own symmetric part, bit for bit)
-        diagonal = np.diag(J)
-        if np.count_nonzero(J) == np.count_nonzero(diagonal):
-            min_eig = float(diagonal.min())
-        else:
-            min_eig = float(np.min(np.linalg.eigvalsh(J)))
-        if min_eig < -_INERTIA_PSD_TOL * scale:
-            raise ValueError(
-                f"{who}: inertia tensor is not positive semi-definite "
-                f"(smallest eigenvalue {min_eig!r})"
-            )
-        # exact unit length so Rodrigues stays orthogonal to round-off
-        if axis_norm != 1.0:
-            arrays["axis"] = arrays["axis"] / axis_norm
-        arrays["inertia"] = J
+        # fresh arrays of their own for the checks to store, in the keys' order
+        arrays = {k: arrays[k] if k in arrays else np.array(v, dtype=float) for k, v in zip(_ARRAY_KEYS, given)}
+        mass, arrays = _checked_values(who, self.mass, arrays)
         object.__setattr__(self, "mass", mass)
         for name, value in arrays.items():
             value.setflags(write=False)  # fresh arrays of their own: read-only, no second copy
