@@ -71,6 +71,7 @@ Units: eigenvalues in 1/s, frequencies in Hz, energies in J per unit^2 of the ei
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -304,6 +305,37 @@ def _bodies(coordinates: Sequence[str]) -> dict[str, list[int]]:
     return out
 
 
+class _Layout:
+    """What a mode's classification reads off the coordinate names alone (:func:`_layout`): the
+    bodies in order of first appearance, each one's coordinate indices (list and ``np.ix_`` grid of
+    its mass block), the motion of each of its coordinates, its group and car; the mask of the
+    bodies' own mass blocks; the motions present."""
+
+    __slots__ = ("bodies", "indices", "grids", "motions", "groups", "cars", "own_block", "present")
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(coordinates: tuple, n: int) -> _Layout:
+    """The :class:`_Layout` of ``coordinates`` (``n`` of them), kept per coordinate tuple (a study's
+    samples and crossings share one)."""
+    out = _Layout()
+    bodies = _bodies(coordinates)
+    out.bodies = tuple(bodies)
+    out.indices = tuple(bodies.values())
+    out.grids = tuple(np.ix_(idx, idx) for idx in out.indices)
+    out.motions = tuple(tuple(MOTIONS.get(split_coordinate(coordinates[i])[1], "other") for i in idx)
+                        for idx in out.indices)
+    out.groups = tuple(body_group(b) for b in out.bodies)
+    out.cars = tuple(car_of(b) for b in out.bodies)
+    own = np.zeros((n, n), dtype=bool)
+    for grid in out.grids:
+        own[grid] = True
+    own.setflags(write=False)
+    out.own_block = own
+    out.present = frozenset(MOTIONS.get(split_coordinate(c)[1], "other") for c in coordinates)
+    return out
+
+
 def _displacement(system: LinearSystem, eigenvalue: complex, eigenvector) -> np.ndarray:
     n = system.n_dof
     if eigenvector is None:
@@ -349,20 +381,17 @@ def modal_energy(system: LinearSystem, eigenvalue: complex, eigenvector=None) ->
     eigenvalue = complex(eigenvalue)
     u = _displacement(system, eigenvalue, eigenvector)
     M = system.M
-    bodies = _bodies(system.coordinates)
+    layout = _layout(tuple(system.coordinates), M.shape[0])
     scale = 0.5 * abs(eigenvalue) ** 2
-
     energies: dict[str, np.ndarray] = {}
-    for body, idx in bodies.items():
+    for body, idx, grid in zip(layout.bodies, layout.indices, layout.grids):
         uk = u[idx]
         # symmetric split: Re(conj(u_i) (M_kk u_k)_i) sums over i to u_k^H M_kk u_k exactly
-        energies[body] = scale * np.real(np.conj(uk) * (M[np.ix_(idx, idx)] @ uk))
+        energies[body] = scale * np.real(np.conj(uk) * (M[grid] @ uk))
     partitioned = float(sum(e.sum() for e in energies.values()))
     # The coupling from the inter-body blocks themselves, not as T - sum T_k: exactly 0 for a
     # block-diagonal M instead of a rounding residue.
-    off = np.array(M)
-    for idx in bodies.values():
-        off[np.ix_(idx, idx)] = 0.0
+    off = np.where(layout.own_block, 0.0, M)
     coupling = scale * float(np.real(np.conj(u) @ off @ u))
     if not (partitioned > 0.0 and math.isfinite(partitioned)):
         raise ValueError(f"the mode lambda = {eigenvalue!r} has no kinetic energy (rigid-body or static mode)")
@@ -370,14 +399,12 @@ def modal_energy(system: LinearSystem, eigenvalue: complex, eigenvector=None) ->
     body_rows = []
     group_sums = {}
     motion_sums = dict.fromkeys(_MOTION_ORDER, 0.0)
-    for body, idx in bodies.items():
+    for body, motions_of, group in zip(layout.bodies, layout.motions, layout.groups):
         per_motion: dict[str, float] = {}
-        for i, e in zip(idx, energies[body]):
-            motion = MOTIONS.get(split_coordinate(system.coordinates[i])[1], "other")
-            per_motion[motion] = per_motion.get(motion, 0.0) + float(e) / partitioned
+        for motion, e in zip(motions_of, energies[body].tolist()):
+            per_motion[motion] = per_motion.get(motion, 0.0) + e / partitioned
         motions = tuple((m, per_motion[m]) for m in _MOTION_ORDER if m in per_motion)
         share = float(energies[body].sum()) / partitioned
-        group = body_group(body)
         body_rows.append(BodyEnergy(body=body, group=group, share=share, motions=motions))
         group_sums[group] = group_sums.get(group, 0.0) + share
         for m, s in motions:
@@ -385,10 +412,10 @@ def modal_energy(system: LinearSystem, eigenvalue: complex, eigenvector=None) ->
 
     label, dominance = hunting_label(group_sums)
     car_sums: dict[str, float] = {}
-    for b in body_rows:
-        if car_of(b.body):
-            car_sums[car_of(b.body)] = car_sums.get(car_of(b.body), 0.0) + b.share
-    present = {MOTIONS.get(split_coordinate(c)[1], "other") for c in system.coordinates}
+    for b, car in zip(body_rows, layout.cars):
+        if car:
+            car_sums[car] = car_sums.get(car, 0.0) + b.share
+    present = layout.present
     return ModalEnergy(
         eigenvalue=eigenvalue,
         frequency_hz=abs(eigenvalue.imag) / (2.0 * math.pi),

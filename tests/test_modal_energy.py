@@ -219,3 +219,76 @@ def test_classify_critical_modes_checks_the_coordinates(exact_search):
                                coordinates=("w1.x", "w1.y", "w1.psi"))
     with pytest.raises(ValueError, match="differ"):
         classify_critical_modes(result, other)
+
+
+def _modal_energy_per_call(system, eigenvalue, eigenvector):
+    """modal_energy as written before the per-coordinates layout was kept (every name split, every
+    block's grid and the inter-body mask formed per call): the reference it must equal bit for bit."""
+    from railcore.modal_energy import (MOTIONS, BodyEnergy, ModalEnergy, _MOTION_ORDER, _bodies, _displacement,
+                                       car_of)
+
+    eigenvalue = complex(eigenvalue)
+    u = _displacement(system, eigenvalue, eigenvector)
+    M = system.M
+    bodies = _bodies(system.coordinates)
+    scale = 0.5 * abs(eigenvalue) ** 2
+    energies = {}
+    for body, idx in bodies.items():
+        uk = u[idx]
+        energies[body] = scale * np.real(np.conj(uk) * (M[np.ix_(idx, idx)] @ uk))
+    partitioned = float(sum(e.sum() for e in energies.values()))
+    off = np.array(M)
+    for idx in bodies.values():
+        off[np.ix_(idx, idx)] = 0.0
+    coupling = scale * float(np.real(np.conj(u) @ off @ u))
+    body_rows, group_sums, motion_sums = [], {}, dict.fromkeys(_MOTION_ORDER, 0.0)
+    for body, idx in bodies.items():
+        per_motion = {}
+        for i, e in zip(idx, energies[body]):
+            motion = MOTIONS.get(split_coordinate(system.coordinates[i])[1], "other")
+            per_motion[motion] = per_motion.get(motion, 0.0) + float(e) / partitioned
+        motions = tuple((m, per_motion[m]) for m in _MOTION_ORDER if m in per_motion)
+        share = float(energies[body].sum()) / partitioned
+        group = body_group(body)
+        body_rows.append(BodyEnergy(body=body, group=group, share=share, motions=motions))
+        group_sums[group] = group_sums.get(group, 0.0) + share
+        for m, s in motions:
+            motion_sums[m] += s
+    label, dominance = hunting_label(group_sums)
+    car_sums = {}
+    for b in body_rows:
+        if car_of(b.body):
+            car_sums[car_of(b.body)] = car_sums.get(car_of(b.body), 0.0) + b.share
+    present = {MOTIONS.get(split_coordinate(c)[1], "other") for c in system.coordinates}
+    return ModalEnergy(eigenvalue=eigenvalue, frequency_hz=abs(eigenvalue.imag) / (2.0 * math.pi),
+                       damping_ratio=-eigenvalue.real / abs(eigenvalue), speed=system.speed,
+                       kinetic_energy=partitioned, bodies=tuple(body_rows),
+                       groups=tuple((g, group_sums.get(g, 0.0)) for g in GROUPS),
+                       motions=tuple((m, motion_sums[m]) for m in _MOTION_ORDER if m in present),
+                       coupling_share=coupling / partitioned, label=label, dominance=dominance,
+                       cars=tuple(car_sums.items()))
+
+
+def test_kept_layout_gives_the_per_call_classification_bit_for_bit():
+    """Every mode of a block-diagonal car-like system, of one with inter-body mass coupling and of a
+    two-car trainset's names (cars, plain and unknown coordinates): modal_energy with its kept
+    per-coordinates layout equals the per-call computation field by field, floats exactly."""
+    rng = np.random.default_rng(5)
+    systems = [_vehicle_like_system(seed=3)]
+    coupled = _vehicle_like_system(seed=4)
+    n = coupled.n_dof
+    M = coupled.M + 0.05 * np.diag(np.full(n - 1, coupled.M.diagonal().min()), 1)
+    systems.append(LinearSystem(M + M.T - np.diag(M.diagonal()), coupled.C, coupled.K, coupled.coordinates, 30.0))
+    names = ("c1.c.y", "c1.c.psi", "c1.w1.y", "c1.w1.psi", "c2.b1.phi", "c2.w1.y", "y", "c2.w1.theta")
+    A = rng.normal(size=(8, 8))
+    systems.append(LinearSystem(A @ A.T + 8 * np.eye(8), np.eye(8), A @ A.T + np.eye(8), names, 20.0))
+    checked = 0
+    for system in systems:
+        lam, vec = system.eigen()
+        for k in range(lam.size):
+            if abs(lam[k]) < 1e-9:
+                continue
+            got, want = modal_energy(system, lam[k], vec[:, k]), _modal_energy_per_call(system, lam[k], vec[:, k])
+            assert got == want
+            checked += 1
+    assert checked > 40
