@@ -140,7 +140,8 @@ def test_link_built_twice_as_checked_once(mass, axis, inertia, com):
         except ValueError as exc:
             out.append(str(exc))
             continue
-        out.append((v.mass, [(getattr(v, k).tobytes(), getattr(v, k).flags.writeable) for k in ("axis", "origin", "com", "inertia")]))
+        stored = [getattr(v, k) for k in ("axis", "origin", "com", "inertia")]
+        out.append((v.mass, [(a.tobytes(), a.flags.writeable) for a in stored]))
     assert out[0] == out[1]
     if not isinstance(out[0], str):
         assert not any(w for _, w in out[0][1])
