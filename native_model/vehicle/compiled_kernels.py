@@ -66,7 +66,8 @@ from railcore.rail_velocity import MATERIAL, RAIL_GEOMETRY, rail_velocity
 from native_model.wheelset.compiled_kernels import _STEP
 from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE,
                                                      STOPPED, _CUT_BACK, _DENSE_CROSS, _STOP, _SWITCH_NOW,
-                                                     _cone_linkage, _dense, _dense_rate, _event_action,
+                                                     _accepted_end, _cone_linkage, _cut_back, _dense, _dense_rate,
+                                                     _end_state, _event_action,
                                                      _first_exit_at, _interval, _linkage_motion_into, _linkage_solve,
                                                      _next_h, _ramp, _rejected_h, _rk_dense_coefficients,
                                                      _rk_error_norm, _rk_solution, _solve, _step_checks, _table,
@@ -74,7 +75,7 @@ from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE,
                                                      _write_outputs)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "c220ce10ba225e97d388b4f536b86e0bacc30a094b229e9f3063e16522581750"
+WHEELSET_KERNELS_SHA256 = "af9958998c4039b05621932e37f9ffc7404161c46772b91a7c1a95964a7cbc8f"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels
@@ -924,39 +925,27 @@ def _vintegrate(state, t, t_end, h, regions, V0, rate, rtol, atol, t_out, out, n
             counters[0] += 1
             continue
         if act == _CUT_BACK:  # redo the step up to the crossing on this region's polynomials
-            if not landing:
-                h_pre = h  # the step the controller wanted before the cut
-            h = x_ev * h
+            h, h_pre = _cut_back(h, x_ev, h_pre, landing)
             landing, tj, tk = True, j_ev, kind_ev
             counters[4] += 1
             continue
         # "dense": the step was taken on the old region's smooth continuation and accepted by its
         # error estimate; its dense output up to the crossing is that solution: accept the step
         # up to there and go on in the next region from the crossing
-        stop, dense_cross = act == _STOP, act == _DENSE_CROSS
-        switched = landing or dense_cross
-        x_end = x_ev if stop or dense_cross else 1.0
+        x_end, stop, dense_cross, switched = _accepted_end(act, x_ev, landing)
         if dense_cross:
             tj, tk = j_ev, kind_ev
         landing = False
         t_new = t + x_end * h
         n_done = _write_outputs(state, Q, t, h, t_new, t_out, out, n_done, tmp, dout)
+        _end_state(state, s_new, Q, x_end, h, not (stop or dense_cross), tmp)
+        t = t_new
+        counters[1] += 1
         if stop:
-            _dense(state, Q, x_end, h, tmp)
-            state[:] = tmp
-            t = t_new
-            counters[1] += 1
             code = CLIMBED if climb_ev else STOPPED
             where[0] = j_ev
             break
-        if dense_cross:
-            _dense(state, Q, x_end, h, tmp)
-            state[:] = tmp
-        else:
-            state[:] = s_new
-        t = t_new
         steps += 1
-        counters[1] += 1
         left = -1
         for j in range(nw):
             if state[yi[j]] < wf[j, 10] or state[yi[j]] > wf[j, 11]:

@@ -27,8 +27,8 @@ from native_model.vehicle.compiled_dynamics import CompiledVehicle, compile_vehi
 from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABLE, NOT_FINITE, STEP_COLLAPSE, STOPPED,
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
-#: the step-size controller of :func:`_vintegrate`, the wheelset integrator's (one DOPRI5 step shared by both)
-from native_model.wheelset.compiled_kernels import CONTROL
+# the step-size controller and the crossing treatments are the wheelset integrator's (one DOPRI5 step serves both)
+from native_model.wheelset.compiled_kernels import CONTROL, CROSSINGS
 from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_limit, _left_table, check_track,
                                            derived_outputs, floor_points, frame_points, full_state, initial_state,
                                            response)
@@ -42,8 +42,6 @@ _B = np.ascontiguousarray(RK45.B, dtype=float)
 _E = np.ascontiguousarray(RK45.E, dtype=float)
 _P = np.ascontiguousarray(RK45.P, dtype=float)
 
-#: the integrator's treatment of a breakpoint crossing (the kernel's code is the index)
-CROSSINGS = ("redo", "dense")
 #: the normal-load solvers (``simulate_compiled(loads=...)``)
 LOAD_SOLVERS = ("plain", "fast")
 

@@ -926,6 +926,8 @@ CONTROL = np.array([1.0, _EXPO, _BETA, _SAFETY, 1.0])
 #: step, switch region at its start and redo it, cut it back to a crossing and redo it, end at a
 #: stop event, end at a crossing on its dense output
 _ACCEPT, _SWITCH_NOW, _CUT_BACK, _STOP, _DENSE_CROSS = 0, 1, 2, 3, 4
+#: the integrators' treatments of a breakpoint crossing (the kernels' code is the index; docs/compiled_dynamics.md)
+CROSSINGS = ("redo", "dense")
 
 
 @_jit
@@ -1008,6 +1010,33 @@ def _event_action(kind, x, h, h_min, crossing):
 
 
 @_jit
+def _cut_back(h, x, h_pre, landing):
+    """A cut back to the crossing at x (``_CUT_BACK``): returns (h, h_pre), the step to the crossing
+    and the controller's step before the first cut (kept through a second cut while ``landing``)."""
+    return x * h, h_pre if landing else h
+
+
+@_jit
+def _accepted_end(act, x, landing):
+    """An accepted step's end (an action other than a switch or a cut back): returns (x_end, stop,
+    dense_cross, switched), where it ends (x in (0, 1]), whether at a stop or at a crossing on its
+    dense output, and whether the region switches there (that, or the end of a cut back)."""
+    stop, dense_cross = act == _STOP, act == _DENSE_CROSS
+    return (x if stop or dense_cross else 1.0), stop, dense_cross, landing or dense_cross
+
+
+@_jit
+def _end_state(state, s_new, Q, x_end, h, whole, tmp):
+    """The state at the end of an accepted step: s_new (the 5th-order solution) for the ``whole``
+    step, else the dense output at x_end (a stop event, a crossing taken from the dense output)."""
+    if whole:
+        state[:] = s_new
+    else:
+        _dense(state, Q, x_end, h, tmp)
+        state[:] = tmp
+
+
+@_jit
 def _dense_rate(Q, x, out):
     """The rate of the dense output (:func:`_dense`) at x:
     d/dt [s_old + h Q [x, x^2, x^3, x^4]] = Q [1, 2 x, 3 x^2, 4 x^3]."""
@@ -1030,7 +1059,8 @@ def _write_outputs(state, Q, t, h, t_new, t_out, out, n_done, tmp, dout):
 
 @_jit
 def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_done, y_stop,
-               max_steps, brk, y_lo, y_hi, ri, rf, edges, origin, coef, prm, A, B, C, E, P, counters, carry, ctrl):
+               max_steps, brk, y_lo, y_hi, ri, rf, edges, origin, coef, prm, A, B, C, E, P, counters, carry, ctrl,
+               crossing):
     """Advance ``state`` (in place) from t towards t_end, at most ``max_steps`` accepted steps.
 
     Writes the dense output at the times ``t_out[n_done:]`` into ``out`` (n_out x 6). Returns
@@ -1038,7 +1068,9 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
     breakpoint crossings, cut-backs to a crossing]; ``carry`` = [previous error norm, normal-load
     guess left, right, last trial rejected, f at the state (6), f valid] goes from one call to the
     next (the results do not depend on the chunking). ``ctrl``: the step-size controller
-    (:data:`CONTROL`).
+    (:data:`CONTROL`). At a breakpoint ``crossing`` 1 ("dense") accepts the step up to the
+    crossing on its dense output, 0 ("redo") cuts the step back to the crossing and redoes it
+    (:func:`_event_action`); then the region switches and f is evaluated there.
     """
     n = state.size
     K = np.empty((7, n))
@@ -1090,38 +1122,34 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
             lo = min(brk[region - 1] if region > 0 else -np.inf, y0)
             hi = max(brk[region] if region < n_brk else np.inf, y0)
         x, kind = _first_exit(state, Q, h, lo, hi, y_stop)
-        act = _event_action(kind, x, h, h_min, 0)
+        act = _event_action(kind, x, h, h_min, crossing)
         if act == _SWITCH_NOW:  # on the boundary already (to rounding): switch now, redo
             region += kind
             _rhs(state, V0 + rate * t, region, ri, rf, edges, origin, coef, prm, guess, f0)
             counters[0] += 1
             continue
         if act == _CUT_BACK:  # redo the step up to the crossing on this region's polynomials
-            h_pre = h
-            h = x * h
-            landing = True
-            target = kind
+            h, h_pre = _cut_back(h, x, h_pre, landing)
+            landing, target = True, kind
             counters[4] += 1
             continue
-        switched = landing
-        stop = act == _STOP
-        x_end = x if stop else 1.0
+        # "dense": the step, taken on the old region's smooth continuation and accepted by its error
+        # estimate, is that solution up to the crossing on its dense output (the vehicle's default)
+        x_end, stop, dense_cross, switched = _accepted_end(act, x, landing)
+        if dense_cross:
+            target = kind
         landing = False
-        # output on the accepted step (up to the stop event if there is one)
+        # output on the accepted step (up to the stop event or the crossing if there is one)
         t_new = t + x_end * h
         n_done = _write_outputs(state, Q, t, h, t_new, t_out, out, n_done, tmp, no_rates)
+        _end_state(state, s_new, Q, x_end, h, not (stop or dense_cross), tmp)
+        t = t_new
+        counters[1] += 1
         if stop:
-            _dense(state, Q, x_end, h, tmp)
-            state[:] = tmp
-            t = t_new
-            counters[1] += 1
             code = STOPPED
             break
-        state[:] = s_new
-        t = t_new
         steps += 1
-        counters[1] += 1
-        if s_new[1] < y_lo or s_new[1] > y_hi:
+        if state[1] < y_lo or state[1] > y_hi:
             code = LEFT_TABLE
             break
         if switched:
@@ -1131,7 +1159,7 @@ def _integrate(state, t, t_end, h, region, V0, rate, rtol, atol, t_out, out, n_d
             counters[0] += 1
         else:
             f0[:] = K[6]  # first same as last
-        h = _next_h(h, h_pre, norm, err_old, rejected, switched, False, ctrl)
+        h = _next_h(h, h_pre, norm, err_old, rejected, switched, dense_cross, ctrl)
         err_old = max(norm, 1e-4)
         rejected = False
     carry[0] = err_old

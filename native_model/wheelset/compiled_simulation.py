@@ -6,13 +6,16 @@ law (the spline nodes between them are C2 joins, not breakpoints). An embedded R
 straddles one sees a non-smooth right-hand side, its error estimate fails, and the step size
 collapses at every crossing: SciPy's RK45 and DOP853 need ~10^5 evaluations for 10 s of S1002
 hunting. Here each region between breakpoints keeps its own (analytic) polynomials; a step that
-leaves the region is cut back to the crossing, located on the step's dense output (sampled, so
-that a step whose ends are inside but which grazes a breakpoint is caught, then bisected), and the
-integration goes on with the next region's polynomials: the standard treatment of a switching
-surface (Hairer, Norsett & Wanner, "Solving ODEs I", 2nd ed., sec. II.6 "Dense output,
-discontinuities"). The method is SciPy's RK45 (its tableau, error norm and step-size control, read
-from ``scipy.integrate.RK45``; PI step-size control as Hairer's DOPRI5, no growth right after a
-rejection), compiled with the kernel of :mod:`native_model.wheelset.compiled_dynamics` (both in
+leaves the region is accepted up to the crossing, located on the step's dense output (sampled, so
+that a step whose ends are inside but which grazes a breakpoint is caught, then bisected), whose
+state it takes there (``crossing="dense"``, the default, as the vehicle's integrator), or is cut
+back to the crossing and redone (``crossing="redo"``, its exact twin: the standard treatment of a
+switching surface, Hairer, Norsett & Wanner, "Solving ODEs I", 2nd ed., sec. II.6 "Dense output,
+discontinuities"); the integration goes on with the next region's polynomials. The
+Dormand-Prince step itself is shared with the vehicle's integrator (the small kernels of
+:mod:`native_model.wheelset.compiled_kernels` that both loops call). The method is SciPy's RK45
+(its tableau, error norm and step-size control, read from ``scipy.integrate.RK45``; PI step-size
+control as Hairer's DOPRI5, no growth right after a rejection), compiled with the kernel of :mod:`native_model.wheelset.compiled_dynamics` (both in
 :mod:`native_model.wheelset.compiled_kernels`). A stop at |y| = y_stop is located on the dense
 output too.
 
@@ -28,7 +31,7 @@ import numpy as np
 from scipy.integrate import RK45
 
 from native_model.wheelset.compiled_dynamics import CompiledWheelset
-from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, DONE, LEFT_TABLE, NOT_FINITE,
+from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, CROSSINGS, DONE, LEFT_TABLE, NOT_FINITE,
                                                      STEP_COLLAPSE, STOPPED, _integrate)
 from native_model.wheelset.time_grid import output_grid
 
@@ -41,7 +44,7 @@ _P = np.ascontiguousarray(RK45.P, dtype=float)
 
 def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: float = 0.0,
               output_period: float = 1e-3, rtol: float = 1e-8, atol: float = 1e-11,
-              y_stop: float | None = None, progress=None, chunk_steps: int = 2000):
+              y_stop: float | None = None, progress=None, chunk_steps: int = 2000, crossing: str = "dense"):
     """Integrate the compiled wheelset from ``state0`` = (q, q_dot) over [0, t_end].
 
     Parameters
@@ -61,6 +64,11 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
         Stop when |y| reaches it, m (located on the dense output; the output grid ends there).
     progress : callable, optional
         Called with the fraction of t_end done after every ``chunk_steps`` accepted steps.
+    crossing : {"dense", "redo"}
+        A step across a breakpoint (docs/compiled_dynamics.md, "Integrating across contact jumps"):
+        ``"dense"`` accepts it up to the crossing, located on its dense output, and takes the state
+        there from it (the vehicle integrator's default); ``"redo"``, its exact twin, cuts the step
+        back to the crossing and redoes it (one step more per crossing).
 
     Returns
     -------
@@ -74,8 +82,10 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
     final_state : ndarray (6,)
     stats : dict
         Evaluations, accepted and rejected steps, breakpoint crossings, steps cut back to a
-        crossing, wall time.
+        crossing (none with ``"dense"``), the crossing treatment, wall and CPU time.
     """
+    if crossing not in CROSSINGS:
+        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
     state = np.array(state0, dtype=float)
     if state.shape != (6,) or not np.all(np.isfinite(state)):
         raise ValueError(f"state0 must be 6 finite numbers (x, y, psi and rates), got {state0!r}")
@@ -91,22 +101,23 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
     carry = np.zeros(11)  # error norm, load guesses, rejected, f at the state and whether it is set
     carry[0], carry[1], carry[2] = 1e-4, 0.5 * cw.params[4], 0.5 * cw.params[4]
     t, h, n_done = 0.0, min(1e-4, t_end), 0
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     while True:
         code, t, h, region, n_done = _integrate(
             state, t, float(t_end), h, region, float(V0), float(rate), float(rtol), float(atol), t_out, out,
             n_done, -1.0 if y_stop is None else float(y_stop), chunk_steps, cw.breakpoints, lo, hi,
             cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params, _A, _B, _C, _E, _P, counters,
-            carry, CONTROL)
+            carry, CONTROL, CROSSINGS.index(crossing))
         if progress is not None:
             progress(min(t / t_end, 1.0))
         if code != CHUNK_END:
             break
-    wall = time.perf_counter() - wall
-    stats = {"method": "RK45 with breakpoint restarts (compiled)", "rtol": rtol, "atol": atol,
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    stats = {"method": "RK45 with breakpoint restarts (compiled)", "rtol": rtol, "atol": atol, "crossing": crossing,
              "nfev": int(counters[0]), "accepted_steps": int(counters[1]), "rejected_steps": int(counters[2]),
-             "breakpoint_crossings": int(counters[3]), "cut_backs": int(counters[4]), "wall_time_s": wall}
+             "breakpoint_crossings": int(counters[3]), "cut_backs": int(counters[4]), "wall_time_s": wall,
+             "cpu_time_s": cpu}
     return t_out[:n_done], out[:n_done], int(code), float(t), state, stats
 
 
-__all__ = ["CHUNK_END", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED", "integrate"]
+__all__ = ["CHUNK_END", "CROSSINGS", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED", "integrate"]
