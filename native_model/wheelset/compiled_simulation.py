@@ -15,9 +15,9 @@ discontinuities"); the integration goes on with the next region's polynomials. T
 Dormand-Prince step itself is shared with the vehicle's integrator (the small kernels of
 :mod:`native_model.wheelset.compiled_kernels` that both loops call). The method is SciPy's RK45
 (its tableau, error norm and step-size control, read from ``scipy.integrate.RK45``; PI step-size
-control as Hairer's DOPRI5, no growth right after a rejection), compiled with the kernel of :mod:`native_model.wheelset.compiled_dynamics` (both in
-:mod:`native_model.wheelset.compiled_kernels`). A stop at |y| = y_stop is located on the dense
-output too.
+control as Hairer's DOPRI5, no growth right after a rejection), compiled with the kernel of
+:mod:`native_model.wheelset.compiled_dynamics` (both in :mod:`native_model.wheelset.compiled_kernels`).
+A stop at |y| = y_stop is located on the dense output too.
 
 The speed may ramp linearly, V(t) = V_0 + rate t (the ramp method of the nonlinear critical
 speed), entering the equations at every stage, as in the reference path.
