@@ -29,6 +29,13 @@ plain loop's ("client": this process's share of the marginal); "10 000 idle" is 
 at what the marginal CPU would give as wall on as many idle cores (fixed as measured + 10 000 x
 marginal CPU / workers): an estimate for a loaded machine, not a measurement.
 
+(f) the machine's own ceiling for two workers: the plain loop of the same N samples in two
+processes at once (no Dask, no folder; each warmed up, both started together), their walls and
+CPU per sample, and the speed-up they reach, 2 x (a) / the slower of the two. On a machine whose
+two cores slow each other down (shared caches and memory bandwidth, or a hypervisor's vCPUs
+sharing a host core), no scheduler's 1 -> 2 workers speed-up can exceed it: printed beside (b)'s
+speed-up as that speed-up's share of it.
+
 (e) with ``--full``: the real study of ``--full-samples`` samples (default 10 000, a Latin hypercube of
 its own) on 2 workers, from the folder's creation to the last batch written, its wall and CPU time,
 against the 120 s target; and its first samples against the plain loop's of the same design.
@@ -108,6 +115,38 @@ def eigenvalue_floor(study) -> tuple[float, int]:
     return float(np.median(ts)), int(a.result.n_evaluations)
 
 
+def _plain_twin(path: str, barrier, out) -> None:
+    """(f), in a child process: the plain loop of the study at ``path``, warmed up, started at the
+    barrier; puts (wall s, CPU s) on ``out``."""
+    from validation.study.engine import run_plain
+    from validation.study.evaluate import base_case_of, recipe_of
+    from validation.study.spec import read_study
+
+    study = read_study(path)
+    base_case_of(recipe_of(study))
+    run_plain(study, samples=range(3))
+    barrier.wait()
+    t0, c0 = time.perf_counter(), time.process_time()
+    run_plain(study)
+    out.put((time.perf_counter() - t0, time.process_time() - c0))
+
+
+def plain_pair(path: Path) -> tuple[float, float, float, float]:
+    """(f): (wall, CPU) of each of two plain loops of the study at ``path`` run at once, s."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, out = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_plain_twin, args=(str(path), barrier, out)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    got = [out.get() for _ in procs]
+    for p in procs:
+        p.join()
+    (w1, c1), (w2, c2) = got
+    return w1, c1, w2, c2
+
+
 def cpu_times() -> tuple[float, float]:
     """(this process's, its reaped children's) user + system CPU time, s."""
     me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -146,6 +185,7 @@ def main() -> None:
     run_plain(study, samples=range(3))  # the kernels loaded, the first sample's imports done
     med = lambda xs: float(np.median(xs))  # noqa: E731
     plain_walls, plain_cost, plain_cpu, same = [], [], [], True
+    pairs = []  # (f): (wall, CPU, wall, CPU) of two plain loops at once
     walls = {(w, m): [] for w in args.workers for m in (n0, n)}
     cpus = {(w, m): [] for w in args.workers for m in (n0, n)}  # (this process, workers) CPU, s
     busy = {w: [] for w in args.workers}
@@ -155,6 +195,7 @@ def main() -> None:
         plain_walls.append(time.perf_counter() - t0)
         plain_cpu.append(time.process_time() - c0)
         plain_cost.append(float(plain["elapsed_s"].median()))
+        pairs.append(plain_pair(tmp / f"{args.study}_lhs{n}.toml"))
         for w in args.workers:
             for m, st in ((n0, small), (n, study)):
                 t0, (me0, kids0) = time.perf_counter(), cpu_times()
@@ -206,6 +247,15 @@ def main() -> None:
               f"(fixed {fixed[2]:.1f} s + 10 000 x {marginal[2] * 1e3:.2f} ms)  {pf(total < 120)}; speed-up 1 -> 2 "
               f"workers {up:.2f} >= 1.7  {pf(up >= 1.7)}; overhead per sample (1 worker) {100 * ov1:.0f} % <= 10 %  "
               f"{pf(ov1 <= 0.10)}")
+    slow = med([max(p[0], p[2]) for p in pairs])
+    ceiling = 2.0 * t_plain / slow
+    print(f"\n(f) two plain loops at once (two processes, no Dask): {n} samples each in "
+          + ", ".join(f"{p[0]:.1f} / {p[2]:.1f} s" for p in pairs)
+          + f" (CPU {med([p[1] + p[3] for p in pairs]) / (2 * n) * 1e3:.2f} ms per sample against "
+          f"{cpu_per * 1e3:.2f} ms alone): the machine's own 1 -> 2 speed-up {ceiling:.2f}")
+    if 1 in marginal and 2 in marginal:
+        print(f"    the 2-worker study's speed-up {marginal[1] / marginal[2]:.2f} is "
+              f"{100 * marginal[1] / marginal[2] / ceiling:.0f} % of it")
     if args.full:
         same &= full_study(args.study, args.full_samples, tmp)
     print(f"load average at end {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({time.strftime('%H:%M:%S')})")
