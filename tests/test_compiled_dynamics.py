@@ -11,7 +11,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from native_model.wheelset.compiled_dynamics import compile_wheelset
-from native_model.wheelset.compiled_kernels import _rhs
 from native_model.wheelset.compiled_simulation import LEFT_TABLE, NOT_FINITE, STOPPED, integrate
 from native_model.wheelset.equations_of_motion import dynamics, wheelset_model
 from native_model.wheelset.nonlinear_simulator import native_simulator
@@ -20,6 +19,8 @@ from railcore.case_file import load_case
 from railcore.contact_model import ContactForceModel
 from railcore.errors import ContactTableRangeError, ModelError, SimulationError
 from railcore.flange import FlangeContact
+
+from wheelset_references import region_by_y_rhs
 
 
 @pytest.fixture(scope="module")
@@ -89,13 +90,7 @@ def test_integrator_against_scipy_on_the_same_equations(case):
     t, states, code, *_, stats = integrate(cw, s0, 2.0, V0=V, rtol=1e-11, atol=1e-14, output_period=1e-2)
     assert code == 0 and stats["breakpoint_crossings"] > 20
 
-    def f(_, s):
-        out = np.empty(6)
-        guess = np.full(2, 0.5 * cw.params[4])
-        _rhs(s, V, cw.region(s[1]), cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params,
-             guess, out)
-        return out
-
+    f = region_by_y_rhs(cw, V)
     ref = solve_ivp(f, (0.0, 2.0), s0, method="DOP853", rtol=1e-12, atol=1e-15, t_eval=t)
     assert np.max(np.abs(states[:, 1] - ref.y[1])) < 1e-8   # m, against a 1 mm motion
 

@@ -22,12 +22,13 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from native_model.wheelset.compiled_dynamics import compile_wheelset
-from native_model.wheelset.compiled_kernels import _rhs
 from native_model.wheelset.compiled_simulation import DONE, integrate
 from native_model.wheelset.equations_of_motion import wheelset_model
 from railcore.case_file import load_case
 from railcore.contact_model import ContactForceModel
 from railcore.flange import FlangeContact
+
+from wheelset_references import region_by_y_rhs
 
 S0 = [0.0, 1e-3, 0.0, 0.0, 0.0, 0.0]  # 1 mm at rest: the hunting crosses the +-0.209 mm jumps
 V = 40.0  # m/s
@@ -49,13 +50,7 @@ def _run(cw, t_end, rtol, crossing):
 def test_both_twins_follow_the_region_by_y_solution(cw):
     t_end = 0.3
 
-    def f(_, s):
-        out = np.empty(6)
-        guess = np.full(2, 0.5 * cw.params[4])
-        _rhs(s, V, cw.region(s[1]), cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params,
-             guess, out)
-        return out
-
+    f = region_by_y_rhs(cw, V)
     t, _, _ = _run(cw, t_end, 1e-10, "dense")
     ref = solve_ivp(f, (0.0, t_end), S0, method="DOP853", rtol=1e-12, atol=1e-15, t_eval=t).y[1]
     for crossing in ("dense", "redo"):
