@@ -245,6 +245,33 @@ def test_textbook_is_refused_with_the_reason_and_yaw_dampers_run_compiled():
     assert sims[0].engine == "compiled" and sims[0].fingerprint != sims[1].fingerprint
 
 
+def test_the_crossing_treatment_keys_the_compiled_simulators(monkeypatch):
+    """The resume stores' fingerprints hold the compiled integrators' crossing treatment (a verdict
+    near V_nl moves with it at the tolerance's level), so that verdicts stored under the other
+    treatment are not reused: the vehicle's and the single wheelset's fingerprints change with
+    DEFAULT_CROSSING, the reference engines' do not."""
+    import native_model.wheelset.compiled_kernels as wk
+    from native_model.wheelset.equations_of_motion import wheelset_model
+    from native_model.wheelset.nonlinear_simulator import native_simulator
+    from railcore.contact_model import ContactForceModel
+    from railcore.flange import FlangeContact
+
+    car = vehicle_model(load_case("manchester_bogie"))
+    ws = wheelset_model(load_case("s1002_uic60_wheelset"),
+                        forces=ContactForceModel("shen_hedrick_elkins", 0.3, FlangeContact()))
+
+    def prints():
+        return (vehicle_simulator(car).fingerprint, vehicle_simulator(car, engine="reference").fingerprint,
+                native_simulator(ws).fingerprint, native_simulator(ws, engine="reference").fingerprint)
+
+    dense = prints()
+    monkeypatch.setattr(wk, "DEFAULT_CROSSING", "redo")
+    redo = prints()
+    assert native_simulator(ws).engine == "compiled"
+    assert dense[0] != redo[0] and dense[2] != redo[2]
+    assert dense[1] == redo[1] and dense[3] == redo[3]
+
+
 def test_dynamics_rows_are_the_single_calls():
     """_vdynamics_rows (the linearization's evaluations in one call) equals one _vdynamics call per
     row, bit for bit, q'' and the dashpot rates s' (a 2-car trainset with inter-car yaw dampers)."""

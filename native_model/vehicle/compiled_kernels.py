@@ -75,7 +75,7 @@ from native_model.wheelset.compiled_kernels import (CHUNK_END, DONE, LEFT_TABLE,
                                                      _write_outputs)
 
 #: SHA-256 of native_model/wheelset/compiled_kernels.py, whose jitted pieces are compiled into these kernels
-WHEELSET_KERNELS_SHA256 = "af9958998c4039b05621932e37f9ffc7404161c46772b91a7c1a95964a7cbc8f"
+WHEELSET_KERNELS_SHA256 = "81cab257f8227a12923648bf09667a2e22a2e8f0fe5c4fc61b51aec31de57cfb"
 
 
 #: SHA-256 of railcore/track_input.py, whose evaluator rail_pose is compiled into these kernels

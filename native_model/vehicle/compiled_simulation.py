@@ -28,7 +28,7 @@ from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABL
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
 # the step-size controller and the crossing treatments are the wheelset integrator's (one DOPRI5 step serves both)
-from native_model.wheelset.compiled_kernels import CONTROL, CROSSINGS
+from native_model.wheelset.compiled_kernels import CONTROL, CROSSINGS, DEFAULT_CROSSING
 from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_limit, _left_table, check_track,
                                            derived_outputs, floor_points, frame_points, full_state, initial_state,
                                            response)
@@ -104,7 +104,7 @@ def simulate_compiled(model: VehicleModel, V: float, state0=None, t_end: float =
                       offset: str = "w1", rate: float = 0.0, output_period: float = 2e-3, rtol: float = 1e-8,
                       atol: float = 1e-11, y_stop: float | None = None, progress=None, derived: bool = True,
                       floor_height: float | None = None, chunk_steps: int = 500, track=None,
-                      error_norm: str = "state", crossing: str = "dense", loads: str = "fast"):
+                      error_norm: str = "state", crossing: str = DEFAULT_CROSSING, loads: str = "fast"):
     """:func:`native_model.vehicle.simulation.simulate` on the compiled path.
 
     Parameters

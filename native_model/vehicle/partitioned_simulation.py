@@ -56,6 +56,7 @@ from native_model.vehicle.compiled_kernels import DONE, _held_cubic, _held_prelo
 from native_model.vehicle.compiled_simulation import (CONTROL, _A, _B, _C, _E, _P, compiled, integrator_codes,
                                                      start_loads)
 from native_model.denoc._spatial import skew
+from native_model.wheelset.compiled_kernels import DEFAULT_CROSSING
 from native_model.vehicle.model import VehicleModel
 from native_model.vehicle.response import full_state
 from railcore.modal_energy import car_of
@@ -158,7 +159,8 @@ def coupling_rate(model: VehicleModel) -> tuple[float, float]:
 
 def simulate_partitioned(model: VehicleModel, V: float, state0, t_end: float, *, rtol: float = 1e-6,
                          atol: float = 1e-9, macro_step: float | None = None, h_factor: float = 0.15,
-                         iterations: int = 0, crossing: str = "dense", loads: str = "fast", chunk_steps: int = 500):
+                         iterations: int = 0, crossing: str = DEFAULT_CROSSING, loads: str = "fast",
+                         chunk_steps: int = 500):
     """Run the trainset ``model`` at constant speed V (m/s) from ``state0`` to ``t_end`` (s), one
     DOPRI5 per car coupled over macro steps H (module docstring, eqs. P1-P4).
 

@@ -385,6 +385,10 @@ def vehicle_simulator(model: VehicleModel, *, output_period: float = 2e-3, rtol:
         settings = {**settings, "method": "RK45-breakpoints", "engine": "compiled"}
     climb = _cone_climb_limit(model)
     keyed = settings if climb is None else {**settings, "flange_climb_at": climb}
+    if engine == "compiled":  # how it crosses the contact jumps moves a verdict near V_nl: part of the key
+        from native_model.wheelset.compiled_kernels import DEFAULT_CROSSING
+
+        keyed = {**keyed, "crossing": DEFAULT_CROSSING}
     # the rest pose does not depend on V (steady_state's eq. U4 holds for any creep law of the
     # creepages: at rest they are slip velocities over V), so one speed serves every run
     steady = run_steady_state(model, STEADY_SPEED)

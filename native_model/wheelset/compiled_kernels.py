@@ -928,6 +928,9 @@ CONTROL = np.array([1.0, _EXPO, _BETA, _SAFETY, 1.0])
 _ACCEPT, _SWITCH_NOW, _CUT_BACK, _STOP, _DENSE_CROSS = 0, 1, 2, 3, 4
 #: the integrators' treatments of a breakpoint crossing (the kernels' code is the index; docs/compiled_dynamics.md)
 CROSSINGS = ("redo", "dense")
+#: the treatment both integrators take by default: the resume stores' fingerprints hold it, so that
+#: verdicts stored under another treatment are not reused
+DEFAULT_CROSSING = "dense"
 
 
 @_jit

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.integrate import RK45
 
 from native_model.wheelset.compiled_dynamics import CompiledWheelset
-from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, CROSSINGS, DONE, LEFT_TABLE, NOT_FINITE,
+from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, CROSSINGS, DEFAULT_CROSSING, DONE, LEFT_TABLE, NOT_FINITE,
                                                      STEP_COLLAPSE, STOPPED, _integrate)
 from native_model.wheelset.time_grid import output_grid
 
@@ -44,7 +44,8 @@ _P = np.ascontiguousarray(RK45.P, dtype=float)
 
 def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: float = 0.0,
               output_period: float = 1e-3, rtol: float = 1e-8, atol: float = 1e-11,
-              y_stop: float | None = None, progress=None, chunk_steps: int = 2000, crossing: str = "dense"):
+              y_stop: float | None = None, progress=None, chunk_steps: int = 2000,
+              crossing: str = DEFAULT_CROSSING):
     """Integrate the compiled wheelset from ``state0`` = (q, q_dot) over [0, t_end].
 
     Parameters

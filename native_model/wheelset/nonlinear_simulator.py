@@ -203,6 +203,10 @@ def native_simulator(model, *, output_period: float = 2e-3, rtol: float = 1e-8, 
     climb = None if hasattr(kin, "y_min") or flange is None else flange_climb_limit(flange)
     # the climb limit stops runs that a simulator without it would have carried on: part of the key
     keyed = settings if climb is None else {**settings, "flange_climb_at": climb}
+    if settings["engine"] == "compiled":  # how it crosses the contact jumps moves a verdict near V_nl
+        from native_model.wheelset.compiled_kernels import DEFAULT_CROSSING
+
+        keyed = {**keyed, "crossing": DEFAULT_CROSSING}
     fp = fingerprint if fingerprint is not None else native_fingerprint(model, **keyed)
     if hasattr(kin, "y_min"):  # a contact table: disturbances within its range
         return _NativeSimulator(model=model, fingerprint=fp, max_disturbance=min(-kin.y_min, kin.y_max),
