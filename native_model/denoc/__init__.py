@@ -37,7 +37,7 @@ from .extended_matrices import (
     link_mass_matrices,
 )
 from .forward_dynamics import forward_dynamics, solve_generalized_inertia
-from .forward_kinematics import forward_kinematics
+from .forward_kinematics import forward_kinematics, world_inertias
 from .generalized_forces import (
     composite_wrenches,
     generalized_forces,
@@ -60,7 +60,7 @@ from ._spatial import rodrigues, skew
 
 __all__ = [
     "JOINT_TYPES", "Chain", "ChainData", "Link",
-    "forward_kinematics",
+    "forward_kinematics", "world_inertias",
     "twist_propagation_matrices", "joint_motion_propagation_vectors",
     "joint_motion_propagation_vector_rates", "twist_rate_propagation",
     "decoupled_noc", "natural_orthogonal_complement",

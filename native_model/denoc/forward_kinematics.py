@@ -22,6 +22,21 @@ import numpy as np
 from ._spatial import cross, rodrigues
 
 
+def world_inertias(chain, data):
+    """The links' inertias about their mass centres in the world frame, I_k^w = R_k I_k R_k^T, into
+    ``data.inertia_world`` from the poses ``data.R`` (kg m^2): the part of the forward kinematics
+    that depends on the links' inertias, for a caller that keeps the poses and changes only those.
+
+    Returns
+    -------
+    ChainData
+        ``data``.
+    """
+    for k, link in enumerate(chain.links):
+        data.inertia_world[k] = data.R[k] @ link.inertia @ data.R[k].T
+    return data
+
+
 def forward_kinematics(chain, data, theta, theta_dot=None):
     """Compute link poses and (optionally) twists.
 
@@ -65,9 +80,9 @@ def forward_kinematics(chain, data, theta, theta_dot=None):
             data.o[k] = o_prev + R_prev @ (link.origin + theta[k] * link.axis)
             data.R[k] = R_prev
         data.c[k] = data.o[k] + data.R[k] @ link.com
-        data.inertia_world[k] = data.R[k] @ link.inertia @ data.R[k].T
         R_prev = data.R[k]
         o_prev = data.o[k]
+    world_inertias(chain, data)
     data.theta = theta.astype(dtype, copy=True)
 
     if theta_dot is None:

@@ -16,7 +16,7 @@ import copy
 
 import numpy as np
 
-from native_model.denoc import forward_kinematics, generalized_inertia, natural_orthogonal_complement
+from native_model.denoc import forward_kinematics, generalized_inertia, natural_orthogonal_complement, world_inertias
 from native_model.vehicle.equations_of_motion import (
     body_residual,
     body_state,
@@ -111,15 +111,13 @@ def _pose_kinematics(part, x0: np.ndarray) -> tuple:
 
 def _mass_block(part, x0: np.ndarray) -> np.ndarray:
     """S^T I S of one body at its pose x0 (kg, kg m^2): its pose kinematics kept
-    (:func:`_pose_kinematics`), its links' inertias rotated into the world as forward kinematics
-    does (R I R^T, the same products), so that the block is :func:`_mass_block_direct`'s bit for bit."""
+    (:func:`_pose_kinematics`), its links' inertias rotated into the world by forward kinematics'
+    own :func:`~native_model.denoc.world_inertias`, so that the block is :func:`_mass_block_direct`'s
+    bit for bit."""
     data, N, S = _pose_kinematics(part, x0)
-    chain = part.chain
     own = copy.copy(data)  # the kept positions, this chain's own inertias
     own.inertia_world = np.zeros_like(data.inertia_world)
-    for k, link in enumerate(chain.links):
-        own.inertia_world[k] = data.R[k] @ link.inertia @ data.R[k].T
-    return S.T @ generalized_inertia(chain, own, N) @ S
+    return S.T @ generalized_inertia(part.chain, world_inertias(part.chain, own), N) @ S
 
 
 def _mass_key(part, x0: np.ndarray, reprs: dict | None = None):
