@@ -315,9 +315,10 @@ class _Layout:
 
 
 @functools.lru_cache(maxsize=64)
-def _layout(coordinates: tuple, n: int) -> _Layout:
-    """The :class:`_Layout` of ``coordinates`` (``n`` of them), kept per coordinate tuple (a study's
-    samples and crossings share one)."""
+def _layout(coordinates: tuple) -> _Layout:
+    """The :class:`_Layout` of ``coordinates``, kept per coordinate tuple (a study's samples and
+    crossings share one)."""
+    n = len(coordinates)
     out = _Layout()
     bodies = _bodies(coordinates)
     out.bodies = tuple(bodies)
@@ -381,7 +382,7 @@ def modal_energy(system: LinearSystem, eigenvalue: complex, eigenvector=None) ->
     eigenvalue = complex(eigenvalue)
     u = _displacement(system, eigenvalue, eigenvector)
     M = system.M
-    layout = _layout(tuple(system.coordinates), M.shape[0])
+    layout = _layout(tuple(system.coordinates))
     scale = 0.5 * abs(eigenvalue) ** 2
     energies: dict[str, np.ndarray] = {}
     for body, idx, grid in zip(layout.bodies, layout.indices, layout.grids):
