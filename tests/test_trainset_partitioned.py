@@ -141,7 +141,7 @@ def test_coupling_is_the_monolithic_element_law(base):
             e = next(x for x in k_el if np.allclose(x.k, k) and x.name == car.model.elements[row].name)
             nbr = cars[nc]
             out = np.empty(3)
-            ps._held_preload(compiled(nbr.model).arrays[0], compiled(nbr.model).arrays[1],
+            ck._held_preload(compiled(nbr.model).arrays[0], compiled(nbr.model).arrays[1],
                              np.ascontiguousarray(s[nbr.index]), nb, arm, f0, k, c, out)
             me = car.model.elements[row]
             # the car's own end, by the full trainset's kinematics

@@ -52,7 +52,7 @@ import numpy as np
 
 from numba.typed import List
 
-from native_model.vehicle.compiled_kernels import DONE, _held_cubic, _held_preload, _vpartitioned  # noqa: F401
+from native_model.vehicle.compiled_kernels import DONE, _vpartitioned
 from native_model.vehicle.compiled_simulation import (CONTROL, _A, _B, _C, _E, _P, compiled, integrator_codes,
                                                      start_loads)
 from native_model.denoc._spatial import skew
