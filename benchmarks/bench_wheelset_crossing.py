@@ -34,6 +34,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from native_model.wheelset.compiled_dynamics import compile_wheelset  # noqa: E402
+from native_model.wheelset.compiled_kernels import CROSSINGS, DEFAULT_CROSSING  # noqa: E402
 from native_model.wheelset.compiled_simulation import DONE, integrate  # noqa: E402
 from native_model.wheelset.equations_of_motion import wheelset_model  # noqa: E402
 from railcore.case_file import load_case  # noqa: E402
@@ -45,7 +46,8 @@ WINDOW = 2.0              #: s, the last window of the amplitude
 REF_RTOL = 1e-10
 RTOLS = (1e-3, 1e-6, 1e-8)
 ATOL_PER_RTOL = 1e-3
-CROSSINGS = ("dense", "redo")
+#: the integrator's crossing treatments, the default first
+TWINS = (DEFAULT_CROSSING, *(c for c in CROSSINGS if c != DEFAULT_CROSSING))
 
 
 def run(cw, V, t_end, rtol, crossing):
@@ -68,7 +70,7 @@ def table(cw, V, t_end, repeats):
     load = os.getloadavg()
     print(f"\nV = {V:g} m/s, {t_end:g} s from y0 = {Y0 * 1e3:g} mm; CPU = median of {repeats} (dense and redo "
           f"alternating); load average before {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    refs = {c: run(cw, V, t_end, REF_RTOL, c) for c in CROSSINGS}
+    refs = {c: run(cw, V, t_end, REF_RTOL, c) for c in TWINS}
     t = refs["dense"][0]
     d_ref = np.max(np.abs(refs["dense"][1] - refs["redo"][1])) / np.max(np.abs(refs["redo"][1]))
     print(f"    rtol 1e-10 references: max |y| {np.max(np.abs(refs['redo'][1])) * 1e3:.6f} mm, amplitude "
@@ -77,13 +79,13 @@ def table(cw, V, t_end, repeats):
     print(f"    {'rtol':>6} {'crossing':>8} {'evals':>8} {'acc/rej':>11} {'cross':>6} {'cuts':>5} {'CPU s':>7} "
           f"{'y err (other ref)':>22} {'amp err (other ref)':>24}")
     for rtol in RTOLS:
-        cpu = {c: [] for c in CROSSINGS}
+        cpu = {c: [] for c in TWINS}
         last = {}
         for _ in range(repeats):
-            for c in CROSSINGS:
+            for c in TWINS:
                 last[c] = run(cw, V, t_end, rtol, c)
                 cpu[c].append(last[c][2]["cpu_time_s"])
-        for c in CROSSINGS:
+        for c in TWINS:
             other = "redo" if c == "dense" else "dense"
             _, y, st = last[c]
             e, a = errors(y, refs[c][1], t, t_end)

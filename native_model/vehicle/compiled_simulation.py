@@ -28,7 +28,8 @@ from native_model.vehicle.compiled_kernels import (CHUNK_END, CLIMBED, LEFT_TABL
                                                    _vintegrate)
 from native_model.vehicle.model import VehicleModel
 # the step-size controller and the crossing treatments are the wheelset integrator's (one DOPRI5 step serves both)
-from native_model.wheelset.compiled_kernels import CONTROL, CROSSINGS, DEFAULT_CROSSING
+from native_model.wheelset.compiled_kernels import CONTROL, DEFAULT_CROSSING
+from native_model.wheelset.compiled_simulation import crossing_code
 from native_model.vehicle.response import (VehicleSimulationError, _cone_climb_limit, _left_table, check_track,
                                            derived_outputs, floor_points, frame_points, full_state, initial_state,
                                            response)
@@ -88,11 +89,10 @@ def integrator_codes(cv: CompiledVehicle, crossing: str, loads: str) -> tuple[in
     ValueError
         An option not among :data:`CROSSINGS` or :data:`LOAD_SOLVERS`.
     """
-    if crossing not in CROSSINGS:
-        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
+    code = crossing_code(crossing)
     if loads not in LOAD_SOLVERS:
         raise ValueError(f"loads must be one of {', '.join(map(repr, LOAD_SOLVERS))}, got {loads!r}")
-    return CROSSINGS.index(crossing), (2 if loads == "fast" else 1) if cv.loads_iterate else 0
+    return code, (2 if loads == "fast" else 1) if cv.loads_iterate else 0
 
 
 def start_loads(cv: CompiledVehicle) -> np.ndarray:

@@ -31,8 +31,8 @@ import numpy as np
 from scipy.integrate import RK45
 
 from native_model.wheelset.compiled_dynamics import CompiledWheelset
-from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, CROSSINGS, DEFAULT_CROSSING, DONE, LEFT_TABLE, NOT_FINITE,
-                                                     STEP_COLLAPSE, STOPPED, _integrate)
+from native_model.wheelset.compiled_kernels import (CHUNK_END, CONTROL, CROSSINGS, DEFAULT_CROSSING, DONE, LEFT_TABLE,
+                                                     NOT_FINITE, STEP_COLLAPSE, STOPPED, _integrate)
 from native_model.wheelset.time_grid import output_grid
 
 _C = np.ascontiguousarray(RK45.C, dtype=float)
@@ -40,6 +40,20 @@ _A = np.ascontiguousarray(RK45.A, dtype=float)
 _B = np.ascontiguousarray(RK45.B, dtype=float)
 _E = np.ascontiguousarray(RK45.E, dtype=float)
 _P = np.ascontiguousarray(RK45.P, dtype=float)
+
+
+def crossing_code(crossing: str) -> int:
+    """The integrators' kernel code of a crossing treatment (its index in :data:`CROSSINGS`), shared
+    by the wheelset's and the vehicle's.
+
+    Raises
+    ------
+    ValueError
+        A treatment not among :data:`CROSSINGS`.
+    """
+    if crossing not in CROSSINGS:
+        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
+    return CROSSINGS.index(crossing)
 
 
 def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: float = 0.0,
@@ -85,8 +99,7 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
         Evaluations, accepted and rejected steps, breakpoint crossings, steps cut back to a
         crossing (none with ``"dense"``), the crossing treatment, wall and CPU time.
     """
-    if crossing not in CROSSINGS:
-        raise ValueError(f"crossing must be one of {', '.join(map(repr, CROSSINGS))}, got {crossing!r}")
+    code_crossing = crossing_code(crossing)
     state = np.array(state0, dtype=float)
     if state.shape != (6,) or not np.all(np.isfinite(state)):
         raise ValueError(f"state0 must be 6 finite numbers (x, y, psi and rates), got {state0!r}")
@@ -108,7 +121,7 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
             state, t, float(t_end), h, region, float(V0), float(rate), float(rtol), float(atol), t_out, out,
             n_done, -1.0 if y_stop is None else float(y_stop), chunk_steps, cw.breakpoints, lo, hi,
             cw.reg_interval, cw.reg_flange, cw.edges, cw.origin, cw.coef, cw.params, _A, _B, _C, _E, _P, counters,
-            carry, CONTROL, CROSSINGS.index(crossing))
+            carry, CONTROL, code_crossing)
         if progress is not None:
             progress(min(t / t_end, 1.0))
         if code != CHUNK_END:
@@ -121,4 +134,5 @@ def integrate(cw: CompiledWheelset, state0, t_end: float, *, V0: float, rate: fl
     return t_out[:n_done], out[:n_done], int(code), float(t), state, stats
 
 
-__all__ = ["CHUNK_END", "CROSSINGS", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED", "integrate"]
+__all__ = ["CHUNK_END", "CROSSINGS", "DONE", "LEFT_TABLE", "NOT_FINITE", "STEP_COLLAPSE", "STOPPED", "crossing_code",
+           "integrate"]
