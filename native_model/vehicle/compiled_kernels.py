@@ -768,6 +768,13 @@ def _vrhs(state, V, regions, M, guess, solve, out, T, x, a):
 
 
 @_jit
+def _held_value(hold, i, d, tau):
+    """Row i's held cubic (eq. P2; ``hold`` n_r x 4 x 3 monomial coefficients) in direction d at
+    tau = t - t0, s (Horner)."""
+    return hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
+
+
+@_jit
 def _hold_couplers(M, rows, hold, t0, t):
     """Set the elements' (M[7]) rows ``rows`` to their held preloads at time t: the cubic ``hold``
     (n_r x 4 x 3; N, N/s, N/s^2, N/s^3) in t - t0 (eq. P2 of docs/trainsets.md, the partitioned
@@ -776,7 +783,7 @@ def _hold_couplers(M, rows, hold, t0, t):
     tau = t - t0
     for i in range(rows.shape[0]):
         for d in range(3):
-            ef[rows[i], 12 + d] = hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
+            ef[rows[i], 12 + d] = _held_value(hold, i, d, tau)
 
 
 @_jit
@@ -1038,7 +1045,7 @@ def _fit_holds(c, Ms, paths, holds, t0s, cpl_start, cpl_nc, cpl_nb, cpl_par, Vin
         if continuous:
             tau = T0 - t0s[c]
             for d in range(3):
-                first[d] = hold[i, 0, d] + tau * (hold[i, 1, d] + tau * (hold[i, 2, d] + tau * hold[i, 3, d]))
+                first[d] = _held_value(hold, i, d, tau)
         else:
             first[0] = np.nan
         nc = cpl_nc[r]
